@@ -1,0 +1,385 @@
+"""Case files: TOML in, a validated :class:`Case` out.
+
+A case is one simulation. Its sections are listed in ``SCHEMA`` with every key's type,
+default, allowed range and unit; nothing outside the table is accepted, so a typo in a
+case file or in ``--set`` is an error, never silently ignored. A case may pull a system
+definition from ``models/`` (``satellite.model``, ``tether.model``, ``electric.model``):
+the model file fills that section and the case's own keys override it.
+
+Units: degrees and km exist only here and in the outputs; :class:`Case` hands SI values
+to the rest of the package.
+"""
+from __future__ import annotations
+
+import copy
+import datetime as _dt
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from . import constants as C
+from .errors import CaseError
+
+ANY = object()
+
+
+def _num(lo=None, hi=None, lo_open=False, hi_open=False):
+    """A range check for a number; returns the reason it fails or None."""
+    def check(x):
+        if lo is not None and (x < lo or (lo_open and x == lo)):
+            return f"must be {'>' if lo_open else '>='} {lo}, got {x}"
+        if hi is not None and (x > hi or (hi_open and x == hi)):
+            return f"must be {'<' if hi_open else '<='} {hi}, got {x}"
+        return None
+    return check
+
+
+def _choice(*names):
+    def check(x):
+        return None if x in names else f"must be one of {', '.join(repr(n) for n in names)}, got {x!r}"
+    return check
+
+
+@dataclass(frozen=True)
+class Key:
+    type: type | tuple
+    default: object
+    check: object = None
+    help: str = ""
+
+
+# section -> key -> Key. A default of None means "unset" (optional).
+SCHEMA: dict[str, dict[str, Key]] = {
+    "case": {
+        "description": Key(str, "", None, "one line shown by `edt-exudyn cases`"),
+        "epoch": Key(str, "2000-01-01T00:00:00Z", None, "UTC start time, ISO 8601"),
+    },
+    "orbit": {
+        "altitude_km": Key(float, None, _num(-C.R_EARTH_M / 1e3, lo_open=True), "H0: a = R_e + H0 (physics.md)"),
+        "semi_major_axis_km": Key(float, None, _num(0.0, lo_open=True), "alternative to altitude_km"),
+        "perigee_altitude_km": Key(float, None, None, "with apogee_altitude_km, alternative to altitude_km + eccentricity"),
+        "apogee_altitude_km": Key(float, None, None, ""),
+        "eccentricity": Key(float, 0.0, _num(0.0, 1.0, hi_open=True), ""),
+        "inclination_deg": Key(float, 0.0, _num(0.0, 180.0), ""),
+        "raan_deg": Key(float, 0.0, None, "right ascension of the ascending node"),
+        "argp_deg": Key(float, 0.0, None, "argument of perigee"),
+        "ta_deg": Key(float, 0.0, None, "true anomaly"),
+    },
+    "perturbations": {
+        "gravity": Key(str, "kepler", _choice("kepler", "j2", "harmonics"), ""),
+        "gravity_degree": Key(int, 4, _num(2, 120), "for gravity = harmonics"),
+        "gravity_order": Key(int, 4, _num(0, 120), "for gravity = harmonics"),
+        "drag": Key(bool, False, None, "aerodynamic drag of the satellite"),
+        "tether_drag": Key(bool, False, None, "aerodynamic drag of the tether"),
+        "lorentz": Key(bool, False, None, "Lorentz force of the tether current"),
+    },
+    "environment": {
+        "enabled": Key(bool, False, None, "evaluate B, N0, rho, E_m along the run and output them"),
+        "magnetic": Key(str, "igrf", _choice("igrf", "dipole", "eccentric_dipole"), ""),
+        "ionosphere": Key(str, "iri", _choice("iri"), "IRI through PyIRI"),
+        "atmosphere": Key(str, "nrlmsise00", _choice("nrlmsise00", "msis21"), ""),
+        "f107_sfu": Key(float, 130.1, _num(0.0, lo_open=True), "F10.7 of the previous day"),
+        "f107_81day_sfu": Key(float, 166.2, _num(0.0, lo_open=True), "centred 81-day mean F10.7"),
+        "ap": Key(float, 30.0, _num(0.0), "daily Ap"),
+        "ap_3h": Key(list, [56.0, 39.0, 27.0, 18.0, 32.0, 15.0, 32.0, 22.0], None, "eight 3-hourly ap of the day"),
+        "space_weather_file": Key(str, "", None, "CelesTrak-format CSV; overrides the constant indices"),
+    },
+    "satellite": {
+        "model": Key(str, "", None, "models/<name>.toml filling this section"),
+        "mass_kg": Key(float, 500.0, _num(0.0, lo_open=True), "total system mass M_s"),
+        "ballistic_coefficient_kg_m2": Key(float, 45.5, _num(0.0, lo_open=True), "beta_s = M_s/A_s"),
+        "drag_coefficient": Key(float, 2.0, _num(0.0), "C_D"),
+    },
+    "tether": {
+        "model": Key(str, "", None, "models/<name>.toml filling this section"),
+        "enabled": Key(bool, False, None, ""),
+        "cross_section": Key(str, "tape", _choice("tape", "round"), ""),
+        "length_m": Key(float, 2000.0, _num(0.0, lo_open=True), "bare length L_b (plus electric.insulated_length_m)"),
+        "width_m": Key(float, 0.02, _num(0.0, lo_open=True), "tape width"),
+        "thickness_m": Key(float, 50e-6, _num(0.0, lo_open=True), "tape thickness"),
+        "radius_m": Key(float, 0.002, _num(0.0, lo_open=True), "round tether radius"),
+        "conductivity_S_m": Key(float, 3.54e7, _num(0.0, lo_open=True), "sigma_t"),
+        "density_kg_m3": Key(float, 2700.0, _num(0.0, lo_open=True), ""),
+        "youngs_modulus_Pa": Key(float, 7.0e10, _num(0.0, lo_open=True), ""),
+        "deployment": Key(str, "up", _choice("up", "down"), "far tip above or below the emitter"),
+        "attitude": Key(str, "alv", _choice("alv"), "aligned with the local vertical"),
+        "elements": Key(int, 10, _num(1), "elements of a flexible tether"),
+        "end_mass_kg": Key(float, 15.0, _num(0.0), "mass at the far tip"),
+    },
+    "electric": {
+        "model": Key(str, "", None, "models/<name>.toml filling this section"),
+        "mode": Key(str, "passive", _choice("passive", "active"), ""),
+        "emitter_drop_V": Key(float, 0.0, _num(hi=0.0), "V_C <= 0"),
+        "resistance_ohm": Key(float, 0.0, _num(0.0), "series resistor R"),
+        "supply_power_W": Key(float, 0.0, _num(0.0), "power supply W_e"),
+        "insulated_length_m": Key(float, 0.0, _num(0.0), "L_ins, between the emitter and the bare part"),
+        "wrong_polarity": Key(str, "zero", _choice("zero", "floating"), "current when E_m has the wrong sign"),
+        "ion_collection": Key(bool, True, None, "OML ion collection on cathodic segments"),
+        "libration_limit_deg": Key(float, 0.0, _num(0.0), "flexible tether: current off above this libration (0: never)"),
+    },
+    "simulation": {
+        "integrator": Key(str, "dop853", _choice("dop853", "rk4"), ""),
+        "rtol": Key(float, 1e-10, _num(1e-14, 1e-2), "relative tolerance (dop853)"),
+        "atol": Key(float, 1e-6, _num(0.0, lo_open=True), "absolute tolerance (m, m/s)"),
+        "step_s": Key(float, 10.0, _num(0.0, lo_open=True), "fixed step (rk4)"),
+        "duration_days": Key(float, 5.0, _num(0.0, lo_open=True), ""),
+        "output_step_s": Key(float, 60.0, _num(0.0, lo_open=True), "time-series sampling"),
+        "stop_altitude_km": Key(float, 0.0, None, "stop when the geodetic altitude falls below this"),
+    },
+}
+
+# the model files that may fill a section, and where they are searched
+MODEL_SECTIONS = ("satellite", "tether", "electric")
+
+
+def _project_dirs(sub):
+    """Directories searched for shipped cases or models: ./sub, then the installed copy."""
+    dirs = [Path.cwd() / sub]
+    pkg = Path(str(resources.files("edt_exudyn"))) / sub
+    dirs.append(pkg)
+    dirs.append(pkg.parent.parent / sub)  # editable install: the repository root
+    seen, out = set(), []
+    for d in dirs:
+        r = d.resolve()
+        if r not in seen and r.is_dir():
+            seen.add(r)
+            out.append(r)
+    return out
+
+
+def shipped_cases() -> dict[str, Path]:
+    """Name -> path of every case in cases/ (the working directory's first, then the package's)."""
+    found = {}
+    for d in reversed(_project_dirs("cases")):
+        for p in sorted(d.glob("*.toml")):
+            found[p.stem] = p
+    return dict(sorted(found.items(), key=lambda kv: _natural_key(kv[0])))
+
+
+def _natural_key(name):
+    import re
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
+
+
+def resolve_case_path(case: str | Path) -> Path:
+    p = Path(case)
+    if p.suffix == ".toml" or p.exists():
+        if not p.exists():
+            raise CaseError(p, "", "case file does not exist")
+        return p
+    cases = shipped_cases()
+    if str(case) not in cases:
+        names = ", ".join(cases) or "none"
+        raise CaseError(case, "", f"unknown case name (shipped cases: {names})")
+    return cases[str(case)]
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise CaseError(path, "", "file does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(path, "", f"not valid TOML: {exc}") from None
+
+
+def _find_model(name: str, case_path: Path, key: str) -> Path:
+    candidates = []
+    p = Path(name)
+    if p.suffix != ".toml":
+        p = p.with_suffix(".toml")
+    candidates.append(case_path.parent / p)
+    for d in _project_dirs("models"):
+        candidates.append(d / p)
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise CaseError(case_path, key, f"model file {name!r} does not exist (looked in {', '.join(str(c.parent) for c in candidates)})")
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` from ``--set``; VALUE is read as a TOML value, else as a string."""
+    if "=" not in text:
+        raise CaseError("--set", text, "expected KEY=VALUE")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key, value
+
+
+def _coerce(path, dotted, spec: Key, value):
+    if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if spec.type is list:
+        if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            raise CaseError(path, dotted, f"must be a list of numbers, got {value!r}")
+        return [float(v) for v in value]
+    if not isinstance(value, spec.type) or (spec.type is int and isinstance(value, bool)):
+        raise CaseError(path, dotted, f"must be {spec.type.__name__}, got {type(value).__name__} {value!r}")
+    if spec.type is float and not math.isfinite(value):
+        raise CaseError(path, dotted, f"must be finite, got {value}")
+    if spec.check is not None:
+        reason = spec.check(value)
+        if reason:
+            raise CaseError(path, dotted, reason)
+    return value
+
+
+def _merge_section(path, section: str, given: dict, into: dict):
+    if not isinstance(given, dict):
+        raise CaseError(path, section, "must be a table")
+    keys = SCHEMA[section]
+    for k, v in given.items():
+        dotted = f"{section}.{k}"
+        if k not in keys:
+            raise CaseError(path, dotted, f"unknown key (known keys of [{section}]: {', '.join(keys)})")
+        into[section][k] = _coerce(path, dotted, keys[k], v)
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validated case: ``values[section][key]`` with every default filled in (case units)."""
+
+    name: str
+    path: Path
+    values: dict = field(repr=False)
+    overrides: tuple = ()
+
+    def __getitem__(self, dotted: str):
+        section, key = dotted.split(".", 1)
+        return self.values[section][key]
+
+    @property
+    def epoch(self) -> _dt.datetime:
+        return _parse_epoch(self.path, self.values["case"]["epoch"])
+
+    @property
+    def epoch_jd(self) -> float:
+        return julian_date(self.epoch)
+
+    def semi_major_axis_m(self) -> float:
+        return orbit_shape_m(self.values["orbit"])[0]
+
+    def eccentricity(self) -> float:
+        return orbit_shape_m(self.values["orbit"])[1]
+
+    def to_dict(self) -> dict:
+        return copy.deepcopy(self.values)
+
+
+def julian_date(t: _dt.datetime) -> float:
+    t = t.astimezone(_dt.timezone.utc).replace(tzinfo=None)
+    j2000 = _dt.datetime(2000, 1, 1, 12, 0, 0)
+    return C.JD_J2000 + (t - j2000).total_seconds() / C.SECONDS_PER_DAY
+
+
+def _parse_epoch(path, text) -> _dt.datetime:
+    try:
+        t = _dt.datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        raise CaseError(path, "case.epoch", f"not an ISO 8601 time: {text!r}") from None
+    if t.tzinfo is None:
+        t = t.replace(tzinfo=_dt.timezone.utc)
+    return t
+
+
+def orbit_shape_m(orbit: dict) -> tuple[float, float]:
+    """(a in m, e) from whichever of the three orbit-size descriptions the case uses."""
+    if orbit.get("perigee_altitude_km") is not None:
+        rp = C.R_EARTH_M + orbit["perigee_altitude_km"] * 1e3
+        ra = C.R_EARTH_M + orbit["apogee_altitude_km"] * 1e3
+        return 0.5 * (rp + ra), (ra - rp) / (ra + rp)
+    if orbit.get("semi_major_axis_km") is not None:
+        return orbit["semi_major_axis_km"] * 1e3, orbit["eccentricity"]
+    return C.R_EARTH_M + orbit["altitude_km"] * 1e3, orbit["eccentricity"]
+
+
+def _check_orbit(path, orbit: dict):
+    given = [k for k in ("altitude_km", "semi_major_axis_km") if orbit.get(k) is not None]
+    pa = orbit.get("perigee_altitude_km") is not None, orbit.get("apogee_altitude_km") is not None
+    if any(pa):
+        if not all(pa):
+            raise CaseError(path, "orbit.apogee_altitude_km" if pa[0] else "orbit.perigee_altitude_km",
+                            "perigee_altitude_km and apogee_altitude_km go together")
+        given.append("perigee_altitude_km")
+        if orbit["apogee_altitude_km"] < orbit["perigee_altitude_km"]:
+            raise CaseError(path, "orbit.apogee_altitude_km", "must be >= orbit.perigee_altitude_km")
+    if len(given) != 1:
+        raise CaseError(path, "orbit", "give exactly one of altitude_km, semi_major_axis_km, "
+                        f"or perigee_altitude_km + apogee_altitude_km (got {', '.join(given) or 'none'})")
+    a, e = orbit_shape_m(orbit)
+    if not 0.0 <= e < 1.0:
+        raise CaseError(path, "orbit.eccentricity", f"must be in [0, 1), got {e}")
+    perigee_alt_km = (a * (1 - e) - C.R_EARTH_M) / 1e3
+    if perigee_alt_km <= 0.0:
+        raise CaseError(path, f"orbit.{given[0]}", f"perigee is below the Earth's surface ({perigee_alt_km:.1f} km altitude)")
+
+
+def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
+    """Load, merge (models, then the case, then ``overrides``) and validate a case.
+
+    ``case`` is a path to a TOML file or the name of a shipped case; ``overrides`` is a
+    mapping or a sequence of ``"section.key=value"`` strings (as ``--set`` takes them).
+    Raises :class:`~edt_exudyn.errors.CaseError` naming the file, the key and the reason.
+    """
+    path = resolve_case_path(case)
+    raw = _read_toml(path)
+    values = {s: {k: copy.deepcopy(spec.default) for k, spec in keys.items()} for s, keys in SCHEMA.items()}
+
+    for top in list(raw):
+        if top in SCHEMA["case"]:
+            raw.setdefault("case", {})
+            if not isinstance(raw["case"], dict):
+                raise CaseError(path, "case", "must be a table")
+            raw["case"][top] = raw.pop(top)
+        elif top not in SCHEMA:
+            raise CaseError(path, top, f"unknown section (known: {', '.join(SCHEMA)})")
+
+    # model files first, so that the case's own keys override them
+    for section in MODEL_SECTIONS:
+        name = raw.get(section, {}).get("model", "") if isinstance(raw.get(section), dict) else ""
+        if name:
+            mpath = _find_model(name, path, f"{section}.model")
+            mraw = _read_toml(mpath)
+            for msec, mvals in mraw.items():
+                if msec not in MODEL_SECTIONS:
+                    raise CaseError(mpath, msec, f"a model file may only hold [{'], ['.join(MODEL_SECTIONS)}]")
+                _merge_section(mpath, msec, mvals, values)
+    for section, given in raw.items():
+        _merge_section(path, section, given, values)
+
+    if isinstance(overrides, dict):
+        items = list(overrides.items())
+    else:
+        items = [parse_override(o) if isinstance(o, str) else tuple(o) for o in overrides]
+    size_keys = ("altitude_km", "semi_major_axis_km", "perigee_altitude_km", "apogee_altitude_km")
+    for dotted, value in items:
+        if dotted.startswith("orbit.") and dotted[6:] in size_keys:
+            # an override describes the orbit size anew: the file's other description gives way
+            pair = ("perigee_altitude_km", "apogee_altitude_km")
+            for k in size_keys:
+                if k != dotted[6:] and not (dotted[6:] in pair and k in pair):
+                    values["orbit"][k] = None
+        if "." not in dotted:
+            raise CaseError("--set", dotted, "expected section.key")
+        section, key = dotted.split(".", 1)
+        if section not in SCHEMA:
+            raise CaseError("--set", dotted, f"unknown section (known: {', '.join(SCHEMA)})")
+        _merge_section("--set", section, {key: value}, values)
+
+    _check_orbit(path, values["orbit"])
+    _parse_epoch(path, values["case"]["epoch"])
+    if len(values["environment"]["ap_3h"]) != 8:
+        raise CaseError(path, "environment.ap_3h", "must hold eight 3-hourly values")
+    p = values["perturbations"]
+    if p["gravity"] == "harmonics" and p["gravity_order"] > p["gravity_degree"]:
+        raise CaseError(path, "perturbations.gravity_order", "must be <= perturbations.gravity_degree")
+    if values["simulation"]["stop_altitude_km"] < 0.0:
+        raise CaseError(path, "simulation.stop_altitude_km", "must be >= 0")
+    return Case(name=path.stem, path=path, values=values, overrides=tuple(f"{k}={v}" for k, v in items))

@@ -1,0 +1,111 @@
+"""The ``edt-exudyn`` command. This is the only place that turns bad input into exit code 2."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import CaseError
+
+DEFAULT_CASE = "OPE9"
+
+
+def _input_errors():
+    errs = [CaseError]
+    try:
+        from .space_weather import SpaceWeatherError
+        errs.append(SpaceWeatherError)
+    except ImportError:
+        pass
+    return tuple(errs)
+
+
+def _progress_bar(total_s, label):
+    from tqdm import tqdm
+    # delay: no bar at all for runs that finish within a couple of seconds
+    bar = tqdm(total=round(total_s / 86400.0, 4), unit="day", desc=label, file=sys.stderr, delay=2.0,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} sim days [{elapsed}<{remaining}]")
+
+    def update(t_s):
+        bar.update(round(t_s / 86400.0, 4) - bar.n)
+    return bar, update
+
+
+def cmd_run(args):
+    from .case import load_case
+    from .simulation import run_case
+
+    case = load_case(args.case or DEFAULT_CASE, args.set or [])
+    bar, update = _progress_bar(case["simulation.duration_days"] * 86400.0, case.name)
+    try:
+        result = run_case(case, progress=update)
+    finally:
+        bar.close()
+    d = result.write(args.outdir)
+    s = result.summary
+    print(f"{case.name}: {s['stop_reason']} after {s['simulated_days']:.4f} simulated days "
+          f"({s['wall_time_s']:.2f} s wall)")
+    if s.get("deorbit_days") is not None:
+        print(f"deorbit time: {s['deorbit_days']:.3f} days")
+    print(f"wrote {d / 'timeseries.csv'} and {d / 'summary.json'}")
+    if s["stop_reason"].startswith("interrupted"):
+        print("interrupted: the files hold what was computed before Ctrl-C", file=sys.stderr)
+        return 130
+    return 0 if s["success"] else 1
+
+
+def cmd_cases(args):
+    from .case import load_case, shipped_cases
+
+    for name, path in shipped_cases().items():
+        try:
+            desc = load_case(path)["case.description"]
+        except CaseError as exc:
+            desc = f"(invalid: {exc})"
+        print(f"{name:12s} {desc}")
+    return 0
+
+
+def cmd_bench(args):
+    from .bench import main as bench_main
+    return bench_main(args)
+
+
+def cmd_plot(args):
+    from .plotting import plot_run
+    for f in plot_run(Path(args.rundir)):
+        print(f"wrote {f}")
+    return 0
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="edt-exudyn", description="Electrodynamic tether simulator")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a case and write OUTDIR/NAME/timeseries.csv and summary.json")
+    r.add_argument("case", nargs="?", help=f"case name (see `edt-exudyn cases`) or TOML path; default {DEFAULT_CASE}")
+    r.add_argument("-o", "--outdir", default="results", help="output directory (default results/)")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case key, e.g. orbit.inclination_deg=60")
+    r.set_defaults(func=cmd_run)
+    c = sub.add_parser("cases", help="list the shipped cases")
+    c.set_defaults(func=cmd_cases)
+    b = sub.add_parser("bench", help="measure speeds side by side with baselines")
+    b.add_argument("--repeat", type=int, default=3, help="repetitions; medians are reported")
+    b.add_argument("--quick", action="store_true", help="shorter spans")
+    b.set_defaults(func=cmd_bench)
+    pl = sub.add_parser("plot", help="draw the figures of a run directory")
+    pl.add_argument("rundir")
+    pl.set_defaults(func=cmd_plot)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except _input_errors() as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

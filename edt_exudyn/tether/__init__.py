@@ -1,0 +1,1 @@
+"""Flexible tether on exudyn (issue 6)."""
