@@ -9,6 +9,7 @@ __version__ = "0.1.0"
 
 from .case import load_case, shipped_cases  # noqa: E402
 from .errors import CaseError  # noqa: E402
+from . import outputs  # noqa: E402
 from .simulation import Result, run_case  # noqa: E402
 
 __all__ = ["load_case", "run_case", "shipped_cases", "Result", "CaseError", "__version__"]
