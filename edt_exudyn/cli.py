@@ -66,6 +66,16 @@ def cmd_cases(args):
     return 0
 
 
+def cmd_sweep(args):
+    from .sweep import parse_vary, run_sweep
+
+    varies = [parse_vary(v) for v in args.vary]
+    path = run_sweep(args.case, varies, outdir=args.outdir, base_overrides=args.set or [], jobs=args.jobs,
+                     scheduler=args.scheduler)
+    print(f"wrote {path}")
+    return 0
+
+
 def cmd_bench(args):
     from .bench import main as bench_main
     return bench_main(args)
@@ -86,6 +96,14 @@ def build_parser():
     r.add_argument("-o", "--outdir", default="results", help="output directory (default results/)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case key, e.g. orbit.inclination_deg=60")
     r.set_defaults(func=cmd_run)
+    sw = sub.add_parser("sweep", help="run a grid of overrides in parallel; writes OUTDIR/NAME/sweep.csv")
+    sw.add_argument("case")
+    sw.add_argument("--vary", action="append", required=True, metavar="KEY=START:STOP:STEP|V1,V2,...")
+    sw.add_argument("--set", action="append", metavar="KEY=VALUE", help="override applied to every run")
+    sw.add_argument("--jobs", type=int, default=None, help="local processes (default: all cores)")
+    sw.add_argument("--scheduler", default=None, help="Dask scheduler address (needs the [cluster] extra)")
+    sw.add_argument("-o", "--outdir", default="results")
+    sw.set_defaults(func=cmd_sweep)
     c = sub.add_parser("cases", help="list the shipped cases")
     c.set_defaults(func=cmd_cases)
     b = sub.add_parser("bench", help="measure speeds side by side with baselines")

@@ -20,13 +20,14 @@ array the kernel ``kernels.magnetic_sh.field_eci_T(t_s, r_eci, theta, block)`` r
 The kernel evaluates g(t) = g(epoch) + dg/dt * t_s. The rate is that of the 5-year interval
 holding the epoch (an epoch on a model year takes the interval that starts there), so a run
 that crosses the next model year keeps the old rate; the IGRF rates change by a few nT/yr
-from one interval to the next. The two dipole models are frozen at the epoch (no secular
-variation), as the simple models of the benchmark peers are.
+from one interval to the next (g11: 11.8 nT/yr over 2000-2005, 16.5 over 2005-2010).
+The two dipole models are frozen at the epoch (no secular variation), as the simple
+models of the benchmark peers are.
 
-Eccentric dipole: the degree-1 dipole displaced to the centre of Fraser-Smith (1987),
-Geophys. Res. Lett. 14(8), eq. 5-8 (as restated by Koochak & Fraser-Smith 2017,
-Earth Planets Space 69), from the degree-1 and degree-2 coefficients at the epoch; its
-field is the exact field of a point dipole at that centre, not a truncated expansion.
+Eccentric dipole: the degree-1 dipole displaced to the centre given by Fraser-Smith (1987),
+Rev. Geophys. 25(1), 1-16, and restated by Koochak & Fraser-Smith (2017), Earth Space Sci.
+4, 626-636, from the degree-1 and degree-2 coefficients at the epoch; its field is the
+exact field of a point dipole at that centre, not a truncated expansion.
 """
 import datetime as _dt
 import functools
@@ -78,6 +79,8 @@ def igrf_coefficients():
         else:
             h[:, n * (n + 1) // 2 - m] = values
     times_jd = np.array([_jd_from_decimal_year(y) for y in years])
+    for table in (times_jd, g, h):
+        table.setflags(write=False)     # shared by every caller of this cache
     return times_jd, g, h
 
 
@@ -127,8 +130,9 @@ def field_block(model, epoch_jd, nmax=NMAX_IGRF):
     except (TypeError, ValueError):
         raise ValueError(f"`epoch_jd` must be a Julian date (float), got {epoch_jd!r}.") from None
     if not times[0] <= epoch <= times[-1]:
+        first, last = (_J2000 + _dt.timedelta(days=t - JD_J2000) for t in (times[0], times[-1]))
         raise ValueError(f"`epoch_jd` = {epoch_jd!r} is outside the IGRF-14 coefficients, "
-                         f"JD {times[0]} (1900-01-01) to {times[-1]} (2030-01-01).")
+                         f"JD {times[0]} ({first:%Y-%m-%d}) to {times[-1]} ({last:%Y-%m-%d}).")
     g, h, gdot, hdot = _igrf_at(epoch)
     a = REFERENCE_RADIUS_M
     if model == "eccentric_dipole":

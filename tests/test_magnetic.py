@@ -5,6 +5,7 @@ field of a point dipole, the Fraser-Smith (1987) eccentric-dipole formulas retyp
 and the IGRF-14 release table.
 """
 import datetime as dt
+import importlib.resources
 
 import numpy as np
 import ppigrf
@@ -151,7 +152,7 @@ def test_centred_dipole_matches_analytic_dipole():
 
 
 def fraser_smith_centre_m(g, h):
-    """Eccentric-dipole centre, Fraser-Smith (1987) eq. 5-8 / Koochak & Fraser-Smith (2017)."""
+    """Eccentric-dipole centre, Fraser-Smith (1987) as restated by Koochak & Fraser-Smith (2017)."""
     g10, g11, h11 = g[(1, 0)], g[(1, 1)], h[(1, 1)]
     g20, g21, h21, g22, h22 = g[(2, 0)], g[(2, 1)], h[(2, 1)], g[(2, 2)], h[(2, 2)]
     b0 = g10 ** 2 + g11 ** 2 + h11 ** 2
@@ -167,7 +168,8 @@ def test_eccentric_dipole_matches_displaced_dipole_formula():
     date = dt.datetime(2015, 1, 1)
     g, h = ppigrf_gauss_nT(date)
     centre = fraser_smith_centre_m(g, h)
-    # the centre lies some 500-600 km towards the western Pacific (Fraser-Smith 1987, Fig. 3)
+    # the centre lies some 500-600 km from the Earth's centre, under the western Pacific
+    # (Fraser-Smith 1987; Koochak & Fraser-Smith 2017)
     dist_km = np.linalg.norm(centre) / 1e3
     lat = np.degrees(np.arcsin(centre[2] / np.linalg.norm(centre)))
     lon = np.degrees(np.arctan2(centre[1], centre[0]))
@@ -207,7 +209,7 @@ def test_shipped_coefficients_are_the_igrf14_release():
     sv5 = 1e9 * five_years_s * np.array([block[3 + 2 * k + 1], block[3 + 2 * k + 2], block[3 + 3 * k + 2]])
     assert np.allclose(sv5, 5.0 * np.array([12.6, 10.0, -21.5]), atol=1e-9)
     assert 1e9 * block[3 + 1] == pytest.approx(-29350.0, abs=1e-9)
-    text = open(magnetic.__file__.replace("magnetic.py", "data/igrf14coeffs.txt")).read()
+    text = importlib.resources.files("edt_exudyn").joinpath("data/igrf14coeffs.txt").read_text()
     assert "# IGRF 14" in text and "ppigrf" in text
 
 
