@@ -1,0 +1,417 @@
+"""Flexible tether on exudyn: the model (a frozen dataclass) and the system builder.
+
+A tether of unstretched length L between a mother satellite and an end mass, in two
+discretisations:
+
+``"lumped_mass"``
+    A chain of N+1 mass points joined by N axial spring-dampers (tension-only by default).
+    The mother satellite and the end mass are rigid bodies (rotation-vector nodes, which
+    exudyn integrates as a Lie group); the chain's first and last points are the bodies'
+    attachment points, so the end springs pull on the bodies there, and the half-segment
+    tether masses at the ends are added to the bodies.
+``"ancf"``
+    N ``ObjectANCFCable`` elements (cubic Hermite, ``NodePointSlope1`` nodes; tension and
+    compression: the 3D cable has no axial-force user function). The mother satellite and the
+    end mass are point masses on the end nodes. A rigid body would need ``ObjectJointSpherical``,
+    which the explicit solvers ignore, or a penalty spring, which either lengthens the tether's
+    compliance (k ~ EA/Le) or cuts the explicit step (k >> EA/Le). So the ANCF model requires the
+    attachment points at the bodies' centres of mass; the inertia then plays no role (the tether
+    and central gravity both act through the centre of mass).
+
+Central gravity is all C++: one ``ObjectConnectorGravity`` from a ground marker at the origin to
+each mass point (for ANCF, two per element at the Gauss points: lumping gravity onto the cable
+nodes leaves unbalanced slope loads, shared/exudyn-notes.md). J2 and any other distributed load go
+through the one GenericODE2 of loads.py.
+
+Initial state: the tether is straight along the local vertical (or tilted by the optional
+libration angles) and the whole system turns rigidly with the orbit-normal rate
+omega = (r x v) / |r|^2 about the centre of mass, so it starts close to the gravity-gradient
+equilibrium. With ``prestretch`` the tether is stretched by the static gravity-gradient tension
+T(s) = kappa [m_end x_end + rho A int_s^L x ds'] (x: distance from the centre of mass along the
+tether, kappa = 3 n^2 on the local vertical of a circular orbit).
+"""
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import exudyn as exu
+import exudyn.itemInterface as eii
+from exudyn.advancedUtilities import CreateSymbolicUserFunction
+from exudyn.rigidBodyUtilities import RigidBodyInertia
+
+from ..constants import MU_EARTH_M3_S2
+from .loads import ExtraLoads, LoadPoints, add_distributed_loads
+
+Discretisation = Literal["lumped_mass", "ancf"]
+Deployment = Literal["up", "down"]
+DISCRETISATIONS = ("lumped_mass", "ancf")
+DEPLOYMENTS = ("up", "down")
+
+# two-point Gauss rule on [0, 1] (weights 1/2 each): exact for the cubic mass distribution
+GAUSS_XI = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
+
+
+@dataclass(frozen=True)
+class FlexibleTetherModel:
+    """A tether between a mother satellite and an end mass, SI units.
+
+    Body frames: at the start, body x points along the tether from the mother satellite towards
+    the end mass and body z along the orbit normal. Attachment points are in these body frames,
+    relative to each body's centre of mass (e.g. ``end_attachment_m=(-0.3, 0, 0)`` puts the end
+    mass 0.3 m beyond the tether's end). Inertias are principal moments about body x, y, z.
+
+    ``axial_damping_ratio`` is the damping ratio of the first axial mode (the two bodies on the
+    tether's spring EA/L); it sets the Kelvin-Voigt coefficient c = 2 zeta EA / omega_1 of
+    N = EA eps + c eps_t, so higher modes are damped more (zeta_k = c omega_k / (2 EA)).
+    """
+    mother_mass_kg: float
+    end_mass_kg: float
+    length_m: float
+    area_m2: float
+    density_kg_m3: float = 2700.0          # aluminium, paper Table 1
+    youngs_modulus_Pa: float = 70e9        # aluminium
+    axial_damping_ratio: float = 0.0
+    bending_stiffness_N_m2: float = 0.0    # ANCF only; ~1.5e-5 for the 2 cm x 50 um tape
+    elements: int = 10
+    discretisation: Discretisation = "lumped_mass"
+    deployment: Deployment = "up"
+    prestretch: bool = True
+    tension_only: bool = True              # lumped_mass only
+    mother_inertia_kg_m2: tuple[float, float, float] = (100.0, 100.0, 100.0)
+    end_inertia_kg_m2: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    mother_attachment_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    end_attachment_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        for name in ("mother_mass_kg", "end_mass_kg", "length_m", "area_m2", "density_kg_m3",
+                     "youngs_modulus_Pa"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"`{name}` must be a positive number, got {value!r}")
+        for name in ("axial_damping_ratio", "bending_stiffness_N_m2"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"`{name}` must be zero or positive, got {value!r}")
+        if not (isinstance(self.elements, int) and self.elements >= 1):
+            raise ValueError(f"`elements` must be an integer >= 1, got {self.elements!r}")
+        if self.discretisation not in DISCRETISATIONS:
+            raise ValueError(f"`discretisation` must be one of {DISCRETISATIONS}, got {self.discretisation!r}")
+        if self.deployment not in DEPLOYMENTS:
+            raise ValueError(f"`deployment` must be one of {DEPLOYMENTS}, got {self.deployment!r}")
+        for name in ("mother_inertia_kg_m2", "end_inertia_kg_m2"):
+            if np.shape(getattr(self, name)) != (3,) or min(getattr(self, name)) <= 0.0:
+                raise ValueError(f"`{name}` must be three positive principal moments, got {getattr(self, name)!r}")
+        for name in ("mother_attachment_m", "end_attachment_m"):
+            if np.shape(getattr(self, name)) != (3,):
+                raise ValueError(f"`{name}` must have 3 components, got {getattr(self, name)!r}")
+            if self.discretisation == "ancf" and any(getattr(self, name)):
+                raise ValueError(f"`{name}` must be (0, 0, 0) with discretisation 'ancf' "
+                                 "(the bodies are point masses on the end nodes)")
+
+    @property
+    def mass_per_length_kg_m(self):
+        return self.density_kg_m3 * self.area_m2
+
+    @property
+    def axial_stiffness_N(self):
+        """EA (N)."""
+        return self.youngs_modulus_Pa * self.area_m2
+
+    @property
+    def element_length_m(self):
+        """Unstretched element length L/N (m)."""
+        return self.length_m / self.elements
+
+    @property
+    def tether_mass_kg(self):
+        return self.mass_per_length_kg_m * self.length_m
+
+    @property
+    def total_mass_kg(self):
+        return self.mother_mass_kg + self.end_mass_kg + self.tether_mass_kg
+
+    @property
+    def axial_damping_N_s(self):
+        """Kelvin-Voigt coefficient c (N s) of N = EA eps + c eps_t, from ``axial_damping_ratio``."""
+        omega_1 = np.sqrt(self.axial_stiffness_N / self.length_m
+                          * (1.0 / self.mother_mass_kg + 1.0 / self.end_mass_kg))
+        return 2.0 * self.axial_damping_ratio * self.axial_stiffness_N / omega_1
+
+
+@dataclass(frozen=True)
+class TetherSensors:
+    """Sensor numbers (exudyn, stored internally), each tuple ordered from mother to end."""
+    point_position: tuple[int, ...]    # N+1 tether points (lumped: nodes; ANCF: CoordinatesTotal)
+    point_velocity: tuple[int, ...]    # N+1 (ANCF: Coordinates_t, slopes rates included)
+    body_position: tuple[int, int]     # centres of mass of mother and end body
+    body_velocity: tuple[int, int]
+    tension: tuple[int, ...]           # N axial forces (ANCF: at the element midpoints)
+
+
+@dataclass(frozen=True)
+class TetherHandles:
+    """What ``build`` created. Node and object numbers are exudyn indices (ints)."""
+    model: FlexibleTetherModel
+    mu_m3_s2: float
+    nodes: tuple[int, ...]             # every node, mother to end (the GenericODE2's order)
+    coordinate_index: tuple[int, ...]  # first ODE2 coordinate of each node in ``nodes``
+    body_nodes: tuple[int, int]        # lumped: rigid-body nodes; ANCF: the end cable nodes
+    bodies: tuple[int, int]            # rigid bodies / mass points of mother and end mass
+    elements: tuple[int, ...]          # N springs or cable elements, mother to end
+    load_points: LoadPoints
+    load_object: int | None            # the GenericODE2 (None without Python loads)
+    sensors: TetherSensors
+    point_mass_kg: np.ndarray          # (N+1,) tether mass carried by each point's position
+    slope_moment_kg_m: np.ndarray      # (N+1,) ANCF: int rho A S_slope ds; zeros for lumped
+    body_mass_kg: np.ndarray           # (2,) incl. the half end segments for lumped
+    system_container: object           # keeps the exudyn system alive
+    keep_alive: tuple = ()             # symbolic user functions must outlive the system
+
+    def center_of_mass(self, body_positions, point_positions, point_slopes=None):
+        """System centre of mass (..., 3) from bodies (..., 2, 3), points (..., N+1, 3), ANCF slopes."""
+        return _center_of_mass(self.body_mass_kg, self.point_mass_kg, self.slope_moment_kg_m,
+                               body_positions, point_positions, point_slopes)
+
+
+def _center_of_mass(body_mass, point_mass, slope_moment, bodies, points, slopes):
+    """Mass-weighted mean of bodies and tether points, exact for both discretisations.
+
+    For ANCF, int rho A r ds over a cubic Hermite element is rho A Le [(r0 + r1)/2 + Le (r0' - r1')/12],
+    hence the slope moments at the two free ends (they cancel at shared nodes).
+    """
+    total = (np.einsum("b,...bi->...i", body_mass, bodies) + np.einsum("k,...ki->...i", point_mass, points))
+    if slopes is not None:
+        total = total + np.einsum("k,...ki->...i", slope_moment, slopes)
+    return total / (body_mass.sum() + point_mass.sum())
+
+
+def _hermite(xi, le):
+    """ANCF cable weights of (position 0, slope 0, position 1, slope 1) at xi = x/Le in [0, 1]."""
+    return np.array([1 - 3 * xi**2 + 2 * xi**3, le * (xi - 2 * xi**2 + xi**3),
+                     3 * xi**2 - 2 * xi**3, le * (xi**3 - xi**2)])
+
+
+def _tension_only_force(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):
+    # converted to an exudyn symbolic function (C++, no Python call): zero force when slack
+    return (stiffness * deltaL + damping * deltaL_t) * (exu.symbolic.sign(deltaL) + 1.0) * 0.5
+
+
+def _line_geometry(model, r_cm, v_cm, libration_deg, mu):
+    """Frame, tether line coordinates (stretched) and slope factors of the initial state."""
+    e_r = r_cm / np.linalg.norm(r_cm)
+    h = np.cross(r_cm, v_cm)
+    e_n = h / np.linalg.norm(h)
+    e_t = np.cross(e_n, e_r)
+    omega = h / np.dot(r_cm, r_cm)
+    theta, phi = np.radians(libration_deg)
+    up = np.cos(phi) * (np.cos(theta) * e_r + np.sin(theta) * e_t) + np.sin(phi) * e_n
+    d = up if model.deployment == "up" else -up
+    y = np.cross(e_n, d)
+    y /= np.linalg.norm(y)
+    rotation = np.column_stack([d, y, np.cross(d, y)])   # body frames at the start
+
+    # tidal stiffness along d: gravity gradient mu/r^3 (3 e_r e_r - I) plus centrifugal
+    # omega^2 (I - e_n e_n); 3 n^2 on the local vertical of a circular orbit
+    mu_r3 = mu / np.linalg.norm(r_cm) ** 3
+    kappa = mu_r3 * (3.0 * np.dot(d, e_r) ** 2 - 1.0) + np.dot(omega, omega) * (1.0 - np.dot(d, e_n) ** 2)
+
+    big_l, rho_a, ea = model.length_m, model.mass_per_length_kg_m, model.axial_stiffness_N
+    s0 = np.linspace(0.0, big_l, model.elements + 1)
+    # centre of mass along the line (unstretched; the stretch moves it by ~1e-7 L)
+    s_c = (-model.mother_mass_kg * model.mother_attachment_m[0]
+           + model.end_mass_kg * (big_l - model.end_attachment_m[0])
+           + model.tether_mass_kg * big_l / 2) / model.total_mass_kg
+    x_end = big_l - model.end_attachment_m[0] - s_c
+    tension = kappa * (model.end_mass_kg * x_end + 0.5 * rho_a * ((big_l - s_c) ** 2 - (s0 - s_c) ** 2))
+    if model.prestretch:
+        stretch = kappa / ea * (model.end_mass_kg * x_end * s0 + 0.5 * rho_a * (
+            (big_l - s_c) ** 2 * s0 - ((s0 - s_c) ** 3 + s_c ** 3) / 3.0))
+        slope_factor = 1.0 + tension / ea
+    else:
+        stretch = np.zeros_like(s0)
+        slope_factor = np.ones_like(s0)
+    return d, rotation, omega, s0 + stretch, slope_factor
+
+
+def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), j2=True,
+          extra_loads: ExtraLoads | None = None, mu_m3_s2=MU_EARTH_M3_S2):
+    """Build the exudyn system of ``model`` with its centre of mass at ``r_cm_eci``, ``v_cm_eci``.
+
+    Parameters
+    ----------
+    model : FlexibleTetherModel
+    r_cm_eci, v_cm_eci : array_like, shape (3,)
+        Inertial position (m) and velocity (m/s) of the system's centre of mass.
+    libration_deg : (float, float)
+        Initial in-plane and out-of-plane angles (deg) of the tether from the local vertical
+        (in-plane positive towards the along-track direction, out-of-plane towards the orbit
+        normal, for the upper end); the system starts with the orbit rate only.
+    j2 : bool
+        Add the J2 load (Python, loads.py) on every mass point.
+    extra_loads : callable, optional
+        ``extra_loads(t_s, positions (n, 3), velocities (n, 3)) -> forces (n, 3)`` on the
+        ``handles.load_points``, evaluated with J2 at every right-hand-side evaluation.
+
+    Returns
+    -------
+    mbs : exudyn.MainSystem
+        Assembled and ready for ``simulate``.
+    handles : TetherHandles
+    """
+    r_cm = np.asarray(r_cm_eci, dtype=float)
+    v_cm = np.asarray(v_cm_eci, dtype=float)
+    if r_cm.shape != (3,) or v_cm.shape != (3,):
+        raise ValueError(f"`r_cm_eci` and `v_cm_eci` must have shape (3,), got {r_cm.shape} and {v_cm.shape}")
+    if not (np.all(np.isfinite(r_cm)) and np.all(np.isfinite(v_cm))):
+        raise ValueError("All components of `r_cm_eci` and `v_cm_eci` must be finite.")
+    if np.linalg.norm(np.cross(r_cm, v_cm)) == 0.0:
+        raise ValueError("`r_cm_eci` and `v_cm_eci` must not be parallel (no orbit plane)")
+
+    d, rotation, omega, s, slope_factor = _line_geometry(model, r_cm, v_cm, libration_deg, mu_m3_s2)
+    n_el, le, rho_a = model.elements, model.element_length_m, model.mass_per_length_kg_m
+    lumped = model.discretisation == "lumped_mass"
+    attachments = (np.asarray(model.mother_attachment_m, float), np.asarray(model.end_attachment_m, float))
+
+    # masses that define the centre of mass, the same weights as TetherHandles.center_of_mass
+    if lumped:
+        point_mass = np.r_[0.0, np.full(n_el - 1, rho_a * le), 0.0]
+        slope_moment = np.zeros(n_el + 1)
+        body_mass = np.array([model.mother_mass_kg, model.end_mass_kg]) + rho_a * le / 2
+    else:
+        point_mass = np.r_[rho_a * le / 2, np.full(n_el - 1, rho_a * le), rho_a * le / 2]
+        slope_moment = np.zeros(n_el + 1)
+        slope_moment[[0, -1]] = rho_a * le**2 / 12 * np.array([1.0, -1.0])
+        body_mass = np.array([model.mother_mass_kg, model.end_mass_kg])
+
+    # positions relative to the mother's attachment point, then shifted onto r_cm
+    points = s[:, None] * d
+    slopes = slope_factor[:, None] * d
+    bodies = np.array([points[0] - rotation @ attachments[0], points[-1] - rotation @ attachments[1]])
+    shift = r_cm - _center_of_mass(body_mass, point_mass, slope_moment, bodies, points,
+                                   None if lumped else slopes)
+    points, bodies = points + shift, bodies + shift
+
+    def velocity(r):
+        return v_cm + np.cross(omega, r - r_cm)
+
+    system_container = exu.SystemContainer()
+    mbs = system_container.AddSystem()
+    origin = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=mbs.AddObject(eii.ObjectGround())))
+
+    def add_gravity(marker, mass):
+        mbs.AddObject(eii.ObjectConnectorGravity(markerNumbers=[origin, marker],
+                                                 gravitationalConstant=mu_m3_s2, mass0=1.0, mass1=mass))
+
+    def node_marker(node, mass):
+        marker = mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=node))
+        add_gravity(marker, mass)
+
+    def sensor(**kwargs):
+        kind = eii.SensorBody if "bodyNumber" in kwargs else (
+            eii.SensorNode if "nodeNumber" in kwargs else eii.SensorObject)
+        return int(mbs.AddSensor(kind(writeToFile=False, storeInternal=True, **kwargs)))
+
+    ov = exu.OutputVariableType
+    keep_alive = ()
+    if lumped:
+        body_nodes, body_objects, attach_markers = [], [], []
+        for position, mass, inertia, attachment in zip(
+                bodies, body_mass, (model.mother_inertia_kg_m2, model.end_inertia_kg_m2), attachments):
+            created = mbs.CreateRigidBody(
+                referencePosition=position, referenceRotationMatrix=rotation,
+                initialVelocity=velocity(position), initialAngularVelocity=omega,
+                inertia=RigidBodyInertia(mass=mass, inertiaTensor=np.diag(inertia)),
+                nodeType=exu.NodeType.RotationRotationVector, show=False, returnDict=True)
+            body_nodes.append(int(created["nodeNumber"]))
+            body_objects.append(int(created["bodyNumber"]))
+            node_marker(created["nodeNumber"], mass)
+            attach_markers.append(mbs.AddMarker(eii.MarkerBodyPosition(
+                bodyNumber=created["bodyNumber"], localPosition=list(attachment))))
+        inner = []
+        for k in range(1, n_el):
+            node = mbs.AddNode(eii.NodePoint(referenceCoordinates=list(points[k]),
+                                             initialVelocities=list(velocity(points[k]))))
+            mbs.AddObject(eii.ObjectMassPoint(mass=rho_a * le, nodeNumber=node))
+            node_marker(node, rho_a * le)
+            inner.append(int(node))
+        markers = [attach_markers[0]] + [mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=n)) for n in inner] \
+            + [attach_markers[1]]
+        elements = [int(mbs.AddObject(eii.ObjectConnectorSpringDamper(
+            markerNumbers=[markers[k], markers[k + 1]], referenceLength=le,
+            stiffness=model.axial_stiffness_N / le, damping=model.axial_damping_N_s / le)))
+            for k in range(n_el)]
+        if model.tension_only:
+            symbolic = CreateSymbolicUserFunction(mbs, _tension_only_force, "springForceUserFunction",
+                                                  itemTypeName="ObjectConnectorSpringDamper")
+            for element in elements:
+                mbs.SetObjectParameter(element, "springForceUserFunction", symbolic)
+            keep_alive = (symbolic,)
+        nodes = [body_nodes[0]] + inner + [body_nodes[1]]
+        # blocks: mother (position, rotation), inner positions, end (position, rotation)
+        interpolation = np.zeros((n_el + 1, n_el + 3))
+        interpolation[np.arange(n_el + 1), np.r_[0, np.arange(2, n_el + 1), n_el + 1]] = 1.0
+        load_mass = np.r_[body_mass[0], point_mass[1:-1], body_mass[1]]
+        load_length = np.r_[le / 2, np.full(n_el - 1, le), le / 2]
+        sensors = TetherSensors(
+            point_position=(sensor(bodyNumber=body_objects[0], localPosition=list(attachments[0]),
+                                   outputVariableType=ov.Position),)
+            + tuple(sensor(nodeNumber=n, outputVariableType=ov.Position) for n in inner)
+            + (sensor(bodyNumber=body_objects[1], localPosition=list(attachments[1]),
+                      outputVariableType=ov.Position),),
+            point_velocity=(sensor(bodyNumber=body_objects[0], localPosition=list(attachments[0]),
+                                   outputVariableType=ov.Velocity),)
+            + tuple(sensor(nodeNumber=n, outputVariableType=ov.Velocity) for n in inner)
+            + (sensor(bodyNumber=body_objects[1], localPosition=list(attachments[1]),
+                      outputVariableType=ov.Velocity),),
+            body_position=tuple(sensor(bodyNumber=b, outputVariableType=ov.Position) for b in body_objects),
+            body_velocity=tuple(sensor(bodyNumber=b, outputVariableType=ov.Velocity) for b in body_objects),
+            tension=tuple(sensor(objectNumber=e, outputVariableType=ov.ForceLocal) for e in elements))
+    else:
+        nodes = [int(mbs.AddNode(eii.NodePointSlope1(
+            referenceCoordinates=list(points[k]) + list(slopes[k]),
+            initialVelocities=list(velocity(points[k])) + list(np.cross(omega, slopes[k])))))
+            for k in range(n_el + 1)]
+        elements = [int(mbs.AddObject(eii.ObjectANCFCable(
+            nodeNumbers=[nodes[k], nodes[k + 1]], length=le, massPerLength=rho_a,
+            axialStiffness=model.axial_stiffness_N, axialDamping=model.axial_damping_N_s,
+            bendingStiffness=model.bending_stiffness_N_m2))) for k in range(n_el)]
+        for element in elements:
+            for xi in GAUSS_XI:
+                add_gravity(mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=element, localPosition=[xi * le, 0, 0])),
+                            rho_a * le / 2)
+        body_nodes = [nodes[0], nodes[-1]]
+        body_objects = [int(mbs.AddObject(eii.ObjectMassPoint(mass=m, nodeNumber=n)))
+                        for m, n in zip(body_mass, body_nodes)]
+        for node, mass in zip(body_nodes, body_mass):
+            node_marker(node, mass)
+        # blocks: (position, slope) per node; points: mother, two Gauss points per element, end
+        interpolation = np.zeros((2 * n_el + 2, 2 * n_el + 2))
+        interpolation[0, 0] = interpolation[-1, -2] = 1.0
+        for k in range(n_el):
+            for g, xi in enumerate(GAUSS_XI):
+                interpolation[1 + 2 * k + g, 2 * k:2 * k + 4] = _hermite(xi, le)
+        load_mass = np.r_[body_mass[0], np.full(2 * n_el, rho_a * le / 2), body_mass[1]]
+        load_length = np.r_[0.0, np.full(2 * n_el, le / 2), 0.0]
+        point_position = tuple(sensor(nodeNumber=n, outputVariableType=ov.CoordinatesTotal) for n in nodes)
+        point_velocity = tuple(sensor(nodeNumber=n, outputVariableType=ov.Coordinates_t) for n in nodes)
+        sensors = TetherSensors(
+            point_position=point_position, point_velocity=point_velocity,
+            body_position=(point_position[0], point_position[-1]),
+            body_velocity=(point_velocity[0], point_velocity[-1]),
+            tension=tuple(sensor(bodyNumber=e, localPosition=[le / 2, 0, 0], outputVariableType=ov.ForceLocal)
+                          for e in elements))
+
+    reference = np.concatenate([mbs.GetNodeParameter(n, "referenceCoordinates") for n in nodes])
+    load_points = LoadPoints(node_numbers=tuple(nodes), interpolation=interpolation,
+                             reference_blocks_m=reference.reshape(-1, 3), mass_kg=load_mass,
+                             tether_length_m=load_length)
+    load_object = add_distributed_loads(mbs, load_points, j2=j2, extra_loads=extra_loads)
+    mbs.Assemble()
+    handles = TetherHandles(
+        model=model, mu_m3_s2=mu_m3_s2, nodes=tuple(nodes),
+        coordinate_index=tuple(int(mbs.GetNodeODE2Index(n)) for n in nodes),
+        body_nodes=tuple(body_nodes), bodies=tuple(body_objects), elements=tuple(elements),
+        load_points=load_points, load_object=None if load_object is None else int(load_object),
+        sensors=sensors, point_mass_kg=point_mass, slope_moment_kg_m=slope_moment,
+        body_mass_kg=body_mass, system_container=system_container, keep_alive=keep_alive)
+    return mbs, handles
