@@ -116,7 +116,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "supply_power_W": Key(float, 0.0, _num(0.0), "power supply W_e"),
         "insulated_length_m": Key(float, 0.0, _num(0.0), "L_ins, between the emitter and the bare part"),
         "wrong_polarity": Key(str, "zero", _choice("zero", "floating"), "current when E_m has the wrong sign"),
-        "ion_collection": Key(bool, True, None, "OML ion collection on cathodic segments"),
+        "ion_collection": Key(bool, False, None, "OML ion collection on cathodic segments (off in the paper's eqs. 4-5)"),
         "libration_limit_deg": Key(float, 0.0, _num(0.0), "flexible tether: current off above this libration (0: never)"),
     },
     "simulation": {

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import constants as C
+from . import environment
+from .errors import CaseError
 from .kernels import forces as kforces
 from .kernels import layout as L
 from .kernels.frames import gmst_rad
@@ -30,6 +32,10 @@ class ForceTerm:
 FORCES = {
     "gravity": ForceTerm(kforces.accel_gravity, lambda case: True,
                          "Kepler, J2 or spherical harmonics (perturbations.gravity)"),
+    "drag": ForceTerm(kforces.accel_drag, lambda case: case["perturbations.drag"] or case["perturbations.tether_drag"],
+                      "aerodynamic drag of the satellite and, switchable, the tether (co-rotating air)"),
+    "lorentz": ForceTerm(kforces.accel_lorentz, lambda case: case["perturbations.lorentz"],
+                         "Lorentz force of the OML current on a tether along the local vertical"),
 }
 
 
@@ -44,6 +50,13 @@ def force_block(case) -> np.ndarray:
     fb[L.FORCE_TETHER_SIGN] = 1.0 if case["tether.deployment"] == "up" else -1.0
     fb[L.FORCE_WGS84_A] = C.WGS84_A_M
     fb[L.FORCE_WGS84_F] = C.WGS84_F
+    p = case.values["perturbations"]
+    fb[L.FORCE_DRAG_ON] = float(p["drag"])
+    fb[L.FORCE_TETHER_DRAG_ON] = float(p["tether_drag"])
+    fb[L.FORCE_LORENTZ_ON] = float(p["lorentz"])
+    if p["tether_drag"]:
+        fb[L.FORCE_TETHER_DRAG_AREA] = (sat["drag_coefficient"] * environment.tether_width_m(case)
+                                        * environment.tether_total_length_m(case) / sat["mass_kg"])
     return fb
 
 
@@ -58,4 +71,12 @@ def compose(case) -> tuple:
         blocks[L.BLK_GRAVITY] = gravity_block("harmonics", p["gravity_degree"], p["gravity_order"])
     else:
         blocks[L.BLK_GRAVITY] = gravity_block(p["gravity"])
+    if (p["lorentz"] or p["tether_drag"]) and not case["tether.enabled"]:
+        key = "perturbations.lorentz" if p["lorentz"] else "perturbations.tether_drag"
+        raise CaseError(case.path, key, "needs a tether (tether.enabled = true or tether.model)")
+    if environment.needs_environment(case):
+        blocks[L.BLK_MAGNETIC] = environment.magnetic_block(case)
+        blocks[L.BLK_IONOSPHERE], blocks[L.BLK_ATMOSPHERE] = environment.density_blocks(case)
+    if case["tether.enabled"]:
+        blocks[L.BLK_ELECTRICAL] = environment.electrical_block(case)
     return tuple(np.ascontiguousarray(b, dtype=np.float64) for b in blocks)

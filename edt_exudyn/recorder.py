@@ -14,6 +14,8 @@ from . import constants as C
 from .kernels.frames import geodetic_from_ecef, osculating_elements
 from .kernels.jit import njit
 
+ENVIRONMENT_COLUMNS = ("Bx_T", "By_T", "Bz_T", "ne_m3", "rho_kg_m3", "Em_V_m")
+TETHER_COLUMNS = ("Lstar_m", "xi_t", "phi_c", "i_av", "I_C_A", "Fx_N", "Fy_N", "Fz_N")
 ORBIT_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s",
                  "a_m", "e", "inc_deg", "raan_deg", "argp_deg", "ta_deg", "alt_m", "lat_deg", "lon_deg")
 
@@ -48,3 +50,15 @@ def orbit_columns(t_s, y, gmst0_rad) -> dict:
     for j, name in enumerate(("a_m", "e", "inc_deg", "raan_deg", "argp_deg", "ta_deg", "alt_m", "lat_deg", "lon_deg")):
         cols[name] = derived[:, j].copy()
     return cols
+
+
+def environment_columns(t_s, y, blocks, tether_on: bool) -> dict:
+    """B (inertial), N0, rho, E_m and, with a tether, its electrical state and Lorentz force."""
+    from .kernels.forces import sample_environment
+
+    t_s = np.ascontiguousarray(t_s, dtype=np.float64)
+    y = np.ascontiguousarray(y, dtype=np.float64)
+    out = np.full((t_s.size, 14), np.nan)
+    sample_environment(t_s, y, blocks, tether_on, out)
+    names = ENVIRONMENT_COLUMNS + (TETHER_COLUMNS if tether_on else ())
+    return {n: out[:, j].copy() for j, n in enumerate(names)}

@@ -16,7 +16,8 @@ from .forces import compose
 from .kernels.frames import state_from_elements
 from .kernels.layout import BLK_FORCE, FORCE_GMST0
 from .propagator import propagate
-from .recorder import orbit_columns
+from .environment import needs_environment
+from .recorder import environment_columns, orbit_columns
 
 
 @dataclass
@@ -56,6 +57,8 @@ def run_case(case, overrides=(), *, progress=None) -> Result:
     y0 = initial_state(case)
     traj = propagate(y0, blocks, case.values["simulation"], progress=progress)
     cols = orbit_columns(traj.t_s, traj.y, blocks[BLK_FORCE][FORCE_GMST0])
+    if needs_environment(case):
+        cols.update(environment_columns(traj.t_s, traj.y, blocks, case["tether.enabled"]))
     wall = time.perf_counter() - wall0
     stop_alt = case["simulation.stop_altitude_km"]
     deorbit_days = traj.t_s[-1] / 86400.0 if traj.status == 1 else None

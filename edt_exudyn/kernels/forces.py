@@ -4,17 +4,108 @@ switches on (see edt_exudyn/forces.py for the registry and the term shape).
 Every term has the shape ``accel_<name>(t_s, r_eci, v_eci, theta, blocks) -> a (3,)`` in
 m/s^2; ``derivative`` adds the terms whose switch is set in ``blocks[BLK_FORCE]``.
 """
+import math
+
 import numpy as np
 
+from .env_tables import electron_density_table_m3, neutral_density_table_kg_m3
 from .gravity_sh import gravity_accel_eci
 from .jit import njit
-from .layout import BLK_FORCE, BLK_GRAVITY, FORCE_GMST0, FORCE_OMEGA
+from .layout import (BLK_ATMOSPHERE, BLK_ELECTRICAL, BLK_FORCE, BLK_GRAVITY, BLK_IONOSPHERE, BLK_MAGNETIC,
+                     FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_GMST0, FORCE_LORENTZ_ON, FORCE_OMEGA,
+                     FORCE_SYSTEM_MASS, FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON, FORCE_TETHER_SIGN,
+                     FORCE_WGS84_A, FORCE_WGS84_F)
+from .frames import geodetic_from_ecef
+from .magnetic_sh import field_eci_T
+from .oml import H_LB, H_LINS, H_SIGMA_A, oml_fast
 
 
 @njit
 def accel_gravity(t_s, r, v, theta, blocks):
     """Gravity: Kepler, J2 or spherical harmonics (physics.md, Gravity)."""
     return gravity_accel_eci(r, theta, blocks[BLK_GRAVITY])
+
+
+@njit
+def relative_velocity(r, v, omega):
+    """Velocity relative to the co-rotating plasma and atmosphere, v - omega_E z x r (m/s)."""
+    out = np.empty(3)
+    out[0] = v[0] + omega * r[1]
+    out[1] = v[1] - omega * r[0]
+    out[2] = v[2]
+    return out
+
+
+@njit
+def geodetic_position(r, theta, fb):
+    """WGS-84 latitude, longitude (rad) and height (m) of an inertial position."""
+    c = math.cos(theta)
+    s = math.sin(theta)
+    return geodetic_from_ecef(c * r[0] + s * r[1], -s * r[0] + c * r[1], r[2], fb[FORCE_WGS84_A], fb[FORCE_WGS84_F])
+
+
+@njit
+def tether_direction(r, fb):
+    """u_t for a tether aligned with the local vertical: +r/|r| deployed up, -r/|r| down."""
+    k = fb[FORCE_TETHER_SIGN] / math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    return np.array([k * r[0], k * r[1], k * r[2]])
+
+
+@njit
+def motional_field(v_rel, B, u):
+    """E_m = (v_rel x B) . u_t (V/m), physics.md."""
+    return ((v_rel[1] * B[2] - v_rel[2] * B[1]) * u[0] + (v_rel[2] * B[0] - v_rel[0] * B[2]) * u[1]
+            + (v_rel[0] * B[1] - v_rel[1] * B[0]) * u[2])
+
+
+@njit
+def alv_tether_state(t_s, r, v, theta, blocks):
+    """Electrical state of a straight tether along the local vertical at the system's position.
+
+    Returns (B (3,) T, N0 m^-3, E_m V/m, (i_av, i_C, phi_C, xi_t, L* m), F (3,) N), with the
+    Lorentz force F = I_av L u_t x B (physics.md; kernels/oml.py for the sign convention).
+    """
+    fb = blocks[BLK_FORCE]
+    B = field_eci_T(t_s, r, theta, blocks[BLK_MAGNETIC])
+    lat, lon, h = geodetic_position(r, theta, fb)
+    n0 = electron_density_table_m3(t_s, lat, lon, h, blocks[BLK_IONOSPHERE])
+    u = tether_direction(r, fb)
+    em = motional_field(relative_velocity(r, v, fb[FORCE_OMEGA]), B, u)
+    eb = blocks[BLK_ELECTRICAL]
+    sol = oml_fast(em, n0, eb)
+    length = eb[H_LB] + eb[H_LINS]
+    c = sol[0] * eb[H_SIGMA_A] * abs(em) * length
+    F = np.empty(3)
+    F[0] = c * (u[1] * B[2] - u[2] * B[1])
+    F[1] = c * (u[2] * B[0] - u[0] * B[2])
+    F[2] = c * (u[0] * B[1] - u[1] * B[0])
+    return B, n0, em, sol, F
+
+
+@njit
+def accel_lorentz(t_s, r, v, theta, blocks):
+    """Lorentz force of the ALV tether current divided by the system mass."""
+    F = alv_tether_state(t_s, r, v, theta, blocks)[4]
+    m = blocks[BLK_FORCE][FORCE_SYSTEM_MASS]
+    return F / m
+
+
+@njit
+def accel_drag(t_s, r, v, theta, blocks):
+    """Aerodynamic drag of the satellite, -1/2 rho C_D (A_s/M_s) |v_rel| v_rel, and, when on,
+    of the ALV tether (projected area: width times the length normal to v_rel)."""
+    fb = blocks[BLK_FORCE]
+    lat, lon, h = geodetic_position(r, theta, fb)
+    rho = neutral_density_table_kg_m3(t_s, lat, lon, h, blocks[BLK_ATMOSPHERE])
+    vr = relative_velocity(r, v, fb[FORCE_OMEGA])
+    speed = math.sqrt(vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2])
+    coef = fb[FORCE_DRAG_COEF] * fb[FORCE_DRAG_ON]
+    if fb[FORCE_TETHER_DRAG_ON] != 0.0 and speed > 0.0:
+        u = tether_direction(r, fb)
+        cos_a = (u[0] * vr[0] + u[1] * vr[1] + u[2] * vr[2]) / speed
+        coef += fb[FORCE_TETHER_DRAG_AREA] * math.sqrt(max(0.0, 1.0 - cos_a * cos_a))
+    k = -0.5 * rho * coef * speed
+    return np.array([k * vr[0], k * vr[1], k * vr[2]])
 
 
 @njit
@@ -25,9 +116,48 @@ def derivative(t, y, blocks, dy):
     r = y[0:3]
     v = y[3:6]
     a = accel_gravity(t, r, v, theta, blocks)
+    if fb[FORCE_DRAG_ON] != 0.0 or fb[FORCE_TETHER_DRAG_ON] != 0.0:
+        a += accel_drag(t, r, v, theta, blocks)
+    if fb[FORCE_LORENTZ_ON] != 0.0:
+        a += accel_lorentz(t, r, v, theta, blocks)
     dy[0] = y[3]
     dy[1] = y[4]
     dy[2] = y[5]
     dy[3] = a[0]
     dy[4] = a[1]
     dy[5] = a[2]
+
+
+@njit
+def sample_environment(t_s, y, blocks, tether_on, out):
+    """Output columns for every row: Bx, By, Bz (T), N0 (m^-3), rho (kg/m^3), E_m (V/m) and,
+    with a tether, L* (m), xi_t, phi_C, i_av, I_C (A), Fx, Fy, Fz (N): the same kernels as
+    the right-hand side. E_m is along u_t (r/|r| when no tether is defined, as the paper
+    does for the OPE runs)."""
+    fb = blocks[BLK_FORCE]
+    for k in range(t_s.size):
+        r = y[k, 0:3]
+        v = y[k, 3:6]
+        theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * t_s[k]
+        lat, lon, h = geodetic_position(r, theta, fb)
+        out[k, 4] = neutral_density_table_kg_m3(t_s[k], lat, lon, h, blocks[BLK_ATMOSPHERE])
+        if tether_on:
+            B, n0, em, sol, F = alv_tether_state(t_s[k], r, v, theta, blocks)
+            eb = blocks[BLK_ELECTRICAL]
+            out[k, 6] = sol[4]
+            out[k, 7] = sol[3]
+            out[k, 8] = sol[2]
+            out[k, 9] = sol[0]
+            out[k, 10] = sol[1] * eb[H_SIGMA_A] * abs(em)
+            out[k, 11] = F[0]
+            out[k, 12] = F[1]
+            out[k, 13] = F[2]
+        else:
+            B = field_eci_T(t_s[k], r, theta, blocks[BLK_MAGNETIC])
+            n0 = electron_density_table_m3(t_s[k], lat, lon, h, blocks[BLK_IONOSPHERE])
+            em = motional_field(relative_velocity(r, v, fb[FORCE_OMEGA]), B, tether_direction(r, fb))
+        out[k, 0] = B[0]
+        out[k, 1] = B[1]
+        out[k, 2] = B[2]
+        out[k, 3] = n0
+        out[k, 5] = em

@@ -140,7 +140,7 @@ class FlexibleTetherModel:
 
 @dataclass(frozen=True)
 class TetherSensors:
-    """Sensor numbers (exudyn, stored internally), each tuple ordered from mother to end."""
+    """Sensor numbers (read with mbs.GetSensorValues), each tuple ordered from mother to end."""
     point_position: tuple[int, ...]    # N+1 tether points (lumped: nodes; ANCF: CoordinatesTotal)
     point_velocity: tuple[int, ...]    # N+1 (ANCF: Coordinates_t, slopes rates included)
     body_position: tuple[int, int]     # centres of mass of mother and end body
@@ -233,8 +233,8 @@ def _line_geometry(model, r_cm, v_cm, libration_deg, mu):
     return d, rotation, omega, s0 + stretch, slope_factor
 
 
-def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), j2=True,
-          extra_loads: ExtraLoads | None = None, mu_m3_s2=MU_EARTH_M3_S2):
+def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=None,
+          earth_angle_rad=0.0, extra_loads: ExtraLoads | None = None):
     """Build the exudyn system of ``model`` with its centre of mass at ``r_cm_eci``, ``v_cm_eci``.
 
     Parameters
@@ -246,11 +246,15 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), j2=True,
         Initial in-plane and out-of-plane angles (deg) of the tether from the local vertical
         (in-plane positive towards the along-track direction, out-of-plane towards the orbit
         normal, for the upper end); the system starts with the orbit rate only.
-    j2 : bool
-        Add the J2 load (Python, loads.py) on every mass point.
+    gravity_block : ndarray, optional
+        Gravity field from ``edt_exudyn.gravity.gravity_block`` ("kepler", "j2", "harmonics").
+        Its central term is exudyn's (C++); the rest is a Python load (loads.py) on every
+        load point. None: central gravity only, with mu = ``constants.MU_EARTH_M3_S2``.
+    earth_angle_rad : float
+        Earth rotation angle at t = 0 (GMST of the epoch), for the harmonics.
     extra_loads : callable, optional
         ``extra_loads(t_s, positions (n, 3), velocities (n, 3)) -> forces (n, 3)`` on the
-        ``handles.load_points``, evaluated with J2 at every right-hand-side evaluation.
+        ``handles.load_points``, evaluated with gravity at every right-hand-side evaluation.
 
     Returns
     -------
@@ -267,6 +271,7 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), j2=True,
     if np.linalg.norm(np.cross(r_cm, v_cm)) == 0.0:
         raise ValueError("`r_cm_eci` and `v_cm_eci` must not be parallel (no orbit plane)")
 
+    mu_m3_s2 = MU_EARTH_M3_S2 if gravity_block is None else float(gravity_block[1])
     d, rotation, omega, s, slope_factor = _line_geometry(model, r_cm, v_cm, libration_deg, mu_m3_s2)
     n_el, le, rho_a = model.elements, model.element_length_m, model.mass_per_length_kg_m
     lumped = model.discretisation == "lumped_mass"
@@ -309,7 +314,7 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), j2=True,
     def sensor(**kwargs):
         kind = eii.SensorBody if "bodyNumber" in kwargs else (
             eii.SensorNode if "nodeNumber" in kwargs else eii.SensorObject)
-        return int(mbs.AddSensor(kind(writeToFile=False, storeInternal=True, **kwargs)))
+        return int(mbs.AddSensor(kind(writeToFile=False, **kwargs)))
 
     ov = exu.OutputVariableType
     keep_alive = ()
@@ -352,17 +357,14 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), j2=True,
         interpolation[np.arange(n_el + 1), np.r_[0, np.arange(2, n_el + 1), n_el + 1]] = 1.0
         load_mass = np.r_[body_mass[0], point_mass[1:-1], body_mass[1]]
         load_length = np.r_[le / 2, np.full(n_el - 1, le), le / 2]
+
+        def along_chain(variable):   # the attachment points on the bodies, then the inner nodes
+            ends = [sensor(bodyNumber=b, localPosition=list(a), outputVariableType=variable)
+                    for b, a in zip(body_objects, attachments)]
+            return (ends[0], *(sensor(nodeNumber=n, outputVariableType=variable) for n in inner), ends[1])
+
         sensors = TetherSensors(
-            point_position=(sensor(bodyNumber=body_objects[0], localPosition=list(attachments[0]),
-                                   outputVariableType=ov.Position),)
-            + tuple(sensor(nodeNumber=n, outputVariableType=ov.Position) for n in inner)
-            + (sensor(bodyNumber=body_objects[1], localPosition=list(attachments[1]),
-                      outputVariableType=ov.Position),),
-            point_velocity=(sensor(bodyNumber=body_objects[0], localPosition=list(attachments[0]),
-                                   outputVariableType=ov.Velocity),)
-            + tuple(sensor(nodeNumber=n, outputVariableType=ov.Velocity) for n in inner)
-            + (sensor(bodyNumber=body_objects[1], localPosition=list(attachments[1]),
-                      outputVariableType=ov.Velocity),),
+            point_position=along_chain(ov.Position), point_velocity=along_chain(ov.Velocity),
             body_position=tuple(sensor(bodyNumber=b, outputVariableType=ov.Position) for b in body_objects),
             body_velocity=tuple(sensor(bodyNumber=b, outputVariableType=ov.Velocity) for b in body_objects),
             tension=tuple(sensor(objectNumber=e, outputVariableType=ov.ForceLocal) for e in elements))
@@ -405,7 +407,8 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), j2=True,
     load_points = LoadPoints(node_numbers=tuple(nodes), interpolation=interpolation,
                              reference_blocks_m=reference.reshape(-1, 3), mass_kg=load_mass,
                              tether_length_m=load_length)
-    load_object = add_distributed_loads(mbs, load_points, j2=j2, extra_loads=extra_loads)
+    load_object = add_distributed_loads(mbs, load_points, gravity_block=gravity_block,
+                                        earth_angle_rad=earth_angle_rad, extra_loads=extra_loads)
     mbs.Assemble()
     handles = TetherHandles(
         model=model, mu_m3_s2=mu_m3_s2, nodes=tuple(nodes),

@@ -1,9 +1,9 @@
 """Distributed Python loads on the flexible tether: one ObjectGenericODE2, one call per RHS.
 
-Every position-dependent load that exudyn does not compute in C++ (J2 now; Lorentz force and
-drag later, through ``extra_loads``) goes through a single ``ObjectGenericODE2`` with a zero
-mass matrix whose ``forceUserFunction`` evaluates all load points at once with numpy, at every
-right-hand-side evaluation. One call per node (``LoadForceVector`` user functions) is about
+Every position-dependent load that exudyn does not compute in C++ (the non-central gravity: J2
+or spherical harmonics; the Lorentz force and drag later, through ``extra_loads``) goes through
+a single ``ObjectGenericODE2`` with a zero mass matrix whose ``forceUserFunction`` evaluates
+all load points at once (numpy and numba), at every right-hand-side evaluation. One call per node (``LoadForceVector`` user functions) is about
 4x slower, and a force held constant over a step puts the orbit off by tens of metres
 (shared/exudyn-notes.md).
 
@@ -23,7 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 import exudyn.itemInterface as eii
 
-from ..constants import J2_EGM96, MU_EARTH_M3_S2, R_EARTH_M
+from ..constants import OMEGA_EARTH_RAD_S
+from ..kernels.gravity_sh import KIND_KEPLER, gravity_accel_eci
+from ..kernels.jit import njit
 
 ExtraLoads = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 """``extra_loads(t_s, positions_m (n, 3), velocities_m_s (n, 3)) -> forces_N (n, 3)``.
@@ -55,50 +57,69 @@ class LoadPoints:
     mass_kg: np.ndarray
     tether_length_m: np.ndarray
 
-    def positions(self, q):
-        """Positions (n_points, 3) from the displacement coordinates ``q`` (n_blocks * 3,)."""
-        return self.interpolation @ (self.reference_blocks_m + np.reshape(q, (-1, 3)))
 
-    def velocities(self, q_t):
-        """Velocities (n_points, 3) from the coordinate velocities ``q_t`` (n_blocks * 3,)."""
-        return self.interpolation @ np.reshape(q_t, (-1, 3))
+@njit
+def perturbing_gravity_forces(r_m, theta_rad, mass_kg, block):
+    """Gravity of ``block`` minus its central term, times mass: forces (N), shape (n, 3).
 
-
-def j2_acceleration(r_m, mu=MU_EARTH_M3_S2, radius_m=R_EARTH_M, j2=J2_EGM96):
-    """J2 acceleration (m/s^2), shape (n, 3), at inertial positions ``r_m`` (n, 3).
-
-    Zonal term only, Earth axis along inertial z (precession neglected, physics.md):
-    a = -3/2 J2 mu R^2 / r^5 [x (1 - 5 z^2/r^2), y (1 - 5 z^2/r^2), z (3 - 5 z^2/r^2)]
-    (Vallado, Fundamentals of Astrodynamics, eq. 8-31).
+    r_m (n, 3) inertial positions (m), theta_rad Earth rotation angle (rad), mass_kg (n,).
+    exudyn computes the central term -mu m r / r^3 in C++ (ObjectConnectorGravity), so only the
+    rest (J2 or the harmonics) is evaluated here, with the same kernel as the point-mass
+    propagator (kernels/gravity_sh.py), so the two paths cannot drift.
     """
-    r2 = np.einsum("ij,ij->i", r_m, r_m)
-    z2_r2 = r_m[:, 2] ** 2 / r2
-    factor = -1.5 * j2 * mu * radius_m ** 2 / (r2 ** 2.5)
-    a = r_m * (factor * (1.0 - 5.0 * z2_r2))[:, None]
-    a[:, 2] += factor * 2.0 * r_m[:, 2]
-    return a
+    mu = block[1]
+    out = np.empty_like(r_m)
+    for i in range(r_m.shape[0]):
+        a = gravity_accel_eci(r_m[i], theta_rad, block)
+        r2 = r_m[i, 0] ** 2 + r_m[i, 1] ** 2 + r_m[i, 2] ** 2
+        central = -mu / (r2 * np.sqrt(r2))
+        for j in range(3):
+            out[i, j] = (a[j] - central * r_m[i, j]) * mass_kg[i]
+    return out
 
 
-def add_distributed_loads(mbs, points, *, j2=True, extra_loads=None):
-    """Add the one GenericODE2 that carries J2 and ``extra_loads``; returns its object number.
+@njit
+def _gravity_load(q, interpolation, transpose, reference, mass_kg, theta_rad, block, with_gravity):
+    """Load-point positions (n, 3) and generalized non-central gravity forces (3 n_blocks,).
 
-    Returns None (and adds nothing) when there is no load to carry, so that a central-gravity
-    run keeps exudyn's all-C++ speed.
+    One compiled call per right-hand side: numpy's per-operation overhead was most of the cost.
     """
-    if not j2 and extra_loads is None:
+    x = interpolation @ (reference + q.reshape((-1, 3)))
+    if with_gravity:
+        generalized = transpose @ perturbing_gravity_forces(x, theta_rad, mass_kg, block)
+    else:
+        generalized = np.zeros_like(reference)
+    return x, generalized.reshape(-1)
+
+
+def add_distributed_loads(mbs, points, *, gravity_block=None, earth_angle_rad=0.0, extra_loads=None):
+    """Add the one GenericODE2 that carries the non-central gravity and ``extra_loads``.
+
+    ``gravity_block`` comes from ``edt_exudyn.gravity.gravity_block`` (None or "kepler": no
+    Python gravity); the Earth angle at simulation time t is earth_angle_rad + omega_E t (used
+    by the harmonics only). Returns the object number, or None (adding nothing) when there is
+    no load to carry, so that a central-gravity run keeps exudyn's all-C++ speed.
+    """
+    has_gravity = gravity_block is not None and int(gravity_block[0]) != KIND_KEPLER
+    if not has_gravity and extra_loads is None:
         return None
-    interpolation = points.interpolation
+    block = np.ascontiguousarray(gravity_block if has_gravity else np.zeros(5), dtype=float)
+    interpolation = np.ascontiguousarray(points.interpolation, dtype=float)
     transpose = np.ascontiguousarray(interpolation.T)
-    reference = points.reference_blocks_m
-    mass = points.mass_kg[:, None]
+    reference = np.ascontiguousarray(points.reference_blocks_m, dtype=float)
+    mass = np.ascontiguousarray(points.mass_kg, dtype=float)
     n_coordinates = reference.size
 
     def force(mbs, t, item_number, q, q_t):
-        x = interpolation @ (reference + np.reshape(q, (-1, 3)))
-        f = mass * j2_acceleration(x) if j2 else np.zeros_like(x)
+        # exudyn passes q and q_t as lists (fromiter is the fastest conversion); q_t is converted
+        # only when a load needs velocities
+        theta = earth_angle_rad + OMEGA_EARTH_RAD_S * t
+        x, generalized = _gravity_load(np.fromiter(q, float, n_coordinates), interpolation, transpose,
+                                       reference, mass, theta, block, has_gravity)
         if extra_loads is not None:
-            f += extra_loads(t, x, interpolation @ np.reshape(q_t, (-1, 3)))
-        return (transpose @ f).ravel()
+            velocities = interpolation @ np.fromiter(q_t, float, n_coordinates).reshape(-1, 3)
+            generalized += (transpose @ extra_loads(t, x, velocities)).reshape(-1)
+        return generalized
 
     return mbs.AddObject(eii.ObjectGenericODE2(
         nodeNumbers=list(points.node_numbers),

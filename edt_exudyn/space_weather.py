@@ -1,0 +1,324 @@
+"""Space weather: the solar and geomagnetic indices that drive MSIS and IRI.
+
+Two sources, one interface (``.at(jd)`` and ``.msis_indices(jd)``):
+
+- ``SpaceWeather``: constant indices, as a case file gives them.
+- ``SpaceWeatherHistory``: day-by-day indices from a user-supplied CelesTrak-format file
+  (``SW-All.csv``: DATE, ..., AP1..AP8, AP_AVG, ..., F10.7_OBS, ...,
+  F10.7_OBS_CENTER81, ...), read with ``from_celestrak_csv(path)``.
+
+Nothing is ever fetched: a missing or malformed file, or a date the file does not cover,
+raises ``SpaceWeatherError`` naming the file and the reason (the CLI exits with code 2).
+
+Conventions (the ones pymsis uses for the same file):
+- ``f107_daily_sfu`` is the observed F10.7 of the *previous* day, as MSIS wants it;
+- ``f107_81day_sfu`` is the 81-day centred mean of observed F10.7 of the day (MSIS's
+  F10.7a; IRI is driven by it too, see ionosphere.py);
+- ``ap_daily`` is AP_AVG of the day, ``ap_3h`` its eight 3-hourly ap values (00-03 UT
+  first). MSIS's 7-element ap array is built from them (``msis_ap_array``); with the
+  default daily-Ap switch MSIS reads only its first element.
+
+The benchmark (every case's epoch is 2000-01-01T00:00 UTC) uses ``BENCHMARK_2000``:
+F10.7 of the previous day 130.1 sfu (129.9 observed on 2000-01-01), 81-day centred mean
+166.2 sfu, daily Ap 30, 3-hourly ap 56, 39, 27, 18, 32, 15, 32, 22.
+
+``SAMPLE_FILE`` (data/SW-2000-sample.csv) is a CelesTrak-format file for 2000: the rows
+2000-01-01 .. 2000-12-31 are CelesTrak's SW-All.csv as shipped in pymsis's test data
+(MIT licence); the 1999-12-31 row carries only F10.7_OBS = 130.1, the benchmark's
+previous-day flux, so that day-by-day runs can start on the benchmark epoch.
+
+Also here: the on-disk cache for the environment tables (``cached_table``), because every
+table is keyed by the space weather that built it.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import warnings
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+JD_UNIX_EPOCH = 2440587.5
+SAMPLE_FILE = resources.files("edt_exudyn") / "data" / "SW-2000-sample.csv"
+_AP_COLUMNS = tuple(f"AP{i}" for i in range(1, 9))
+_REQUIRED_COLUMNS = ("DATE",) + _AP_COLUMNS + ("AP_AVG", "F10.7_OBS", "F10.7_OBS_CENTER81")
+
+
+class SpaceWeatherError(ValueError):
+    """Space-weather input is missing, malformed or does not cover the run."""
+
+
+def to_jd(t) -> np.ndarray:
+    """Julian date (UTC taken for UT1) of a JD float/array or a datetime64 (array)."""
+    t = np.asarray(t)
+    if np.issubdtype(t.dtype, np.datetime64):
+        us = (t.astype("datetime64[us]") - np.datetime64("1970-01-01T00:00:00", "us")).astype(np.int64)
+        return JD_UNIX_EPOCH + us / 86400e6
+    return t.astype(np.float64)
+
+
+def jd_to_datetime64(jd) -> np.ndarray:
+    """datetime64[us] of a Julian date (array)."""
+    us = np.rint((np.asarray(jd, dtype=np.float64) - JD_UNIX_EPOCH) * 86400e6).astype(np.int64)
+    return np.datetime64("1970-01-01T00:00:00", "us") + us.astype("timedelta64[us]")
+
+
+def day_number(jd) -> np.ndarray:
+    """Integer UTC day (days since 1970-01-01) containing the Julian date."""
+    return np.floor(np.asarray(jd, dtype=np.float64) - JD_UNIX_EPOCH).astype(np.int64)
+
+
+def ut_of_day_s(jd: float) -> float:
+    """UT (s of the UTC day) of a Julian date."""
+    return float((jd - JD_UNIX_EPOCH) % 1.0 * 86400.0)
+
+
+def _day_str(day: int) -> str:
+    return str(np.datetime64(int(day), "D"))
+
+
+def msis_ap_array(ap_daily, ap_series, i3h) -> np.ndarray:
+    """MSIS's 7-element ap array(s) from a 3-hourly ap series.
+
+    ``ap_series[i3h]`` is the ap of the 3-hour interval containing the time; the array is
+    [daily Ap, ap now, 3 h before, 6 h before, 9 h before, mean of the 8 values 12-33 h
+    before, mean of the 8 values 36-57 h before] (pymsis.utils builds it the same way).
+    """
+    i3h = np.atleast_1d(i3h)
+    idx = i3h[:, None] - np.arange(20)[None, :]
+    s = ap_series[idx]
+    out = np.empty((i3h.size, 7))
+    out[:, 0] = ap_daily
+    out[:, 1:5] = s[:, 0:4]
+    out[:, 5] = s[:, 4:12].mean(axis=1)
+    out[:, 6] = s[:, 12:20].mean(axis=1)
+    return out
+
+
+def _ut_interval(jd) -> np.ndarray:
+    """Index (0..7) of the 3-hour UT interval of each Julian date."""
+    frac = np.asarray(jd, dtype=np.float64) - JD_UNIX_EPOCH
+    return np.clip(np.floor((frac - np.floor(frac)) * 8.0).astype(np.int64), 0, 7)
+
+
+@dataclasses.dataclass(frozen=True)
+class SpaceWeather:
+    """Constant indices (from a case file), valid for every date.
+
+    f107_daily_sfu: observed F10.7 of the previous day (sfu); f107_81day_sfu: 81-day
+    centred mean (sfu); ap_daily: daily Ap; ap_3h: the eight 3-hourly ap values of a day,
+    00-03 UT first (also taken for the previous days when MSIS's ap array needs them).
+    """
+
+    f107_daily_sfu: float
+    f107_81day_sfu: float
+    ap_daily: float
+    ap_3h: tuple = (4.0,) * 8
+
+    def __post_init__(self):
+        object.__setattr__(self, "ap_3h", tuple(float(a) for a in self.ap_3h))
+        if len(self.ap_3h) != 8:
+            raise SpaceWeatherError(f"`ap_3h` must have 8 values, got {len(self.ap_3h)}")
+        for name in ("f107_daily_sfu", "f107_81day_sfu", "ap_daily"):
+            value = float(getattr(self, name))
+            object.__setattr__(self, name, value)
+            if not math.isfinite(value) or value < 0.0:
+                raise SpaceWeatherError(f"`{name}` must be finite and >= 0, got {value}")
+        if self.f107_daily_sfu == 0.0 or self.f107_81day_sfu == 0.0:
+            raise SpaceWeatherError("F10.7 values must be > 0")
+        if not all(math.isfinite(a) and a >= 0.0 for a in self.ap_3h):
+            raise SpaceWeatherError(f"`ap_3h` values must be finite and >= 0, got {self.ap_3h}")
+
+    def at(self, jd) -> "SpaceWeather":
+        """The indices of the day containing ``jd``: always these."""
+        return self
+
+    def check_covers(self, jd_start: float, jd_end: float) -> None:
+        """Constant indices cover every span."""
+
+    def msis_indices(self, jd):
+        """(f107 [n], f107a [n], ap [n, 7]) for pymsis at the Julian dates ``jd``."""
+        jd = np.atleast_1d(np.asarray(jd, dtype=np.float64))
+        series = np.tile(np.asarray(self.ap_3h), 4)     # repeat the day for the 57 h of history
+        ap = msis_ap_array(self.ap_daily, series, 24 + _ut_interval(jd))
+        return np.full(jd.size, self.f107_daily_sfu), np.full(jd.size, self.f107_81day_sfu), ap
+
+    def cache_key(self, jd_start: float, jd_end: float) -> list:
+        return [self.f107_daily_sfu, self.f107_81day_sfu, self.ap_daily, list(self.ap_3h)]
+
+
+BENCHMARK_2000 = SpaceWeather(
+    f107_daily_sfu=130.1, f107_81day_sfu=166.2, ap_daily=30.0,
+    ap_3h=(56.0, 39.0, 27.0, 18.0, 32.0, 15.0, 32.0, 22.0),
+)
+
+
+class SpaceWeatherHistory:
+    """Day-by-day indices read from a CelesTrak-format file (use ``from_celestrak_csv``).
+
+    Per-day arrays, index i for the day ``first_day + i`` (days since 1970-01-01; NaN where
+    the file has no value): ``f107_obs_sfu`` (observed that day), ``f107_81day_sfu``,
+    ``ap_daily``, ``ap_3h`` (n, 8).
+    """
+
+    def __init__(self, path, first_day, f107_obs_sfu, f107_81day_sfu, ap_daily, ap_3h):
+        self.path = str(path)
+        self.first_day = int(first_day)
+        self.f107_obs_sfu = f107_obs_sfu
+        self.f107_81day_sfu = f107_81day_sfu
+        self.ap_daily = ap_daily
+        self.ap_3h = ap_3h
+
+    def __repr__(self):
+        last = self.first_day + self.ap_daily.size - 1
+        return f"SpaceWeatherHistory({self.path!r}, {_day_str(self.first_day)} .. {_day_str(last)})"
+
+    def _index(self, day: int, what: str) -> int:
+        i = int(day) - self.first_day
+        if not 0 <= i < self.ap_daily.size:
+            last = self.first_day + self.ap_daily.size - 1
+            raise SpaceWeatherError(
+                f"{self.path}: no space weather for {_day_str(day)} ({what}); "
+                f"the file covers {_day_str(self.first_day)} to {_day_str(last)}")
+        return i
+
+    def _value(self, array, day: int, column: str, what: str) -> float:
+        value = array[self._index(day, what)]
+        if not math.isfinite(value):
+            raise SpaceWeatherError(f"{self.path}: {_day_str(day)}: {column} is missing ({what})")
+        return float(value)
+
+    def at(self, jd) -> SpaceWeather:
+        """The indices of the UTC day containing ``jd``."""
+        day = int(day_number(jd))
+        i = self._index(day, "the run date")
+        ap_3h = self.ap_3h[i]
+        if not np.all(np.isfinite(ap_3h)):
+            raise SpaceWeatherError(f"{self.path}: {_day_str(day)}: AP1..AP8 are missing")
+        return SpaceWeather(
+            f107_daily_sfu=self._value(self.f107_obs_sfu, day - 1, "F10.7_OBS",
+                                       f"MSIS needs the previous day's F10.7 for {_day_str(day)}"),
+            f107_81day_sfu=self._value(self.f107_81day_sfu, day, "F10.7_OBS_CENTER81", "the run date"),
+            ap_daily=self._value(self.ap_daily, day, "AP_AVG", "the run date"),
+            ap_3h=tuple(ap_3h),
+        )
+
+    def check_covers(self, jd_start: float, jd_end: float) -> None:
+        """Raise SpaceWeatherError unless every day of [jd_start, jd_end] has its indices."""
+        for day in range(int(day_number(jd_start)), int(day_number(jd_end)) + 1):
+            self.at(day + JD_UNIX_EPOCH)
+
+    def msis_indices(self, jd):
+        """(f107 [n], f107a [n], ap [n, 7]) for pymsis at the Julian dates ``jd``.
+
+        Where the file lacks the 57 h of ap history before a time (its first days), those
+        ap entries take the daily Ap; MSIS uses them only in storm-time mode.
+        """
+        jd = np.atleast_1d(np.asarray(jd, dtype=np.float64))
+        days = day_number(jd)
+        f107 = np.empty(jd.size)
+        f107a = np.empty(jd.size)
+        ap_daily = np.empty(jd.size)
+        for day in np.unique(days):
+            sw = self.at(day + JD_UNIX_EPOCH)
+            sel = days == day
+            f107[sel], f107a[sel], ap_daily[sel] = sw.f107_daily_sfu, sw.f107_81day_sfu, sw.ap_daily
+        series = np.concatenate([np.full(24, np.nan), self.ap_3h.ravel()])
+        ap = msis_ap_array(ap_daily, series, 24 + (days - self.first_day) * 8 + _ut_interval(jd))
+        missing = ~np.isfinite(ap)
+        ap[missing] = np.broadcast_to(ap_daily[:, None], ap.shape)[missing]
+        return f107, f107a, ap
+
+    def cache_key(self, jd_start: float, jd_end: float) -> list:
+        i0 = max(int(day_number(jd_start)) - 3 - self.first_day, 0)
+        i1 = int(day_number(jd_end)) + 1 - self.first_day
+        arrays = (self.f107_obs_sfu, self.f107_81day_sfu, self.ap_daily, self.ap_3h)
+        return [self.first_day + i0] + [hashlib.sha256(np.ascontiguousarray(a[i0:i1]).tobytes()).hexdigest()
+                                        for a in arrays]
+
+
+def from_celestrak_csv(path) -> SpaceWeatherHistory:
+    """Read a CelesTrak-format space-weather file (SW-All.csv, SW-Last5Years.csv).
+
+    Monthly-predicted rows (F10.7_DATA_TYPE "PRM") are skipped; blank or negative fields
+    are missing values, reported only if a run needs them.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise SpaceWeatherError(f"{path}: space-weather file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpaceWeatherError(f"{path}: cannot read the space-weather file ({exc})") from None
+    reader = csv.DictReader(text.splitlines())
+    header = reader.fieldnames or []
+    missing = [c for c in _REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise SpaceWeatherError(f"{path}: not a CelesTrak space-weather file, missing column(s) {', '.join(missing)}")
+
+    rows = {}
+    for line_no, row in enumerate(reader, start=2):
+        if (row.get("F10.7_DATA_TYPE") or "").strip() == "PRM":
+            continue
+        try:
+            day = int(np.datetime64(row["DATE"].strip(), "D").astype(np.int64))
+        except (ValueError, AttributeError):
+            raise SpaceWeatherError(f"{path}: line {line_no}: DATE: cannot read {row['DATE']!r} as YYYY-MM-DD") from None
+        values = []
+        for column in _REQUIRED_COLUMNS[1:]:
+            field = (row[column] or "").strip()
+            try:
+                value = float(field) if field else math.nan
+            except ValueError:
+                raise SpaceWeatherError(f"{path}: line {line_no}: {column}: cannot read {field!r} as a number") from None
+            values.append(value if value >= 0.0 else math.nan)   # CelesTrak marks gaps by blanks or negatives
+        if day in rows:
+            raise SpaceWeatherError(f"{path}: line {line_no}: DATE {row['DATE'].strip()} appears twice")
+        rows[day] = values
+    if not rows:
+        raise SpaceWeatherError(f"{path}: the space-weather file has no data rows")
+
+    first = min(rows)
+    table = np.full((max(rows) - first + 1, len(_REQUIRED_COLUMNS) - 1), np.nan)
+    for day, values in rows.items():
+        table[day - first] = values
+    return SpaceWeatherHistory(path, first, f107_obs_sfu=table[:, 9].copy(), f107_81day_sfu=table[:, 10].copy(),
+                               ap_daily=table[:, 8].copy(), ap_3h=table[:, 0:8].copy())
+
+
+# ---------------------------------------------------------------- table cache
+
+def cache_dir() -> Path:
+    """Directory of built environment tables: $EDT_EXUDYN_CACHE or ~/.cache/edt_exudyn."""
+    return Path(os.environ.get("EDT_EXUDYN_CACHE") or Path.home() / ".cache" / "edt_exudyn")
+
+
+def cached_table(kind: str, inputs: dict, build) -> np.ndarray:
+    """The block ``build()`` returns, stored under a hash of ``inputs`` (JSON-able).
+
+    Runs of a parameter sweep share the epoch, span and space weather, so they share the
+    tables. Writes go through a temporary file and an atomic rename, so parallel runs can
+    race safely; an unwritable cache only costs the rebuild.
+    """
+    digest = hashlib.sha256(json.dumps([kind, inputs], sort_keys=True).encode()).hexdigest()[:24]
+    path = cache_dir() / f"{kind}-{digest}.npy"
+    if path.is_file():
+        try:
+            return np.load(path)
+        except (OSError, ValueError):
+            pass                     # a damaged file: rebuild and overwrite it
+    block = build()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")
+        np.save(tmp, block)
+        os.replace(tmp, path)
+    except OSError as exc:
+        warnings.warn(f"could not cache the {kind} table in {path.parent}: {exc}", stacklevel=2)
+    return block

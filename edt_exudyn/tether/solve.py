@@ -1,0 +1,254 @@
+"""Run a built tether system with exudyn, quietly, and return arrays sampled at a fixed step.
+
+Explicit solvers (``"verlet"``, ``"rk44"``) are bounded by the fastest axial wave: the step is
+picked from the highest axial frequency of the straight tether between its two bodies (an
+exact small eigenproblem, see ``max_axial_frequency_rad_s``), times a safety factor.
+``"generalized_alpha"`` is implicit and steps over the axial waves (numerically damped); its
+default step of 0.5 s keeps the centre-of-mass orbit error near a metre over two orbits
+(shared/exudyn-notes.md). With it, the tension-only springs act as linear springs (any spring
+user function removes exudyn's analytic Jacobian and Newton fails at orbital coordinates).
+
+Every output step is checked: Velocity Verlet past its stability limit can report success with
+a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
+``TetherDestroyedError`` (as does a failing exudyn solver).
+"""
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import exudyn as exu
+
+SOLVERS = {
+    "verlet": exu.DynamicSolverType.VelocityVerlet,
+    "rk44": exu.DynamicSolverType.RK44,
+    "generalized_alpha": exu.DynamicSolverType.GeneralizedAlpha,
+}
+# h * omega_max at the stability limit for an undamped oscillator: central differences 2,
+# classical Runge-Kutta 2 sqrt(2) (where its stability region meets the imaginary axis)
+STABILITY_LIMIT = {"verlet": 2.0, "rk44": 2.0 * np.sqrt(2.0)}
+STEP_SAFETY = 0.8
+IMPLICIT_STEP_S = 0.5
+DESTROYED_LENGTH_RATIO = 1.5
+
+
+class TetherDestroyedError(RuntimeError):
+    """The run ended with a non-finite state or a torn-apart tether (usually: step too large)."""
+
+
+@dataclass(frozen=True)
+class TetherRun:
+    """Arrays sampled every ``output_step_s``; points and elements ordered mother -> end.
+
+    Libration angles are those of the line from the lower to the upper body (mother to end
+    for deployment "up") in the orbital frame of the centre of mass (e_r radial, e_n orbit
+    normal, e_t = e_n x e_r): in-plane = atan2(u.e_t, u.e_r), out-of-plane = asin(u.e_n).
+    Tension is the axial force (N) per element (negative = compression, which only the
+    tension-only chain with an explicit solver excludes).
+    """
+    time_s: np.ndarray                   # (n_out,)
+    positions_m: np.ndarray              # (n_out, N+1, 3) tether points (attachment points at the ends)
+    velocities_m_s: np.ndarray           # (n_out, N+1, 3)
+    body_positions_m: np.ndarray         # (n_out, 2, 3) centres of mass of mother and end body
+    body_velocities_m_s: np.ndarray      # (n_out, 2, 3)
+    cm_position_m: np.ndarray            # (n_out, 3) whole system
+    cm_velocity_m_s: np.ndarray          # (n_out, 3)
+    tension_N: np.ndarray                # (n_out, N)
+    tether_length_m: np.ndarray          # (n_out,) sum of the chords between points
+    libration_inplane_deg: np.ndarray    # (n_out,)
+    libration_outplane_deg: np.ndarray   # (n_out,)
+    tension_max_N: float
+    solver: str
+    step_s: float
+    wall_time_s: float
+
+
+def max_axial_frequency_rad_s(model):
+    """Highest axial (and bending, for ANCF) frequency of the straight tether with its bodies.
+
+    Exact eigenvalues of the linearised 1D problem: for ``lumped_mass`` the spring-mass chain
+    (tends to 2 sqrt(EA / (rho A)) / Le), for ``ancf`` the assembled cubic Hermite rod with
+    consistent mass (tends to sqrt(42 EA / (rho A)) / Le with heavy end bodies). Rigid-body
+    rotation modes from attachment offsets are not included.
+    """
+    n_el, le, rho_a = model.elements, model.element_length_m, model.mass_per_length_kg_m
+    bodies = (model.mother_mass_kg, model.end_mass_kg)
+    if model.discretisation == "lumped_mass":
+        mass = np.r_[bodies[0] + rho_a * le / 2, np.full(n_el - 1, rho_a * le), bodies[1] + rho_a * le / 2]
+        k = model.axial_stiffness_N / le
+        stiffness = k * (np.diag(np.r_[1.0, np.full(n_el - 1, 2.0), 1.0])
+                         - np.diag(np.ones(n_el), 1) - np.diag(np.ones(n_el), -1))
+        return float(np.sqrt(scipy.linalg.eigvalsh(stiffness, np.diag(mass))[-1]))
+    # element matrices in xi = x/Le with dofs (u0, Le u0', u1, Le u1'), 5-point Gauss (exact)
+    xg, wg = np.polynomial.legendre.leggauss(5)
+    xi, w = (xg + 1) / 2, wg / 2
+    shape = np.array([1 - 3 * xi**2 + 2 * xi**3, xi - 2 * xi**2 + xi**3, 3 * xi**2 - 2 * xi**3, xi**3 - xi**2])
+    d1 = np.array([6 * xi**2 - 6 * xi, 1 - 4 * xi + 3 * xi**2, 6 * xi - 6 * xi**2, 3 * xi**2 - 2 * xi])
+    d2 = np.array([12 * xi - 6, 6 * xi - 4, 6 - 12 * xi, 6 * xi - 2])
+    n = 2 * n_el + 2
+    mass, axial, bending = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+    for e in range(n_el):
+        block = slice(2 * e, 2 * e + 4)
+        mass[block, block] += rho_a * le * (shape * w) @ shape.T
+        axial[block, block] += model.axial_stiffness_N / le * (d1 * w) @ d1.T
+        bending[block, block] += model.bending_stiffness_N_m2 / le**3 * (d2 * w) @ d2.T
+    mass[0, 0] += bodies[0]
+    mass[-2, -2] += bodies[1]
+    omega2 = max(scipy.linalg.eigvalsh(axial, mass)[-1], scipy.linalg.eigvalsh(bending, mass)[-1])
+    return float(np.sqrt(omega2))
+
+
+def stable_step_s(model, solver):
+    """Largest explicit step (s) for ``solver`` with a margin, from the highest axial frequency.
+
+    Kelvin-Voigt damping lowers the limit: for central differences h omega <= 2 (sqrt(1 + z^2) - z)
+    with z = c omega / (2 EA) the damping ratio of that mode (Belytschko, Liu & Moran,
+    Nonlinear Finite Elements, 2000, sec. 6.3); the same factor is applied to RK44.
+    """
+    if solver not in STABILITY_LIMIT:
+        raise ValueError(f"`solver` must be one of {tuple(STABILITY_LIMIT)} for an explicit step, got {solver!r}")
+    omega = max_axial_frequency_rad_s(model)
+    zeta = model.axial_damping_N_s * omega / (2.0 * model.axial_stiffness_N)
+    return STEP_SAFETY * STABILITY_LIMIT[solver] * (np.sqrt(1.0 + zeta**2) - zeta) / omega
+
+
+def _settings(steps_per_output):
+    settings = exu.SimulationSettings()
+    ti = settings.timeIntegration
+    ti.numberOfSteps = steps_per_output
+    ti.verboseMode = 0
+    ti.explicit.useLieGroupIntegration = True      # rigid bodies are rotation-vector Lie group nodes
+    ti.explicit.computeEndOfStepAccelerations = False
+    settings.show.statistics = settings.show.computationTime = False
+    settings.solution.file.write = False
+    settings.solution.sensors.active = False       # read with GetSensorValues after each chunk
+    settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+    settings.parallel.numberOfThreads = 1
+    return settings
+
+
+def _read(mbs, sensors):
+    """One sample of the current state: point values (N+1, d) and rates, bodies (2, 3) x 2, tensions (N,)."""
+    def get(numbers):
+        return np.array([mbs.GetSensorValues(n) for n in numbers], dtype=float)
+    return (get(sensors.point_position), get(sensors.point_velocity), get(sensors.body_position)[:, :3],
+            get(sensors.body_velocity)[:, :3], get(sensors.tension).reshape(-1))
+
+
+def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None):
+    """Integrate the system from its built initial state for ``duration_s`` seconds.
+
+    The run proceeds in chunks of one output step (exudyn's own sensor sampling falls one step
+    late once the accumulated time rounds below the grid); each chunk costs ~0.1 ms extra, and
+    the tether is checked after each, so a destroyed run stops early. The built initial state
+    is restored at the end, so calls are repeatable.
+
+    Parameters
+    ----------
+    mbs, handles : the pair returned by ``builder.build``
+    duration_s, output_step_s : float
+        Simulated span and sampling step (s); samples at 0, output_step_s, ... <= duration_s.
+    solver : {"verlet", "rk44", "generalized_alpha"}
+    step_s : float, optional
+        Integration step; default ``stable_step_s`` (explicit) or 0.5 s (generalized_alpha).
+        It is shortened so that ``output_step_s`` is a whole number of steps.
+
+    Returns
+    -------
+    TetherRun
+
+    Raises
+    ------
+    TetherDestroyedError
+        If the state is non-finite or the tether is longer than 1.5 L at any sample, or the
+        exudyn solver fails.
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"`solver` must be one of {tuple(SOLVERS)}, got {solver!r}")
+    if not (output_step_s > 0.0 and duration_s >= output_step_s):
+        raise ValueError(f"`output_step_s` must be positive and at most `duration_s`, got {output_step_s} and {duration_s}")
+    if step_s is None:
+        step_s = IMPLICIT_STEP_S if solver == "generalized_alpha" else stable_step_s(handles.model, solver)
+    if not step_s > 0.0:
+        raise ValueError(f"`step_s` must be positive, got {step_s}")
+    per_output = int(np.ceil(output_step_s / step_s - 1e-9))
+    step_s = output_step_s / per_output
+    n_out = int(np.floor(duration_s / output_step_s + 1e-9))
+    settings = _settings(per_output)
+    model, sensors = handles.model, handles.sensors
+
+    # tension-only springs are a user function, which generalized-alpha cannot take (see top)
+    linear_springs = solver == "generalized_alpha" and model.discretisation == "lumped_mass" and model.tension_only
+    print_to_console = exu.config.printToConsole
+    exu.config.printToConsole = False  # exudyn warns on the console ("VelocityVerlet: still under development")
+    start = time.perf_counter()
+    try:
+        if linear_springs:
+            for element in handles.elements:
+                mbs.SetObjectParameter(element, "springForceUserFunction", 0)
+        mbs.Assemble()   # the state as built (Assemble takes the nodes' initial values)
+        samples = [_read(mbs, sensors)]
+        for k in range(n_out):
+            settings.timeIntegration.startTime = k * output_step_s
+            settings.timeIntegration.endTime = (k + 1) * output_step_s
+            try:
+                mbs.SolveDynamic(settings, solverType=SOLVERS[solver], updateInitialValues=True)
+            except exu.SolverError as error:
+                raise TetherDestroyedError(f"exudyn's {solver} solver failed between t = {k * output_step_s:.6g} "
+                                           f"and {(k + 1) * output_step_s:.6g} s (step {step_s:.4g} s): {error}")
+            samples.append(_read(mbs, sensors))
+            _check_intact((k + 1) * output_step_s, samples[-1][0][:, :3], samples[-1][1], model.length_m)
+    finally:
+        wall_time_s = time.perf_counter() - start
+        exu.config.printToConsole = print_to_console
+        if linear_springs:
+            for element in handles.elements:
+                mbs.SetObjectParameter(element, "springForceUserFunction", handles.keep_alive[0])
+        mbs.Assemble()
+
+    points, point_rates, body_positions, body_velocities, tension = (np.array(a) for a in zip(*samples))
+    positions, velocities = points[..., :3], point_rates[..., :3]
+    slopes = slope_rates = None
+    if model.discretisation == "ancf":   # CoordinatesTotal / Coordinates_t: position and slope
+        slopes, slope_rates = points[..., 3:], point_rates[..., 3:]
+    cm_position = handles.center_of_mass(body_positions, positions, slopes)
+    cm_velocity = handles.center_of_mass(body_velocities, velocities, slope_rates)
+    inplane, outplane = libration_deg(body_positions, cm_position, cm_velocity, model.deployment)
+    return TetherRun(
+        time_s=np.arange(n_out + 1) * output_step_s, positions_m=positions, velocities_m_s=velocities,
+        body_positions_m=body_positions, body_velocities_m_s=body_velocities, cm_position_m=cm_position,
+        cm_velocity_m_s=cm_velocity, tension_N=tension, tether_length_m=_length(positions),
+        libration_inplane_deg=inplane, libration_outplane_deg=outplane,
+        tension_max_N=float(tension.max()), solver=solver, step_s=step_s, wall_time_s=wall_time_s)
+
+
+def _length(positions):
+    """Tether length (m): sum of the chords between consecutive points, shape positions.shape[:-2]."""
+    return np.linalg.norm(np.diff(positions, axis=-2), axis=-1).sum(axis=-1)
+
+
+def _check_intact(t_s, positions, velocities, nominal_length_m):
+    if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(velocities))):
+        what = "non-finite state"
+    elif not _length(positions) <= DESTROYED_LENGTH_RATIO * nominal_length_m:
+        what = f"tether length {_length(positions):.6g} m > {DESTROYED_LENGTH_RATIO} L"
+    else:
+        return
+    raise TetherDestroyedError(f"tether destroyed at t = {t_s:.6g} s ({what}); the step is probably above "
+                               "the explicit stability limit (use the default step or a smaller one)")
+
+
+def libration_deg(body_positions, cm_position, cm_velocity, deployment):
+    """In-plane and out-of-plane angles (deg) of the lower-to-upper body line, see TetherRun."""
+    u = body_positions[:, 1] - body_positions[:, 0]
+    if deployment == "down":
+        u = -u
+    e_r = cm_position / np.linalg.norm(cm_position, axis=1, keepdims=True)
+    h = np.cross(cm_position, cm_velocity)
+    e_n = h / np.linalg.norm(h, axis=1, keepdims=True)
+    e_t = np.cross(e_n, e_r)
+    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    dot = lambda a, b: np.einsum("ij,ij->i", a, b)
+    inplane = np.degrees(np.arctan2(dot(u, e_t), dot(u, e_r)))
+    outplane = np.degrees(np.arcsin(np.clip(dot(u, e_n), -1.0, 1.0)))
+    return inplane, outplane
