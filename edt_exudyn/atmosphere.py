@@ -14,10 +14,11 @@ downloads) its own space-weather file. MSIS runs in its default daily-Ap mode; t
 history only matters for ``storm_time_ap=True`` (reference path only).
 
 Table strategy (measured on a 2-core machine, NRLMSISE-00, benchmark space weather):
-one anchor per UTC day when the indices change day to day (a CelesTrak file), blended
-over the last 3 h of the day into the next, so the daily F10.7/Ap step stays a step;
-with constant indices only the day of year changes, so anchors every 5 days at noon
-with a linear blend. Each anchor is a UT-periodic day on UT 3 h x latitude 10 deg x local
+one anchor per UTC day when the indices change day to day (a CelesTrak file); a day's
+values hold from 03:00 UT, reached by a linear ramp from the previous day's over
+00:00-03:00, so a daily F10.7/Ap step stays a step for the integrator without a jump
+(lagging rather than anticipating it, as the thermosphere does). With constant indices
+only the day of year changes, so anchors every 5 days at noon with a linear blend. Each anchor is a UT-periodic day on UT 3 h x latitude 10 deg x local
 time 1 h x 30 altitude nodes from 90 to 2100 km (spacing 13 km at 100 km, 58 km at
 600 km, 180 km at 2000 km, following the scale height), interpolated with Catmull-Rom
 stencils in all four on ln rho. Per anchor: 109 k pymsis points, 0.87 MB, about 0.3 s
@@ -119,8 +120,8 @@ class NeutralDensityTable:
         days = K.anchor_days(day0, day1, 1 if daily else CONSTANT_SW_ANCHOR_DAYS)
         start = (np.array(days) + spw.JD_UNIX_EPOCH - jd_start) * 86400.0
         n_ut = round(24 / UT_STEP_H)
-        if daily:      # valid all day, ramp into the next day over the last UT interval
-            anchor_t, ramp_t = start, start + 86400.0 - 86400.0 / n_ut
+        if daily:      # each day's values from 03:00, reached by a ramp from the previous day's
+            anchor_t, ramp_t = start + 86400.0 / n_ut, start + 86400.0
         else:          # linear between noons
             anchor_t = ramp_t = start + 43200.0
         ds, alt_m = _altitude_axis()

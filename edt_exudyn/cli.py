@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .errors import CaseError
 
-DEFAULT_CASE = "OPE9"
+DEFAULT_CASE = "PER1"
 
 
 def _input_errors():
@@ -46,8 +46,11 @@ def cmd_run(args):
     print(f"{case.name}: {s['stop_reason']} after {s['simulated_days']:.4f} simulated days "
           f"({s['wall_time_s']:.2f} s wall)")
     if s.get("deorbit_days") is not None:
-        print(f"deorbit time: {s['deorbit_days']:.3f} days")
+        print(f"deorbit time: {s['deorbit_days']:.3f} days (to {case['simulation.stop_altitude_km']:g} km)")
     print(f"wrote {d / 'timeseries.csv'} and {d / 'summary.json'}")
+    if case["tether.enabled"] or case["simulation.stop_altitude_km"] > 0:
+        from .plotting import plot_run
+        print("wrote " + ", ".join(str(f) for f in plot_run(d)))
     if s["stop_reason"].startswith("interrupted"):
         print("interrupted: the files hold what was computed before Ctrl-C", file=sys.stderr)
         return 130

@@ -232,10 +232,21 @@ def _trajectory_table(xs, s, cert_tol, rtol):
     return _pack(xs, np.zeros(1), vals[0::2, None, :], oml.Y_NONE, vals[1::2, None, :], slice(0, 3), cert_tol)
 
 
+def _shooting_table(xs, Ps, s, cert_tol, rtol):
+    """Shooting-map table on (ln xi_b, P = sqrt(phi0/xi_b)), certified at the cell centres."""
+    vals = np.empty((xs.size, Ps.size, oml.T_NQ))
+    oml.tabulate_shooting(xs, Ps, s, rtol, vals)
+    xc = 0.5 * (xs[1:] + xs[:-1])
+    pc = 0.5 * (Ps[1:] + Ps[:-1])
+    exact = np.empty((xc.size, pc.size, oml.T_NQ))
+    oml.tabulate_shooting(xc, pc, s, rtol, exact)
+    return _pack(xs, Ps, vals, oml.Y_SQRT_TIP, exact, slice(0, 3), cert_tol)
+
+
 def build_block(hardware, geometry, *, xi_range=(1e-3, 1e3), points_per_decade=12,
                 Em_range_V_m=(2e-3, 1.0), Em_points_per_decade=12,
-                q_range=(1e-5, 1.0 - 1e-4), q_step=0.25, cathodic_min=1e-6, cert_tol=5e-4, table_rtol=1e-9,
-                rtol=1e-6):
+                q_range=(1e-5, 1.0 - 1e-4), q_step=0.25, cathodic_min=1e-6, tip_P_max=1.5, tip_P_points=25,
+                cert_tol=5e-4, table_rtol=1e-9, rtol=1e-6):
     """Hardware header plus fast-path tables: the float64 block ``oml.oml_fast`` reads.
 
     Strategy. For fixed hardware the normalised parameters phi_C, r and w are functions of
@@ -254,8 +265,10 @@ def build_block(hardware, geometry, *, xi_range=(1e-3, 1e3), points_per_decade=1
         (phi0 <= 0) makes the first -phi0 of the tether inert, so those solutions lie on one
         trajectory, the one leaving (i, phi) = (0, 0), at collecting length l = xi_b + phi0:
         it is tabulated in ln l from ``cathodic_min`` and the emitter condition solved as a
-        1-D root in l. The 2-D table then serves phi0 > 0 only, which keeps the fast path off
-        the kink at phi0 = 0 (where the collection of the tip switches on).
+        1-D root in l. An anodic tip (phi0 > 0) is solved as a 1-D root in P = sqrt(phi0/xi_b)
+        on the tabulated shooting map (i_C, phi_b, integral of i) of (xi_b, P), smooth in P,
+        for P <= ``tip_P_max``. These two serve the cells of the (X, ln E) table that straddle
+        the kink at phi0 = 0, where the collection of the tip switches on.
       - E_m < 0, W_e = 0: zero current, or the 1-D floating table (wrong_polarity "floating"
         with ions).
     Certification: after the build every cell is checked at its centre against the solver;
@@ -291,6 +304,8 @@ def build_block(hardware, geometry, *, xi_range=(1e-3, 1e3), points_per_decade=1
             nl = int(round(math.log10(xi_range[1] / cathodic_min) * 2 * points_per_decade)) + 1
             ls = np.linspace(math.log(cathodic_min), math.log(xi_range[1]), nl)
             add(oml.H_C_NEG, _trajectory_table(ls, -1.0, cert_tol * 1e-2, table_rtol))
+            add(oml.H_S_NEG, _shooting_table(xs, np.linspace(0.0, tip_P_max, tip_P_points), -1.0,
+                                             cert_tol * 0.2, table_rtol))
     else:
         if ions and hardware.V_C_V < 0:
             add(oml.H_F_POS, _table(blk, xs, one, oml.Y_NONE, 1.0, True, cert_tol, table_rtol))

@@ -54,7 +54,7 @@ from .kernels import env_tables as K
 UT_STEP_H = 0.5
 LAT_STEP_DEG = 2.5
 LST_STEP_H = 0.5                 # = the longitude lattice 15 * LST_STEP_H deg that PyIRI evaluates
-HISTORY_ANCHOR_DAYS = 10
+HISTORY_ANCHOR_DAYS = 7          # F10.7a drifts: 1 % worst between anchors 10 days apart, 0.5 % at 7
 MID_MONTH_DAY = 15               # PyIRI interpolates its monthly means between 15ths
 _CHUNK = 200                     # reference path: PyIRI evaluates chunk x chunk (time x place) grids
 
@@ -92,6 +92,20 @@ def _day_parameters(day: int, ut_h, lon_deg, lat_deg, f107a_sfu, ccir_or_ursi):
     return f2, f1, e
 
 
+def _f1_bottom_thickness_km(p, hmf1_km, hme_km):
+    """F1 bottom thickness (km) as PyIRI 0.1.7 derives it (edp_update.
+    derive_dependent_F1_parameters), with the F1 probability P normalised by its global
+    maximum, 1 at the subsolar point. PyIRI normalises by the maximum over the grid of
+    the call instead, so its F1 layer (hmE to hmF1, about 110-330 km by day) depends on
+    the other points of a call: a lone daytime point gets up to twice the thickness and
+    three times the density at 200 km that a global grid gives. Both paths here use this
+    function, so they agree with each other and with a global PyIRI run."""
+    threshold = 0.1
+    shifted = (np.clip(p, threshold, 1.0) - threshold) / (1.0 - threshold)
+    norm_p = (np.clip(shifted + 0.5, 0.5, 1.0) - 0.5) / 0.5
+    return (hmf1_km - hme_km) * 0.5 * norm_p
+
+
 def electron_density_m3(t, lat_deg, lon_deg, alt_km, sw, *, ccir_or_ursi=0) -> np.ndarray:
     """Electron density N_0 (m^-3) from PyIRI, called directly (the reference path).
 
@@ -116,6 +130,7 @@ def electron_density_m3(t, lat_deg, lon_deg, alt_km, sw, *, ccir_or_ursi=0) -> n
             f2, f1, e = _day_parameters(day, ut_h[chunk], lon[chunk] % 360.0, lat[chunk], f107a, ccir_or_ursi)
             diag = [{k: np.diagonal(v)[:, None] for k, v in layer.items() if np.ndim(v) == 2}
                     for layer in (f2, f1, e)]
+            diag[1]["B_bot"] = _f1_bottom_thickness_km(diag[1]["P"], diag[1]["hm"], diag[2]["hm"])
             edp = iri.reconstruct_density_from_parameters_1level(*diag, alt[chunk])   # [n, n_alt, 1]
             out[chunk] = np.diagonal(edp[:, :, 0])
     return out.reshape(shape)
@@ -167,7 +182,8 @@ class ElectronDensityTable:
             par = np.empty((K.N_EP, n_ut, n_lat, n_lst))
             for p, v in ((K.EP_LN_NMF2, np.log(f2["Nm"])), (K.EP_HMF2, f2["hm"] * 1e3),
                          (K.EP_B_F2_TOP, f2["B_top"] * 1e3), (K.EP_B_F2_BOT, f2["B_bot"] * 1e3),
-                         (K.EP_LN_NME, np.log(e["Nm"])), (K.EP_B_F1_BOT, f1["B_bot"] * 1e3)):
+                         (K.EP_LN_NME, np.log(e["Nm"])),
+                         (K.EP_B_F1_BOT, _f1_bottom_thickness_km(f1["P"], f1["hm"], e["hm"]) * 1e3)):
                 v = v.reshape(n_ut, n_lat, n_lst)
                 par[p] = np.take_along_axis(v, np.broadcast_to(lon_of[:, None, :], v.shape), axis=2)
             e_layer = [float(np.unique(e[k])[0]) * 1e3 for k in ("hm", "B_top", "B_bot")]

@@ -62,7 +62,8 @@ def plot_run(rundir: Path) -> list[Path]:
             ("rho (kg m^-3)", [(ts["rho_kg_m3"], "rho")], True),
         ]))
     if "I_C_A" in ts:
-        out.append(_panels(rundir / "tether.png", f"{name}: tether current and Lorentz force", t, [
+        out.append(_panels(rundir / "tether.png", f"{name}: altitude, tether current and Lorentz force", t, [
+            ("altitude (km)", [(ts["alt_m"] / 1e3, "alt")], False),
             ("i_av", [(ts["i_av"], "i_av")], False),
             ("I_C (A)", [(ts["I_C_A"], "I_C")], False),
             ("|F| (mN)", [(np.sqrt(ts["Fx_N"]**2 + ts["Fy_N"]**2 + ts["Fz_N"]**2) * 1e3, "|F|")], False),

@@ -69,23 +69,24 @@ def test_table_matches_pymsis_along_ope9(ope9_track, h_km):
 
 def test_table_follows_day_by_day_indices(ope9_track):
     # Reference: pymsis called directly with each day's indices from the sample CelesTrak
-    # file. The table keeps each day's values until 21:00 UT, then ramps over 3 h into the
-    # next day's (a step in F10.7 or Ap would otherwise be a jump in the integrator).
+    # file. The table holds each day's values from 03:00 UT and ramps into them from the
+    # previous day's over 00:00-03:00 (a step in F10.7 or Ap would otherwise be a jump
+    # in the integrator).
     sw = spw.from_celestrak_csv(spw.SAMPLE_FILE)
     jd0 = JD_2000 + 31.0                                     # 2000-02-01
     table = atmosphere.NeutralDensityTable.build(jd0, jd0 + 3.0, sw)
     t, lat, lon, alt = ope9_track(3000, days=3.0, seed=2)
     ref = atmosphere.density_kg_m3(jd0 + t / 86400.0, np.degrees(lat), np.degrees(lon), alt / 1e3, sw)
     rho = table(t, lat, lon, alt)
-    inside_day = (t % 86400.0) < 75600.0
-    median, worst = _errors(rho[inside_day], ref[inside_day])
+    held = ((t % 86400.0) >= 10800.0) | (t < 86400.0)
+    median, worst = _errors(rho[held], ref[held])
     assert median < 0.01 and worst < 0.05, (median, worst)
-    # in the ramp the table lies between this day's and the next day's values (same place
-    # and UT), within the interpolation error
-    ramp = ~inside_day & (t < 2 * 86400.0)
-    nxt = atmosphere.density_kg_m3(jd0 + t[ramp] / 86400.0 + 1.0, np.degrees(lat[ramp]), np.degrees(lon[ramp]),
-                                   alt[ramp] / 1e3, sw)
-    lo, hi = np.minimum(ref[ramp], nxt), np.maximum(ref[ramp], nxt)
+    # in the ramp the table lies between the previous day's and this day's values (same
+    # place and UT), within the interpolation error
+    ramp = ~held
+    prev = atmosphere.density_kg_m3(jd0 + t[ramp] / 86400.0 - 1.0, np.degrees(lat[ramp]), np.degrees(lon[ramp]),
+                                    alt[ramp] / 1e3, sw)
+    lo, hi = np.minimum(ref[ramp], prev), np.maximum(ref[ramp], prev)
     assert np.all((rho[ramp] > 0.98 * lo) & (rho[ramp] < 1.02 * hi))
 
 

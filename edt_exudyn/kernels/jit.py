@@ -1,10 +1,26 @@
 """The one JIT decorator of the package.
 
 Every kernel is compiled with ``cache=True`` so that the second process start reuses the
-machine code from disk (``__pycache__`` next to the module). Set ``EDT_EXUDYN_NOJIT=1`` to run
-the kernels as plain Python when debugging.
+machine code from disk. numba's cache tracks each file on its own: a kernel that inlines
+a function from another file would keep stale code when only that other file changes. So
+the cache lives in a directory named after a hash of all kernel sources
+(``$EDT_EXUDYN_CACHE/numba/<hash>``, default ``~/.cache/edt_exudyn``): any change to any
+kernel recompiles everything once. Set ``EDT_EXUDYN_NOJIT=1`` to run the kernels as plain
+Python when debugging.
 """
+import hashlib
 import os
+from pathlib import Path
+
+
+def _cache_dir() -> str:
+    h = hashlib.sha1()
+    for f in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    root = Path(os.environ.get("EDT_EXUDYN_CACHE", Path.home() / ".cache" / "edt_exudyn"))
+    return str(root / "numba" / h.hexdigest()[:16])
+
 
 if os.environ.get("EDT_EXUDYN_NOJIT") == "1":
     def njit(*args, **kwargs):
@@ -13,6 +29,8 @@ if os.environ.get("EDT_EXUDYN_NOJIT") == "1":
         return lambda f: f
 else:
     import numba
+
+    numba.config.CACHE_DIR = _cache_dir()
 
     def njit(*args, **kwargs):
         kwargs.setdefault("cache", True)

@@ -65,7 +65,8 @@ H_T_NEG = 12        # offset of the E_m < 0 table (active mode, W_e > 0)
 H_F_POS = 13        # offset of the E_m > 0 floating table (ions on, V_C < 0, W_e = 0)
 H_F_NEG = 14        # offset of the E_m < 0 floating table (ions on, wrong polarity floating)
 H_C_NEG = 15        # offset of the E_m < 0 cathodic-tip trajectory table (active, no ions)
-H_SIZE = 16
+H_S_NEG = 16        # offset of the E_m < 0 shooting-map table (active, no ions, anodic tip)
+H_SIZE = 20
 BLOCK_MAGIC = 4242.0
 
 # table header, at the table's offset o; node data, then cell flags, follow at o + T_HEAD
@@ -92,6 +93,8 @@ Y_THRESHOLD = 1     # Y = ln(-ln(1 - q)), q = phi_C/phi_thr in [0, 1) (W_e = 0):
 Y_LOG_E = 2         # Y = ln |E_m| (E_m in V/m; W_e > 0, no threshold)
 # cathodic-tip trajectory table (1-D, X = ln l): the active-mode solution that starts at
 # (i, phi) = (0, 0), at bare length l: q0 = ln i, q1 = ln phi, q2 = ln integral_0^l i
+Y_SQRT_TIP = 3      # shooting-map table: X = ln xi_b, Y = P = sqrt(phi0/xi_b) (active, anodic tip);
+                    # q0 = ln i_C, q1 = ln phi_b (bare end), q2 = ln integral of i over the bare part
 
 _BIG = 1e12         # |phi| or |i| beyond this: the residual's sign is settled, stop integrating
 _MAX_STEPS = 200000
@@ -714,38 +717,57 @@ def tabulate_trajectory(ls, s, rtol, out):
 
 @njit
 def _cathodic_tip(blk, o, z, xi_ins, phi_C, r, w):
-    """Emitter residual (the kind-1 form of _residual) of the active solution whose collecting
-    part has length l = exp(z), from the trajectory table at offset o. Returns (H, i_C, integral
-    of i over the bare part, ok)."""
+    """Emitter residual of the active solution whose collecting part has length l = exp(z),
+    from the trajectory table at offset o, in log form: ln(i_C T) - ln w with
+    T = phi_b + (i_C + 1) xi_ins + r i_C - phi_C > 0 (so the sign is that of _residual, kind 1),
+    nearly linear in z. Returns (H, ln i_C, ln integral of i over the bare part, ok)."""
     v0, v1, v2, ok, flagged = _table_eval(blk, o, z, 0.0)
     if not ok or flagged:
         return 0.0, 0.0, 0.0, False
     iC = math.exp(v0)
-    return iC * (math.exp(v1) + (iC + 1.0) * xi_ins + r * iC - phi_C) - w, iC, math.exp(v2), True
+    T = math.exp(v1) + (iC + 1.0) * xi_ins + r * iC - phi_C
+    return v0 + math.log(T) - math.log(w), v0, v2, True
 
 
 @njit
-def _active_cathodic(blk, X, xi_b, xi_ins, phi_C, r, w):
+def _active_cathodic(blk, X, xi_b, xi_ins, phi_C, r, w, guess):
     """Active mode without ions when the tip is cathodic (phi0 <= 0): the first -phi0 of the
     tether carries no current and collects nothing, so the rest is the (0, 0) trajectory at
-    length l = xi_b + phi0, and the emitter condition is a 1-D root in ln l (Illinois).
+    length l = xi_b + phi0, and the emitter condition is a 1-D root in z = ln l (Illinois),
+    bracketed around the tip bias ``guess`` when it is given (NaN: none).
     Returns (i_av, i_C, done): done = False when phi0 > 0 or l leaves the table."""
     o = int(blk[H_C_NEG])
     if o < 0:
         return 0.0, 0.0, False
-    hb, ib, qb, ok = _cathodic_tip(blk, o, X, xi_ins, phi_C, r, w)
+    z_lo = blk[o + T_X0]
+    zb = X
+    hb, lb, qb, ok = _cathodic_tip(blk, o, zb, xi_ins, phi_C, r, w)
     if not ok or hb <= 0.0:
         return 0.0, 0.0, False          # the root has phi0 >= 0 (or xi_b is off the table)
-    za = blk[o + T_X0]
-    ha, ia, qa, ok = _cathodic_tip(blk, o, za, xi_ins, phi_C, r, w)
+    za = z_lo
+    if guess == guess and xi_b + guess > 0.0:
+        zg = math.log(xi_b + guess)
+        d = 0.02
+        za = max(zg - d, z_lo)
+        if zg + d < zb:
+            h, lc, qc, ok = _cathodic_tip(blk, o, zg + d, xi_ins, phi_C, r, w)
+            if ok and h > 0.0:
+                zb, hb = zg + d, h
+    ha, la, qa, ok = _cathodic_tip(blk, o, za, xi_ins, phi_C, r, w)
+    if ok and ha >= 0.0 and za > z_lo:
+        za = z_lo                        # the guess was too high: full bracket
+        ha, la, qa, ok = _cathodic_tip(blk, o, za, xi_ins, phi_C, r, w)
     if not ok or ha >= 0.0:
         return 0.0, 0.0, False          # l below the table
-    zb = X
     side = 0
-    for _ in range(100):
+    z = zb
+    lc = lb
+    qc = qb
+    for _ in range(60):
+        zlast = z
         z = (za * hb - zb * ha) / (hb - ha)
-        h, iC, q, ok = _cathodic_tip(blk, o, z, xi_ins, phi_C, r, w)
-        if abs(zb - za) < 1e-12 or h == 0.0:
+        h, lc, qc, ok = _cathodic_tip(blk, o, z, xi_ins, phi_C, r, w)
+        if abs(z - zlast) < 1e-11 or h == 0.0:
             break
         if (h > 0.0) == (hb > 0.0):
             zb, hb = z, h
@@ -757,7 +779,88 @@ def _active_cathodic(blk, X, xi_b, xi_ins, phi_C, r, w):
             if side == -1:
                 hb *= 0.5
             side = -1
-    return (q + iC * xi_ins) / (xi_b + xi_ins), iC, True
+    iC = math.exp(lc)
+    return (math.exp(qc) + iC * xi_ins) / (xi_b + xi_ins), iC, True
+
+
+@njit
+def tabulate_shooting(xs, Ps, s, rtol, out):
+    """Shooting map of a uniform bare tether: (ln i_C, ln phi_b, ln integral of i) at bare length
+    exp(xs) for tip bias phi0 = Ps^2 exp(xs), into out (nx, nP, 3); NaN where a value is <= 0."""
+    e2 = np.empty((0, 2))
+    e3 = np.empty((0, 3))
+    plen = np.empty(1)
+    one = np.ones(1)
+    ss = np.full(1, s)
+    for ix in range(xs.shape[0]):
+        xi_b = math.exp(xs[ix])
+        plen[0] = xi_b
+        for ip in range(Ps.shape[0]):
+            iC, phib, q = _integrate(Ps[ip] ** 2 * xi_b, plen, one, ss, one, 0.0, rtol, e2, 1, e3)
+            out[ix, ip, 0] = math.log(iC) if iC > 0.0 else math.nan
+            out[ix, ip, 1] = math.log(phib) if phib > 0.0 else math.nan
+            out[ix, ip, 2] = math.log(q) if q > 0.0 else math.nan
+
+
+@njit
+def _shooting_residual(blk, o, X, P, xi_ins, phi_C, r, w):
+    """_cathodic_tip's log residual on the shooting-map table. Returns (H, ln i_C, ln q, ok)."""
+    v0, v1, v2, ok, flagged = _table_eval(blk, o, X, P)
+    if not ok or flagged or not (v0 == v0 and v1 == v1 and v2 == v2):
+        return 0.0, 0.0, 0.0, False
+    iC = math.exp(v0)
+    T = math.exp(v1) + (iC + 1.0) * xi_ins + r * iC - phi_C
+    return v0 + math.log(T) - math.log(w), v0, v2, True
+
+
+@njit
+def _active_anodic(blk, X, xi_b, xi_ins, phi_C, r, w, guess):
+    """Active mode without ions, anodic tip (phi0 >= 0): the emitter condition as a 1-D root in
+    P = sqrt(phi0/xi_b) on the shooting-map table (Illinois), bracketed around ``guess`` (tip
+    bias, NaN: none). Smooth in P where the (X, ln E) table has the phi0^(3/2) kink.
+    Returns (i_av, i_C, done): done = False when the root leaves the table."""
+    o = int(blk[H_S_NEG])
+    if o < 0:
+        return 0.0, 0.0, False
+    Pmax = blk[o + T_Y0] + (blk[o + T_NY] - 1.0) * blk[o + T_DY]
+    Pa = 0.0
+    Pb = Pmax
+    if guess == guess and guess > 0.0:
+        Pg = math.sqrt(guess / xi_b)
+        Pa = max(Pg - 0.03, 0.0)
+        Pb = min(Pg + 0.03, Pmax)
+    ha, la, qa, oka = _shooting_residual(blk, o, X, Pa, xi_ins, phi_C, r, w)
+    hb, lb, qb, okb = _shooting_residual(blk, o, X, Pb, xi_ins, phi_C, r, w)
+    if oka and okb and not (ha <= 0.0 and hb > 0.0):
+        Pa, Pb = 0.0, Pmax                # the guess missed: full bracket
+        ha, la, qa, oka = _shooting_residual(blk, o, X, Pa, xi_ins, phi_C, r, w)
+        hb, lb, qb, okb = _shooting_residual(blk, o, X, Pb, xi_ins, phi_C, r, w)
+    if not (oka and okb and ha <= 0.0 and hb > 0.0):
+        return 0.0, 0.0, False
+    side = 0
+    P = Pa
+    lc = la
+    qc = qa
+    for _ in range(60):
+        Plast = P
+        P = (Pa * hb - Pb * ha) / (hb - ha)
+        h, lc, qc, ok = _shooting_residual(blk, o, X, P, xi_ins, phi_C, r, w)
+        if not ok:
+            return 0.0, 0.0, False
+        if abs(P - Plast) < 1e-12 or h == 0.0:
+            break
+        if (h > 0.0) == (hb > 0.0):
+            Pb, hb = P, h
+            if side == 1:
+                ha *= 0.5
+            side = 1
+        else:
+            Pa, ha = P, h
+            if side == -1:
+                hb *= 0.5
+            side = -1
+    iC = math.exp(lc)
+    return (math.exp(qc) + iC * xi_ins) / (xi_b + xi_ins), iC, True
 
 
 @njit
@@ -793,10 +896,6 @@ def oml_fast(Em, N0, blk):
         o = int(blk[H_T_POS]) if s > 0.0 else int(blk[H_T_NEG])
         if w > 0.0:
             Y = math.log(abs(Em))
-            if s < 0.0 and mu == 0.0:
-                i_av, iC, done = _active_cathodic(blk, X, xi_b, xi_ins, phi_C, r, w)
-                if done:
-                    return i_av, iC, phi_C, xi_b, Lstar
         elif phi_C != 0.0:
             # no-emission threshold phi_thr: exact without ions, from the floating table with ions
             if mu == 0.0:
@@ -823,6 +922,14 @@ def oml_fast(Em, N0, blk):
                 return math.exp(v0), math.exp(v1), phi_C, xi_b, Lstar
             if ok and v2 == v2:
                 guess = v2
+        if s < 0.0 and mu == 0.0 and w > 0.0:
+            # flagged cells straddle the kink at phi0 = 0: its cathodic side is one trajectory,
+            # its anodic side a smooth shooting map; both give the emitter condition as a 1-D root
+            i_av, iC, done = _active_cathodic(blk, X, xi_b, xi_ins, phi_C, r, w, guess)
+            if not done:
+                i_av, iC, done = _active_anodic(blk, X, xi_b, xi_ins, phi_C, r, w, guess)
+            if done:
+                return i_av, iC, phi_C, xi_b, Lstar
     i_av, iC, phi0, phiE, status = oml_solve(xi_b, xi_ins, s, phi_C, r, w, mu, blk[H_WRONG],
                                              blk[H_RTOL], guess)
     return i_av, iC, phi_C, xi_b, Lstar
