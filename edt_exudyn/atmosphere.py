@@ -130,8 +130,13 @@ class NeutralDensityTable:
                               [ALT_MIN_KM * 1e3, ALT_STRETCH_KM * 1e3, ds])
 
         def build_block():
-            data = [_day_table(day, n_ut, n_lat, n_lst, alt_m, sw, version) for day in days]
-            return np.concatenate([header] + [d.ravel() for d in data])
+            size = n_ut * n_lat * n_lst * ALT_NODES
+            block = np.empty(header.size + len(days) * size)
+            block[:header.size] = header
+            for i, day in enumerate(days):
+                block[header.size + i * size:header.size + (i + 1) * size] = \
+                    _day_table(day, n_ut, n_lat, n_lst, alt_m, sw, version).ravel()
+            return block
 
         inputs = {"layout": K.LAYOUT_VERSION, "header": header.tolist(), "days": days, "version": version,
                   "pymsis": pymsis.__version__, "sw": sw.cache_key(jd_start, jd_end)}

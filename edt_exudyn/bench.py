@@ -122,6 +122,132 @@ def bench_ope9(repeat, quick):
     ]
 
 
+def _run_speed(name, overrides, repeat):
+    """Median simulated days per wall second of the integration (compiled kernels and
+    environment tables warm, as in every run after the first)."""
+    from .case import load_case
+    from .simulation import run_case
+
+    case = load_case(name, overrides)
+    run_case(case)
+    res = [run_case(case) for _ in range(repeat)]
+    days = res[0].summary["simulated_days"]
+    return days / statistics.median(r.summary["integration_wall_time_s"] for r in res), res[0]
+
+
+def bench_environment(repeat, quick):
+    from .case import load_case
+    from .forces import compose
+    from .kernels import layout as L
+    from .kernels.jit import njit
+    from .kernels import forces as kf
+    from .kernels.env_tables import electron_density_table_m3, neutral_density_table_kg_m3
+    from .kernels.magnetic_sh import field_eci_T
+    from .simulation import run_case
+
+    @njit
+    def env_loop(t, y, blocks):
+        fb = blocks[L.BLK_FORCE]
+        acc = 0.0
+        for k in range(t.size):
+            r = y[k, 0:3]
+            theta = fb[L.FORCE_GMST0] + fb[L.FORCE_OMEGA] * t[k]
+            B = field_eci_T(t[k], r, theta, blocks[L.BLK_MAGNETIC])
+            lat, lon, h = kf.geodetic_position(r, theta, fb)
+            acc += B[0] + electron_density_table_m3(t[k], lat, lon, h, blocks[L.BLK_IONOSPHERE])
+            acc += neutral_density_table_kg_m3(t[k], lat, lon, h, blocks[L.BLK_ATMOSPHERE])
+        return acc
+
+    case = load_case("OPE9", {"simulation.duration_days": 1.0, "simulation.output_step_s": 2.0})
+    blocks = compose(case)
+    res = run_case(case)
+    t = np.ascontiguousarray(res["t_s"])
+    y = np.ascontiguousarray(np.column_stack([res[c] for c in ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s")]))
+    env_loop(t[:10], y[:10], blocks)
+    dt = _median_time(lambda: env_loop(t, y, blocks), repeat)
+    rate = t.size / dt
+    # baseline: the reference libraries called directly, vectorised over the same points
+    from .atmosphere import density_kg_m3
+    from .environment import space_weather
+    from .ionosphere import electron_density_m3
+    n = 200 if quick else 1000
+    jd = case.epoch_jd + t[:n] / 86400.0
+    lat, lon, alt_km = res["lat_deg"][:n], res["lon_deg"][:n], res["alt_m"][:n] / 1e3
+    sw = space_weather(case)
+    t_direct = _median_time(lambda: (density_kg_m3(jd, lat, lon, alt_km, sw),
+                                     electron_density_m3(jd, lat, lon, alt_km, sw)), 1)
+    speed, _ = _run_speed("OPE9", {}, repeat)
+    return [
+        ("B (IGRF-13) + N0 + rho at one point, compiled kernels", f"{rate:,.0f} evaluations/s"),
+        ("N0 + rho by direct PyIRI + pymsis calls (vectorised)", f"{n / t_direct:,.0f} evaluations/s"),
+        ("  speed-up", f"{rate * t_direct / n:,.0f}x"),
+        ("OPE9 with the full environment on (5 days)", f"{speed:,.0f} sim days/s"),
+    ]
+
+
+def bench_electrical(repeat, quick):
+    from .case import load_case
+    from .environment import electrical_block
+    from .kernels import oml
+    from .kernels.jit import njit
+
+    @njit
+    def fast_loop(em, n0, blk):
+        acc = 0.0
+        for k in range(em.size):
+            acc += oml.oml_fast(em[k], n0[k], blk)[0]
+        return acc
+
+    @njit
+    def accurate_loop(em, n0, blk, rtol):
+        acc = 0.0
+        for k in range(em.size):
+            acc += oml.oml_accurate(em[k], n0[k], blk, rtol)[0]
+        return acc
+
+    blk = electrical_block(load_case("EM1-tape"))
+    rng = np.random.default_rng(0)
+    n = 200_000
+    em = rng.uniform(0.01, 0.25, n)
+    n0 = 10 ** rng.uniform(9.5, 12.3, n)
+    fast_loop(em[:10], n0[:10], blk)
+    accurate_loop(em[:10], n0[:10], blk, 1e-8)
+    t_fast = _median_time(lambda: fast_loop(em, n0, blk), repeat)
+    m = 2000
+    t_acc = _median_time(lambda: accurate_loop(em[:m], n0[:m], blk, 1e-8), 1)
+    em1, _ = _run_speed("EM1-tape", {}, repeat)
+    ope9, _ = _run_speed("OPE9", {"simulation.duration_days": 1.0}, repeat)
+    return [
+        ("OML fast path (EM1 tape, random LEO E_m and N0)", f"{n / t_fast:,.0f} solves/s"),
+        ("OML accurate compiled shooting solver (rtol 1e-8)", f"{m / t_acc:,.0f} solves/s"),
+        ("  speed-up", f"{(n / t_fast) / (m / t_acc):,.0f}x"),
+        ("EM1-tape, 1 day, rtol 1e-10", f"{em1:,.0f} sim days/s"),
+        ("OPE9 with environment, 1 day (same run)", f"{ope9:,.0f} sim days/s"),
+        ("  EM1 / OPE9 ratio (target >= 0.5)", f"{em1 / ope9:.2f}"),
+    ]
+
+
+def bench_deorbit(repeat, quick):
+    import os
+    import tempfile
+
+    from .sweep import parse_vary, read_sweep, run_sweep
+
+    speed, res = _run_speed("PER1", {}, repeat)
+    step = "15" if quick else "5"
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        path = run_sweep("PER1", [parse_vary(f"orbit.inclination_deg=0:90:{step}")], outdir=d,
+                         jobs=os.cpu_count(), progress=False)
+        wall = time.perf_counter() - t0
+        rows = read_sweep(path)
+    total_days = sum(float(r["simulated_days"] or 0) for r in rows)
+    return [
+        (f"PER1 at 60 deg (deorbit in {res.summary['deorbit_days']:.1f} days)", f"{speed:,.0f} sim days/s"),
+        (f"full PER1 map 0:90:{step} deg on {os.cpu_count()} processes ({total_days:,.0f} sim days)", f"{wall:.1f} s wall"),
+    ]
+
+
 def bench_startup(repeat):
     cmd = [sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", "/tmp/edt_exudyn_bench",
            "--set", "simulation.duration_days=0.1"]
@@ -133,6 +259,9 @@ def bench_startup(repeat):
 def main(args):
     repeat = max(1, args.repeat)
     sections = [("propagator", lambda: bench_ope9(repeat, args.quick)),
+                ("environment", lambda: bench_environment(repeat, args.quick)),
+                ("electrical", lambda: bench_electrical(repeat, args.quick)),
+                ("deorbit", lambda: bench_deorbit(repeat, args.quick)),
                 ("start-up", lambda: bench_startup(repeat))]
     for title, fn in sections:
         print(f"[{title}]")

@@ -147,7 +147,7 @@ def hardware_block(hardware, geometry, *, rtol=1e-6):
     blk[oml.H_MU] = hardware.mu_i
     blk[oml.H_WRONG] = 1.0 if hardware.wrong_polarity == "floating" else 0.0
     blk[oml.H_RTOL] = rtol
-    blk[[oml.H_T_POS, oml.H_T_NEG, oml.H_F_POS, oml.H_F_NEG]] = -1.0
+    blk[list(oml.H_TABLE_SLOTS)] = -1.0
     return blk
 
 
@@ -320,10 +320,10 @@ def build_block(hardware, geometry, *, xi_range=(1e-3, 1e3), points_per_decade=1
 
 @lru_cache(maxsize=32)
 def fast_block(hardware, geometry):
-    """``build_block`` with default bounds, built once per (hardware, geometry) and cached."""
-    block = build_block(hardware, geometry)
-    block.flags.writeable = False
-    return block
+    """``build_block`` with default bounds, built once per (hardware, geometry) and cached.
+    The array is shared: do not modify it (it stays writeable because a read-only array is
+    another numba type, which would compile every table kernel twice)."""
+    return build_block(hardware, geometry)
 
 
 @dataclass(frozen=True)
@@ -406,19 +406,19 @@ def solve_straight(Em_V_m, N0_m3, hardware, geometry, *, mode="auto", accurate=T
 class SegmentSolution:
     """Segment-wise (curved tether) OML solution.
 
-    Per segment: Em_V_m (n,), J0_Am (n,) = integral of I ds, J1_Am2 (n,) = integral of
+    Per segment: Em_V_m (n,), J0_A_m (n,) = integral of I ds, J1_A_m2 (n,) = integral of
     I (s - s_k) ds. Profiles along s from the emitter: s_m, I_A (along +u_k), DeltaV_V.
-    force_N, torque_Nm (about ``ref_point_m``); i_av normalised with |E_ref|, the
+    force_N, torque_N_m (about ``ref_point_m``); i_av normalised with |E_ref|, the
     length-weighted mean E_m,k; I_av_A, I_C_A; tip_bias (normalised); status.
     """
     Em_V_m: np.ndarray
-    J0_Am: np.ndarray
-    J1_Am2: np.ndarray
+    J0_A_m: np.ndarray
+    J1_A_m2: np.ndarray
     s_m: np.ndarray
     I_A: np.ndarray
     DeltaV_V: np.ndarray
     force_N: np.ndarray
-    torque_Nm: np.ndarray
+    torque_N_m: np.ndarray
     i_av: float
     I_av_A: float
     I_C_A: float

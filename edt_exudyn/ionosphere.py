@@ -54,9 +54,10 @@ from .kernels import env_tables as K
 UT_STEP_H = 0.5
 LAT_STEP_DEG = 2.5
 LST_STEP_H = 0.5                 # = the longitude lattice 15 * LST_STEP_H deg that PyIRI evaluates
-HISTORY_ANCHOR_DAYS = 7          # F10.7a drifts: 1 % worst between anchors 10 days apart, 0.5 % at 7
+HISTORY_ANCHOR_DAYS = 10         # F10.7a drifts: 0.3 % median, 2 % worst; 3-day gaps reach only 0.2 %
 MID_MONTH_DAY = 15               # PyIRI interpolates its monthly means between 15ths
 _CHUNK = 200                     # reference path: PyIRI evaluates chunk x chunk (time x place) grids
+_UT_PER_CALL = 16                # table build: UT nodes per PyIRI call
 
 _stock_coefficient_reader = iri_main.read_ccir_ursi_coeff
 
@@ -178,7 +179,11 @@ class ElectronDensityTable:
         lon_of = (np.arange(n_lst)[None, :] - shift * np.arange(n_ut)[:, None]) % n_lst   # [n_ut, n_lst]
 
         def anchor_data(day, f107a_sfu):
-            f2, f1, e = _day_parameters(day, ut_h, lon_g.ravel(), lat_g.ravel(), f107a_sfu, ccir_or_ursi)
+            # a few UT nodes per PyIRI call: same speed, a third of PyIRI's peak memory
+            calls = [_day_parameters(day, ut_h[i:i + _UT_PER_CALL], lon_g.ravel(), lat_g.ravel(), f107a_sfu,
+                                     ccir_or_ursi) for i in range(0, n_ut, _UT_PER_CALL)]
+            f2, f1, e = ({k: np.concatenate([c[layer][k] for c in calls]) for k in calls[0][layer]
+                          if np.ndim(calls[0][layer][k]) == 2} for layer in range(3))
             par = np.empty((K.N_EP, n_ut, n_lat, n_lst))
             for p, v in ((K.EP_LN_NMF2, np.log(f2["Nm"])), (K.EP_HMF2, f2["hm"] * 1e3),
                          (K.EP_B_F2_TOP, f2["B_top"] * 1e3), (K.EP_B_F2_BOT, f2["B_bot"] * 1e3),
@@ -193,13 +198,16 @@ class ElectronDensityTable:
             return np.moveaxis(par, 0, -1), e_layer
 
         def build_block():
-            parts, e_layer = [], None
-            for day, f in zip(days, f107a):
-                data, e_layer = anchor_data(day, f)
-                parts.append(data.ravel())
+            size = n_ut * n_lat * n_lst * K.N_EP
             header = K.table_header(K.KIND_ELECTRON, spw.ut_of_day_s(jd_start), noon_t, noon_t,
-                                    n_ut, n_lat, n_lst, K.N_EP, e_layer)
-            return np.concatenate([header] + parts)
+                                    n_ut, n_lat, n_lst, K.N_EP, [0.0, 0.0, 0.0])
+            block = np.empty(header.size + len(days) * size)
+            for i, (day, f) in enumerate(zip(days, f107a)):
+                data, e_layer = anchor_data(day, f)
+                block[header.size + i * size:header.size + (i + 1) * size] = data.ravel()
+            header[K.H_HME_M], header[K.H_BE_TOP_M], header[K.H_BE_BOT_M] = e_layer
+            block[:header.size] = header
+            return block
 
         inputs = {"layout": K.LAYOUT_VERSION, "epoch_jd": repr(float(jd_start)), "days": days, "f107a": f107a,
                   "grid": [UT_STEP_H, LAT_STEP_DEG, LST_STEP_H], "ccir_or_ursi": ccir_or_ursi,

@@ -4,6 +4,7 @@ magnetic field components (Fig. 2), plasma and neutral density (Fig. 3), and, fo
 runs, the current and the force."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,69 @@ def _panels(path, title, t_days, panels):
     axes[-1].set_xlabel("time since epoch (days)")
     fig.suptitle(title)
     fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+class _Inputs:
+    """The resolved case values of a summary.json, read like a Case (``x["tether.length_m"]``)."""
+
+    def __init__(self, values):
+        self.values = values
+
+    def __getitem__(self, dotted):
+        section, key = dotted.split(".", 1)
+        return self.values[section][key]
+
+
+# the paper's Fig. 7 filters EM2 on these phi_C values (+- 0.01)
+PHI_C_FILTERS = {"tape": (-0.60, -1.20), "round": (-0.05, -0.20)}
+
+
+def _law_curve(inputs, phi_c, xi):
+    """i_av of the accurate solver along xi_t at fixed phi_C (E_m fixed, N0 and V_C chosen)."""
+    from dataclasses import replace
+
+    from .electrical import solve_straight
+    from .environment import electrical_hardware, tether_geometry
+
+    geom, hw = tether_geometry(inputs), electrical_hardware(inputs)
+    em = 0.1
+    out = []
+    for x in xi:
+        lstar = geom.L_b_m / x
+        n0 = np.sqrt(em * geom.lstar_coefficient ** 3 / lstar ** 3)
+        out.append(solve_straight(em, n0, replace(hw, V_C_V=phi_c * em * lstar), geom).i_av)
+    return np.array(out)
+
+
+def plot_current_laws(rundir: Path, ts: dict, inputs) -> Path:
+    """i_av versus L_b/L* from the run with the analytic laws (paper Figs. 4-5), and for a run
+    with an emitter drop the phi_C-filtered samples with the solver's curves (Fig. 7)."""
+    plt, fig, axes = _figure(1)
+    ax = axes[0]
+    xi, iav, phic = ts["xi_t"], ts["i_av"], ts["phi_c"]
+    ok = np.isfinite(xi) & np.isfinite(iav) & (xi > 0)
+    ax.semilogx(xi[ok], iav[ok], ".", ms=2, alpha=0.4, label="run")
+    grid = np.logspace(np.log10(max(xi[ok].min(), 1e-3)), np.log10(xi[ok].max()), 60) if ok.any() else np.logspace(-1, 1, 60)
+    ax.semilogx(grid, 0.3 * grid ** 1.5, "k--", lw=1, label="0.3 xi_t^1.5 (xi_t << 1)")
+    ax.semilogx(grid[grid >= 1.5], 1 - 1 / grid[grid >= 1.5], "k:", lw=1, label="1 - 1/xi_t (exact for xi_t >= 4)")
+    vc = inputs["electric.emitter_drop_V"]
+    if vc != 0.0 and inputs["electric.mode"] == "passive":
+        for target in PHI_C_FILTERS[inputs["tether.cross_section"]]:
+            sel = ok & (np.abs(phic - target) <= 0.01)
+            line = ax.semilogx(xi[sel], iav[sel], "o", ms=3, label=f"run, phi_C = {target:+.2f} +- 0.01")
+            ax.semilogx(grid, _law_curve(inputs, target, grid), "-", lw=1, color=line[0].get_color(),
+                        label=f"OML solver, phi_C = {target:+.2f}")
+    ax.set_ylim(0, 1.05)
+    ax.set_xlabel("xi_t = L_b / L*")
+    ax.set_ylabel("i_av")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.suptitle(f"{rundir.name}: normalised mean current")
+    fig.tight_layout()
+    path = rundir / "current_vs_xi.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
@@ -68,4 +132,6 @@ def plot_run(rundir: Path) -> list[Path]:
             ("I_C (A)", [(ts["I_C_A"], "I_C")], False),
             ("|F| (mN)", [(np.sqrt(ts["Fx_N"]**2 + ts["Fy_N"]**2 + ts["Fz_N"]**2) * 1e3, "|F|")], False),
         ]))
+        summary = json.loads((rundir / "summary.json").read_text())
+        out.append(plot_current_laws(rundir, ts, _Inputs(summary["inputs"])))
     return out

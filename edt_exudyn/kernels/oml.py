@@ -67,6 +67,7 @@ H_F_NEG = 14        # offset of the E_m < 0 floating table (ions on, wrong polar
 H_C_NEG = 15        # offset of the E_m < 0 cathodic-tip trajectory table (active, no ions)
 H_S_NEG = 16        # offset of the E_m < 0 shooting-map table (active, no ions, anodic tip)
 H_SIZE = 20
+H_TABLE_SLOTS = (H_T_POS, H_T_NEG, H_F_POS, H_F_NEG, H_C_NEG, H_S_NEG)   # -1 when absent
 BLOCK_MAGIC = 4242.0
 
 # table header, at the table's offset o; node data, then cell flags, follow at o + T_HEAD
@@ -98,6 +99,9 @@ Y_SQRT_TIP = 3      # shooting-map table: X = ln xi_b, Y = P = sqrt(phi0/xi_b) (
 
 _BIG = 1e12         # |phi| or |i| beyond this: the residual's sign is settled, stop integrating
 _MAX_STEPS = 200000
+_KINK_LO = -0.1        # active mode: tip biases phi0/xi_b in [_KINK_LO, _KINK_HI) use the 1-D paths
+_KINK_HI = 1.0         # (the (X, ln E) table errs up to ~3e-3 there, see electrical.build_block)
+_CROSS_FACTOR = 100.0  # tolerance tightening on steps where phi changes sign
 _IFLOOR = 0.01          # error floor of i relative to the bias scale (see _bare_piece)
 
 # Dormand-Prince 5(4) coefficients (Dormand & Prince 1980; Hairer, Norsett & Wanner I, II.5)
@@ -173,6 +177,10 @@ def _bare_piece(i, phi, q0, q1, length, a, e, mu, rtol, h, mi, mphi):
         sp = 1e-300 + rtol * max(mphi, abs(phi), abs(pnew))
         si = max(1e-300 + rtol * max(mi, abs(i), abs(inew)), _IFLOOR * sp)
         err = max(abs(erri) / si, abs(errp) / sp)
+        if (phi > 0.0) != (pnew > 0.0):
+            # the collection law switches (sqrt) inside the step: the embedded estimate is as
+            # poor as the solution there, so a crossing step must meet a tighter tolerance
+            err *= _CROSS_FACTOR
         nsteps += 1
         if err <= 1.0 or h <= 1e-13 * length or nsteps > _MAX_STEPS:
             # accepted: 5th-order quadratures of i and i * x_local on the stage abscissae
@@ -271,8 +279,8 @@ def _residual(kind, phi0, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, empty2, em
 
 
 @njit
-def _bracket(kind, x0, d, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, e2, e3):
-    """Find a < b with f(a) <= 0 <= f(b) by doubling steps from [x0 - d, x0 + d]."""
+def _bracket(kind, x0, d, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, e2, e3, grow=2.0):
+    """Find a < b with f(a) <= 0 <= f(b) by steps growing by ``grow`` from [x0 - d, x0 + d]."""
     a = x0 - d
     b = x0 + d
     fa = _residual(kind, a, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, e2, e3)
@@ -280,12 +288,12 @@ def _bracket(kind, x0, d, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, e2, e3):
     for _ in range(200):
         if fa > 0.0:
             b, fb = a, fa
-            d *= 2.0
+            d *= grow
             a = b - d
             fa = _residual(kind, a, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, e2, e3)
         elif fb < 0.0:
             a, fa = b, fb
-            d *= 2.0
+            d *= grow
             b = a + d
             fb = _residual(kind, b, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, e2, e3)
         else:
@@ -351,33 +359,34 @@ def _brent(kind, xpre, fpre, xcur, fcur, xtol, plen, pa, pe, pbare, mu, rtol, ph
 
 
 @njit
-def solve_pieces(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess):
+def solve_pieces(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess, seed_width=0.02):
     """Normalised OML boundary-value problem on pieces ordered from the far tip.
 
     plen (n,) normalised lengths; pa (n,) N0_k/N0_ref; pe (n,) E_k/|E_ref|; pbare (n,) 1 bare,
     0 insulated; phi_C, r, w as in physics.md; mu = mu_i (0: no ions); rtol of the integrator;
-    guess: tip bias to start the bracket from (NaN: none).
+    guess: tip bias to start the bracket from (NaN: none), with relative half-width seed_width
+    (0.02 for table neighbours and interpolated seeds; ~1e-5 for the previous time step).
     Returns (phi0, i_C, phi_E, integral of i dxi, status).
     """
     e2 = np.empty((0, 2))
     e3 = np.empty((0, 3))
     emf = 0.0
-    total = 0.0
     for k in range(plen.shape[0]):
         emf += pe[k] * plen[k]
-        total += plen[k]
     scale = abs(emf) + abs(phi_C) + 1e-300
     kind = 1 if w > 0.0 else 0
+    grow = 2.0
     if guess == guess:
-        # seeds come from a neighbouring table node or an interpolated tip bias: ~1% off
         x0 = guess
-        d = 0.02 * abs(guess) + 1e-3 * min(scale, 1.0)
+        d = seed_width * (abs(guess) + 0.05 * min(scale, 1.0))
+        grow = 2.0 if seed_width >= 0.01 else 8.0
     else:
         # short-tether estimate: phi0 = phi_C + emf when little current flows; <= 1 in passive
         x0 = min(phi_C + emf, 1.0) if emf > 0.0 else phi_C + emf
         d = 0.25 * min(scale, 1.0)
-    xtol = 1e-15 * scale
-    a, fa, b, fb = _bracket(kind, x0, d, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, e2, e3)
+    # the tip bias to far better than the integration (i ~ phi0^1.5 near the threshold)
+    xtol = max(1e-15, 1e-3 * rtol) * scale
+    a, fa, b, fb = _bracket(kind, x0, d, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, e2, e3, grow)
     phi0 = _brent(kind, a, fa, b, fb, xtol, plen, pa, pe, pbare, mu, rtol, phi_C, r, w, e2, e3)
     iC, phiE, q0 = _integrate(phi0, plen, pa, pe, pbare, mu, rtol, e2, 1, e3)
     if w > 0.0 or iC > 0.0:
@@ -422,70 +431,69 @@ def straight_pieces(xi_b, xi_ins, s):
     return plen, pa, pe, pbare
 
 
-# ---- the plateau family (passive, uniform, xi_b > 4) ----------------------------------------
+# ---- the plateau families (passive, uniform, xi_b > 4) --------------------------------------
 # sqrt(phi) is not Lipschitz at phi = 0, so on a uniform passive tether (i, phi) = (1, 0) is an
 # equilibrium that is reached in finite length and can be left at any point xi_1:
-#   xi <= 4:           phi = (1 - xi/4)^4,        i = 1 - (1 - xi/4)^3      (phi0 = 1, the Sanmartin solution)
-#   4 <= xi <= xi_1:   phi = 0,                   i = 1                    (short-circuit plateau)
-#   xi_1 <= xi <= xi_b: phi = ((xi - xi_1)/4)^4,  i = 1 + ((xi - xi_1)/4)^3
-# Shooting on phi0 cannot reach the family (phi0 = 1 for every member), but the emitter
-# condition picks its member t = (xi_b - xi_1)/4 in closed form. It is the solution whenever
-# the emitter wants phi_E >= 0 on a tether longer than 4 L* (phi_C = r = w = 0 gives t = 0 and
-# i_av = 1 - 1/xi_t; a supply W_e > 0 gives t > 0).
+#   xi <= 4:            phi = (1 - xi/4)^4,            i = 1 - (1 - xi/4)^3    (phi0 = 1, Sanmartin's solution)
+#   4 <= xi <= xi_1:    phi = 0,                       i = 1                   (short-circuit plateau)
+#   xi_1 <= xi <= xi_b: phi = k u^4, i = 1 + k u^3,    u = (xi - xi_1)/4
+# with k = 1 (anodic departure: OML electrons) or k = -mu_i^2 (cathodic departure: OML ions,
+# from (1 - i)^2 = mu_i (-phi)^(3/2)). Shooting on phi0 cannot reach the families (phi0 = 1
+# for every member), but the emitter condition picks the member t = (xi_b - xi_1)/4 in closed
+# form: anodic when the emitter wants phi_E >= 0 at i_C = 1 (phi_C = r = w = 0 gives t = 0,
+# i_av = 1 - 1/xi_t; a supply W_e > 0 gives t > 0), cathodic with ions when it wants phi_E < 0
+# but less negative than the ion departure from xi_1 = 4 gives.
 @njit
-def _plateau_member(xi_b, xi_ins, phi_C, r, w):
-    """t in [0, (xi_b - 4)/4] solving the emitter condition on the family, or NaN if the
-    solution is not in the family (then phi0 != 1 and shooting applies)."""
+def _plateau_g(t, k, xi_ins, phi_C, r, w):
+    """Emitter condition on the family member t: phi_E(t) - (phi_C - r i_C + w / i_C)."""
+    t3 = t * t * t
+    iC = 1.0 + k * t3
+    return k * t3 * t + k * t3 * xi_ins + r * iC - w / iC - phi_C
+
+
+@njit
+def _plateau_member(xi_b, xi_ins, phi_C, r, w, mu):
+    """(t, k) of the plateau family member meeting the emitter condition, t in
+    [0, (xi_b - 4)/4], or (NaN, 0) when the solution is not in a family (shooting applies)."""
     tmax = 0.25 * (xi_b - 4.0)
-    if tmax < 0.0:
-        return math.nan
     g0 = r - w - phi_C
-    if g0 > 0.0:
-        return math.nan
+    if tmax < 0.0 or (g0 > 0.0 and mu == 0.0):
+        return math.nan, 0.0
     if g0 == 0.0:
-        return 0.0
-    # g(t) = phi_E(t) - (phi_C - r i_C + w/i_C), i_C = 1 + t^3, increasing in t
-    t3 = tmax ** 3
-    if tmax ** 4 + t3 * xi_ins + r * (1.0 + t3) - w / (1.0 + t3) - phi_C < 0.0:
-        return math.nan
+        return 0.0, 1.0
+    k = 1.0
+    if g0 > 0.0:
+        k = -mu * mu
+        tmax = min(tmax, 0.999 * mu ** (-2.0 / 3.0))   # keep i_C = 1 - mu^2 t^3 > 0
+    # g runs from g0 at t = 0 to the other sign at t* if the family holds the solution
+    gmax = _plateau_g(tmax, k, xi_ins, phi_C, r, w)
+    if (gmax > 0.0) == (g0 > 0.0):
+        return math.nan, 0.0
     lo = 0.0
     hi = tmax
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         if mid <= lo or mid >= hi:
             break
-        m3 = mid ** 3
-        if mid ** 4 + m3 * xi_ins + r * (1.0 + m3) - w / (1.0 + m3) - phi_C < 0.0:
+        if (_plateau_g(mid, k, xi_ins, phi_C, r, w) > 0.0) == (g0 > 0.0):
             lo = mid
         else:
             hi = mid
-    return 0.5 * (lo + hi)
+    return 0.5 * (lo + hi), k
 
 
 @njit
-def _plateau_i(xi, xi1, xi_b, iC):
-    """Current of the plateau-family member at xi (insulated part beyond xi_b: i = i_C)."""
+def _plateau_state(xi, xi1, xi_b, k, iC, phib):
+    """(i, phi) of the plateau-family member at xi (insulated part beyond xi_b)."""
     if xi <= 4.0:
         u = 1.0 - 0.25 * xi
-        return 1.0 - u * u * u
+        return 1.0 - u * u * u, u ** 4
     if xi <= xi1:
-        return 1.0
+        return 1.0, 0.0
     if xi <= xi_b:
         u = 0.25 * (xi - xi1)
-        return 1.0 + u * u * u
-    return iC
-
-
-@njit
-def _plateau_phi(xi, xi1, xi_b, iC, phib):
-    if xi <= 4.0:
-        u = 1.0 - 0.25 * xi
-        return u ** 4
-    if xi <= xi1:
-        return 0.0
-    if xi <= xi_b:
-        return (0.25 * (xi - xi1)) ** 4
-    return phib + (iC - 1.0) * (xi - xi_b)
+        return 1.0 + k * u * u * u, k * u ** 4
+    return iC, phib + (iC - 1.0) * (xi - xi_b)
 
 
 _GL_X = (0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6))
@@ -493,12 +501,12 @@ _GL_W = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
 
 
 @njit
-def _plateau_integrate(t, xi_b, plen, rec, nsub, prof):
-    """_integrate's contract for the family member t on a uniform passive tether cut into pieces
-    (bare pieces first). i is a piecewise cubic: 3-point Gauss on each smooth part is exact."""
+def _plateau_integrate(t, k, xi_b, plen, rec, nsub, prof):
+    """_integrate's contract for the family member (t, k) on a uniform passive tether cut into
+    pieces (bare pieces first). i is a piecewise cubic: 3-point Gauss on each smooth part is exact."""
     xi1 = xi_b - 4.0 * t
-    iC = 1.0 + t ** 3
-    phib = t ** 4
+    iC = 1.0 + k * t ** 3
+    phib = k * t ** 4
     n = plen.shape[0]
     want_rec = rec.shape[0] == n
     want_prof = prof.shape[0] > 0
@@ -509,8 +517,8 @@ def _plateau_integrate(t, xi_b, plen, rec, nsub, prof):
     row = 1
     xa = 0.0
     q0 = 0.0
-    for k in range(n):
-        xb = xa + plen[k]
+    for kk in range(n):
+        xb = xa + plen[kk]
         p0 = 0.0
         p1 = 0.0
         lo = xa
@@ -519,46 +527,48 @@ def _plateau_integrate(t, xi_b, plen, rec, nsub, prof):
             if hi > lo:
                 for g in range(3):
                     x = lo + _GL_X[g] * (hi - lo)
-                    iv = _plateau_i(x, xi1, xi_b, iC)
+                    iv = _plateau_state(x, xi1, xi_b, k, iC, phib)[0]
                     p0 += _GL_W[g] * (hi - lo) * iv
                     p1 += _GL_W[g] * (hi - lo) * iv * (x - xa)
                 lo = hi
         q0 += p0
         if want_rec:
-            rec[k, 0] = p0
-            rec[k, 1] = p1
+            rec[kk, 0] = p0
+            rec[kk, 1] = p1
         if want_prof:
             for j in range(nsub):
-                x = xa + (j + 1) * plen[k] / nsub
+                x = xa + (j + 1) * plen[kk] / nsub
+                iv, pv = _plateau_state(x, xi1, xi_b, k, iC, phib)
                 prof[row, 0] = x
-                prof[row, 1] = _plateau_i(x, xi1, xi_b, iC)
-                prof[row, 2] = _plateau_phi(x, xi1, xi_b, iC, phib)
+                prof[row, 1] = iv
+                prof[row, 2] = pv
                 row += 1
         xa = xb
-    return iC, _plateau_phi(xa, xi1, xi_b, iC, phib), q0
+    return iC, _plateau_state(xa, xi1, xi_b, k, iC, phib)[1], q0
 
 
 @njit
 def solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess):
     """Uniform straight tether (bare xi_b, then insulated xi_ins), normalised.
-    Returns (phi0, i_C, phi_E, integral of i dxi, status, t): t is the plateau-family member
-    (see above) or NaN when the solution comes from shooting."""
+    Returns (phi0, i_C, phi_E, integral of i dxi, status, t, k): (t, k) is the plateau-family
+    member (see above), t = NaN when the solution comes from shooting."""
     if s > 0.0:
-        t = _plateau_member(xi_b, xi_ins, phi_C, r, w)
+        t, k = _plateau_member(xi_b, xi_ins, phi_C, r, w, mu)
         if t == t:
-            iC = 1.0 + t ** 3
-            phiE = t ** 4 + t ** 3 * xi_ins
-            return 1.0, iC, phiE, xi_b - 1.0 + t ** 4 + iC * xi_ins, STATUS_EMITTING, t
+            iC = 1.0 + k * t ** 3
+            phib = k * t ** 4
+            return (1.0, iC, phib + (iC - 1.0) * xi_ins, xi_b - 1.0 + phib + iC * xi_ins,
+                    STATUS_EMITTING, t, k)
     plen, pa, pe, pbare = straight_pieces(xi_b, xi_ins, s)
     phi0, iC, phiE, q0, status = solve_pieces(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess)
-    return phi0, iC, phiE, q0, status, math.nan
+    return phi0, iC, phiE, q0, status, math.nan, 0.0
 
 
 @njit
-def record_uniform(phi0, t, xi_b, s, plen, pbare, mu, rtol, rec, nsub, prof):
+def record_uniform(phi0, t, k, xi_b, s, plen, pbare, mu, rtol, rec, nsub, prof):
     """_integrate on any partition of a uniform straight tether, family members included."""
     if t == t:
-        return _plateau_integrate(t, xi_b, plen, rec, nsub, prof)
+        return _plateau_integrate(t, k, xi_b, plen, rec, nsub, prof)
     return _integrate(phi0, plen, np.ones(plen.shape[0]), np.full(plen.shape[0], s), pbare, mu, rtol,
                       rec, nsub, prof)
 
@@ -571,7 +581,7 @@ def oml_solve(xi_b, xi_ins, s, phi_C, r, w, mu, wrong_floating, rtol, guess):
     if s < 0.0 and w == 0.0 and (wrong_floating == 0.0 or mu == 0.0):
         # no emission possible; phi: the i = 0 profile ending at phi_C
         return 0.0, 0.0, phi_C + s * (xi_b + xi_ins), phi_C, STATUS_ZERO
-    phi0, iC, phiE, q0, status, t = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess)
+    phi0, iC, phiE, q0, status, t, k = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess)
     return q0 / (xi_b + xi_ins), iC, phi0, phiE, status
 
 
@@ -583,12 +593,12 @@ def oml_straight_profile(xi_b, xi_ins, s, phi_C, r, w, mu, wrong_floating, rtol,
     if s < 0.0 and w == 0.0 and (wrong_floating == 0.0 or mu == 0.0):
         phi0 = phi_C + s * (xi_b + xi_ins)
         return oml_profile(phi0, plen, pa, pe, pbare, mu, rtol, nsub, True), 0.0, 0.0, phi0, phi_C, STATUS_ZERO
-    phi0, iC, phiE, q0, status, t = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, math.nan)
+    phi0, iC, phiE, q0, status, t, k = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, math.nan)
     if status == STATUS_ZERO:
         prof = oml_profile(phi0, plen, pa, pe, pbare, mu, rtol, nsub, True)
     else:
         prof = np.empty((plen.shape[0] * nsub + 1, 3))
-        record_uniform(phi0, t, xi_b, s, plen, pbare, mu, rtol, np.empty((0, 2)), nsub, prof)
+        record_uniform(phi0, t, k, xi_b, s, plen, pbare, mu, rtol, np.empty((0, 2)), nsub, prof)
     return prof, q0 / (xi_b + xi_ins), iC, phi0, phiE, status
 
 
@@ -916,13 +926,16 @@ def oml_fast(Em, N0, blk):
                 Y = math.log(-math.log1p(-q))
             else:
                 o = -1
+        active = s < 0.0 and w > 0.0
         if o >= 0:
             v0, v1, v2, ok, flagged = _table_eval(blk, o, X, Y)
-            if ok and not flagged and v0 == v0 and v1 == v1:
+            # active mode: the (X, ln E) table is trusted only away from the kink at phi0 = 0
+            near_kink = active and ok and _KINK_LO * xi_b <= v2 < _KINK_HI * xi_b
+            if ok and not flagged and not near_kink and v0 == v0 and v1 == v1:
                 return math.exp(v0), math.exp(v1), phi_C, xi_b, Lstar
             if ok and v2 == v2:
                 guess = v2
-        if s < 0.0 and mu == 0.0 and w > 0.0:
+        if active and mu == 0.0:
             # flagged cells straddle the kink at phi0 = 0: its cathodic side is one trajectory,
             # its anodic side a smooth shooting map; both give the emitter condition as a 1-D root
             i_av, iC, done = _active_cathodic(blk, X, xi_b, xi_ins, phi_C, r, w, guess)
@@ -1065,7 +1078,7 @@ def segment_pieces(nodes, v_rel, B, N0, blk):
 
 
 @njit
-def _segments_solve(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess, s, rec, nsub, prof):
+def _segments_solve(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess, s, rec, nsub, prof, seed_width=1e-5):
     """Solve and record (rec, prof as in _integrate) on curved-tether pieces.
 
     Uniform pieces (equal N0 and E_m to 1e-9) are solved as a straight tether, which knows the
@@ -1087,7 +1100,7 @@ def _segments_solve(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess, s, rec, n
             xi_ins += plen[j]
     status = STATUS_EMITTING
     if not uniform:
-        phi0, iC, phiE, q0, status = solve_pieces(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess)
+        phi0, iC, phiE, q0, status = solve_pieces(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess, seed_width)
         met = True
         if w > 0.0:
             met = abs(iC * (phiE + r * iC - phi_C) - w) <= 1e-6 * w
@@ -1096,10 +1109,10 @@ def _segments_solve(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess, s, rec, n
                 return phi0, iC, phiE, q0, status
             _integrate(phi0, plen, pa, pe, pbare, mu, rtol, rec, nsub, prof)
             return phi0, iC, phiE, q0, status
-    phi0, iC, phiE, q0, st, t = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess)
+    phi0, iC, phiE, q0, st, t, k = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess)
     if st == STATUS_ZERO:
         return phi0, iC, phiE, q0, st
-    record_uniform(phi0, t, xi_b, s, plen, pbare, mu, rtol, rec, nsub, prof)
+    record_uniform(phi0, t, k, xi_b, s, plen, pbare, mu, rtol, rec, nsub, prof)
     return phi0, iC, phiE, q0, st if uniform else STATUS_UNIFORM_EQUIVALENT
 
 
@@ -1129,7 +1142,8 @@ def oml_segments(nodes, v_rel, B, N0, blk, r_ref, phi0_guess, rtol, J0, J1, F, T
     N0 (n,) m^-3: values at each segment. blk: hardware block (only its header is used; L_b
     and L_ins set the insulated fraction L_ins/(L_b + L_ins) of the arc length next to the
     emitter). r_ref (3,) m: torque reference point. phi0_guess: normalised tip bias of a
-    previous call to seed the bracket (NaN: none). rtol: integrator tolerance.
+    previous call to seed the bracket (NaN: none; the seed is taken as close, its bracket
+    starts 1e-5 wide and grows 8x per miss). rtol: integrator tolerance (1e-7: i_av ~1e-8).
 
     E_k = (v_rel,k x B_k) . u_k. The normalisation uses E_ref = length-weighted mean E_k
     (signed; its sign selects passive/active/wrong polarity as on a straight tether) and

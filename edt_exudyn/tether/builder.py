@@ -92,7 +92,7 @@ class FlexibleTetherModel:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"`{name}` must be zero or positive, got {value!r}")
-        if not (isinstance(self.elements, int) and self.elements >= 1):
+        if not (isinstance(self.elements, (int, np.integer)) and self.elements >= 1):
             raise ValueError(f"`elements` must be an integer >= 1, got {self.elements!r}")
         if self.discretisation not in DISCRETISATIONS:
             raise ValueError(f"`discretisation` must be one of {DISCRETISATIONS}, got {self.discretisation!r}")

@@ -41,10 +41,14 @@ class LoadPoints:
 
     Attributes
     ----------
+    node_numbers : tuple of int
+        The exudyn nodes whose coordinates the GenericODE2 takes, in this order.
     interpolation : ndarray, shape (n_points, n_blocks)
         Point k is ``sum_b interpolation[k, b] * block_b``, where the blocks are the
         consecutive 3-vectors of the coordinates of ``node_numbers`` (a point node has one
         block, an ANCF node or a rigid-body node two: position and slope / rotation).
+    reference_blocks_m : ndarray, shape (n_blocks, 3)
+        The nodes' reference coordinates as blocks (exudyn's q are displacements from them).
     mass_kg : ndarray, shape (n_points,)
         Mass each point stands for (gravity-like loads such as J2 scale with it).
     tether_length_m : ndarray, shape (n_points,)

@@ -112,16 +112,18 @@ def stable_step_s(model, solver):
     return STEP_SAFETY * STABILITY_LIMIT[solver] * (np.sqrt(1.0 + zeta**2) - zeta) / omega
 
 
-def _settings(steps_per_output):
+def _settings(solver, n_steps, end_time_s):
     settings = exu.SimulationSettings()
     ti = settings.timeIntegration
-    ti.numberOfSteps = steps_per_output
+    ti.solverType = SOLVERS[solver]
+    ti.numberOfSteps = n_steps
+    ti.endTime = end_time_s
     ti.verboseMode = 0
     ti.explicit.useLieGroupIntegration = True      # rigid bodies are rotation-vector Lie group nodes
     ti.explicit.computeEndOfStepAccelerations = False
     settings.show.statistics = settings.show.computationTime = False
     settings.solution.file.write = False
-    settings.solution.sensors.active = False       # read with GetSensorValues after each chunk
+    settings.solution.sensors.active = False       # read with GetSensorValues at each output step
     settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     settings.parallel.numberOfThreads = 1
     return settings
@@ -138,10 +140,11 @@ def _read(mbs, sensors):
 def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None):
     """Integrate the system from its built initial state for ``duration_s`` seconds.
 
-    The run proceeds in chunks of one output step (exudyn's own sensor sampling falls one step
-    late once the accumulated time rounds below the grid); each chunk costs ~0.1 ms extra, and
-    the tether is checked after each, so a destroyed run stops early. The built initial state
-    is restored at the end, so calls are repeatable.
+    One exudyn solver runs the whole span, stopped at every output step to read the sensors
+    (exudyn's own sensor sampling falls one step late once the accumulated time rounds below the
+    grid, and restarting a solver per output step costs generalized-alpha accuracy: 8 m instead
+    of 2 m over two orbits). The tether is checked at each output step, so a destroyed run stops
+    early. The built initial state is restored at the end, so calls are repeatable.
 
     Parameters
     ----------
@@ -174,7 +177,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     per_output = int(np.ceil(output_step_s / step_s - 1e-9))
     step_s = output_step_s / per_output
     n_out = int(np.floor(duration_s / output_step_s + 1e-9))
-    settings = _settings(per_output)
+    settings = _settings(solver, n_out * per_output, n_out * output_step_s)
     model, sensors = handles.model, handles.sensors
 
     # tension-only springs are a user function, which generalized-alpha cannot take (see top)
@@ -187,17 +190,19 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
             for element in handles.elements:
                 mbs.SetObjectParameter(element, "springForceUserFunction", 0)
         mbs.Assemble()   # the state as built (Assemble takes the nodes' initial values)
+        integrator = exu.MainSolverImplicitSecondOrder() if solver == "generalized_alpha" else exu.MainSolverExplicit()
+        integrator.InitializeSolver(mbs, settings)
         samples = [_read(mbs, sensors)]
-        for k in range(n_out):
-            settings.timeIntegration.startTime = k * output_step_s
-            settings.timeIntegration.endTime = (k + 1) * output_step_s
-            try:
-                mbs.SolveDynamic(settings, solverType=SOLVERS[solver], updateInitialValues=True)
-            except exu.SolverError as error:
-                raise TetherDestroyedError(f"exudyn's {solver} solver failed between t = {k * output_step_s:.6g} "
-                                           f"and {(k + 1) * output_step_s:.6g} s (step {step_s:.4g} s): {error}")
+        for k in range(1, n_out + 1):
+            iteration = integrator.it         # a copy: set its end time and write it back
+            iteration.endTime = k * output_step_s
+            integrator.it = iteration
+            if not integrator.SolveSteps(mbs, settings):
+                raise TetherDestroyedError(f"exudyn's {solver} solver failed before t = {k * output_step_s:.6g} s "
+                                           f"(step {step_s:.4g} s): {integrator.GetErrorString()}")
             samples.append(_read(mbs, sensors))
-            _check_intact((k + 1) * output_step_s, samples[-1][0][:, :3], samples[-1][1], model.length_m)
+            _check_intact(k * output_step_s, samples[-1][0][:, :3], samples[-1][1], model.length_m)
+        integrator.FinalizeSolver(mbs, settings)
     finally:
         wall_time_s = time.perf_counter() - start
         exu.config.printToConsole = print_to_console
