@@ -13,19 +13,25 @@ pymsis always receives F10.7 of the previous day, the 81-day centred mean and MS
 downloads) its own space-weather file. MSIS runs in its default daily-Ap mode; the ap
 history only matters for ``storm_time_ap=True`` (reference path only).
 
-Table strategy (measured on a 2-core machine, NRLMSISE-00, benchmark space weather):
-one anchor per UTC day when the indices change day to day (a CelesTrak file); a day's
-values hold from 03:00 UT, reached by a linear ramp from the previous day's over
-00:00-03:00, so a daily F10.7/Ap step stays a step for the integrator without a jump
-(lagging rather than anticipating it, as the thermosphere does). With constant indices
-only the day of year changes, so anchors every 5 days at noon with a linear blend. Each anchor is a UT-periodic day on UT 3 h x latitude 10 deg x local
-time 1 h x 30 altitude nodes from 90 to 2100 km (spacing 13 km at 100 km, 58 km at
-600 km, 180 km at 2000 km, following the scale height), interpolated with Catmull-Rom
-stencils in all four on ln rho. Per anchor: 109 k pymsis points, 0.87 MB, about 0.3 s
-(MSIS 2.1: 1.4 s). A 100-day run: 88 MB and ~30 s with a file, 18 MB and ~6 s with
-constant indices; cached on disk (space_weather.cached_table). Along a 1-day OPE9 orbit
-(600 km, i = 75 deg) the table agrees with direct pymsis calls to 0.1 % median and
-< 1 % worst; at 160-400 km to ~0.1 % median and < 1 % worst.
+Table strategy: one anchor per UTC day when the indices change day to day (a CelesTrak
+file); a day's values hold from 03:00 UT, reached by a linear ramp from the previous
+day's over 00:00-03:00, so a daily F10.7/Ap step stays a step for the integrator without
+a jump (lagging rather than anticipating it, as the thermosphere does). With constant
+indices only the day of year changes, so anchors every 5 days at noon with a linear
+blend. Each anchor is a UT-periodic day on UT 3 h x latitude 10 deg x local time 1 h x
+30 altitude nodes from 90 to 2100 km (spacing 13 km at 100 km, 58 km at 600 km, 180 km
+at 2000 km, following the scale height), interpolated on ln rho with Catmull-Rom stencils
+in all four. Per anchor: 109 k pymsis points, 0.87 MB, 0.25 s (MSIS 2.1 as fast: its
+points share time and place along the altitude axis). A 100-day run from the benchmark
+epoch: 18 MB and ~5 s with constant indices, 88 MB and ~25 s with a file (loaded 2-core
+machine); cached on disk (space_weather.cached_table), reloaded in < 0.1 s.
+
+Measured against direct pymsis calls along a 1-day OPE9 orbit (circular, i = 75 deg,
+1500 random times): 0.10 % median, 0.63 % worst at 600 km; <= 0.14 % median and
+<= 0.6 % worst anywhere from 160 to 1000 km; MSIS 2.1 the same. With the sample
+CelesTrak file over 30 days: 0.06 % median, 0.4 % worst outside the 00-03 UT ramps;
+inside them the table is between the two days' values (40 % off a step-wise direct call
+on a storm day, by design).
 """
 from __future__ import annotations
 
@@ -126,8 +132,8 @@ class NeutralDensityTable:
             anchor_t = ramp_t = start + 43200.0
         ds, alt_m = _altitude_axis()
         n_lat, n_lst = round(180 / LAT_STEP_DEG) + 1, round(24 / LST_STEP_H)
-        header = K.table_header(K.KIND_NEUTRAL, spw.ut_of_day_s(jd_start), anchor_t, ramp_t, n_ut, n_lat, n_lst, ALT_NODES,
-                              [ALT_MIN_KM * 1e3, ALT_STRETCH_KM * 1e3, ds])
+        header = K.table_header(K.KIND_NEUTRAL, spw.ut_of_day_s(jd_start), anchor_t, ramp_t, n_ut, n_lat, n_lst,
+                                ALT_NODES, [ALT_MIN_KM * 1e3, ALT_STRETCH_KM * 1e3, ds])
 
         def build_block():
             size = n_ut * n_lat * n_lst * ALT_NODES

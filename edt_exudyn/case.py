@@ -104,9 +104,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "density_kg_m3": Key(float, 2700.0, _num(0.0, lo_open=True), ""),
         "youngs_modulus_Pa": Key(float, 7.0e10, _num(0.0, lo_open=True), ""),
         "deployment": Key(str, "up", _choice("up", "down"), "far tip above or below the emitter"),
-        "attitude": Key(str, "alv", _choice("alv"), "aligned with the local vertical"),
-        "elements": Key(int, 10, _num(1), "elements of a flexible tether"),
-        "end_mass_kg": Key(float, 15.0, _num(0.0), "mass at the far tip"),
+        "attitude": Key(str, "alv", _choice("alv", "lumped_mass", "ancf"),
+                        "alv: point mass, tether along the local vertical; lumped_mass | ancf: flexible on exudyn"),
+        "elements": Key(int, 10, _num(1, 400), "elements of a flexible tether"),
+        "end_mass_kg": Key(float, 15.0, _num(0.0, lo_open=True), "flexible tether: mass at the far tip"),
+        "damping_ratio": Key(float, 0.01, _num(0.0, 1.0), "flexible tether: material damping of the first axial mode"),
+        "libration_inplane_deg": Key(float, 0.0, _num(-90.0, 90.0), "flexible tether: initial in-plane libration"),
+        "libration_outplane_deg": Key(float, 0.0, _num(-90.0, 90.0), "flexible tether: initial out-of-plane libration"),
     },
     "electric": {
         "model": Key(str, "", None, "models/<name>.toml filling this section"),
@@ -127,6 +131,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "duration_days": Key(float, 5.0, _num(0.0, lo_open=True), ""),
         "output_step_s": Key(float, 60.0, _num(0.0, lo_open=True), "time-series sampling"),
         "stop_altitude_km": Key(float, 0.0, None, "stop when the geodetic altitude falls below this"),
+        "flex_solver": Key(str, "verlet", _choice("verlet", "rk44", "generalized_alpha"), "flexible tether: exudyn solver"),
+        "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: the stable explicit step)"),
     },
 }
 

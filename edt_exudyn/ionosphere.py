@@ -20,18 +20,28 @@ Table strategy. PyIRI builds N_0(h) from a few layer parameters per place and ti
 (NmF2, hmF2, the F2 top and bottom thicknesses, NmE, the F1 thickness), so the table
 stores those 6 over UT 0.5 h x latitude 2.5 deg x local time 0.5 h (48 x 73 x 48) and
 the kernel evaluates the profile exactly in altitude: no altitude grid, and the topside
-shape, the F2 peak and the bottomside are PyIRI's own. Each anchor is one UTC day, one
-``IRI_density_1day`` call over a 7.5-deg longitude lattice that maps onto the local-time
-lattice at every UT node (0.6 s, 8.1 MB). PyIRI's parameters vary linearly in the day
-between mid-months (its monthly-mean interpolation) at fixed F10.7, so anchors sit at
-both ends of the run and on every 15th; with day-by-day indices (a CelesTrak file) also
-at most 10 days apart, for the slow drift of the 81-day mean. Anchors sit at noon and
-blend linearly. A 100-day run: 6 anchors (49 MB, ~4 s) with constant indices, 14
-anchors (113 MB, ~9 s) with a file; cached on disk (space_weather.cached_table).
-Along a 1-day OPE9 orbit (600 km, i = 75 deg) the table agrees with direct PyIRI calls to
-0.03 % median, 1.2 % worst; 0.05-0.1 % median and 2-3 % worst at 250-400 km (largest at
-dawn, where N_0 rises tenfold in three hours), ~10 % worst at 200 km, where the F1 layer
-depends on a normalisation PyIRI takes over its whole input grid.
+shape, the F2 peak and the bottomside are PyIRI's own. Each anchor is one UTC day,
+``IRI_density_1day`` over a 7.5-deg longitude lattice that maps onto the local-time
+lattice at every UT node (8.1 MB, 0.6 s on a quiet 2-core machine, 1-2.5 s loaded).
+PyIRI's parameters vary linearly in the day between mid-months (its monthly-mean
+interpolation) at fixed F10.7, so anchors sit at both ends of the run and on every 15th;
+with day-by-day indices (a CelesTrak file) also at most 10 days apart, for the drift of
+the 81-day mean. Anchors sit at noon and blend linearly. A 100-day run from the
+benchmark epoch: 5 anchors (40 MB) with constant indices, 13 anchors (105 MB) with a
+file; cached on disk (space_weather.cached_table), reloaded in < 0.1 s.
+
+Measured against direct PyIRI calls along a 1-day OPE9 orbit (circular, i = 75 deg,
+1500 random times): 0.07 % median, 1.5 % worst at 600 km; <= 0.06 % and 1.2 % at
+800-1000 km; 0.08-0.12 % median and 2-3 % worst at 250-400 km; 0.16 % and 3.8 % at
+200 km, 0.18 % and 7.6 % at 160 km (the E-F valley). The worst points sit at dawn and
+dusk at low latitudes, where N_0 changes tenfold in three hours. Over 30 days with the
+sample CelesTrak file: 0.4 % median, 2 % worst (the 81-day mean is not linear between
+anchors; 3-day anchors would give 0.2 %).
+
+F1 layer: PyIRI 0.1.7 normalises the F1 probability by its maximum over the grid of the
+call, so its density between hmE and hmF1 (110-330 km by day) depends on the other
+points of a call. Both paths here normalise by the global maximum instead
+(``_f1_bottom_thickness_km``), as a global PyIRI run does.
 
 PyIRI reads its CCIR/URSI coefficient files as Python-object arrays and re-parses them on
 every call; ``_fast_pyiri()`` caches them as float64 arrays during our calls (same
@@ -137,6 +147,39 @@ def electron_density_m3(t, lat_deg, lon_deg, alt_km, sw, *, ccir_or_ursi=0) -> n
     return out.reshape(shape)
 
 
+def _grid():
+    """UT nodes (h), the place lattice (lon, lat in deg; place = lat index * n_lst + lon
+    index) and, per UT node j and local-time node m, the longitude node with that local
+    time: (m - j * UT_STEP_H / LST_STEP_H) mod n_lst."""
+    n_ut, n_lst, n_lat = round(24 / UT_STEP_H), round(24 / LST_STEP_H), round(180 / LAT_STEP_DEG) + 1
+    lon_g, lat_g = np.meshgrid(np.arange(n_lst) * 15.0 * LST_STEP_H, np.linspace(-90.0, 90.0, n_lat))
+    lon_of = (np.arange(n_lst)[None, :] - round(UT_STEP_H / LST_STEP_H) * np.arange(n_ut)[:, None]) % n_lst
+    return np.arange(n_ut) * UT_STEP_H, lon_g.ravel(), lat_g.ravel(), lon_of
+
+
+def _anchor_parameters(day: int, f107a_sfu: float, ccir_or_ursi: int):
+    """The 6 profile parameters of one UTC day on [n_ut, n_lat, n_lst, 6] (SI, see
+    kernels/env_tables.py) and PyIRI's constant E layer (hmE, B_E_top, B_E_bot in m)."""
+    ut_h, lon, lat, lon_of = _grid()
+    n_ut, n_lst = lon_of.shape
+    # a few UT nodes per PyIRI call: same speed, a third of PyIRI's peak memory
+    calls = [_day_parameters(day, ut_h[i:i + _UT_PER_CALL], lon, lat, f107a_sfu, ccir_or_ursi)
+             for i in range(0, n_ut, _UT_PER_CALL)]
+    f2, f1, e = ({k: np.concatenate([c[layer][k] for c in calls]) for k in calls[0][layer]
+                  if np.ndim(calls[0][layer][k]) == 2} for layer in range(3))
+    if any(np.unique(e[k]).size != 1 for k in ("hm", "B_top", "B_bot")):
+        raise RuntimeError("PyIRI's E-layer height/thicknesses vary: the table layout "
+                           "(kernels/env_tables.py) stores them as constants")
+    par = np.empty((n_ut, lat.size // n_lst, n_lst, K.N_EP))
+    for p, v in ((K.EP_LN_NMF2, np.log(f2["Nm"])), (K.EP_HMF2, f2["hm"] * 1e3),
+                 (K.EP_B_F2_TOP, f2["B_top"] * 1e3), (K.EP_B_F2_BOT, f2["B_bot"] * 1e3),
+                 (K.EP_LN_NME, np.log(e["Nm"])),
+                 (K.EP_B_F1_BOT, _f1_bottom_thickness_km(f1["P"], f1["hm"], e["hm"]) * 1e3)):
+        v = v.reshape(par.shape[:3])                      # [UT, lat, lon]
+        par[..., p] = np.take_along_axis(v, np.broadcast_to(lon_of[:, None, :], v.shape), axis=2)
+    return par, [e[k][0, 0] * 1e3 for k in ("hm", "B_top", "B_bot")]
+
+
 class ElectronDensityTable:
     """Tabulated PyIRI layer parameters for [jd_start, jd_end]; ``block`` feeds the kernel.
 
@@ -161,51 +204,25 @@ class ElectronDensityTable:
             raise ValueError(f"`jd_end` must be finite and after `jd_start`, got {jd_start}, {jd_end}")
         sw.check_covers(jd_start, jd_end)
         day0, day1 = int(spw.day_number(jd_start)), int(spw.day_number(jd_end))
-        mid_months = np.arange(np.datetime64(day0, "D").astype("datetime64[M]"),
-                               np.datetime64(day1, "D").astype("datetime64[M]") + 1)
-        mid_months = (mid_months.astype("datetime64[D]") + (MID_MONTH_DAY - 1)).astype(np.int64)
-        daily = isinstance(sw, spw.SpaceWeatherHistory)
-        days = K.anchor_days(day0, day1, HISTORY_ANCHOR_DAYS if daily else 10**6, extra=mid_months.tolist())
+        months = np.arange(np.datetime64(day0, "D").astype("datetime64[M]"),
+                           np.datetime64(day1, "D").astype("datetime64[M]") + 1)
+        mid_months = (months.astype("datetime64[D]") + (MID_MONTH_DAY - 1)).astype(np.int64).tolist()
+        max_gap = HISTORY_ANCHOR_DAYS if isinstance(sw, spw.SpaceWeatherHistory) else 10**6
+        days = K.anchor_days(day0, day1, max_gap, extra=mid_months)
         f107a = [sw.at(d + spw.JD_UNIX_EPOCH).f107_81day_sfu for d in days]
         noon_t = (np.array(days) + spw.JD_UNIX_EPOCH + 0.5 - jd_start) * 86400.0
-
-        n_ut, n_lst, n_lat = round(24 / UT_STEP_H), round(24 / LST_STEP_H), round(180 / LAT_STEP_DEG) + 1
-        ut_h = np.arange(n_ut) * UT_STEP_H
-        lon_deg = np.arange(n_lst) * 15.0 * LST_STEP_H
-        lat_deg = np.linspace(-90.0, 90.0, n_lat)
-        lon_g, lat_g = np.meshgrid(lon_deg, lat_deg)          # place index = lat * n_lst + lon
-        # local-time node m at UT node j is longitude node (m - j * UT_STEP_H / LST_STEP_H) mod n_lst
-        shift = round(UT_STEP_H / LST_STEP_H)
-        lon_of = (np.arange(n_lst)[None, :] - shift * np.arange(n_ut)[:, None]) % n_lst   # [n_ut, n_lst]
-
-        def anchor_data(day, f107a_sfu):
-            # a few UT nodes per PyIRI call: same speed, a third of PyIRI's peak memory
-            calls = [_day_parameters(day, ut_h[i:i + _UT_PER_CALL], lon_g.ravel(), lat_g.ravel(), f107a_sfu,
-                                     ccir_or_ursi) for i in range(0, n_ut, _UT_PER_CALL)]
-            f2, f1, e = ({k: np.concatenate([c[layer][k] for c in calls]) for k in calls[0][layer]
-                          if np.ndim(calls[0][layer][k]) == 2} for layer in range(3))
-            par = np.empty((K.N_EP, n_ut, n_lat, n_lst))
-            for p, v in ((K.EP_LN_NMF2, np.log(f2["Nm"])), (K.EP_HMF2, f2["hm"] * 1e3),
-                         (K.EP_B_F2_TOP, f2["B_top"] * 1e3), (K.EP_B_F2_BOT, f2["B_bot"] * 1e3),
-                         (K.EP_LN_NME, np.log(e["Nm"])),
-                         (K.EP_B_F1_BOT, _f1_bottom_thickness_km(f1["P"], f1["hm"], e["hm"]) * 1e3)):
-                v = v.reshape(n_ut, n_lat, n_lst)
-                par[p] = np.take_along_axis(v, np.broadcast_to(lon_of[:, None, :], v.shape), axis=2)
-            e_layer = [float(np.unique(e[k])[0]) * 1e3 for k in ("hm", "B_top", "B_bot")]
-            if any(np.unique(e[k]).size != 1 for k in ("hm", "B_top", "B_bot")):
-                raise RuntimeError("PyIRI's E-layer height/thicknesses vary: the table layout "
-                                   "(kernels/env_tables.py) stores them as constants")
-            return np.moveaxis(par, 0, -1), e_layer
+        _, lon, _, lon_of = _grid()
+        n_ut, n_lst = lon_of.shape
 
         def build_block():
-            size = n_ut * n_lat * n_lst * K.N_EP
             header = K.table_header(K.KIND_ELECTRON, spw.ut_of_day_s(jd_start), noon_t, noon_t,
-                                    n_ut, n_lat, n_lst, K.N_EP, [0.0, 0.0, 0.0])
+                                    n_ut, lon.size // n_lst, n_lst, K.N_EP, [0.0, 0.0, 0.0])
+            size = n_ut * lon.size * K.N_EP
             block = np.empty(header.size + len(days) * size)
             for i, (day, f) in enumerate(zip(days, f107a)):
-                data, e_layer = anchor_data(day, f)
+                data, e_layer = _anchor_parameters(day, f, ccir_or_ursi)
                 block[header.size + i * size:header.size + (i + 1) * size] = data.ravel()
-            header[K.H_HME_M], header[K.H_BE_TOP_M], header[K.H_BE_BOT_M] = e_layer
+            header[[K.H_HME_M, K.H_BE_TOP_M, K.H_BE_BOT_M]] = e_layer
             block[:header.size] = header
             return block
 

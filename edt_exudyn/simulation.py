@@ -17,6 +17,7 @@ from .kernels.frames import state_from_elements
 from .kernels.layout import BLK_FORCE, FORCE_GMST0
 from .propagator import propagate
 from .environment import needs_environment
+from .errors import CaseError
 from .recorder import environment_columns, orbit_columns
 
 
@@ -27,7 +28,7 @@ class Result:
     case: Case
     columns: dict
     summary: dict
-    extra_files: dict = field(default_factory=dict)
+    arrays: dict = field(default_factory=dict)   # saved compressed in nodes.npz (flexible runs)
 
     def __getitem__(self, name):
         return self.columns[name]
@@ -37,6 +38,8 @@ class Result:
         d = Path(outdir) / self.case.name
         outputs.write_timeseries(d / "timeseries.csv", self.columns)
         outputs.write_summary(d / "summary.json", self.summary)
+        if self.arrays:
+            np.savez_compressed(d / "nodes.npz", **self.arrays)
         return d
 
 
@@ -55,10 +58,20 @@ def run_case(case, overrides=(), *, progress=None) -> Result:
     wall0 = time.perf_counter()
     blocks = compose(case)
     y0 = initial_state(case)
-    traj = propagate(y0, blocks, case.values["simulation"], progress=progress)
+    arrays = {}
+    if case["tether.attitude"] == "alv":
+        traj = propagate(y0, blocks, case.values["simulation"], progress=progress)
+        flexible_columns = {}
+    else:
+        from .tether.run import run_flexible
+        if not case["tether.enabled"]:
+            raise CaseError(case.path, "tether.attitude", "a flexible attitude needs a tether (tether.model)")
+        traj = run_flexible(case, blocks, y0, progress=progress)
+        flexible_columns, arrays = traj.columns, traj.arrays
     cols = orbit_columns(traj.t_s, traj.y, blocks[BLK_FORCE][FORCE_GMST0])
     if needs_environment(case):
         cols.update(environment_columns(traj.t_s, traj.y, blocks, case["tether.enabled"]))
+    cols.update(flexible_columns)
     wall = time.perf_counter() - wall0
     stop_alt = case["simulation.stop_altitude_km"]
     deorbit_days = traj.t_s[-1] / 86400.0 if traj.status == 1 else None
@@ -78,4 +91,4 @@ def run_case(case, overrides=(), *, progress=None) -> Result:
         "stop_altitude_km": stop_alt,
         "final_state": {k: float(v[-1]) for k, v in cols.items()},
     }
-    return Result(case, cols, summary)
+    return Result(case, cols, summary, arrays)

@@ -55,8 +55,10 @@ class SpaceWeatherError(ValueError):
 
 
 def to_jd(t) -> np.ndarray:
-    """Julian date (UTC taken for UT1) of a JD float/array or a datetime64 (array)."""
+    """Julian date (UTC taken for UT1) of a JD float/array, datetime64 or datetime (array)."""
     t = np.asarray(t)
+    if t.dtype == object:
+        t = t.astype("datetime64[us]")
     if np.issubdtype(t.dtype, np.datetime64):
         us = (t.astype("datetime64[us]") - np.datetime64("1970-01-01T00:00:00", "us")).astype(np.int64)
         return JD_UNIX_EPOCH + us / 86400e6
@@ -113,16 +115,18 @@ class SpaceWeather:
 
     f107_daily_sfu: observed F10.7 of the previous day (sfu); f107_81day_sfu: 81-day
     centred mean (sfu); ap_daily: daily Ap; ap_3h: the eight 3-hourly ap values of a day,
-    00-03 UT first (also taken for the previous days when MSIS's ap array needs them).
+    00-03 UT first (also taken for the previous days when MSIS's ap array needs them;
+    default: ap_daily eight times).
     """
 
     f107_daily_sfu: float
     f107_81day_sfu: float
     ap_daily: float
-    ap_3h: tuple = (4.0,) * 8
+    ap_3h: tuple | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "ap_3h", tuple(float(a) for a in self.ap_3h))
+        ap_3h = (self.ap_daily,) * 8 if self.ap_3h is None else self.ap_3h
+        object.__setattr__(self, "ap_3h", tuple(float(a) for a in ap_3h))
         if len(self.ap_3h) != 8:
             raise SpaceWeatherError(f"`ap_3h` must have 8 values, got {len(self.ap_3h)}")
         for name in ("f107_daily_sfu", "f107_81day_sfu", "ap_daily"):
@@ -150,6 +154,7 @@ class SpaceWeather:
         return np.full(jd.size, self.f107_daily_sfu), np.full(jd.size, self.f107_81day_sfu), ap
 
     def cache_key(self, jd_start: float, jd_end: float) -> list:
+        """What identifies tables built from these indices for [jd_start, jd_end]."""
         return [self.f107_daily_sfu, self.f107_81day_sfu, self.ap_daily, list(self.ap_3h)]
 
 
@@ -236,6 +241,8 @@ class SpaceWeatherHistory:
         return f107, f107a, ap
 
     def cache_key(self, jd_start: float, jd_end: float) -> list:
+        """What identifies tables built from these indices for [jd_start, jd_end]: the
+        file's values over the span and the 3 days of ap history before it."""
         i0 = max(int(day_number(jd_start)) - 3 - self.first_day, 0)
         i1 = int(day_number(jd_end)) + 1 - self.first_day
         arrays = (self.f107_obs_sfu, self.f107_81day_sfu, self.ap_daily, self.ap_3h)
@@ -269,14 +276,16 @@ def from_celestrak_csv(path) -> SpaceWeatherHistory:
         try:
             day = int(np.datetime64(row["DATE"].strip(), "D").astype(np.int64))
         except (ValueError, AttributeError):
-            raise SpaceWeatherError(f"{path}: line {line_no}: DATE: cannot read {row['DATE']!r} as YYYY-MM-DD") from None
+            raise SpaceWeatherError(
+                f"{path}: line {line_no}: DATE: cannot read {row['DATE']!r} as YYYY-MM-DD") from None
         values = []
         for column in _REQUIRED_COLUMNS[1:]:
             field = (row[column] or "").strip()
             try:
                 value = float(field) if field else math.nan
             except ValueError:
-                raise SpaceWeatherError(f"{path}: line {line_no}: {column}: cannot read {field!r} as a number") from None
+                raise SpaceWeatherError(
+                    f"{path}: line {line_no}: {column}: cannot read {field!r} as a number") from None
             values.append(value if value >= 0.0 else math.nan)   # CelesTrak marks gaps by blanks or negatives
         if day in rows:
             raise SpaceWeatherError(f"{path}: line {line_no}: DATE {row['DATE'].strip()} appears twice")

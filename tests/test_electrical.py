@@ -6,6 +6,7 @@ variables), the energy balance derived from the ODEs, or the accurate solver whe
 is about the fast path (the accurate solver is itself checked against the slow solver).
 """
 import math
+import zlib
 import time
 
 import numpy as np
@@ -407,7 +408,7 @@ def test_fast_path_within_tolerance(name, kind):
     g = geometry(kind, L_b)
     blk = el.fast_block(hw, g)
     hb = el.hardware_block(hw, g)
-    rng = np.random.default_rng(hash((name, kind)) % 2 ** 32)
+    rng = np.random.default_rng(zlib.crc32(f"{name}-{kind}".encode()))
     E = 10 ** rng.uniform(-2, math.log10(0.25), 150) * rng.choice([-1, 1], 150)
     N = 10 ** rng.uniform(9, math.log10(3e12), 150)
     for e_, n_ in zip(E, N):

@@ -108,7 +108,8 @@ def test_uncovered_dates(sw_file):
                        match=r"SW-All.csv: no space weather for 2001-01-05 \(the run date\); "
                              "the file covers 2001-01-01 to 2001-01-04"):
         h.at(JD_2000 + 366 + 4.5)
-    with pytest.raises(spw.SpaceWeatherError, match="no space weather for 2000-12-31 .MSIS needs the previous day's F10.7"):
+    with pytest.raises(spw.SpaceWeatherError,
+                       match="no space weather for 2000-12-31 .MSIS needs the previous day's F10.7"):
         h.at(JD_2000 + 366 + 0.5)
     with pytest.raises(spw.SpaceWeatherError, match="2001-01-05"):
         h.check_covers(JD_2000 + 366 + 1, JD_2000 + 366 + 4.2)

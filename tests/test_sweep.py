@@ -20,7 +20,7 @@ def test_parse_vary():
 
 
 def test_local_and_dask_rows_identical_and_restart_skips(tmp_path):
-    distributed = pytest.importorskip("dask.distributed")
+    import dask.distributed as distributed
     vary = [parse_vary("orbit.inclination_deg=0:60:30")]
     local = run_sweep("OPE7", vary, outdir=tmp_path / "local", base_overrides=SHORT, jobs=2, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \

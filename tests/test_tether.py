@@ -70,9 +70,9 @@ def test_energy_and_angular_momentum_are_conserved(orbit_run):
     # Reference: conservation laws of the undamped system (central gravity, springs), computed
     # here from the sampled state with the model's lumping: interior points rho A Le, bodies
     # m + rho A Le / 2. The bodies' spin is constant (no torque: attachments at the centres of
-    # mass) and left out. Measured over the orbit: energy within 1.1e-3 J of -1.47e10 J
-    # (7.6e-14; the libration's kinetic energy is ~0.03 J, the elastic one 2e-5 J), angular
-    # momentum within 2.4e-14.
+    # mass) and left out. Measured over the orbit: energy within 9e-4 J of -1.47e10 J
+    # (6e-14; the libration's kinetic energy is ~0.03 J, the elastic one 2e-5 J), angular
+    # momentum within 2.3e-14.
     model, _, _, run = orbit_run
     le, rho_a = model.element_length_m, model.mass_per_length_kg_m
     inner = np.full(model.elements - 1, rho_a * le)
@@ -208,7 +208,7 @@ def test_extra_loads_hook_acts_on_the_right_hand_side():
     # Reference: a point mass with the hook's total force F added, F / M along +z. The force
     # per length acts on the ANCF Gauss points, so this also checks that the consistent
     # (Hermite) load vector sums to the applied force, and the sign of the GenericODE2 force
-    # (it is added to the right-hand side). ~70 m of displacement in 600 s; measured: 1 mm.
+    # (it is added to the right-hand side). ~67 m of displacement in 600 s; measured: 0.5 mm.
     model = FlexibleTetherModel(**SOFT, discretisation="ancf")
     force_per_length = np.array([0.0, 0.0, 1e-3])
     seen = []
@@ -254,7 +254,7 @@ def test_solvers_agree_and_runs_are_repeatable():
     # (0.5 s, linear springs) agree on the libration and the centre of mass; a Verlet run after
     # them reproduces the first one, so simulate restored the initial state and the
     # tension-only springs. Measured over 1000 s: RK44 1e-8 deg and 9 mm, generalized-alpha
-    # 0.003 deg and 0.24 m (its O(h^2) orbit error, shared/exudyn-notes.md).
+    # 0.003 deg and 0.19 m (its O(h^2) orbit error, shared/exudyn-notes.md).
     model = FlexibleTetherModel(**SOFT)
     mbs, handles = build(model, *circular_state(), libration_deg=(5.0, 2.0))
     verlet = simulate(mbs, handles, 1000.0, 20.0)

@@ -15,8 +15,9 @@ Time. A table holds K *anchors* (days), each a full UT-periodic day: PyIRI and M
 fixed daily inputs are exactly periodic in UT. Anchor k is valid from its time T_k and
 blends linearly into anchor k+1 from R_k to T_{k+1}; before T_0 and after T_{K-1} the
 first/last anchor is held. With R_k = T_k the blend is linear between anchors (placed at
-noon); with R_k = T_{k+1} - dUT it is a ramp over the last UT interval of the day, so a
-daily index step (F10.7, Ap) stays a step, smoothed over one interval.
+noon, PyIRI and MSIS with constant indices); with T_k = day start + dUT and R_k = next
+day start, a day's values are reached by a ramp over its first UT interval (MSIS with
+day-by-day indices), so a daily F10.7/Ap step stays a step, smoothed over 3 h.
 
 Block layout (one flat float64 array; the header slots are the H_* constants):
 
@@ -37,6 +38,17 @@ Block layout (one flat float64 array; the header slots are the H_* constants):
 Latitude nodes run from lat0 = -pi/2 to +pi/2; the first and last intervals of a
 non-periodic axis use linear weights (no ghost nodes), and the position is clamped to
 the node range (values are held outside it).
+
+Header slots: H_KIND (1 electron, 2 neutral), H_LAYOUT (LAYOUT_VERSION), H_N_ANCHOR (K),
+H_N_UT, H_N_LAT, H_N_LST (nodes over 24 h, pole to pole, 24 h), H_N_INNER (6 parameters
+or n_alt), H_UT0_S (UT of the epoch, s), H_DUT_S, H_LAT0_RAD, H_DLAT_RAD, H_DLST_S;
+kind 1: H_HME_M, H_BE_TOP_M, H_BE_BOT_M; kind 2: H_ALT0_M (h_0), H_ALT_C_M (c), H_DS.
+``table_header`` and ``anchor_days`` (plain numpy, end of file) are the shells' side.
+
+Cost: about 0.35 us per N_0 and 0.4 us per rho with two anchors blending (loaded 2-core
+machine). The stencil sums are written as small inlined trees rather than one running
+sum (1.6x faster: the partial sums overlap in the CPU), and above hmF2, nearly always,
+the electron kernel interpolates only the 3 parameters PyIRI's topside uses.
 """
 import math
 
@@ -49,7 +61,7 @@ TWO_PI = 2.0 * math.pi
 
 KIND_ELECTRON = 1.0
 KIND_NEUTRAL = 2.0
-LAYOUT_VERSION = 1.0
+LAYOUT_VERSION = 1.0     # part of every table's cache key: bump it when what a table holds changes
 
 # header slots shared by both kinds
 H_KIND = 0
@@ -201,13 +213,12 @@ def _anchor_offset_strides(k, block):
 # ---------------------------------------------------------------- electron density
 
 @njit
-def _electron_parameter(j, k, w, iu, wu, il, wl, i_s, ws, block):
-    """Profile parameter j interpolated at the stencils, anchors k and k+1 blended by w."""
-    o, st = _anchor_offset_strides(k, block)
-    value = _interpolate(block, o + j, st, iu, wu, il, wl, i_s, ws)
+def _blended(block, o0, o1, w, strides, iu, wu, il, wl, i_s, ws):
+    """The value at offset o0 of anchor k interpolated at the stencils, blended by w with
+    the same value of anchor k+1 (offset o1)."""
+    value = _interpolate(block, o0, strides, iu, wu, il, wl, i_s, ws)
     if w > 0.0:
-        o, st = _anchor_offset_strides(k + 1, block)
-        value += w * (_interpolate(block, o + j, st, iu, wu, il, wl, i_s, ws) - value)
+        value += w * (_interpolate(block, o1, strides, iu, wu, il, wl, i_s, ws) - value)
     return value
 
 
@@ -316,14 +327,18 @@ def electron_density_table_m3(t_s, lat, lon, alt_m, block):
     """
     iu, wu, il, wl, i_s, ws = _sun_stencils(t_s, lat, lon, block)
     k, w = _anchor(t_s, block)
-    hmf2 = _electron_parameter(EP_HMF2, k, w, iu, wu, il, wl, i_s, ws, block)
-    nmf2 = math.exp(_electron_parameter(EP_LN_NMF2, k, w, iu, wu, il, wl, i_s, ws, block))
-    b_f2_top = _electron_parameter(EP_B_F2_TOP, k, w, iu, wu, il, wl, i_s, ws, block)
+    o0, st = _anchor_offset_strides(k, block)
+    o1 = o0 + int(block[H_N_UT]) * st[0] if w > 0.0 else o0     # anchor k+1
+    # offsets are runtime integers (o0 + EP_...): a literal argument would make numba
+    # compile one specialisation per parameter
+    hmf2 = _blended(block, o0 + EP_HMF2, o1 + EP_HMF2, w, st, iu, wu, il, wl, i_s, ws)
+    nmf2 = math.exp(_blended(block, o0 + EP_LN_NMF2, o1 + EP_LN_NMF2, w, st, iu, wu, il, wl, i_s, ws))
+    b_f2_top = _blended(block, o0 + EP_B_F2_TOP, o1 + EP_B_F2_TOP, w, st, iu, wu, il, wl, i_s, ws)
     b_f2_bot = nme = b_f1_bot = 0.0      # the topside profile does not use them
     if alt_m < hmf2:
-        b_f2_bot = _electron_parameter(EP_B_F2_BOT, k, w, iu, wu, il, wl, i_s, ws, block)
-        nme = math.exp(_electron_parameter(EP_LN_NME, k, w, iu, wu, il, wl, i_s, ws, block))
-        b_f1_bot = _electron_parameter(EP_B_F1_BOT, k, w, iu, wu, il, wl, i_s, ws, block)
+        b_f2_bot = _blended(block, o0 + EP_B_F2_BOT, o1 + EP_B_F2_BOT, w, st, iu, wu, il, wl, i_s, ws)
+        nme = math.exp(_blended(block, o0 + EP_LN_NME, o1 + EP_LN_NME, w, st, iu, wu, il, wl, i_s, ws))
+        b_f1_bot = _blended(block, o0 + EP_B_F1_BOT, o1 + EP_B_F1_BOT, w, st, iu, wu, il, wl, i_s, ws)
     return pyiri_profile_m3(alt_m, nmf2, hmf2, b_f2_top, b_f2_bot, nme,
                             block[H_HME_M], block[H_BE_TOP_M], block[H_BE_BOT_M], b_f1_bot)
 

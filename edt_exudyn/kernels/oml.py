@@ -431,18 +431,30 @@ def straight_pieces(xi_b, xi_ins, s):
     return plen, pa, pe, pbare
 
 
-# ---- the plateau families (passive, uniform, xi_b > 4) --------------------------------------
+# ---- closed-form solutions near the short-circuit equilibrium (passive, uniform) -------------
 # sqrt(phi) is not Lipschitz at phi = 0, so on a uniform passive tether (i, phi) = (1, 0) is an
-# equilibrium that is reached in finite length and can be left at any point xi_1:
-#   xi <= 4:            phi = (1 - xi/4)^4,            i = 1 - (1 - xi/4)^3    (phi0 = 1, Sanmartin's solution)
+# equilibrium that is reached in finite length and can be left at any point xi_1 (Sanmartin's
+# solution: phi0 = 1 reaches it at xi = 4):
+#   xi <= 4:            phi = (1 - xi/4)^4,            i = 1 - (1 - xi/4)^3
 #   4 <= xi <= xi_1:    phi = 0,                       i = 1                   (short-circuit plateau)
 #   xi_1 <= xi <= xi_b: phi = k u^4, i = 1 + k u^3,    u = (xi - xi_1)/4
 # with k = 1 (anodic departure: OML electrons) or k = -mu_i^2 (cathodic departure: OML ions,
-# from (1 - i)^2 = mu_i (-phi)^(3/2)). Shooting on phi0 cannot reach the families (phi0 = 1
-# for every member), but the emitter condition picks the member t = (xi_b - xi_1)/4 in closed
-# form: anodic when the emitter wants phi_E >= 0 at i_C = 1 (phi_C = r = w = 0 gives t = 0,
-# i_av = 1 - 1/xi_t; a supply W_e > 0 gives t > 0), cathodic with ions when it wants phi_E < 0
-# but less negative than the ion departure from xi_1 = 4 gives.
+# from (1 - i)^2 = mu_i (-phi)^(3/2)). Every member has phi0 = 1, so shooting on phi0 cannot
+# reach this PLATEAU family; the emitter condition picks its member t = (xi_b - xi_1)/4.
+# Tip biases just above 1 (a BOUNCE: i = 1 at phi = m^4 > 0, then growing) are as unreachable:
+# the bounce point moves like (phi0 - 1)^(1/6), so phi0 - 1 < 1e-16 covers a bounce shift of
+# 0.01. There the first integral (i - 1)^2 = phi^(3/2) - m^6 gives the lengths in closed form,
+# m H(phi/m^4) from the bounce to bias phi, H(Y) = integral_1^Y dy / sqrt(y^(3/2) - 1), and the
+# emitter condition picks m in (0, _M_BOUNCE]. Above it phi0 - 1 > 6e-7 and shooting is fine.
+SPECIAL_NONE = 0
+SPECIAL_PLATEAU = 1     # parameters (t, k)
+SPECIAL_BOUNCE = 2      # parameters (m, D), D = xi of the bounce
+_M_BOUNCE = 0.1
+_K_H = 4.0 * math.gamma(5.0 / 6.0) * math.sqrt(math.pi) / math.gamma(1.0 / 3.0)  # lim 4 Y^(1/4) - H(Y)
+_GL16_X, _GL16_W = np.polynomial.legendre.leggauss(16)
+_GL5_X, _GL5_W = np.polynomial.legendre.leggauss(5)
+
+
 @njit
 def _plateau_g(t, k, xi_ins, phi_C, r, w):
     """Emitter condition on the family member t: phi_E(t) - (phi_C - r i_C + w / i_C)."""
@@ -454,7 +466,7 @@ def _plateau_g(t, k, xi_ins, phi_C, r, w):
 @njit
 def _plateau_member(xi_b, xi_ins, phi_C, r, w, mu):
     """(t, k) of the plateau family member meeting the emitter condition, t in
-    [0, (xi_b - 4)/4], or (NaN, 0) when the solution is not in a family (shooting applies)."""
+    [0, (xi_b - 4)/4], or (NaN, 0) when the solution is not in the family."""
     tmax = 0.25 * (xi_b - 4.0)
     g0 = r - w - phi_C
     if tmax < 0.0 or (g0 > 0.0 and mu == 0.0):
@@ -466,8 +478,7 @@ def _plateau_member(xi_b, xi_ins, phi_C, r, w, mu):
         k = -mu * mu
         tmax = min(tmax, 0.999 * mu ** (-2.0 / 3.0))   # keep i_C = 1 - mu^2 t^3 > 0
     # g runs from g0 at t = 0 to the other sign at t* if the family holds the solution
-    gmax = _plateau_g(tmax, k, xi_ins, phi_C, r, w)
-    if (gmax > 0.0) == (g0 > 0.0):
+    if (_plateau_g(tmax, k, xi_ins, phi_C, r, w) > 0.0) == (g0 > 0.0):
         return math.nan, 0.0
     lo = 0.0
     hi = tmax
@@ -483,92 +494,214 @@ def _plateau_member(xi_b, xi_ins, phi_C, r, w, mu):
 
 
 @njit
-def _plateau_state(xi, xi1, xi_b, k, iC, phib):
-    """(i, phi) of the plateau-family member at xi (insulated part beyond xi_b)."""
-    if xi <= 4.0:
-        u = 1.0 - 0.25 * xi
-        return 1.0 - u * u * u, u ** 4
-    if xi <= xi1:
-        return 1.0, 0.0
-    if xi <= xi_b:
-        u = 0.25 * (xi - xi1)
-        return 1.0 + k * u * u * u, k * u ** 4
-    return iC, phib + (iC - 1.0) * (xi - xi_b)
-
-
-_GL_X = (0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6))
-_GL_W = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
+def _H_v(v):
+    """H(Z^4) with Z = 1 + v^2, and dH/dv (H rises like sqrt(Z - 1) from Z = 1)."""
+    z = 1.0 + v * v
+    if z >= 10.0:
+        # large Z: 4Z - K_H - 0.4 Z^-5 - (3/22) Z^-11 (expanding (1 - z^-6)^(-1/2); next term 1e-18)
+        z5 = z ** -5
+        return 4.0 * z - _K_H - 0.4 * z5 - (3.0 / 22.0) * z5 * z5 / z, 8.0 * v * z ** 3 / math.sqrt(z ** 6 - 1.0)
+    h = 0.0
+    for j in range(16):
+        vv = 0.5 * v * (_GL16_X[j] + 1.0)
+        zz = 1.0 + vv * vv
+        z6m1 = vv * vv * (6.0 + vv * vv * (15.0 + vv * vv * (20.0 + vv * vv * (15.0 + vv * vv * (6.0 + vv * vv)))))
+        h += _GL16_W[j] * 8.0 * vv * zz ** 3 / math.sqrt(z6m1) if vv > 0.0 else 0.0
+    dh = 8.0 * z ** 3 / math.sqrt(6.0 + v * v * (15.0 + v * v * (20.0 + v * v * (15.0 + v * v * (6.0 + v * v)))))
+    return 0.5 * v * h, dh
 
 
 @njit
-def _plateau_integrate(t, k, xi_b, plen, rec, nsub, prof):
-    """_integrate's contract for the family member (t, k) on a uniform passive tether cut into
-    pieces (bare pieces first). i is a piecewise cubic: 3-point Gauss on each smooth part is exact."""
-    xi1 = xi_b - 4.0 * t
-    iC = 1.0 + k * t ** 3
-    phib = k * t ** 4
+def _H_inverse(y):
+    """Z >= 1 with H(Z^4) = y >= 0 (Newton in v = sqrt(Z - 1), bisection-safeguarded)."""
+    if y <= 0.0:
+        return 1.0
+    v = math.sqrt(max(0.25 * (y + _K_H) - 1.0, 0.0)) if y > 4.0 else y * math.sqrt(6.0) / 8.0
+    lo = 0.0
+    hi = math.sqrt(0.25 * (y + _K_H) + 1.0)
+    for _ in range(60):
+        h, dh = _H_v(v)
+        if h > y:
+            hi = v
+        else:
+            lo = v
+        vn = v - (h - y) / dh
+        if not (lo < vn < hi):
+            vn = 0.5 * (lo + hi)
+        if abs(vn - v) <= 1e-15 * (1.0 + v):
+            v = vn
+            break
+        v = vn
+    return 1.0 + v * v
+
+
+@njit
+def _bounce_tip(m):
+    """(phi0, D) of the bounce with minimum bias m^4: tip bias and bounce position."""
+    phi0 = (1.0 + m ** 6) ** (2.0 / 3.0)
+    return phi0, m * (4.0 * phi0 ** 0.25 / m - _K_H) if phi0 ** 0.25 >= 10.0 * m else m * _H_v(math.sqrt(phi0 ** 0.25 / m - 1.0))[0]
+
+
+@njit
+def _bounce_end(m, D, xi_b):
+    """(i_C, phi_b) at the bare end xi_b >= D of the bounce (m, D)."""
+    Z = _H_inverse((xi_b - D) / m)
+    return 1.0 + m ** 3 * math.sqrt(Z ** 6 - 1.0), m ** 4 * Z ** 4
+
+
+@njit
+def _bounce_g(m, xi_b, xi_ins, phi_C, r, w):
+    phi0, D = _bounce_tip(m)
+    iC, phib = _bounce_end(m, D, xi_b)
+    return phib + (iC - 1.0) * xi_ins + r * iC - w / iC - phi_C
+
+
+@njit
+def _bounce_member(xi_b, xi_ins, phi_C, r, w):
+    """m in (0, _M_BOUNCE] of the bounce meeting the emitter condition, or NaN. The bounce must
+    lie on the bare part (D(m) <= xi_b, D decreasing from 4 at m = 0)."""
+    m_lo = 0.0
+    if xi_b < 4.0:
+        if _bounce_tip(_M_BOUNCE)[1] > xi_b:
+            return math.nan
+        a = 0.0
+        b = _M_BOUNCE
+        for _ in range(200):
+            mid = 0.5 * (a + b)
+            if mid <= a or mid >= b:
+                break
+            if _bounce_tip(mid)[1] > xi_b:
+                a = mid
+            else:
+                b = mid
+        m_lo = b
+    # at m_lo the bounce sits at the bare end (or is the plateau member t = (xi_b - 4)/4)
+    if m_lo == 0.0:
+        t = 0.25 * (xi_b - 4.0)
+        g_lo = _plateau_g(t, 1.0, xi_ins, phi_C, r, w)
+    else:
+        g_lo = _bounce_g(m_lo, xi_b, xi_ins, phi_C, r, w)
+    if not (g_lo < 0.0 and _bounce_g(_M_BOUNCE, xi_b, xi_ins, phi_C, r, w) > 0.0):
+        return math.nan
+    a = max(m_lo, 1e-300)
+    b = _M_BOUNCE
+    for _ in range(200):
+        mid = 0.5 * (a + b)
+        if mid <= a or mid >= b:
+            break
+        if _bounce_g(mid, xi_b, xi_ins, phi_C, r, w) < 0.0:
+            a = mid
+        else:
+            b = mid
+    return 0.5 * (a + b)
+
+
+@njit
+def _special_state(xi, kind, p1, p2, xi_b, iC, phib):
+    """(i, phi) of a closed-form solution at xi; beyond xi_b the insulated part."""
+    if xi > xi_b:
+        return iC, phib + (iC - 1.0) * (xi - xi_b)
+    if kind == SPECIAL_PLATEAU:
+        xi1 = xi_b - 4.0 * p1
+        if xi <= 4.0:
+            u = 1.0 - 0.25 * xi
+            return 1.0 - u * u * u, u ** 4
+        if xi <= xi1:
+            return 1.0, 0.0
+        u = 0.25 * (xi - xi1)
+        return 1.0 + p2 * u * u * u, p2 * u ** 4
+    m = p1
+    Z = _H_inverse(abs(xi - p2) / m)
+    di = m ** 3 * math.sqrt(Z ** 6 - 1.0)
+    return (1.0 - di if xi < p2 else 1.0 + di), m ** 4 * Z ** 4
+
+
+@njit
+def _special_integrate(kind, p1, p2, xi_b, plen, rec, nsub, prof):
+    """_integrate's contract for a closed-form solution on a uniform passive tether cut into
+    pieces (bare pieces first): Gauss-Legendre (5 points) on sub-intervals of at most 0.25
+    between the breakpoints, exact for the plateau family's piecewise cubic."""
+    if kind == SPECIAL_PLATEAU:
+        iC = 1.0 + p2 * p1 ** 3
+        phib = p2 * p1 ** 4
+        b1 = 4.0
+        b2 = xi_b - 4.0 * p1
+    else:
+        iC, phib = _bounce_end(p1, p2, xi_b)
+        b1 = p2
+        b2 = p2
     n = plen.shape[0]
     want_rec = rec.shape[0] == n
     want_prof = prof.shape[0] > 0
     if want_prof:
         prof[0, 0] = 0.0
         prof[0, 1] = 0.0
-        prof[0, 2] = 1.0
+        prof[0, 2] = _special_state(0.0, kind, p1, p2, xi_b, iC, phib)[1]
     row = 1
     xa = 0.0
     q0 = 0.0
     for kk in range(n):
         xb = xa + plen[kk]
-        p0 = 0.0
-        p1 = 0.0
+        r0 = 0.0
+        r1 = 0.0
         lo = xa
-        for brk in (4.0, xi1, xi_b, xb):
+        for brk in (b1, b2, xi_b, xb):
             hi = min(max(brk, xa), xb)
             if hi > lo:
-                for g in range(3):
-                    x = lo + _GL_X[g] * (hi - lo)
-                    iv = _plateau_state(x, xi1, xi_b, k, iC, phib)[0]
-                    p0 += _GL_W[g] * (hi - lo) * iv
-                    p1 += _GL_W[g] * (hi - lo) * iv * (x - xa)
+                nseg = int(math.ceil((hi - lo) / 0.25))
+                hseg = (hi - lo) / nseg
+                for jj in range(nseg):
+                    for g in range(5):
+                        x = lo + hseg * (jj + 0.5 * (_GL5_X[g] + 1.0))
+                        iv = _special_state(x, kind, p1, p2, xi_b, iC, phib)[0]
+                        r0 += 0.5 * hseg * _GL5_W[g] * iv
+                        r1 += 0.5 * hseg * _GL5_W[g] * iv * (x - xa)
                 lo = hi
-        q0 += p0
+        q0 += r0
         if want_rec:
-            rec[kk, 0] = p0
-            rec[kk, 1] = p1
+            rec[kk, 0] = r0
+            rec[kk, 1] = r1
         if want_prof:
             for j in range(nsub):
                 x = xa + (j + 1) * plen[kk] / nsub
-                iv, pv = _plateau_state(x, xi1, xi_b, k, iC, phib)
+                iv, pv = _special_state(x, kind, p1, p2, xi_b, iC, phib)
                 prof[row, 0] = x
                 prof[row, 1] = iv
                 prof[row, 2] = pv
                 row += 1
         xa = xb
-    return iC, _plateau_state(xa, xi1, xi_b, k, iC, phib)[1], q0
+    return iC, _special_state(xa, kind, p1, p2, xi_b, iC, phib)[1], q0
 
 
 @njit
 def solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess):
     """Uniform straight tether (bare xi_b, then insulated xi_ins), normalised.
-    Returns (phi0, i_C, phi_E, integral of i dxi, status, t, k): (t, k) is the plateau-family
-    member (see above), t = NaN when the solution comes from shooting."""
+    Returns (phi0, i_C, phi_E, integral of i dxi, status, kind, p1, p2): kind/p1/p2 name a
+    closed-form solution (see above), kind = SPECIAL_NONE when it comes from shooting."""
     if s > 0.0:
         t, k = _plateau_member(xi_b, xi_ins, phi_C, r, w, mu)
         if t == t:
             iC = 1.0 + k * t ** 3
             phib = k * t ** 4
             return (1.0, iC, phib + (iC - 1.0) * xi_ins, xi_b - 1.0 + phib + iC * xi_ins,
-                    STATUS_EMITTING, t, k)
+                    STATUS_EMITTING, SPECIAL_PLATEAU, t, k)
+        m = _bounce_member(xi_b, xi_ins, phi_C, r, w)
+        if m == m:
+            phi0, D = _bounce_tip(m)
+            iC, phib = _bounce_end(m, D, xi_b)
+            # integral of (i - 1) over the bare part is phib - phi0 (dphi/dxi = i - 1)
+            return (phi0, iC, phib + (iC - 1.0) * xi_ins, xi_b + phib - phi0 + iC * xi_ins,
+                    STATUS_EMITTING, SPECIAL_BOUNCE, m, D)
     plen, pa, pe, pbare = straight_pieces(xi_b, xi_ins, s)
     phi0, iC, phiE, q0, status = solve_pieces(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess)
-    return phi0, iC, phiE, q0, status, math.nan, 0.0
+    return phi0, iC, phiE, q0, status, SPECIAL_NONE, 0.0, 0.0
 
 
 @njit
-def record_uniform(phi0, t, k, xi_b, s, plen, pbare, mu, rtol, rec, nsub, prof):
-    """_integrate on any partition of a uniform straight tether, family members included."""
-    if t == t:
-        return _plateau_integrate(t, k, xi_b, plen, rec, nsub, prof)
+def record_uniform(phi0, kind, p1, p2, xi_b, s, plen, pbare, mu, rtol, rec, nsub, prof):
+    """_integrate on any partition of a uniform straight tether, closed-form solutions included."""
+    if kind != SPECIAL_NONE:
+        return _special_integrate(kind, p1, p2, xi_b, plen, rec, nsub, prof)
     return _integrate(phi0, plen, np.ones(plen.shape[0]), np.full(plen.shape[0], s), pbare, mu, rtol,
                       rec, nsub, prof)
 
@@ -581,7 +714,7 @@ def oml_solve(xi_b, xi_ins, s, phi_C, r, w, mu, wrong_floating, rtol, guess):
     if s < 0.0 and w == 0.0 and (wrong_floating == 0.0 or mu == 0.0):
         # no emission possible; phi: the i = 0 profile ending at phi_C
         return 0.0, 0.0, phi_C + s * (xi_b + xi_ins), phi_C, STATUS_ZERO
-    phi0, iC, phiE, q0, status, t, k = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess)
+    phi0, iC, phiE, q0, status, kind, p1, p2 = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess)
     return q0 / (xi_b + xi_ins), iC, phi0, phiE, status
 
 
@@ -593,12 +726,12 @@ def oml_straight_profile(xi_b, xi_ins, s, phi_C, r, w, mu, wrong_floating, rtol,
     if s < 0.0 and w == 0.0 and (wrong_floating == 0.0 or mu == 0.0):
         phi0 = phi_C + s * (xi_b + xi_ins)
         return oml_profile(phi0, plen, pa, pe, pbare, mu, rtol, nsub, True), 0.0, 0.0, phi0, phi_C, STATUS_ZERO
-    phi0, iC, phiE, q0, status, t, k = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, math.nan)
+    phi0, iC, phiE, q0, status, kind, p1, p2 = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, math.nan)
     if status == STATUS_ZERO:
         prof = oml_profile(phi0, plen, pa, pe, pbare, mu, rtol, nsub, True)
     else:
         prof = np.empty((plen.shape[0] * nsub + 1, 3))
-        record_uniform(phi0, t, k, xi_b, s, plen, pbare, mu, rtol, np.empty((0, 2)), nsub, prof)
+        record_uniform(phi0, kind, p1, p2, xi_b, s, plen, pbare, mu, rtol, np.empty((0, 2)), nsub, prof)
     return prof, q0 / (xi_b + xi_ins), iC, phi0, phiE, status
 
 
@@ -1109,10 +1242,10 @@ def _segments_solve(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess, s, rec, n
                 return phi0, iC, phiE, q0, status
             _integrate(phi0, plen, pa, pe, pbare, mu, rtol, rec, nsub, prof)
             return phi0, iC, phiE, q0, status
-    phi0, iC, phiE, q0, st, t, k = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess)
+    phi0, iC, phiE, q0, st, kind, p1, p2 = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess)
     if st == STATUS_ZERO:
         return phi0, iC, phiE, q0, st
-    record_uniform(phi0, t, k, xi_b, s, plen, pbare, mu, rtol, rec, nsub, prof)
+    record_uniform(phi0, kind, p1, p2, xi_b, s, plen, pbare, mu, rtol, rec, nsub, prof)
     return phi0, iC, phiE, q0, st if uniform else STATUS_UNIFORM_EQUIVALENT
 
 

@@ -8,7 +8,9 @@ discretisations:
     The mother satellite and the end mass are rigid bodies (rotation-vector nodes, which
     exudyn integrates as a Lie group); the chain's first and last points are the bodies'
     attachment points, so the end springs pull on the bodies there, and the half-segment
-    tether masses at the ends are added to the bodies.
+    tether masses at the ends are added to the bodies (so "41 mass points" is N = 40: 39 free
+    points and the two bodies). Gravity and J2 act on the bodies at their centres of mass (no
+    gravity-gradient torque on a body itself).
 ``"ancf"``
     N ``ObjectANCFCable`` elements (cubic Hermite, ``NodePointSlope1`` nodes; tension and
     compression: the 3D cable has no axial-force user function). The mother satellite and the
@@ -379,8 +381,8 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
             bendingStiffness=model.bending_stiffness_N_m2))) for k in range(n_el)]
         for element in elements:
             for xi in GAUSS_XI:
-                add_gravity(mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=element, localPosition=[xi * le, 0, 0])),
-                            rho_a * le / 2)
+                gauss_point = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=element, localPosition=[xi * le, 0, 0]))
+                add_gravity(gauss_point, rho_a * le / 2)
         body_nodes = [nodes[0], nodes[-1]]
         body_objects = [int(mbs.AddObject(eii.ObjectMassPoint(mass=m, nodeNumber=n)))
                         for m, n in zip(body_mass, body_nodes)]

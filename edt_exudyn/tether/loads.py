@@ -3,9 +3,10 @@
 Every position-dependent load that exudyn does not compute in C++ (the non-central gravity: J2
 or spherical harmonics; the Lorentz force and drag later, through ``extra_loads``) goes through
 a single ``ObjectGenericODE2`` with a zero mass matrix whose ``forceUserFunction`` evaluates
-all load points at once (numpy and numba), at every right-hand-side evaluation. One call per node (``LoadForceVector`` user functions) is about
-4x slower, and a force held constant over a step puts the orbit off by tens of metres
-(shared/exudyn-notes.md).
+all load points at once (numpy and numba), at every right-hand-side evaluation. One call per
+node (``LoadForceVector`` user functions) is about 4x slower, and a force held constant over a
+step puts the orbit off by tens of metres (shared/exudyn-notes.md). The kernels here could move
+to ``kernels/`` (they are compiled with its decorator).
 
 Load points are linear combinations of node coordinates, so the same code serves both
 discretisations: a mass point or rigid-body reference point is one coordinate block, and a

@@ -57,7 +57,7 @@ class TetherRun:
     tether_length_m: np.ndarray          # (n_out,) sum of the chords between points
     libration_inplane_deg: np.ndarray    # (n_out,)
     libration_outplane_deg: np.ndarray   # (n_out,)
-    tension_max_N: float
+    tension_max_N: float                 # largest sampled tension (N), all elements
     solver: str
     step_s: float
     wall_time_s: float
@@ -169,7 +169,8 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     if solver not in SOLVERS:
         raise ValueError(f"`solver` must be one of {tuple(SOLVERS)}, got {solver!r}")
     if not (output_step_s > 0.0 and duration_s >= output_step_s):
-        raise ValueError(f"`output_step_s` must be positive and at most `duration_s`, got {output_step_s} and {duration_s}")
+        raise ValueError(f"`output_step_s` must be positive and at most `duration_s`, "
+                         f"got {output_step_s} and {duration_s}")
     if step_s is None:
         step_s = IMPLICIT_STEP_S if solver == "generalized_alpha" else stable_step_s(handles.model, solver)
     if not step_s > 0.0:
@@ -181,7 +182,8 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     model, sensors = handles.model, handles.sensors
 
     # tension-only springs are a user function, which generalized-alpha cannot take (see top)
-    linear_springs = solver == "generalized_alpha" and model.discretisation == "lumped_mass" and model.tension_only
+    linear_springs = (solver == "generalized_alpha" and model.discretisation == "lumped_mass"
+                      and model.tension_only)
     print_to_console = exu.config.printToConsole
     exu.config.printToConsole = False  # exudyn warns on the console ("VelocityVerlet: still under development")
     start = time.perf_counter()
@@ -190,7 +192,8 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
             for element in handles.elements:
                 mbs.SetObjectParameter(element, "springForceUserFunction", 0)
         mbs.Assemble()   # the state as built (Assemble takes the nodes' initial values)
-        integrator = exu.MainSolverImplicitSecondOrder() if solver == "generalized_alpha" else exu.MainSolverExplicit()
+        implicit = solver == "generalized_alpha"
+        integrator = exu.MainSolverImplicitSecondOrder() if implicit else exu.MainSolverExplicit()
         integrator.InitializeSolver(mbs, settings)
         samples = [_read(mbs, sensors)]
         for k in range(1, n_out + 1):
