@@ -85,9 +85,19 @@ def cmd_bench(args):
 
 
 def cmd_plot(args):
-    from .plotting import plot_run
-    for f in plot_run(Path(args.rundir)):
-        print(f"wrote {f}")
+    from .plotting import plot_run, plot_sweep_map
+    dirs = [Path(d) for d in args.rundir]
+    for d in dirs:
+        if not d.is_dir():
+            raise CaseError(d, "", "not a run directory")
+    if all((d / "sweep.csv").exists() for d in dirs):
+        print(f"wrote {plot_sweep_map(dirs)}")
+        return 0
+    for d in dirs:
+        if not (d / "timeseries.csv").exists():
+            raise CaseError(d, "", "holds neither timeseries.csv nor sweep.csv")
+        for f in plot_run(d, animate=args.animate):
+            print(f"wrote {f}")
     return 0
 
 
@@ -114,7 +124,8 @@ def build_parser():
     b.add_argument("--quick", action="store_true", help="shorter spans")
     b.set_defaults(func=cmd_bench)
     pl = sub.add_parser("plot", help="draw the figures of a run directory")
-    pl.add_argument("rundir")
+    pl.add_argument("rundir", nargs="+", help="OUTDIR/NAME of a run, or of sweeps (one map panel each)")
+    pl.add_argument("--animate", action="store_true", help="flexible tether: also write a GIF of the shape")
     pl.set_defaults(func=cmd_plot)
     return p
 
@@ -126,6 +137,9 @@ def main(argv=None):
     except _input_errors() as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted before the integration started: nothing was computed", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

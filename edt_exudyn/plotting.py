@@ -102,7 +102,7 @@ def plot_current_laws(rundir: Path, ts: dict, inputs) -> Path:
     return path
 
 
-def plot_run(rundir: Path) -> list[Path]:
+def plot_run(rundir: Path, *, animate=False) -> list[Path]:
     rundir = Path(rundir)
     ts = read_timeseries(rundir / "timeseries.csv")
     t = ts["t_s"] / 86400.0
@@ -134,4 +134,37 @@ def plot_run(rundir: Path) -> list[Path]:
         ]))
         summary = json.loads((rundir / "summary.json").read_text())
         out.append(plot_current_laws(rundir, ts, _Inputs(summary["inputs"])))
+    if (rundir / "nodes.npz").exists():
+        from .tether.plots import plot_flexible
+        out += plot_flexible(rundir, animate=animate)
     return out
+
+
+def plot_sweep_map(sweep_dirs, out_path=None) -> Path:
+    """Deorbit time versus inclination (the paper's Fig. 8) from one or more sweep.csv files
+    (e.g. PER1 tape and PER2 round on one page, one panel each)."""
+    import csv
+
+    sweep_dirs = [Path(d) for d in sweep_dirs]
+    plt, fig, axes = _figure(len(sweep_dirs))
+    for ax, d in zip(axes, sweep_dirs):
+        with open(d / "sweep.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        key = next(k for k in rows[0] if k.endswith("inclination_deg")) if rows else "orbit.inclination_deg"
+        pts = sorted((float(r[key]), float(r["deorbit_days"])) for r in rows if r["status"] == "ok" and r["deorbit_days"])
+        open_rows = sorted(float(r[key]) for r in rows if r["status"] == "ok" and not r["deorbit_days"])
+        if pts:
+            ax.plot(*zip(*pts), "o-", label=f"{d.name} (edt_exudyn)")
+        for inc in open_rows:
+            ax.axvline(inc, color="0.8", lw=0.8)
+        ax.set_ylabel("deorbit time (days)")
+        ax.set_title(d.name + (" (grey: no deorbit within the duration)" if open_rows else ""), fontsize=9)
+        ax.grid(alpha=0.3)
+        if pts:
+            ax.legend(fontsize=8)
+    axes[-1].set_xlabel("inclination (deg)")
+    fig.tight_layout()
+    path = Path(out_path) if out_path else sweep_dirs[0] / "deorbit_map.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

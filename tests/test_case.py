@@ -4,6 +4,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
 import edt_exudyn as edt
@@ -121,3 +122,27 @@ def test_cli_run_writes_outputs_and_cases_lists(tmp_path):
     assert s["versions"]["numpy"]
     p = cli("cases")
     assert p.returncode == 0 and all(f"OPE{k} " in p.stdout for k in range(1, 11))
+
+
+def test_ctrl_c_writes_what_was_computed(tmp_path):
+    # SIGINT in the middle of a long run: exit 130, a message, and the rows computed so far
+    import signal
+    import time as _time
+    # compile (or load) the kernels first, so that the signal lands inside the integration
+    edt.run_case("OPE9", {"simulation.duration_days": 0.01, "environment.enabled": False})
+    p = subprocess.Popen([sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", str(tmp_path), "--set",
+                          "simulation.duration_days=3000", "--set", "simulation.output_step_s=600",
+                          "--set", "environment.enabled=false"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    summary = tmp_path / "OPE9" / "summary.json"
+    _time.sleep(5.0)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=600)
+    assert p.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    import json
+    s = json.loads(summary.read_text())
+    assert s["stop_reason"].startswith("interrupted")
+    ts = edt.outputs.read_timeseries(tmp_path / "OPE9" / "timeseries.csv")
+    assert 0 < ts["t_s"][-1] < 3000 * 86400
+    assert np.all(np.isfinite(ts["x_m"]))

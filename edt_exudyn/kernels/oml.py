@@ -445,12 +445,21 @@ def straight_pieces(xi_b, xi_ins, s):
 # the bounce point moves like (phi0 - 1)^(1/6), so phi0 - 1 < 1e-16 covers a bounce shift of
 # 0.01. There the first integral (i - 1)^2 = phi^(3/2) - m^6 gives the lengths in closed form,
 # m H(phi/m^4) from the bounce to bias phi, H(Y) = integral_1^Y dy / sqrt(y^(3/2) - 1), and the
-# emitter condition picks m in (0, _M_BOUNCE]. Above it phi0 - 1 > 6e-7 and shooting is fine.
+# emitter condition picks m in (0, _M_SMALL]. Tip biases just below 1 with a cathodic end are
+# the mirror image, a CROSSING of phi = 0 at i = 1 - n^3: the first integral
+# (1 - i)^2 = phi^(3/2) + n^6 gives the anodic length n J(phi0/n^4), J(Y) = integral_0^Y
+# dy / sqrt(1 + y^(3/2)); beyond the crossing i is constant without ions, and with ions
+# (1 - i)^2 = n^6 + mu_i (-phi)^(3/2) gives the length n mu_i^(-2/3) J(-phi mu_i^(2/3)/n^4).
+# Outside m, n <= _M_SMALL the tip bias is 1 -+ more than 6e-7 and shooting is well conditioned.
 SPECIAL_NONE = 0
 SPECIAL_PLATEAU = 1     # parameters (t, k)
 SPECIAL_BOUNCE = 2      # parameters (m, D), D = xi of the bounce
-_M_BOUNCE = 0.1
-_K_H = 4.0 * math.gamma(5.0 / 6.0) * math.sqrt(math.pi) / math.gamma(1.0 / 3.0)  # lim 4 Y^(1/4) - H(Y)
+SPECIAL_CROSSING = 3    # parameters (n, X_B), X_B = xi of the crossing
+_M_SMALL = 0.1
+# lim 4 Y^(1/4) - H(Y) = 4 G(5/6) sqrt(pi)/G(1/3) and lim 4 Y^(1/4) - J(Y) = 4 G(5/6) G(2/3)/sqrt(pi)
+# (Beta integrals continued to a = -1/6, substituting u = y^(-3/2))
+_K_H = 4.0 * math.gamma(5.0 / 6.0) * math.sqrt(math.pi) / math.gamma(1.0 / 3.0)
+_K_J = 4.0 * math.gamma(5.0 / 6.0) * math.gamma(2.0 / 3.0) / math.sqrt(math.pi)
 _GL16_X, _GL16_W = np.polynomial.legendre.leggauss(16)
 _GL5_X, _GL5_W = np.polynomial.legendre.leggauss(5)
 
@@ -497,8 +506,8 @@ def _plateau_member(xi_b, xi_ins, phi_C, r, w, mu):
 def _H_v(v):
     """H(Z^4) with Z = 1 + v^2, and dH/dv (H rises like sqrt(Z - 1) from Z = 1)."""
     z = 1.0 + v * v
-    if z >= 10.0:
-        # large Z: 4Z - K_H - 0.4 Z^-5 - (3/22) Z^-11 (expanding (1 - z^-6)^(-1/2); next term 1e-18)
+    if z >= 5.0:
+        # large Z: 4Z - K_H - 0.4 Z^-5 - (3/22) Z^-11 (expanding (1 - z^-6)^(-1/2); next term 1e-13)
         z5 = z ** -5
         return 4.0 * z - _K_H - 0.4 * z5 - (3.0 / 22.0) * z5 * z5 / z, 8.0 * v * z ** 3 / math.sqrt(z ** 6 - 1.0)
     h = 0.0
@@ -536,6 +545,72 @@ def _H_inverse(y):
 
 
 @njit
+def _J(Z):
+    """J(Z^4) = integral_0^Z 4 z^3 / sqrt(1 + z^6) dz and its derivative in Z."""
+    dJ = 4.0 * Z ** 3 / math.sqrt(1.0 + Z ** 6)
+    if Z >= 5.0:
+        z5 = Z ** -5
+        return 4.0 * Z - _K_J + 0.4 * z5 - (3.0 / 22.0) * z5 * z5 / Z, dJ
+    total = 0.0
+    a = 0.0
+    for b in (0.8, 1.6, Z):                   # panels where the integrand turns from 4 z^3 to 4
+        b = min(b, Z)
+        if b > a:
+            for j in range(16):
+                z = a + 0.5 * (b - a) * (_GL16_X[j] + 1.0)
+                total += 0.5 * (b - a) * _GL16_W[j] * 4.0 * z ** 3 / math.sqrt(1.0 + z ** 6)
+            a = b
+    return total, dJ
+
+
+@njit
+def _J_inverse(y):
+    """Z >= 0 with J(Z^4) = y >= 0 (Newton, bisection-safeguarded)."""
+    if y <= 0.0:
+        return 0.0
+    Z = 0.25 * (y + _K_J) if y > 4.0 else y ** 0.25
+    lo = 0.0
+    hi = 0.25 * (y + _K_J) + 1.0
+    for _ in range(60):
+        f, df = _J(Z)
+        if f > y:
+            hi = Z
+        else:
+            lo = Z
+        Zn = Z - (f - y) / df
+        if not (lo < Zn < hi):
+            Zn = 0.5 * (lo + hi)
+        if abs(Zn - Z) <= 1e-15 * (1.0 + Z):
+            return Zn
+        Z = Zn
+    return Z
+
+
+@njit
+def _crossing_tip(n):
+    """(phi0, X_B) of the crossing with i = 1 - n^3 at phi = 0: tip bias and crossing position."""
+    phi0 = (1.0 - n ** 6) ** (2.0 / 3.0)
+    return phi0, n * _J(phi0 ** 0.25 / n)[0]
+
+
+@njit
+def _crossing_end(n, XB, xi_b, mu):
+    """(i_C, phi_b) at the bare end xi_b >= X_B of the crossing (n, X_B)."""
+    if mu == 0.0:
+        return 1.0 - n ** 3, -n ** 3 * (xi_b - XB)
+    m23 = mu ** (2.0 / 3.0)
+    psi = n ** 4 / m23 * _J_inverse((xi_b - XB) * m23 / n) ** 4
+    return 1.0 - math.sqrt(n ** 6 + mu * psi ** 1.5), -psi
+
+
+@njit
+def _crossing_g(n, xi_b, xi_ins, phi_C, r, w, mu):
+    phi0, XB = _crossing_tip(n)
+    iC, phib = _crossing_end(n, XB, xi_b, mu)
+    return phib + (iC - 1.0) * xi_ins + r * iC - w / iC - phi_C
+
+
+@njit
 def _bounce_tip(m):
     """(phi0, D) of the bounce with minimum bias m^4: tip bias and bounce position."""
     phi0 = (1.0 + m ** 6) ** (2.0 / 3.0)
@@ -557,47 +632,67 @@ def _bounce_g(m, xi_b, xi_ins, phi_C, r, w):
 
 
 @njit
-def _bounce_member(xi_b, xi_ins, phi_C, r, w):
-    """m in (0, _M_BOUNCE] of the bounce meeting the emitter condition, or NaN. The bounce must
-    lie on the bare part (D(m) <= xi_b, D decreasing from 4 at m = 0)."""
-    m_lo = 0.0
-    if xi_b < 4.0:
-        if _bounce_tip(_M_BOUNCE)[1] > xi_b:
-            return math.nan
-        a = 0.0
-        b = _M_BOUNCE
-        for _ in range(200):
-            mid = 0.5 * (a + b)
-            if mid <= a or mid >= b:
-                break
-            if _bounce_tip(mid)[1] > xi_b:
-                a = mid
-            else:
-                b = mid
-        m_lo = b
-    # at m_lo the bounce sits at the bare end (or is the plateau member t = (xi_b - 4)/4)
-    if m_lo == 0.0:
-        t = 0.25 * (xi_b - 4.0)
-        g_lo = _plateau_g(t, 1.0, xi_ins, phi_C, r, w)
-    else:
-        g_lo = _bounce_g(m_lo, xi_b, xi_ins, phi_C, r, w)
-    if not (g_lo < 0.0 and _bounce_g(_M_BOUNCE, xi_b, xi_ins, phi_C, r, w) > 0.0):
-        return math.nan
-    a = max(m_lo, 1e-300)
-    b = _M_BOUNCE
-    for _ in range(200):
-        mid = 0.5 * (a + b)
-        if mid <= a or mid >= b:
+def _illinois(which, a, fa, b, fb, xi_b, xi_ins, phi_C, r, w, mu):
+    """Root of _small_fn(which, .) on the bracket [a, b] (regula falsi, Illinois variant)."""
+    side = 0
+    x = a
+    for _ in range(100):
+        xl = x
+        x = (a * fb - b * fa) / (fb - fa)
+        f = _small_fn(which, x, xi_b, xi_ins, phi_C, r, w, mu)
+        if f == 0.0 or abs(x - xl) <= 1e-15 * abs(x):
             break
-        if _bounce_g(mid, xi_b, xi_ins, phi_C, r, w) < 0.0:
-            a = mid
+        if (f > 0.0) == (fb > 0.0):
+            b, fb = x, f
+            if side == 1:
+                fa *= 0.5
+            side = 1
         else:
-            b = mid
-    return 0.5 * (a + b)
+            a, fa = x, f
+            if side == -1:
+                fb *= 0.5
+            side = -1
+    return x
 
 
 @njit
-def _special_state(xi, kind, p1, p2, xi_b, iC, phib):
+def _small_fn(which, m, xi_b, xi_ins, phi_C, r, w, mu):
+    """0: bounce position D(m) - xi_b; 1: bounce emitter condition; 2: crossing position
+    X_B(n) - xi_b; 3: crossing emitter condition."""
+    if which == 0:
+        return _bounce_tip(m)[1] - xi_b
+    if which == 1:
+        return _bounce_g(m, xi_b, xi_ins, phi_C, r, w)
+    if which == 2:
+        return _crossing_tip(m)[1] - xi_b
+    return _crossing_g(m, xi_b, xi_ins, phi_C, r, w, mu)
+
+
+@njit
+def _small_member(crossing, xi_b, xi_ins, phi_C, r, w, mu):
+    """m (bounce) or n (crossing) in (0, _M_SMALL] meeting the emitter condition, or NaN. The
+    bounce or crossing must lie on the bare part (its position falls from 4 as m, n grow)."""
+    wp = 2 if crossing else 0
+    wg = wp + 1
+    m_lo = 0.0
+    if xi_b < 4.0:
+        d_hi = _small_fn(wp, _M_SMALL, xi_b, xi_ins, phi_C, r, w, mu)
+        if d_hi > 0.0:
+            return math.nan
+        m_lo = _illinois(wp, 0.0, 4.0 - xi_b, _M_SMALL, d_hi, xi_b, xi_ins, phi_C, r, w, mu)
+        g_lo = _small_fn(wg, m_lo, xi_b, xi_ins, phi_C, r, w, mu)
+    else:
+        # m, n -> 0 is the plateau member t = (xi_b - 4)/4 (k = -mu^2 for a crossing)
+        g_lo = _plateau_g(0.25 * (xi_b - 4.0), -mu * mu if crossing else 1.0, xi_ins, phi_C, r, w)
+    g_hi = _small_fn(wg, _M_SMALL, xi_b, xi_ins, phi_C, r, w, mu)
+    # the bounce raises phi_E with m (g < 0 -> > 0), the crossing lowers it with n
+    if not (g_lo * g_hi < 0.0 and (g_lo < 0.0) != crossing):
+        return math.nan
+    return _illinois(wg, m_lo, g_lo, _M_SMALL, g_hi, xi_b, xi_ins, phi_C, r, w, mu)
+
+
+@njit
+def _special_state(xi, kind, p1, p2, xi_b, iC, phib, mu):
     """(i, phi) of a closed-form solution at xi; beyond xi_b the insulated part."""
     if xi > xi_b:
         return iC, phib + (iC - 1.0) * (xi - xi_b)
@@ -610,14 +705,20 @@ def _special_state(xi, kind, p1, p2, xi_b, iC, phib):
             return 1.0, 0.0
         u = 0.25 * (xi - xi1)
         return 1.0 + p2 * u * u * u, p2 * u ** 4
-    m = p1
-    Z = _H_inverse(abs(xi - p2) / m)
-    di = m ** 3 * math.sqrt(Z ** 6 - 1.0)
-    return (1.0 - di if xi < p2 else 1.0 + di), m ** 4 * Z ** 4
+    if kind == SPECIAL_BOUNCE:
+        m = p1
+        Z = _H_inverse(abs(xi - p2) / m)
+        di = m ** 3 * math.sqrt(Z ** 6 - 1.0)
+        return (1.0 - di if xi < p2 else 1.0 + di), m ** 4 * Z ** 4
+    n = p1
+    if xi < p2:
+        phi = n ** 4 * _J_inverse((p2 - xi) / n) ** 4
+        return 1.0 - math.sqrt(phi ** 1.5 + n ** 6), phi
+    return _crossing_end(n, p2, xi, mu)
 
 
 @njit
-def _special_integrate(kind, p1, p2, xi_b, plen, rec, nsub, prof):
+def _special_integrate(kind, p1, p2, xi_b, mu, plen, rec, nsub, prof):
     """_integrate's contract for a closed-form solution on a uniform passive tether cut into
     pieces (bare pieces first): Gauss-Legendre (5 points) on sub-intervals of at most 0.25
     between the breakpoints, exact for the plateau family's piecewise cubic."""
@@ -626,8 +727,12 @@ def _special_integrate(kind, p1, p2, xi_b, plen, rec, nsub, prof):
         phib = p2 * p1 ** 4
         b1 = 4.0
         b2 = xi_b - 4.0 * p1
-    else:
+    elif kind == SPECIAL_BOUNCE:
         iC, phib = _bounce_end(p1, p2, xi_b)
+        b1 = p2
+        b2 = p2
+    else:
+        iC, phib = _crossing_end(p1, p2, xi_b, mu)
         b1 = p2
         b2 = p2
     n = plen.shape[0]
@@ -636,7 +741,7 @@ def _special_integrate(kind, p1, p2, xi_b, plen, rec, nsub, prof):
     if want_prof:
         prof[0, 0] = 0.0
         prof[0, 1] = 0.0
-        prof[0, 2] = _special_state(0.0, kind, p1, p2, xi_b, iC, phib)[1]
+        prof[0, 2] = _special_state(0.0, kind, p1, p2, xi_b, iC, phib, mu)[1]
     row = 1
     xa = 0.0
     q0 = 0.0
@@ -653,7 +758,7 @@ def _special_integrate(kind, p1, p2, xi_b, plen, rec, nsub, prof):
                 for jj in range(nseg):
                     for g in range(5):
                         x = lo + hseg * (jj + 0.5 * (_GL5_X[g] + 1.0))
-                        iv = _special_state(x, kind, p1, p2, xi_b, iC, phib)[0]
+                        iv = _special_state(x, kind, p1, p2, xi_b, iC, phib, mu)[0]
                         r0 += 0.5 * hseg * _GL5_W[g] * iv
                         r1 += 0.5 * hseg * _GL5_W[g] * iv * (x - xa)
                 lo = hi
@@ -664,13 +769,13 @@ def _special_integrate(kind, p1, p2, xi_b, plen, rec, nsub, prof):
         if want_prof:
             for j in range(nsub):
                 x = xa + (j + 1) * plen[kk] / nsub
-                iv, pv = _special_state(x, kind, p1, p2, xi_b, iC, phib)
+                iv, pv = _special_state(x, kind, p1, p2, xi_b, iC, phib, mu)
                 prof[row, 0] = x
                 prof[row, 1] = iv
                 prof[row, 2] = pv
                 row += 1
         xa = xb
-    return iC, _special_state(xa, kind, p1, p2, xi_b, iC, phib)[1], q0
+    return iC, _special_state(xa, kind, p1, p2, xi_b, iC, phib, mu)[1], q0
 
 
 @njit
@@ -685,13 +790,19 @@ def solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess):
             phib = k * t ** 4
             return (1.0, iC, phib + (iC - 1.0) * xi_ins, xi_b - 1.0 + phib + iC * xi_ins,
                     STATUS_EMITTING, SPECIAL_PLATEAU, t, k)
-        m = _bounce_member(xi_b, xi_ins, phi_C, r, w)
+        # integral of (i - 1) over the bare part is phib - phi0 (dphi/dxi = i - 1)
+        m = _small_member(False, xi_b, xi_ins, phi_C, r, w, mu)
         if m == m:
             phi0, D = _bounce_tip(m)
             iC, phib = _bounce_end(m, D, xi_b)
-            # integral of (i - 1) over the bare part is phib - phi0 (dphi/dxi = i - 1)
             return (phi0, iC, phib + (iC - 1.0) * xi_ins, xi_b + phib - phi0 + iC * xi_ins,
                     STATUS_EMITTING, SPECIAL_BOUNCE, m, D)
+        n = _small_member(True, xi_b, xi_ins, phi_C, r, w, mu)
+        if n == n:
+            phi0, XB = _crossing_tip(n)
+            iC, phib = _crossing_end(n, XB, xi_b, mu)
+            return (phi0, iC, phib + (iC - 1.0) * xi_ins, xi_b + phib - phi0 + iC * xi_ins,
+                    STATUS_EMITTING, SPECIAL_CROSSING, n, XB)
     plen, pa, pe, pbare = straight_pieces(xi_b, xi_ins, s)
     phi0, iC, phiE, q0, status = solve_pieces(plen, pa, pe, pbare, phi_C, r, w, mu, rtol, guess)
     return phi0, iC, phiE, q0, status, SPECIAL_NONE, 0.0, 0.0
@@ -701,7 +812,7 @@ def solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess):
 def record_uniform(phi0, kind, p1, p2, xi_b, s, plen, pbare, mu, rtol, rec, nsub, prof):
     """_integrate on any partition of a uniform straight tether, closed-form solutions included."""
     if kind != SPECIAL_NONE:
-        return _special_integrate(kind, p1, p2, xi_b, plen, rec, nsub, prof)
+        return _special_integrate(kind, p1, p2, xi_b, mu, plen, rec, nsub, prof)
     return _integrate(phi0, plen, np.ones(plen.shape[0]), np.full(plen.shape[0], s), pbare, mu, rtol,
                       rec, nsub, prof)
 
