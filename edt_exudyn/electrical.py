@@ -17,12 +17,17 @@ throughout. Conventions:
 Three solvers:
 
 - ``solve_straight(..., accurate=True)``: shooting on the tip bias with an adaptive
-  Dormand-Prince integrator (rtol 1e-10) and Brent's method; i_av to ~1e-8.
+  Dormand-Prince integrator (rtol 1e-10) and Brent's method, and closed forms near the
+  short-circuit equilibrium of long passive tethers where shooting cannot resolve the tip
+  bias (kernels/oml.py); i_av to ~1e-8.
 - ``solve_straight(..., accurate=False)`` and the kernel ``oml.oml_fast(Em, N0, block)``: the
   fast path for the orbit integrator, interpolating tables of the normalised solution built
   once per hardware set by ``build_block`` (strategy in its docstring).
 - ``solve_segments``: a polygonal (curved) tether, the same ODEs with each segment's own
-  E_m,k and N0_k; the kernel ``oml.oml_segments`` is its allocation-light core.
+  E_m,k and N0_k; the kernel ``oml.oml_segments`` is its core for right-hand sides. A
+  near-straight tether with a supply on the short-circuit plateau (passive, xi_t > 4) cannot
+  be shot in double precision; it gets the uniform tether with mean values, status
+  "uniform-equivalent".
 """
 from dataclasses import dataclass
 from functools import lru_cache

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp, simpson
+from scipy.integrate import quad, simpson, solve_ivp
 from scipy.optimize import brentq
 
 from edt_exudyn import constants as c
@@ -137,6 +137,36 @@ def test_plateau_family_with_supply():
     assert phi0 == 1.0 and t ** 4 == pytest.approx(phiE, rel=1e-12)
     assert phiE * i_C == pytest.approx(w, rel=1e-10)
     assert i_av * xb == pytest.approx(xb + phiE - phi0, rel=1e-12)
+
+
+@pytest.mark.parametrize("case,kind", [
+    ((6.0, 0.0, 1, -1e-3, 0.0, 0.0, 0.0), oml.SPECIAL_CROSSING),     # cathodic end, no ions
+    ((8.0, 2.0, 1, 0.0, 2e-4, 0.0, 0.0), oml.SPECIAL_CROSSING),      # resistor, insulated part
+    ((20.0, 0.0, 1, -0.05, 0.0, 0.0, MU), oml.SPECIAL_CROSSING),     # ion collection beyond it
+    ((6.0, 0.0, 1, 0.0, 0.0, 0.1, 0.0), oml.SPECIAL_BOUNCE),         # supply, just past the plateau
+    ((6.0, 0.0, 1, 0.0, 0.0, 0.18, 0.0), oml.SPECIAL_BOUNCE)])
+def test_closed_forms_against_reference(case, kind):
+    # the closed forms near the short-circuit equilibrium (tip bias 1 -+ < 6e-7), against the
+    # slow solver above where it can still resolve the tip bias (member parameter >~ 0.03);
+    # the plateau family itself (tip bias exactly 1) is out of any shooting solver's reach and
+    # is checked through its emitter condition in test_plateau_family_with_supply
+    xb, xins, s, pc, r, w, mu = case
+    phi0, i_C, phiE, q0, status, k, p1, p2 = oml.solve_uniform(xb, xins, float(s), pc, r, w, mu, 1e-10, math.nan)
+    assert k == kind
+    ref_iav, ref_iC = ref_solve(xb, xins, s, pc, r, w, mu)
+    assert q0 / (xb + xins) == pytest.approx(ref_iav, rel=1e-8)
+    assert i_C == pytest.approx(ref_iC, rel=1e-8)
+
+
+def test_closed_form_constants():
+    # reference: scipy quad of the defining limits, K = lim 4 Z - integral_*^Z 4 z^3/sqrt(z^6 -+ 1) dz
+    tail = lambda Z, sign: 0.4 * Z ** -5 * sign - 3 / 22 * Z ** -11
+    Z = 40.0
+    H = quad(lambda v: 8 * (1 + v * v) ** 3 / math.sqrt(v * v * (6 + v * v * (15 + v * v * (20 + v * v * (15 + v * v * (6 + v * v)))))) * v
+             if v > 0 else 8 / math.sqrt(6), 0, math.sqrt(Z - 1), epsabs=1e-13, limit=200)[0]
+    J = quad(lambda z: 4 * z ** 3 / math.sqrt(1 + z ** 6), 0, Z, epsabs=1e-13, limit=200)[0]
+    assert oml._K_H == pytest.approx(4 * Z - H + tail(Z, -1), rel=1e-11)
+    assert oml._K_J == pytest.approx(4 * Z - J + tail(Z, 1), rel=1e-11)
 
 
 # ---- energy balance ------------------------------------------------------------------------
@@ -321,6 +351,24 @@ def test_segments_curved_against_reference(name, kind):
     assert np.allclose(seg.force_N, F, rtol=1e-6, atol=1e-9 * np.linalg.norm(F))
     # the profile of the shell ends where the kernel's emitter current is
     assert seg.I_A[0] == pytest.approx(I_C, rel=1e-6) and seg.I_A[-1] == 0.0
+
+
+def test_segments_near_plateau_with_supply():
+    # passive tether with a supply on the short-circuit plateau (xi_t ~ 23): a near-straight
+    # tether's residual is too steep for double precision, so it gets the uniform tether with
+    # the mean values; reference: the straight solver, to the tether's non-uniformity
+    L_b, hw = EM["EM4"]
+    g = geometry("tape", L_b)
+    L, n = L_b + hw.L_ins_m, 20
+    s = np.linspace(0, 1, n + 1)
+    nodes = np.stack([7e6 + L * s, np.zeros_like(s), np.zeros_like(s)], axis=1)
+    v = np.tile([0.0, 7500.0, 0.0], (n, 1))
+    for eps, status in ((1e-5, "uniform-equivalent"), (1e-2, "emitting")):
+        B = np.tile([0.0, 0.0, 2e-5], (n, 1)) * (1 + eps * np.linspace(-1, 1, n))[:, None]
+        seg = el.solve_segments(nodes, v, B, 2e12, hw, g)
+        st = el.solve_straight(seg.Eref_V_m, 2e12, hw, g)
+        assert st.xi_t > 20 and seg.status == status
+        assert seg.i_av == pytest.approx(st.i_av, rel=max(10 * eps, 1e-9))
 
 
 # ---- trends, limits, modes ---------------------------------------------------------------------

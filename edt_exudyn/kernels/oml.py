@@ -30,10 +30,21 @@ Shooting: the unknown is the tip bias phi0 = phi(0). The system is cooperative (
 with phi, dphi/dxi grows with i), so i and phi at the emitter grow monotonically with phi0 and
 the emitter residual has a single sign change; it is bracketed by doubling and solved with
 Brent's method. Integration is an adaptive Dormand-Prince 5(4) pair restarted at every piece
-boundary (where a, e or the bare/insulated flag jump). When no emitting solution exists
-(W_e = 0 and the emitter end would need i_C <= 0, e.g. |V_C| above the whole EMF, or a
-wrong-polarity tether) the tether floats: i = 0 at both ends, electrons collected on the
-anodic part and ions on the cathodic part; without ion collection that current is zero.
+boundary (where a, e or the bare/insulated flag jump), with a tighter test on steps where phi
+changes sign (the sqrt law switches there). When no emitting solution exists (W_e = 0 and the
+emitter end would need i_C <= 0, e.g. |V_C| above the whole EMF, or a wrong-polarity tether)
+the tether floats: i = 0 at both ends, electrons collected on the anodic part and ions on the
+cathodic part; without ion collection that current is zero.
+
+Near the short-circuit equilibrium (i, phi) = (1, 0) of a long passive tether shooting on phi0
+cannot resolve the solution (the plateau family has phi0 = 1 exactly; its neighbours phi0 = 1 -+
+1e-16); there closed forms from the first integrals take over (see "closed-form solutions").
+
+Fast path (oml_fast): per hardware set, ln i_av, ln i_C and phi0 are tabulated on
+(ln xi_b, a second normalised coordinate) and interpolated by C1 bicubic Hermite patches;
+every cell is certified at build time and flagged cells, points off the tables and the kink
+of active mode at phi0 = 0 go to exact 1-D roots on tabulated trajectories or to the solver.
+electrical.build_block documents the tables and their bounds.
 """
 import math
 
@@ -100,7 +111,7 @@ Y_SQRT_TIP = 3      # shooting-map table: X = ln xi_b, Y = P = sqrt(phi0/xi_b) (
 _BIG = 1e12         # |phi| or |i| beyond this: the residual's sign is settled, stop integrating
 _MAX_STEPS = 200000
 _KINK_LO = -0.1        # active mode: tip biases phi0/xi_b in [_KINK_LO, _KINK_HI) use the 1-D paths
-_KINK_HI = 1.0         # (the (X, ln E) table errs up to ~3e-3 there, see electrical.build_block)
+_KINK_HI = 1.0         # (the (X, ln E) table errs up to ~3e-3 there, from the phi0^(3/2) onset of tip collection)
 _CROSS_FACTOR = 100.0  # tolerance tightening on steps where phi changes sign
 _IFLOOR = 0.01          # error floor of i relative to the bias scale (see _bare_piece)
 
@@ -1125,9 +1136,11 @@ def oml_fast(Em, N0, blk):
     Returns (i_av, i_C, phi_C, xi_t, Lstar_m): i_av over bare + insulated length and i_C at
     the emitter, both normalised with sigma |E_m| A and signed with I along +u_t (so
     I_av = i_av sigma |E_m| A in A); phi_C = V_C/(|E_m| L*); xi_t = L_b/L*.
-    Interpolates the block's tables where the point lies inside them. In a cell flagged at
-    build time the compiled shooting solver runs, seeded with the interpolated tip bias; off
-    the tables it runs unseeded. Both are slower, never less accurate.
+    Interpolates the block's tables where the point lies inside them. Active mode without
+    ions near the kink at phi0 = 0 (or in a flagged cell) solves a 1-D root on the tabulated
+    cathodic-tip trajectory or anodic-tip shooting map (exact to ~1e-7). Elsewhere in a
+    flagged cell the compiled solver runs, seeded with the interpolated tip bias; off the
+    tables it runs unseeded. Both are slower, never less accurate.
     E_m = 0 or N0 <= 0: zero current (there is no normalisation at E_m = 0; with a supply
     this measure-zero case is approximated by zero).
     """
@@ -1152,9 +1165,9 @@ def oml_fast(Em, N0, blk):
             Y = math.log(abs(Em))
         elif phi_C != 0.0:
             # no-emission threshold phi_thr: exact without ions, from the floating table with ions
+            i_float = 0.0
             if mu == 0.0:
                 phi_thr = -(xi_b + xi_ins)
-                i_float = 0.0
             else:
                 phi_thr = math.nan
                 of = int(blk[H_F_POS])
