@@ -1,5 +1,9 @@
 """Test-wide fixtures. Tests run offline by construction (style practice 9): a hidden
-download fails loudly instead of slowing CI down, and built tables go to a temporary cache."""
+download fails loudly instead of slowing CI down.
+
+Built environment tables go to the normal cache ($EDT_EXUDYN_CACHE): the numba kernel
+cache lives there too, and subprocesses started by tests must find it, so the variable is
+left alone here (tables are keyed by their inputs, so a shared cache cannot go stale)."""
 import math
 import socket
 
@@ -41,12 +45,6 @@ def _offline(monkeypatch):
     monkeypatch.setattr(socket.socket, "connect", connect)
     monkeypatch.setattr(socket.socket, "connect_ex", connect_ex)
     monkeypatch.setattr(pymsis.msis, "get_f107_ap", no_lookup)
-
-
-@pytest.fixture(autouse=True)
-def _table_cache(tmp_path_factory, monkeypatch):
-    """Environment tables cache into one directory per test session, not ~/.cache."""
-    monkeypatch.setenv("EDT_EXUDYN_CACHE", str(tmp_path_factory.getbasetemp() / "edt_exudyn_cache"))
 
 
 @pytest.fixture

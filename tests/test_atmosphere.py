@@ -90,7 +90,8 @@ def test_table_follows_day_by_day_indices(ope9_track):
     assert np.all((rho[ramp] > 0.98 * lo) & (rho[ramp] < 1.02 * hi))
 
 
-def test_table_cache_and_size():
+def test_table_cache_and_size(tmp_path, monkeypatch):
+    monkeypatch.setenv("EDT_EXUDYN_CACHE", str(tmp_path))      # an empty cache of our own
     sw = spw.BENCHMARK_2000
     first = atmosphere.NeutralDensityTable.build(JD_2000, JD_2000 + 2.0, sw)
     files = sorted(spw.cache_dir().glob("msis-*.npy"))
