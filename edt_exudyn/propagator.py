@@ -8,6 +8,8 @@ clean stop: it calls the compiled loop chunk by chunk and keeps what was compute
 """
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from dataclasses import dataclass
 
@@ -88,6 +90,23 @@ class Trajectory:
         return self.status in (K.STATUS_DONE, K.STATUS_ALTITUDE)
 
 
+class _sigint_as_flag:
+    """Turn Ctrl-C into a flag checked between chunks: a KeyboardInterrupt raised inside a
+    compiled kernel would surface as a SystemError and lose the run."""
+
+    def __enter__(self):
+        self.flag = []
+        self.old = None
+        if threading.current_thread() is threading.main_thread():
+            self.old = signal.signal(signal.SIGINT, lambda *_: self.flag.append(True))
+        return self.flag
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGINT, self.old)
+        return False
+
+
 def output_times(duration_s, output_step_s):
     n = int(np.floor(duration_s / output_step_s + 1e-9))
     t = np.arange(n + 1) * output_step_s
@@ -113,7 +132,7 @@ def propagate(y0, blocks, sim: dict, *, progress=None, chunks=200) -> Trajectory
     t_cross = None
     wall0 = time.perf_counter()
     edges = np.linspace(0.0, duration_s, chunks + 1)[1:]
-    try:
+    with _sigint_as_flag() as interrupted:
         for t_end in edges:
             status, i_out = method.advance(t_end, out_t, out_y, i_out, stop_alt_m)
             if progress is not None:
@@ -122,8 +141,9 @@ def propagate(y0, blocks, sim: dict, *, progress=None, chunks=200) -> Trajectory
                 if status == K.STATUS_ALTITUDE:
                     t_cross = method.t
                 break
-    except KeyboardInterrupt:
-        status = STATUS_INTERRUPTED
+            if interrupted:
+                status = STATUS_INTERRUPTED
+                break
     wall = time.perf_counter() - wall0
     t_rec = out_t[:i_out]
     y_rec = out_y[:i_out]
