@@ -65,9 +65,14 @@ def alv_tether_state(t_s, r, v, theta, blocks):
     Returns (B (3,) T, N0 m^-3, E_m V/m, (i_av, i_C, phi_C, xi_t, L* m), F (3,) N), with the
     Lorentz force F = I_av L u_t x B (physics.md; kernels/oml.py for the sign convention).
     """
+    lat, lon, h = geodetic_position(r, theta, blocks[BLK_FORCE])
+    return _alv_tether_state_at(t_s, r, v, theta, lat, lon, h, blocks)
+
+
+@njit
+def _alv_tether_state_at(t_s, r, v, theta, lat, lon, h, blocks):
     fb = blocks[BLK_FORCE]
     B = field_eci_T(t_s, r, theta, blocks[BLK_MAGNETIC])
-    lat, lon, h = geodetic_position(r, theta, fb)
     n0 = electron_density_table_m3(t_s, lat, lon, h, blocks[BLK_IONOSPHERE])
     u = tether_direction(r, fb)
     em = motional_field(relative_velocity(r, v, fb[FORCE_OMEGA]), B, u)
@@ -94,8 +99,13 @@ def accel_lorentz(t_s, r, v, theta, blocks):
 def accel_drag(t_s, r, v, theta, blocks):
     """Aerodynamic drag of the satellite, -1/2 rho C_D (A_s/M_s) |v_rel| v_rel, and, when on,
     of the ALV tether (projected area: width times the length normal to v_rel)."""
+    lat, lon, h = geodetic_position(r, theta, blocks[BLK_FORCE])
+    return _accel_drag_at(t_s, r, v, lat, lon, h, blocks)
+
+
+@njit
+def _accel_drag_at(t_s, r, v, lat, lon, h, blocks):
     fb = blocks[BLK_FORCE]
-    lat, lon, h = geodetic_position(r, theta, fb)
     rho = neutral_density_table_kg_m3(t_s, lat, lon, h, blocks[BLK_ATMOSPHERE])
     vr = relative_velocity(r, v, fb[FORCE_OMEGA])
     speed = math.sqrt(vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2])
@@ -116,10 +126,15 @@ def derivative(t, y, blocks, dy):
     r = y[0:3]
     v = y[3:6]
     a = accel_gravity(t, r, v, theta, blocks)
-    if fb[FORCE_DRAG_ON] != 0.0 or fb[FORCE_TETHER_DRAG_ON] != 0.0:
-        a += accel_drag(t, r, v, theta, blocks)
-    if fb[FORCE_LORENTZ_ON] != 0.0:
-        a += accel_lorentz(t, r, v, theta, blocks)
+    drag = fb[FORCE_DRAG_ON] != 0.0 or fb[FORCE_TETHER_DRAG_ON] != 0.0
+    lorentz = fb[FORCE_LORENTZ_ON] != 0.0
+    if drag or lorentz:
+        # the terms of accel_drag and accel_lorentz, sharing one geodetic conversion
+        lat, lon, h = geodetic_position(r, theta, fb)
+        if drag:
+            a += _accel_drag_at(t, r, v, lat, lon, h, blocks)
+        if lorentz:
+            a += _alv_tether_state_at(t, r, v, theta, lat, lon, h, blocks)[4] / fb[FORCE_SYSTEM_MASS]
     dy[0] = y[3]
     dy[1] = y[4]
     dy[2] = y[5]

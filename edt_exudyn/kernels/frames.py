@@ -57,21 +57,24 @@ def ecef_to_eci(vec, theta):
 def geodetic_from_ecef(x, y, z, a_m, f):
     """WGS-84 geodetic latitude (rad), longitude (rad) and height (m) of an ECEF point (m).
 
-    Bowring's iteration; three passes reach sub-millimetre height in low Earth orbit.
+    Bowring's method through the parametric latitude; two passes are exact to round-off
+    from the surface to beyond GEO (tested against the closed-form forward map), and the
+    height formula has no division by cos(lat), so the poles are regular.
     """
     e2 = f * (2.0 - f)
+    b = a_m * (1.0 - f)
+    ep2 = e2 / (1.0 - e2)
     lon = math.atan2(y, x)
     p = math.sqrt(x * x + y * y)
-    if p < 1e-9:
-        b = a_m * (1.0 - f)
-        return math.copysign(0.5 * math.pi, z), lon, abs(z) - b
-    lat = math.atan2(z, p * (1.0 - e2))
-    h = 0.0
-    for _ in range(5):
-        sl = math.sin(lat)
-        n = a_m / math.sqrt(1.0 - e2 * sl * sl)
-        h = p / math.cos(lat) - n
-        lat = math.atan2(z, p * (1.0 - e2 * n / (n + h)))
+    beta = math.atan2(z, (1.0 - f) * p)
+    lat = 0.0
+    for _ in range(2):
+        sb = math.sin(beta)
+        cb = math.cos(beta)
+        lat = math.atan2(z + ep2 * b * sb * sb * sb, p - e2 * a_m * cb * cb * cb)
+        beta = math.atan2((1.0 - f) * math.sin(lat), math.cos(lat))
+    sl = math.sin(lat)
+    h = p * math.cos(lat) + z * sl - a_m * math.sqrt(1.0 - e2 * sl * sl)
     return lat, lon, h
 
 

@@ -27,7 +27,6 @@ import math
 
 import numpy as np
 
-from .frames import ecef_to_eci, eci_to_ecef
 from .jit import njit
 
 KIND_SPHERICAL_HARMONICS = 0.0
@@ -175,13 +174,21 @@ def field_eci_T(t_s, r_eci, theta, block):
     r_eci: inertial position (m), shape (3,); theta: Earth rotation angle (rad) taking
     ECI to ECEF; block: see the module docstring.
     """
-    r = eci_to_ecef(r_eci, theta)
-    b = np.empty(3)
+    # the rotations written out on scalars: this runs at every right-hand-side call, and
+    # the (3,) temporaries of eci_to_ecef/ecef_to_eci cost a quarter of the evaluation
+    c = math.cos(theta)
+    s = math.sin(theta)
+    x = c * r_eci[0] + s * r_eci[1]
+    y = -s * r_eci[0] + c * r_eci[1]
     if block[0] == KIND_SPHERICAL_HARMONICS:
-        b[0], b[1], b[2] = sh_field_ecef_T(t_s, r[0], r[1], r[2], block)
+        bx, by, bz = sh_field_ecef_T(t_s, x, y, r_eci[2], block)
     else:
-        b[0], b[1], b[2] = displaced_dipole_ecef_T(r[0], r[1], r[2], block)
-    return ecef_to_eci(b, theta)
+        bx, by, bz = displaced_dipole_ecef_T(x, y, r_eci[2], block)
+    b = np.empty(3)
+    b[0] = c * bx - s * by
+    b[1] = s * bx + c * by
+    b[2] = bz
+    return b
 
 
 @njit
