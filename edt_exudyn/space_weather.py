@@ -308,6 +308,16 @@ def cache_dir() -> Path:
     return Path(os.environ.get("EDT_EXUDYN_CACHE") or Path.home() / ".cache" / "edt_exudyn")
 
 
+_LOADED: dict = {}
+
+
+def _remember(path, block):
+    if len(_LOADED) >= 4:            # a few tables per process: bounded memory in long sessions
+        _LOADED.pop(next(iter(_LOADED)))
+    _LOADED[path] = block
+    return block
+
+
 def cached_table(kind: str, inputs: dict, build) -> np.ndarray:
     """The block ``build()`` returns, stored under a hash of ``inputs`` (JSON-able).
 
@@ -317,12 +327,14 @@ def cached_table(kind: str, inputs: dict, build) -> np.ndarray:
     """
     digest = hashlib.sha256(json.dumps([kind, inputs], sort_keys=True).encode()).hexdigest()[:24]
     path = cache_dir() / f"{kind}-{digest}.npy"
+    if path in _LOADED:              # the runs of a sweep in one worker process share it
+        return _LOADED[path]
     if path.is_file():
         try:
-            return np.load(path)
+            return _remember(path, np.load(path))
         except (OSError, ValueError):
             pass                     # a damaged file: rebuild and overwrite it
-    block = build()
+    block = _remember(path, build())
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")
