@@ -158,6 +158,7 @@ def plot_sweep_map(sweep_dirs, out_path=None) -> Path:
         for inc in open_rows:
             ax.axvline(inc, color="0.8", lw=0.8)
         ax.set_ylabel("deorbit time (days)")
+        ax.set_yscale("log")
         ax.set_title(d.name + (" (grey: no deorbit within the duration)" if open_rows else ""), fontsize=9)
         ax.grid(alpha=0.3)
         if pts:
