@@ -146,3 +146,14 @@ def test_ctrl_c_writes_what_was_computed(tmp_path):
     ts = edt.outputs.read_timeseries(tmp_path / "OPE9" / "timeseries.csv")
     assert 0 < ts["t_s"][-1] < 3000 * 86400
     assert np.all(np.isfinite(ts["x_m"]))
+
+
+def test_space_weather_file_errors_exit_2(tmp_path):
+    # a missing file, and a file that does not cover the run, each name the key and the reason
+    p = cli("run", "OPE9", "-o", str(tmp_path), "--set", "simulation.duration_days=0.01",
+            "--set", f"environment.space_weather_file='{tmp_path / 'none.csv'}'")
+    assert p.returncode == 2 and "environment.space_weather_file" in p.stderr and "Traceback" not in p.stderr
+    from edt_exudyn.space_weather import SAMPLE_FILE
+    p = cli("run", "OPE9", "-o", str(tmp_path), "--set", "simulation.duration_days=0.01",
+            "--set", "case.epoch='2010-06-01T00:00:00Z'", "--set", f"environment.space_weather_file='{SAMPLE_FILE}'")
+    assert p.returncode == 2 and "environment.space_weather_file" in p.stderr and "cover" in p.stderr
