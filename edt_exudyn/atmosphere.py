@@ -99,28 +99,20 @@ def _altitude_axis():
     return ds, ((ALT_MIN_KM + c) * np.exp(np.arange(ALT_NODES) * ds) - c) * 1e3
 
 
-class NeutralDensityTable:
+class NeutralDensityTable(spw.TabulatedField):
     """Tabulated ln rho for the span [jd_start, jd_end]; ``block`` feeds the kernel.
 
     ``block`` is the flat float64 array of kernels/env_tables.py (kind 2), with times in
     s after ``epoch_jd`` (= jd_start). ``nbytes`` is its size.
     """
 
-    def __init__(self, epoch_jd: float, block: np.ndarray):
-        self.epoch_jd = float(epoch_jd)
-        self.block = block
-
-    @property
-    def nbytes(self) -> int:
-        return self.block.nbytes
+    _kernel_many = staticmethod(K.neutral_density_table_many_kg_m3)
 
     @classmethod
     def build(cls, jd_start: float, jd_end: float, sw, *, version=0, cache=True) -> "NeutralDensityTable":
         """Tabulate (or load from the cache) MSIS over the UTC days of [jd_start, jd_end]."""
         version = _msis_version(version)
-        if not (np.isfinite(jd_start) and np.isfinite(jd_end) and jd_end > jd_start):
-            raise ValueError(f"`jd_end` must be finite and after `jd_start`, got {jd_start}, {jd_end}")
-        sw.check_covers(jd_start, jd_end)
+        cls.check_span(jd_start, jd_end, sw)
         day0, day1 = int(spw.day_number(jd_start)), int(spw.day_number(jd_end))
         daily = isinstance(sw, spw.SpaceWeatherHistory)
         days = K.anchor_days(day0, day1, 1 if daily else CONSTANT_SW_ANCHOR_DAYS)
@@ -148,12 +140,6 @@ class NeutralDensityTable:
                   "pymsis": pymsis.__version__, "sw": sw.cache_key(jd_start, jd_end)}
         block = spw.cached_table("msis", inputs, build_block) if cache else build_block()
         return cls(jd_start, block)
-
-    def __call__(self, t_s, lat_rad, lon_rad, alt_m) -> np.ndarray:
-        """Interpolated rho (kg/m^3) at arrays of (s after epoch, rad, rad, m)."""
-        args = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (t_s, lat_rad, lon_rad, alt_m)))
-        out = K.neutral_density_table_many_kg_m3(*(np.ascontiguousarray(a.ravel()) for a in args), self.block)
-        return out.reshape(args[0].shape)
 
 
 def _day_table(day: int, n_ut, n_lat, n_lst, alt_m, sw, version) -> np.ndarray:

@@ -180,29 +180,21 @@ def _anchor_parameters(day: int, f107a_sfu: float, ccir_or_ursi: int):
     return par, [e[k][0, 0] * 1e3 for k in ("hm", "B_top", "B_bot")]
 
 
-class ElectronDensityTable:
+class ElectronDensityTable(spw.TabulatedField):
     """Tabulated PyIRI layer parameters for [jd_start, jd_end]; ``block`` feeds the kernel.
 
     ``block`` is the flat float64 array of kernels/env_tables.py (kind 1), with times in
     s after ``epoch_jd`` (= jd_start). ``nbytes`` is its size.
     """
 
-    def __init__(self, epoch_jd: float, block: np.ndarray):
-        self.epoch_jd = float(epoch_jd)
-        self.block = block
-
-    @property
-    def nbytes(self) -> int:
-        return self.block.nbytes
+    _kernel_many = staticmethod(K.electron_density_table_many_m3)
 
     @classmethod
     def build(cls, jd_start: float, jd_end: float, sw, *, ccir_or_ursi=0, cache=True) -> "ElectronDensityTable":
         """Tabulate (or load from the cache) PyIRI over the UTC days of [jd_start, jd_end]."""
         if ccir_or_ursi not in (0, 1):
             raise ValueError(f"`ccir_or_ursi` must be 0 (CCIR) or 1 (URSI), got {ccir_or_ursi!r}")
-        if not (np.isfinite(jd_start) and np.isfinite(jd_end) and jd_end > jd_start):
-            raise ValueError(f"`jd_end` must be finite and after `jd_start`, got {jd_start}, {jd_end}")
-        sw.check_covers(jd_start, jd_end)
+        cls.check_span(jd_start, jd_end, sw)
         day0, day1 = int(spw.day_number(jd_start)), int(spw.day_number(jd_end))
         months = np.arange(np.datetime64(day0, "D").astype("datetime64[M]"),
                            np.datetime64(day1, "D").astype("datetime64[M]") + 1)
@@ -231,9 +223,3 @@ class ElectronDensityTable:
                   "pyiri": PyIRI.__version__}
         block = spw.cached_table("iri", inputs, build_block) if cache else build_block()
         return cls(jd_start, block)
-
-    def __call__(self, t_s, lat_rad, lon_rad, alt_m) -> np.ndarray:
-        """Interpolated N_0 (m^-3) at arrays of (s after epoch, rad, rad, m)."""
-        args = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (t_s, lat_rad, lon_rad, alt_m)))
-        out = K.electron_density_table_many_m3(*(np.ascontiguousarray(a.ravel()) for a in args), self.block)
-        return out.reshape(args[0].shape)

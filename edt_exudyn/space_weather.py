@@ -343,3 +343,31 @@ def cached_table(kind: str, inputs: dict, build) -> np.ndarray:
     except OSError as exc:
         warnings.warn(f"could not cache the {kind} table in {path.parent}: {exc}", stacklevel=2)
     return block
+
+
+class TabulatedField:
+    """Base of the density tables (atmosphere.NeutralDensityTable, ionosphere.ElectronDensityTable):
+    a flat float64 ``block`` for the kernels of kernels/env_tables.py, with times in s after
+    ``epoch_jd`` (= the span's start). Subclasses set ``_kernel_many`` and ``build``."""
+
+    _kernel_many = None
+
+    def __init__(self, epoch_jd: float, block: np.ndarray):
+        self.epoch_jd = float(epoch_jd)
+        self.block = block
+
+    @property
+    def nbytes(self) -> int:
+        return self.block.nbytes
+
+    @staticmethod
+    def check_span(jd_start: float, jd_end: float, sw) -> None:
+        if not (np.isfinite(jd_start) and np.isfinite(jd_end) and jd_end > jd_start):
+            raise ValueError(f"`jd_end` must be finite and after `jd_start`, got {jd_start}, {jd_end}")
+        sw.check_covers(jd_start, jd_end)
+
+    def __call__(self, t_s, lat_rad, lon_rad, alt_m) -> np.ndarray:
+        """Interpolated values at arrays of (s after epoch, rad, rad, m), broadcast together."""
+        args = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (t_s, lat_rad, lon_rad, alt_m)))
+        out = type(self)._kernel_many(*(np.ascontiguousarray(a.ravel()) for a in args), self.block)
+        return out.reshape(args[0].shape)
