@@ -224,7 +224,7 @@ def test_extra_loads_hook_acts_on_the_right_hand_side():
     reference = point_mass_orbit(r0, v0, run.time_s, lambda t, r: kepler(t, r) + accel)
     assert np.max(np.linalg.norm(run.cm_position_m - reference, axis=1)) < 0.02
     assert run.cm_position_m[-1, 2] > 60.0
-    n_points = 2 * model.elements + 2
+    n_points = 3 * model.elements + 1    # each node, then its element's two Gauss points
     assert set(seen) == {((n_points, 3), (n_points, 3))}
 
 

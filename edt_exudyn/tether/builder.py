@@ -42,7 +42,7 @@ from exudyn.advancedUtilities import CreateSymbolicUserFunction
 from exudyn.rigidBodyUtilities import RigidBodyInertia
 
 from ..constants import MU_EARTH_M3_S2
-from .loads import ExtraLoads, LoadPoints, add_distributed_loads
+from .loads import ExtraLoads, LoadPoints, LoadState, add_distributed_loads
 
 Discretisation = Literal["lumped_mass", "ancf"]
 Deployment = Literal["up", "down"]
@@ -162,6 +162,7 @@ class TetherHandles:
     elements: tuple[int, ...]          # N springs or cable elements, mother to end
     load_points: LoadPoints
     load_object: int | None            # the GenericODE2 (None without Python loads)
+    load_state: LoadState              # its call counter and Ctrl-C flag
     sensors: TetherSensors
     point_mass_kg: np.ndarray          # (N+1,) tether mass carried by each point's position
     slope_moment_kg_m: np.ndarray      # (N+1,) ANCF: int rho A S_slope ds; zeros for lumped
@@ -236,7 +237,7 @@ def _line_geometry(model, r_cm, v_cm, libration_deg, mu):
 
 
 def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=None,
-          earth_angle_rad=0.0, extra_loads: ExtraLoads | None = None):
+          earth_angle_rad=0.0, extra_loads: ExtraLoads | None = None, gravity_expansion="exact"):
     """Build the exudyn system of ``model`` with its centre of mass at ``r_cm_eci``, ``v_cm_eci``.
 
     Parameters
@@ -257,6 +258,10 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
     extra_loads : callable, optional
         ``extra_loads(t_s, positions (n, 3), velocities (n, 3)) -> forces (n, 3)`` on the
         ``handles.load_points``, evaluated with gravity at every right-hand-side evaluation.
+        Load points, mother to end: lumped, the N+1 chain points (the bodies' centres at the
+        ends); ANCF, each node followed by its element's two Gauss points (3N+1 points).
+    gravity_expansion : {"exact", "linear"}
+        How the non-central gravity is evaluated on the load points (loads.py).
 
     Returns
     -------
@@ -359,6 +364,9 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
         interpolation[np.arange(n_el + 1), np.r_[0, np.arange(2, n_el + 1), n_el + 1]] = 1.0
         load_mass = np.r_[body_mass[0], point_mass[1:-1], body_mass[1]]
         load_length = np.r_[le / 2, np.full(n_el - 1, le), le / 2]
+        tether_nodes = np.arange(n_el + 1)
+        receivers = np.column_stack([np.arange(n_el), np.arange(1, n_el + 1)])
+        receiver_xi = np.array([0.0, 1.0])
 
         def along_chain(variable):   # the attachment points on the bodies, then the inner nodes
             ends = [sensor(bodyNumber=b, localPosition=list(a), outputVariableType=variable)
@@ -388,14 +396,23 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
                         for m, n in zip(body_mass, body_nodes)]
         for node, mass in zip(body_nodes, body_mass):
             node_marker(node, mass)
-        # blocks: (position, slope) per node; points: mother, two Gauss points per element, end
-        interpolation = np.zeros((2 * n_el + 2, 2 * n_el + 2))
-        interpolation[0, 0] = interpolation[-1, -2] = 1.0
+        # blocks: (position, slope) per node; points: node k at 3k, then the two Gauss points of
+        # element k (gravity-like loads act on the Gauss points; the nodes carry the bodies)
+        interpolation = np.zeros((3 * n_el + 1, 2 * n_el + 2))
+        for k in range(n_el + 1):
+            interpolation[3 * k, 2 * k] = 1.0
         for k in range(n_el):
             for g, xi in enumerate(GAUSS_XI):
-                interpolation[1 + 2 * k + g, 2 * k:2 * k + 4] = _hermite(xi, le)
-        load_mass = np.r_[body_mass[0], np.full(2 * n_el, rho_a * le / 2), body_mass[1]]
-        load_length = np.r_[0.0, np.full(2 * n_el, le / 2), 0.0]
+                interpolation[3 * k + 1 + g, 2 * k:2 * k + 4] = _hermite(xi, le)
+        load_mass = np.zeros(3 * n_el + 1)
+        load_mass[[0, -1]] = body_mass
+        load_length = np.zeros(3 * n_el + 1)
+        for g in (1, 2):
+            load_mass[g::3] = rho_a * le / 2
+            load_length[g::3] = le / 2
+        tether_nodes = 3 * np.arange(n_el + 1)
+        receivers = np.column_stack([3 * np.arange(n_el) + 1, 3 * np.arange(n_el) + 2])
+        receiver_xi = np.array(GAUSS_XI)
         point_position = tuple(sensor(nodeNumber=n, outputVariableType=ov.CoordinatesTotal) for n in nodes)
         point_velocity = tuple(sensor(nodeNumber=n, outputVariableType=ov.Coordinates_t) for n in nodes)
         sensors = TetherSensors(
@@ -408,15 +425,19 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
     reference = np.concatenate([mbs.GetNodeParameter(n, "referenceCoordinates") for n in nodes])
     load_points = LoadPoints(node_numbers=tuple(nodes), interpolation=interpolation,
                              reference_blocks_m=reference.reshape(-1, 3), mass_kg=load_mass,
-                             tether_length_m=load_length)
+                             tether_length_m=load_length, tether_nodes=tether_nodes,
+                             segment_receivers=receivers, receiver_xi=receiver_xi)
+    load_state = LoadState()
     load_object = add_distributed_loads(mbs, load_points, gravity_block=gravity_block,
-                                        earth_angle_rad=earth_angle_rad, extra_loads=extra_loads)
+                                        earth_angle_rad=earth_angle_rad, extra_loads=extra_loads,
+                                        gravity_expansion=gravity_expansion, state=load_state)
     mbs.Assemble()
     handles = TetherHandles(
         model=model, mu_m3_s2=mu_m3_s2, nodes=tuple(nodes),
         coordinate_index=tuple(int(mbs.GetNodeODE2Index(n)) for n in nodes),
         body_nodes=tuple(body_nodes), bodies=tuple(body_objects), elements=tuple(elements),
         load_points=load_points, load_object=None if load_object is None else int(load_object),
+        load_state=load_state,
         sensors=sensors, point_mass_kg=point_mass, slope_moment_kg_m=slope_moment,
         body_mass_kg=body_mass, system_container=system_container, keep_alive=keep_alive)
     return mbs, handles

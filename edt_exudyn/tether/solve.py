@@ -7,11 +7,23 @@ exact small eigenproblem, see ``max_axial_frequency_rad_s``), times a safety fac
 default step of 0.5 s keeps the centre-of-mass orbit error near a metre over two orbits
 (shared/exudyn-notes.md). With it, the tension-only springs act as linear springs (any spring
 user function removes exudyn's analytic Jacobian and Newton fails at orbital coordinates).
+It runs full Newton by default (a Jacobian every iteration; one iteration per step is typical):
+exudyn's modified Newton is faster per step but was measured to go silently wrong on the ANCF
+tether (2 km, 10 elements, 1500 s): at 0.125 s the centre of mass ended 46 m off an RK44
+reference with every step reported converged, while full Newton stayed within 2 cm, and at
+0.0625 s modified Newton with relative tolerance 1e-8 or 1e-9 drifted by 24 m to 2 km (Newton's
+residual cannot get much below ~1e-9 relative at coordinates of 7e6 m). Steps below ~0.1 s with
+generalized-alpha are not advised; use an explicit solver there.
 
 Every output step is checked: Velocity Verlet past its stability limit can report success with
 a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
-``TetherDestroyedError`` (as does a failing exudyn solver).
+``TetherDestroyedError`` (as does a failing exudyn solver), or, with ``stop_on_error``, ends the
+run with what was computed. A ``callback`` sees every output sample (a controller, a stop
+condition) and Ctrl-C ends the run cleanly at the next output step (``stop_reason``).
 """
+import contextlib
+import signal
+import threading
 import time
 from dataclasses import dataclass
 
@@ -54,13 +66,29 @@ class TetherRun:
     cm_position_m: np.ndarray            # (n_out, 3) whole system
     cm_velocity_m_s: np.ndarray          # (n_out, 3)
     tension_N: np.ndarray                # (n_out, N)
-    tether_length_m: np.ndarray          # (n_out,) sum of the chords between points
+    tether_length_m: np.ndarray          # (n_out,) lumped: sum of the chords; ANCF: arc length of the cable
     libration_inplane_deg: np.ndarray    # (n_out,)
     libration_outplane_deg: np.ndarray   # (n_out,)
     tension_max_N: float                 # largest sampled tension (N), all elements
     solver: str
     step_s: float
     wall_time_s: float
+    stop_reason: str = "duration"        # "duration", "callback", "interrupted" or "error: ..."
+    load_calls: int = 0                  # evaluations of the Python load object (0: none)
+    solver_stats: dict = None            # exudyn's step and Newton counters of the run
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One output sample, handed to ``simulate``'s callback: the fields of TetherRun at one time."""
+    time_s: float
+    positions_m: np.ndarray              # (N+1, 3)
+    velocities_m_s: np.ndarray           # (N+1, 3)
+    body_positions_m: np.ndarray         # (2, 3)
+    body_velocities_m_s: np.ndarray      # (2, 3)
+    cm_position_m: np.ndarray            # (3,)
+    cm_velocity_m_s: np.ndarray          # (3,)
+    tension_N: np.ndarray                # (N,)
 
 
 def max_axial_frequency_rad_s(model):
@@ -112,7 +140,8 @@ def stable_step_s(model, solver):
     return STEP_SAFETY * STABILITY_LIMIT[solver] * (np.sqrt(1.0 + zeta**2) - zeta) / omega
 
 
-def _settings(solver, n_steps, end_time_s):
+def _settings(solver, n_steps, end_time_s, spectral_radius=None, modified_newton=True,
+              newton_tolerance=None):
     settings = exu.SimulationSettings()
     ti = settings.timeIntegration
     ti.solverType = SOLVERS[solver]
@@ -126,6 +155,11 @@ def _settings(solver, n_steps, end_time_s):
     settings.solution.sensors.active = False       # read with GetSensorValues at each output step
     settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     settings.parallel.numberOfThreads = 1
+    if spectral_radius is not None:
+        ti.generalizedAlpha.spectralRadius = spectral_radius
+    ti.newton.useModifiedNewton = bool(modified_newton)
+    if newton_tolerance is not None:
+        ti.newton.relativeTolerance = newton_tolerance
     return settings
 
 
@@ -137,7 +171,35 @@ def _read(mbs, sensors):
             get(sensors.body_velocity)[:, :3], get(sensors.tension).reshape(-1))
 
 
-def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None):
+@contextlib.contextmanager
+def _sigint_as_flag():
+    """While integrating, Ctrl-C sets a flag instead of raising KeyboardInterrupt: raised inside
+    exudyn's user functions or a compiled kernel it would surface as a ModelError or SystemError.
+    simulate() checks the flag after every output step. Outside the main thread: no handler."""
+    flag = []
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+    old = signal.signal(signal.SIGINT, lambda *_: flag.append(True))
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _sample(handles, t_s, sample):
+    points, rates, body_positions, body_velocities, tension = sample
+    slopes = slope_rates = None
+    if handles.model.discretisation == "ancf":
+        slopes, slope_rates = points[:, 3:], rates[:, 3:]
+    return Sample(t_s, points[:, :3], rates[:, :3], body_positions, body_velocities,
+                  handles.center_of_mass(body_positions, points[:, :3], slopes),
+                  handles.center_of_mass(body_velocities, rates[:, :3], slope_rates), tension)
+
+
+def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None, callback=None,
+             progress=None, stop_on_error=False, spectral_radius=None, modified_newton=False,
+             newton_tolerance=None):
     """Integrate the system from its built initial state for ``duration_s`` seconds.
 
     One exudyn solver runs the whole span, stopped at every output step to read the sensors
@@ -155,6 +217,23 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     step_s : float, optional
         Integration step; default ``stable_step_s`` (explicit) or 0.5 s (generalized_alpha).
         It is shortened so that ``output_step_s`` is a whole number of steps.
+    callback : callable, optional
+        ``callback(sample)`` with a ``Sample`` at t = 0 and after every output step; a true
+        return value ends the run there (``stop_reason`` "callback").
+    progress : callable, optional
+        ``progress(t_s)`` after every output step.
+    stop_on_error : bool
+        Return the samples computed so far (``stop_reason`` "error: ...") instead of raising.
+    spectral_radius : float, optional
+        generalized-alpha's spectral radius at infinity (exudyn's default 0.9).
+    modified_newton : bool
+        generalized-alpha: full Newton (default: a new Jacobian every iteration) or exudyn's
+        modified Newton (Jacobian kept while it contracts; see the module docstring).
+    newton_tolerance : float, optional
+        generalized-alpha: Newton's relative residual tolerance (exudyn's default 1e-8).
+
+    Ctrl-C (SIGINT, or a KeyboardInterrupt from the callbacks) ends the run at the next output step
+    with ``stop_reason`` "interrupted" and the samples computed so far.
 
     Returns
     -------
@@ -164,7 +243,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     ------
     TetherDestroyedError
         If the state is non-finite or the tether is longer than 1.5 L at any sample, or the
-        exudyn solver fails.
+        exudyn solver fails (unless ``stop_on_error``).
     """
     if solver not in SOLVERS:
         raise ValueError(f"`solver` must be one of {tuple(SOLVERS)}, got {solver!r}")
@@ -178,8 +257,13 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     per_output = int(np.ceil(output_step_s / step_s - 1e-9))
     step_s = output_step_s / per_output
     n_out = int(np.floor(duration_s / output_step_s + 1e-9))
-    settings = _settings(solver, n_out * per_output, n_out * output_step_s)
+    settings = _settings(solver, n_out * per_output, n_out * output_step_s, spectral_radius, modified_newton,
+                         newton_tolerance)
     model, sensors = handles.model, handles.sensors
+    load_state = handles.load_state
+    load_state.interrupted = False
+    calls0 = load_state.calls
+    stop_reason = "duration"
 
     # tension-only springs are a user function, which generalized-alpha cannot take (see top)
     linear_springs = (solver == "generalized_alpha" and model.discretisation == "lumped_mass"
@@ -187,6 +271,8 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     print_to_console = exu.config.printToConsole
     exu.config.printToConsole = False  # exudyn warns on the console ("VelocityVerlet: still under development")
     start = time.perf_counter()
+    sigint = contextlib.ExitStack()
+    interrupted = sigint.enter_context(_sigint_as_flag())
     try:
         if linear_springs:
             for element in handles.elements:
@@ -196,17 +282,42 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
         integrator = exu.MainSolverImplicitSecondOrder() if implicit else exu.MainSolverExplicit()
         integrator.InitializeSolver(mbs, settings)
         samples = [_read(mbs, sensors)]
-        for k in range(1, n_out + 1):
-            iteration = integrator.it         # a copy: set its end time and write it back
-            iteration.endTime = k * output_step_s
-            integrator.it = iteration
-            if not integrator.SolveSteps(mbs, settings):
-                raise TetherDestroyedError(f"exudyn's {solver} solver failed before t = {k * output_step_s:.6g} s "
-                                           f"(step {step_s:.4g} s): {integrator.GetErrorString()}")
-            samples.append(_read(mbs, sensors))
-            _check_intact(k * output_step_s, samples[-1][0][:, :3], samples[-1][1], model.length_m)
+        try:
+            if callback is not None and callback(_sample(handles, 0.0, samples[0])):
+                stop_reason = "callback"
+            for k in range(1, n_out + 1):
+                if stop_reason != "duration":
+                    break
+                iteration = integrator.it         # a copy: set its end time and write it back
+                iteration.endTime = k * output_step_s
+                integrator.it = iteration
+                try:
+                    if not integrator.SolveSteps(mbs, settings):
+                        raise TetherDestroyedError(
+                            f"exudyn's {solver} solver failed before t = {k * output_step_s:.6g} s "
+                            f"(step {step_s:.4g} s): {integrator.GetErrorString()}")
+                    sample = _read(mbs, sensors)
+                    _check_intact(k * output_step_s, sample[0][:, :3], sample[1], model.length_m)
+                except TetherDestroyedError as exc:
+                    if not stop_on_error:
+                        raise
+                    stop_reason = f"error: {exc}"
+                    break
+                samples.append(sample)
+                if progress is not None:
+                    progress(k * output_step_s)
+                if interrupted or load_state.interrupted:
+                    stop_reason = "interrupted"
+                elif callback is not None and callback(_sample(handles, k * output_step_s, sample)):
+                    stop_reason = "callback"
+        except KeyboardInterrupt:
+            stop_reason = "interrupted"
+        it = integrator.it
+        solver_stats = {"steps": (len(samples) - 1) * per_output, "newton_iterations": int(it.newtonStepsCount),
+                        "jacobian_updates": int(it.newtonJacobiCount)}
         integrator.FinalizeSolver(mbs, settings)
     finally:
+        sigint.close()
         wall_time_s = time.perf_counter() - start
         exu.config.printToConsole = print_to_console
         if linear_springs:
@@ -214,6 +325,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
                 mbs.SetObjectParameter(element, "springForceUserFunction", handles.keep_alive[0])
         mbs.Assemble()
 
+    n_samples = len(samples)
     points, point_rates, body_positions, body_velocities, tension = (np.array(a) for a in zip(*samples))
     positions, velocities = points[..., :3], point_rates[..., :3]
     slopes = slope_rates = None
@@ -223,16 +335,33 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     cm_velocity = handles.center_of_mass(body_velocities, velocities, slope_rates)
     inplane, outplane = libration_deg(body_positions, cm_position, cm_velocity, model.deployment)
     return TetherRun(
-        time_s=np.arange(n_out + 1) * output_step_s, positions_m=positions, velocities_m_s=velocities,
+        time_s=np.arange(n_samples) * output_step_s, positions_m=positions, velocities_m_s=velocities,
         body_positions_m=body_positions, body_velocities_m_s=body_velocities, cm_position_m=cm_position,
-        cm_velocity_m_s=cm_velocity, tension_N=tension, tether_length_m=_length(positions),
+        cm_velocity_m_s=cm_velocity, tension_N=tension,
+        tether_length_m=(_length(positions) if slopes is None
+                         else _arc_length(positions, slopes, model.element_length_m)),
         libration_inplane_deg=inplane, libration_outplane_deg=outplane,
-        tension_max_N=float(tension.max()), solver=solver, step_s=step_s, wall_time_s=wall_time_s)
+        tension_max_N=float(tension.max()), solver=solver, step_s=step_s, wall_time_s=wall_time_s,
+        stop_reason=stop_reason, load_calls=load_state.calls - calls0, solver_stats=solver_stats)
 
 
 def _length(positions):
     """Tether length (m): sum of the chords between consecutive points, shape positions.shape[:-2]."""
     return np.linalg.norm(np.diff(positions, axis=-2), axis=-1).sum(axis=-1)
+
+
+def _arc_length(positions, slopes, le):
+    """Arc length (m) of the cubic Hermite cable through node positions and slopes (..., N+1, 3):
+    5-point Gauss quadrature of |r'| on every element (the chords miss a bowed element's length)."""
+    xg, wg = np.polynomial.legendre.leggauss(5)
+    total = 0.0
+    r0, r1 = positions[..., :-1, :], positions[..., 1:, :]
+    d0, d1 = slopes[..., :-1, :], slopes[..., 1:, :]
+    chord = (r1 - r0) / le
+    for x, w in zip((xg + 1) / 2, wg / 2):
+        derivative = (6 * x - 6 * x**2) * chord + (1 - 4 * x + 3 * x**2) * d0 + (3 * x**2 - 2 * x) * d1
+        total = total + w * le * np.linalg.norm(derivative, axis=-1).sum(axis=-1)
+    return total
 
 
 def _check_intact(t_s, positions, velocities, nominal_length_m):
