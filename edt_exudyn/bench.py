@@ -248,6 +248,11 @@ def bench_deorbit(repeat, quick):
     ]
 
 
+def _bench_flexible(repeat, quick):
+    from .tether.bench import bench_flexible
+    return bench_flexible(repeat, quick)
+
+
 def bench_startup(repeat):
     cmd = [sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", "/tmp/edt_exudyn_bench",
            "--set", "simulation.duration_days=0.1"]
@@ -262,6 +267,7 @@ def main(args):
                 ("environment", lambda: bench_environment(repeat, args.quick)),
                 ("electrical", lambda: bench_electrical(repeat, args.quick)),
                 ("deorbit", lambda: bench_deorbit(repeat, args.quick)),
+                ("flexible tether", lambda: _bench_flexible(repeat, args.quick)),
                 ("start-up", lambda: bench_startup(repeat))]
     for title, fn in sections:
         print(f"[{title}]")
