@@ -15,7 +15,7 @@ import copy
 import datetime as _dt
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, make_dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -248,32 +248,106 @@ def _merge_section(path, section: str, given: dict, into: dict):
         into[section][k] = _coerce(path, dotted, keys[k], v)
 
 
+# Case units -> SI, by the unit suffix of a key: the typed sections expose `inclination_rad`
+# for `inclination_deg`, `duration_s` for `duration_days`. Longest suffix first.
+SI_SUFFIXES = (("_deg_s", "_rad_s", math.pi / 180.0), ("_km", "_m", 1e3), ("_deg", "_rad", math.pi / 180.0),
+               ("_days", "_s", C.SECONDS_PER_DAY))
+
+
+def si_name(key: str) -> tuple[str, float]:
+    """(attribute name, factor to SI) of a schema key."""
+    for suffix, si_suffix, factor in SI_SUFFIXES:
+        if key.endswith(suffix):
+            return key[: -len(suffix)] + si_suffix, factor
+    return key, 1.0
+
+
+def _to_si(value, factor):
+    if value is None or factor == 1.0 or isinstance(value, bool):
+        return value
+    if isinstance(value, list):
+        return tuple(v * factor for v in value)
+    return value * factor
+
+
+def _section_type(section: str):
+    fields = [si_name(k)[0] for k in SCHEMA[section]]
+    if section == "orbit":
+        fields += ["perigee_radius_m"]
+    return make_dataclass(section.capitalize() + "Section", fields, frozen=True)
+
+
+SECTION_TYPES = {s: _section_type(s) for s in SCHEMA}
+
+
+def _section(section: str, raw: dict):
+    si = {}
+    for k, v in raw.items():
+        name, factor = si_name(k)
+        si[name] = tuple(v) if isinstance(v, list) else _to_si(v, factor)
+    if section == "orbit":
+        # the resolved orbit size, whichever of the three descriptions the case used
+        si["semi_major_axis_m"], si["eccentricity"] = orbit_shape_m(raw)
+        si["perigee_radius_m"] = si["semi_major_axis_m"] * (1.0 - si["eccentricity"])
+    return SECTION_TYPES[section](**si)
+
+
 @dataclass(frozen=True)
 class Case:
-    """A validated case: ``values[section][key]`` with every default filled in (case units)."""
+    """A validated case.
+
+    Read it through its typed, frozen sections in SI (``case.orbit.inclination_rad``,
+    ``case.simulation.duration_s``, ``case.tether.length_m``), built once from ``values``
+    (``values[section][key]`` in the case file's units, every default filled in, as written
+    to summary.json). ``case["section.key"]`` reads a raw value in case units.
+    """
 
     name: str
     path: Path
     values: dict = field(repr=False)
     overrides: tuple = ()
 
+    def __post_init__(self):
+        for section, raw in self.values.items():
+            object.__setattr__(self, section, _section(section, raw))
+        object.__setattr__(self, "epoch", _parse_epoch(self.path, self.values["case"]["epoch"]))
+        object.__setattr__(self, "epoch_jd", julian_date(self.epoch))
+
     def __getitem__(self, dotted: str):
         section, key = dotted.split(".", 1)
         return self.values[section][key]
 
-    @property
-    def epoch(self) -> _dt.datetime:
-        return _parse_epoch(self.path, self.values["case"]["epoch"])
-
-    @property
-    def epoch_jd(self) -> float:
-        return julian_date(self.epoch)
-
     def semi_major_axis_m(self) -> float:
-        return orbit_shape_m(self.values["orbit"])[0]
+        return self.orbit.semi_major_axis_m
 
     def eccentricity(self) -> float:
-        return orbit_shape_m(self.values["orbit"])[1]
+        return self.orbit.eccentricity
+
+    @property
+    def tether_geometry(self):
+        """The tether's cross section, bare length and conductivity (electrical.TetherGeometry)."""
+        from .electrical import TetherGeometry
+        t = self.tether
+        if t.cross_section == "tape":
+            return TetherGeometry.tape(t.width_m, t.thickness_m, t.length_m, t.conductivity_S_m)
+        return TetherGeometry.round(t.radius_m, t.length_m, t.conductivity_S_m)
+
+    @property
+    def tether_total_length_m(self) -> float:
+        """Bare plus insulated length."""
+        return self.tether.length_m + self.electric.insulated_length_m
+
+    @property
+    def tether_drag_width_m(self) -> float:
+        """Width of the tether's projected area for drag: the tape width or the diameter."""
+        t = self.tether
+        return t.width_m if t.cross_section == "tape" else 2.0 * t.radius_m
+
+    @property
+    def needs_environment(self) -> bool:
+        """B, N0 and rho are needed: for the outputs, the Lorentz force or drag."""
+        p = self.perturbations
+        return self.environment.enabled or p.lorentz or p.drag or p.tether_drag
 
     def to_dict(self) -> dict:
         return copy.deepcopy(self.values)
