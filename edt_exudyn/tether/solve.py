@@ -13,7 +13,10 @@ tether (2 km, 10 elements, 1500 s): at 0.125 s the centre of mass ended 46 m off
 reference with every step reported converged, while full Newton stayed within 2 cm, and at
 0.0625 s modified Newton with relative tolerance 1e-8 or 1e-9 drifted by 24 m to 2 km (Newton's
 residual cannot get much below ~1e-9 relative at coordinates of 7e6 m). Steps below ~0.1 s with
-generalized-alpha are not advised; use an explicit solver there.
+generalized-alpha are not advised; use an explicit solver there. Its spectral radius at infinity
+is 0.6 (exudyn's default 0.9): on EM1-tape's uncontrolled 41-point chain at 0.5 s, 0.9 let Newton
+need 50-115 iterations per step from t = 10 h on (the run slowed 40-fold), 0.6 kept 4 load calls
+per step; the orbit, libration and string modes (omega h < 0.01) are not damped by either.
 
 Every output step is checked: Velocity Verlet past its stability limit can report success with
 a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
@@ -41,6 +44,7 @@ SOLVERS = {
 STABILITY_LIMIT = {"verlet": 2.0, "rk44": 2.0 * np.sqrt(2.0)}
 STEP_SAFETY = 0.8
 IMPLICIT_STEP_S = 0.5
+SPECTRAL_RADIUS = 0.6    # generalized-alpha's numerical damping at infinity (exudyn's default: 0.9)
 DESTROYED_LENGTH_RATIO = 1.5
 
 
@@ -155,8 +159,7 @@ def _settings(solver, n_steps, end_time_s, spectral_radius=None, modified_newton
     settings.solution.sensors.active = False       # read with GetSensorValues at each output step
     settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     settings.parallel.numberOfThreads = 1
-    if spectral_radius is not None:
-        ti.generalizedAlpha.spectralRadius = spectral_radius
+    ti.generalizedAlpha.spectralRadius = SPECTRAL_RADIUS if spectral_radius is None else spectral_radius
     ti.newton.useModifiedNewton = bool(modified_newton)
     if newton_tolerance is not None:
         ti.newton.relativeTolerance = newton_tolerance
@@ -225,7 +228,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     stop_on_error : bool
         Return the samples computed so far (``stop_reason`` "error: ...") instead of raising.
     spectral_radius : float, optional
-        generalized-alpha's spectral radius at infinity (exudyn's default 0.9).
+        generalized-alpha's spectral radius at infinity (default ``SPECTRAL_RADIUS`` = 0.6).
     modified_newton : bool
         generalized-alpha: full Newton (default: a new Jacobian every iteration) or exudyn's
         modified Newton (Jacobian kept while it contracts; see the module docstring).
