@@ -1,7 +1,8 @@
 """From sampled states to named columns with SI units (the time-series contract).
 
-Every column name carries its unit (``t_s``, ``vx_m_s``, ``rho_kg_m3``); angles leave the
-package in degrees, as ``_deg`` says. Columns are computed for all output rows at once
+``record`` is the one place that decides which columns a run has. Every column name
+carries its unit (``t_s``, ``vx_m_s``, ``rho_kg_m3``); angles leave the package in
+degrees, as ``_deg`` says. Columns are computed for all output rows at once
 from the states, with the same kernels the right-hand side uses.
 """
 from __future__ import annotations
@@ -52,13 +53,45 @@ def orbit_columns(t_s, y, gmst0_rad) -> dict:
     return cols
 
 
-def environment_columns(t_s, y, blocks, tether_on: bool) -> dict:
-    """B (inertial), N0, rho, E_m and, with a tether, its electrical state and Lorentz force."""
+def environment_columns(t_s, y, u_rows, blocks, tether_on: bool) -> dict:
+    """B (inertial), N0, rho, E_m along ``u_rows`` (n, 3) and, with a tether, its electrical state
+    and Lorentz force (a straight tether along u_t)."""
     from .kernels.forces import sample_environment
 
     t_s = np.ascontiguousarray(t_s, dtype=np.float64)
-    y = np.ascontiguousarray(y, dtype=np.float64)
+    y = np.ascontiguousarray(y[:, 0:6], dtype=np.float64)
+    from .environment import direct_columns, table_windows
+
     out = np.full((t_s.size, 14), np.nan)
-    sample_environment(t_s, y, blocks, tether_on, out)
+    u_rows = np.ascontiguousarray(u_rows, dtype=np.float64)
+    for rows, window in table_windows(t_s, blocks):     # tables that grow with the run
+        sample_environment(t_s[rows], y[rows], u_rows[rows], window, tether_on, out[rows])
     names = ENVIRONMENT_COLUMNS + (TETHER_COLUMNS if tether_on else ())
-    return {n: out[:, j].copy() for j, n in enumerate(names)}
+    cols = {n: out[:, j].copy() for j, n in enumerate(names)}
+    cols.update(direct_columns(t_s, y, blocks))
+    return cols
+
+
+def _merge(into: dict, new: dict, source: str):
+    clash = sorted(set(into) & set(new))
+    if clash:
+        raise RuntimeError(f"columns {clash} produced twice ({source}): each column has one producer")
+    into.update(new)
+
+
+def record(case, model, traj, blocks) -> dict:
+    """Every time-series column of a run, each from one producer: the orbit (all runs), the
+    environment along the attitude model's tether direction (when the case needs it; the
+    straight-tether electrical columns unless the model computes its own), then the model's
+    own columns."""
+    from .kernels.layout import BLK_FORCE, FORCE_GMST0
+
+    cols = orbit_columns(traj.t_s, traj.y[:, 0:6], blocks[BLK_FORCE][FORCE_GMST0])
+    if case.needs_environment:
+        env = environment_columns(traj.t_s, traj.y, model.tether_directions(traj, case), blocks,
+                                  case.tether.enabled and not model.electrical_columns)
+        if model.electrical_columns:
+            env = {k: env[k] for k in ENVIRONMENT_COLUMNS if k != "Em_V_m"}
+        _merge(cols, env, "environment")
+    _merge(cols, model.columns(traj, case, blocks), "attitude model")
+    return cols

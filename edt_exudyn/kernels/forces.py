@@ -1,8 +1,10 @@
-"""The right-hand side of the point-mass propagator: the sum of the force terms a case
-switches on (see edt_exudyn/forces.py for the registry and the term shape).
+"""Force terms of the compiled path, one kernel each (edt_exudyn/forces.py registers them).
 
-Every term has the shape ``accel_<name>(t_s, r_eci, v_eci, theta, blocks) -> a (3,)`` in
-m/s^2; ``derivative`` adds the terms whose switch is set in ``blocks[BLK_FORCE]``.
+Every term has the shape ``accel_<name>(t_s, r_eci, v_eci, ctx, blocks) -> a (3,)`` in m/s^2,
+where ``ctx`` (kernels/layout.py, CTX_*) carries the Earth angle, the geodetic position and
+the tether direction u_t that the attitude model sets; kernels/force_sum.py adds the terms
+that are switched on. The electrical state of a straight tether (``tether_state_at``) is
+shared with the recorder and the flexible path.
 """
 import math
 
@@ -12,18 +14,18 @@ from .env_tables import electron_density_table_m3, neutral_density_table_kg_m3
 from .gravity_sh import gravity_accel_eci
 from .jit import njit
 from .layout import (BLK_ATMOSPHERE, BLK_ELECTRICAL, BLK_FORCE, BLK_GRAVITY, BLK_IONOSPHERE, BLK_MAGNETIC,
-                     FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_GMST0, FORCE_LORENTZ_ON, FORCE_OMEGA,
-                     FORCE_SYSTEM_MASS, FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON, FORCE_TETHER_SIGN,
-                     FORCE_WGS84_A, FORCE_WGS84_F)
+                     CTX_HEIGHT, CTX_LAT, CTX_LON, CTX_THETA, CTX_U, FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_GMST0,
+                     FORCE_OMEGA, FORCE_SYSTEM_MASS, FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON,
+                     FORCE_TETHER_SIGN, FORCE_WGS84_A, FORCE_WGS84_F)
 from .frames import geodetic_from_ecef
 from .magnetic_sh import field_eci_T
 from .oml import H_LB, H_LINS, H_SIGMA_A, oml_fast
 
 
 @njit
-def accel_gravity(t_s, r, v, theta, blocks):
-    """Gravity: Kepler, J2 or spherical harmonics (physics.md, Gravity)."""
-    return gravity_accel_eci(r, theta, blocks[BLK_GRAVITY])
+def accel_gravity(t_s, r, v, ctx, blocks):
+    """Gravity: Kepler, J2 or spherical harmonics (docs/physics.md, Gravity)."""
+    return gravity_accel_eci(r, ctx[CTX_THETA], blocks[BLK_GRAVITY])
 
 
 @njit
@@ -60,21 +62,22 @@ def motional_field(v_rel, B, u):
 
 @njit
 def alv_tether_state(t_s, r, v, theta, blocks):
-    """Electrical state of a straight tether along the local vertical at the system's position.
-
-    Returns (B (3,) T, N0 m^-3, E_m V/m, (i_av, i_C, phi_C, xi_t, L* m), F (3,) N), with the
-    Lorentz force F = I_av L u_t x B (physics.md; kernels/oml.py for the sign convention).
-    """
+    """Electrical state of a straight tether along the local vertical at the system's position;
+    see ``tether_state_at``."""
     lat, lon, h = geodetic_position(r, theta, blocks[BLK_FORCE])
-    return _alv_tether_state_at(t_s, r, v, theta, lat, lon, h, blocks)
+    return tether_state_at(t_s, r, v, theta, lat, lon, h, tether_direction(r, blocks[BLK_FORCE]), blocks)
 
 
 @njit
-def _alv_tether_state_at(t_s, r, v, theta, lat, lon, h, blocks):
+def tether_state_at(t_s, r, v, theta, lat, lon, h, u, blocks):
+    """Electrical state of a straight tether along ``u`` (u_t) centred at ``r``.
+
+    Returns (B (3,) T, N0 m^-3, E_m V/m, (i_av, i_C, phi_C, xi_t, L* m), F (3,) N), with the
+    Lorentz force F = I_av L u_t x B (docs/physics.md; kernels/oml.py for the sign convention).
+    """
     fb = blocks[BLK_FORCE]
     B = field_eci_T(t_s, r, theta, blocks[BLK_MAGNETIC])
     n0 = electron_density_table_m3(t_s, lat, lon, h, blocks[BLK_IONOSPHERE])
-    u = tether_direction(r, fb)
     em = motional_field(relative_velocity(r, v, fb[FORCE_OMEGA]), B, u)
     eb = blocks[BLK_ELECTRICAL]
     sol = oml_fast(em, n0, eb)
@@ -88,30 +91,25 @@ def _alv_tether_state_at(t_s, r, v, theta, lat, lon, h, blocks):
 
 
 @njit
-def accel_lorentz(t_s, r, v, theta, blocks):
-    """Lorentz force of the ALV tether current divided by the system mass."""
-    F = alv_tether_state(t_s, r, v, theta, blocks)[4]
-    m = blocks[BLK_FORCE][FORCE_SYSTEM_MASS]
-    return F / m
+def accel_lorentz(t_s, r, v, ctx, blocks):
+    """Lorentz force of the straight tether's OML current (along ctx's u_t) over the system mass."""
+    F = tether_state_at(t_s, r, v, ctx[CTX_THETA], ctx[CTX_LAT], ctx[CTX_LON], ctx[CTX_HEIGHT],
+                        ctx[CTX_U:CTX_U + 3], blocks)[4]
+    return F / blocks[BLK_FORCE][FORCE_SYSTEM_MASS]
 
 
 @njit
-def accel_drag(t_s, r, v, theta, blocks):
+def accel_drag(t_s, r, v, ctx, blocks):
     """Aerodynamic drag of the satellite, -1/2 rho C_D (A_s/M_s) |v_rel| v_rel, and, when on,
-    of the ALV tether (projected area: width times the length normal to v_rel)."""
-    lat, lon, h = geodetic_position(r, theta, blocks[BLK_FORCE])
-    return _accel_drag_at(t_s, r, v, lat, lon, h, blocks)
-
-
-@njit
-def _accel_drag_at(t_s, r, v, lat, lon, h, blocks):
+    of the straight tether along ctx's u_t (projected area: width times the length normal to
+    v_rel), in air co-rotating with the Earth."""
     fb = blocks[BLK_FORCE]
-    rho = neutral_density_table_kg_m3(t_s, lat, lon, h, blocks[BLK_ATMOSPHERE])
+    rho = neutral_density_table_kg_m3(t_s, ctx[CTX_LAT], ctx[CTX_LON], ctx[CTX_HEIGHT], blocks[BLK_ATMOSPHERE])
     vr = relative_velocity(r, v, fb[FORCE_OMEGA])
     speed = math.sqrt(vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2])
     coef = fb[FORCE_DRAG_COEF] * fb[FORCE_DRAG_ON]
     if fb[FORCE_TETHER_DRAG_ON] != 0.0 and speed > 0.0:
-        u = tether_direction(r, fb)
+        u = ctx[CTX_U:CTX_U + 3]
         cos_a = (u[0] * vr[0] + u[1] * vr[1] + u[2] * vr[2]) / speed
         coef += fb[FORCE_TETHER_DRAG_AREA] * math.sqrt(max(0.0, 1.0 - cos_a * cos_a))
     k = -0.5 * rho * coef * speed
@@ -119,36 +117,11 @@ def _accel_drag_at(t_s, r, v, lat, lon, h, blocks):
 
 
 @njit
-def derivative(t, y, blocks, dy):
-    """dy/dt of the point-mass state, written into ``dy`` (6,)."""
-    fb = blocks[BLK_FORCE]
-    theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * t
-    r = y[0:3]
-    v = y[3:6]
-    a = accel_gravity(t, r, v, theta, blocks)
-    drag = fb[FORCE_DRAG_ON] != 0.0 or fb[FORCE_TETHER_DRAG_ON] != 0.0
-    lorentz = fb[FORCE_LORENTZ_ON] != 0.0
-    if drag or lorentz:
-        # the terms of accel_drag and accel_lorentz, sharing one geodetic conversion
-        lat, lon, h = geodetic_position(r, theta, fb)
-        if drag:
-            a += _accel_drag_at(t, r, v, lat, lon, h, blocks)
-        if lorentz:
-            a += _alv_tether_state_at(t, r, v, theta, lat, lon, h, blocks)[4] / fb[FORCE_SYSTEM_MASS]
-    dy[0] = y[3]
-    dy[1] = y[4]
-    dy[2] = y[5]
-    dy[3] = a[0]
-    dy[4] = a[1]
-    dy[5] = a[2]
-
-
-@njit
-def sample_environment(t_s, y, blocks, tether_on, out):
+def sample_environment(t_s, y, u_rows, blocks, tether_on, out):
     """Output columns for every row: Bx, By, Bz (T), N0 (m^-3), rho (kg/m^3), E_m (V/m) and,
     with a tether, L* (m), xi_t, phi_C, i_av, I_C (A), Fx, Fy, Fz (N): the same kernels as
-    the right-hand side. E_m is along u_t (r/|r| when no tether is defined, as the paper
-    does for the OPE runs)."""
+    the right-hand side. E_m is along the rows' u_t (the attitude model's tether direction;
+    r/|r| when no tether is defined, as the paper does for the OPE runs)."""
     fb = blocks[BLK_FORCE]
     for k in range(t_s.size):
         r = y[k, 0:3]
@@ -157,7 +130,7 @@ def sample_environment(t_s, y, blocks, tether_on, out):
         lat, lon, h = geodetic_position(r, theta, fb)
         out[k, 4] = neutral_density_table_kg_m3(t_s[k], lat, lon, h, blocks[BLK_ATMOSPHERE])
         if tether_on:
-            B, n0, em, sol, F = alv_tether_state(t_s[k], r, v, theta, blocks)
+            B, n0, em, sol, F = tether_state_at(t_s[k], r, v, theta, lat, lon, h, u_rows[k], blocks)
             eb = blocks[BLK_ELECTRICAL]
             out[k, 6] = sol[4]
             out[k, 7] = sol[3]
@@ -170,7 +143,7 @@ def sample_environment(t_s, y, blocks, tether_on, out):
         else:
             B = field_eci_T(t_s[k], r, theta, blocks[BLK_MAGNETIC])
             n0 = electron_density_table_m3(t_s[k], lat, lon, h, blocks[BLK_IONOSPHERE])
-            em = motional_field(relative_velocity(r, v, fb[FORCE_OMEGA]), B, tether_direction(r, fb))
+            em = motional_field(relative_velocity(r, v, fb[FORCE_OMEGA]), B, u_rows[k])
         out[k, 0] = B[0]
         out[k, 1] = B[1]
         out[k, 2] = B[2]

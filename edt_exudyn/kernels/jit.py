@@ -5,7 +5,8 @@ machine code from disk. numba's cache tracks each file on its own: a kernel that
 a function from another file would keep stale code when only that other file changes. So
 the cache lives in a directory named after a hash of all kernel sources
 (``$EDT_EXUDYN_CACHE/numba/<hash>``, default ``~/.cache/edt_exudyn``): any change to any
-kernel recompiles everything once. Set ``EDT_EXUDYN_NOJIT=1`` to run the kernels as plain
+kernel recompiles everything once. The registries that choose which kernels are compiled
+together (forces.py, attitude.py) are part of the hash. Set ``EDT_EXUDYN_NOJIT=1`` to run the kernels as plain
 Python when debugging.
 """
 import hashlib
@@ -15,7 +16,9 @@ from pathlib import Path
 
 def _cache_dir() -> str:
     h = hashlib.sha1()
-    for f in sorted(Path(__file__).parent.glob("*.py")):
+    here = Path(__file__).parent
+    registries = [here.parent / "forces.py", here.parent / "attitude.py"]
+    for f in sorted(here.glob("*.py")) + registries:
         h.update(f.name.encode())
         h.update(f.read_bytes())
     root = Path(os.environ.get("EDT_EXUDYN_CACHE", Path.home() / ".cache" / "edt_exudyn"))

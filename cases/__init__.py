@@ -1,0 +1,1 @@
+"""The shipped benchmark cases (TOML), installed as edt_exudyn.cases."""

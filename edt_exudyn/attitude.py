@@ -1,0 +1,114 @@
+"""Attitude models: how the tether is carried, the registry the engine reads.
+
+An :class:`AttitudeModel` declares what the engine needs of it: its state size, its initial
+state, the tether direction u_t at every output row (for the environment and electrical
+columns), its own output columns, and how it runs. Two families:
+
+- compiled models (``derivative`` set): a numba kernel ``derivative(t, y, blocks, dy)`` over
+  a state whose first six entries are the centre of mass's [r, v]; kernels/rhs.py dispatches
+  to it by its index among the compiled entries, and :func:`propagator.propagate` integrates
+  it with any registered integrator;
+- exudyn models (``run`` set): the flexible tether of edt_exudyn/tether, run by its own
+  solver and returning the same :class:`~edt_exudyn.status.Trajectory`.
+
+Adding a model is one entry here (and, for a compiled one, its kernel module) plus tests;
+the integrators, the recorder and the CLI do not change.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from . import constants as C
+from . import rigid_bar
+from .kernels import attitude_alv, attitude_rigid_bar, attitude_spinning
+from .kernels.frames import state_from_elements
+
+
+def orbit_state(case) -> np.ndarray:
+    """The centre of mass's initial inertial [r, v] from the case's orbital elements."""
+    o = case.orbit
+    r, v = state_from_elements(o.semi_major_axis_m, o.eccentricity, o.inclination_rad, o.raan_rad, o.argp_rad,
+                               o.ta_rad, C.MU_EARTH_M3_S2)
+    return np.concatenate([r, v])
+
+
+def local_vertical_directions(traj, case) -> np.ndarray:
+    """u_t of a tether along the local vertical at every row: +r/|r| deployed up, -r/|r| down."""
+    r = np.asarray(traj.y)[:, 0:3]
+    sign = 1.0 if case.tether.deployment == "up" else -1.0
+    return np.ascontiguousarray(sign * r / np.linalg.norm(r, axis=1, keepdims=True))
+
+
+def _no_columns(traj, case, blocks) -> dict:
+    return {}
+
+
+def _model_columns(traj, case, blocks) -> dict:
+    return dict(traj.columns)
+
+
+def _run_compiled(case, blocks, y0, progress, **hooks):
+    # hooks (simulation.run_case): floor_m, on_rows, checkpoint, resume (propagator.propagate)
+    from .propagator import propagate
+    return propagate(y0, blocks, case.values["simulation"], progress=progress, **hooks)
+
+
+def _run_flexible(case, blocks, y0, progress, floor_m=0.0, **_hooks):
+    # no streamed rows or checkpoints on exudyn yet: the rows are written when the run ends
+    from .tether.run import run_flexible
+    return run_flexible(case, blocks, y0[:6], progress=progress, floor_m=floor_m)
+
+
+@dataclass(frozen=True)
+class AttitudeModel:
+    description: str
+    state_size: int                           # length of the integrated state (exudyn models: 6, the centre of mass)
+    initial_state: Callable                   # case -> y0
+    tether_directions: Callable               # (trajectory, case) -> u_t (n, 3) at the output rows
+    columns: Callable                         # (trajectory, case, blocks) -> {name: (n,)} the model's own columns
+    derivative: object = None                 # compiled kernel derivative(t, y, blocks, dy), or None
+    run: Callable = _run_compiled             # (case, blocks, y0, progress) -> status.Trajectory
+    electrical_columns: bool = False          # True: the model computes E_m and the tether's electrical columns
+    needs_tether: bool = False
+    parameters: Callable = None               # (case, blocks) -> blocks[BLK_ATTITUDE], or None (an empty block)
+    summary: Callable = None                  # columns -> {key: value} added to summary.json, or None
+
+    @property
+    def compiled(self) -> bool:
+        return self.derivative is not None
+
+
+ATTITUDES: dict[str, AttitudeModel] = {
+    "alv": AttitudeModel("point mass, tether along the local vertical", 6, orbit_state, local_vertical_directions,
+                         _no_columns, derivative=attitude_alv.derivative),
+    "lumped_mass": AttitudeModel("flexible tether on exudyn: a chain of mass points", 6, orbit_state,
+                                 local_vertical_directions, _model_columns, run=_run_flexible,
+                                 electrical_columns=True, needs_tether=True),
+    "ancf": AttitudeModel("flexible tether on exudyn: ANCF cable elements", 6, orbit_state,
+                          local_vertical_directions, _model_columns, run=_run_flexible,
+                          electrical_columns=True, needs_tether=True),
+    "spinning": AttitudeModel("point mass, tether spinning in the orbital plane at tether.spin_rate_deg_s", 6,
+                              orbit_state, rigid_bar.spinning_directions, rigid_bar.spinning_columns,
+                              derivative=attitude_spinning.derivative, parameters=rigid_bar.attitude_block),
+    "rigid_bar": AttitudeModel("rigid dumbbell (mother, tether, end mass) librating in and out of the plane", 10,
+                               rigid_bar.rigid_bar_initial_state, rigid_bar.rigid_bar_directions,
+                               rigid_bar.rigid_bar_columns, derivative=attitude_rigid_bar.derivative,
+                               parameters=rigid_bar.attitude_block, summary=rigid_bar.rigid_bar_summary,
+                               needs_tether=True),
+}
+
+
+def compiled_derivatives() -> tuple:
+    """The compiled models' derivative kernels, in registry order (kernels/rhs.py)."""
+    return tuple(m.derivative for m in ATTITUDES.values() if m.compiled)
+
+
+def attitude_index(name: str) -> float:
+    """blocks[BLK_FORCE][FORCE_ATTITUDE] of a model: its index among the compiled entries
+    (NaN for exudyn models, which never reach the compiled right-hand side)."""
+    compiled = [n for n, m in ATTITUDES.items() if m.compiled]
+    return float(compiled.index(name)) if name in compiled else math.nan

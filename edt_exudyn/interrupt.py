@@ -1,0 +1,75 @@
+"""The one interrupt mechanism: SIGINT and SIGTERM become a flag that the run loops check
+between chunks (a KeyboardInterrupt raised inside a compiled kernel or an exudyn callback
+would surface as a SystemError and lose the run)."""
+from __future__ import annotations
+
+import signal
+import threading
+from contextlib import contextmanager
+
+HANDLED = (signal.SIGINT, signal.SIGTERM)
+
+
+class StopRequest:
+    """Set by a handled signal; ``bool(request)`` says whether to stop."""
+
+    def __init__(self):
+        self.signal_name = None
+
+    def __bool__(self):
+        return self.signal_name is not None
+
+    raise_now = False       # inside abandonable(): the work is dropped at once
+
+    def set(self, signum, _frame=None):
+        self.signal_name = signal.Signals(signum).name
+        if self.raise_now:
+            raise KeyboardInterrupt(self.signal_name)
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal's number, the shell's convention (130 for SIGINT, 143 for SIGTERM)."""
+        return 128 + int(getattr(signal, self.signal_name or "SIGINT"))
+
+
+_active: list[StopRequest] = []
+
+
+@contextmanager
+def stop_requests():
+    """Within the block, SIGINT and SIGTERM set the yielded :class:`StopRequest` instead of
+    raising. Nested blocks share the outermost request. Off the main thread (where signals
+    cannot be handled) the request stays unset."""
+    if _active:
+        yield _active[-1]
+        return
+    request = StopRequest()
+    old = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in HANDLED:
+            old[sig] = signal.signal(sig, request.set)
+    _active.append(request)
+    try:
+        yield request
+    finally:
+        _active.pop()
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+
+@contextmanager
+def abandonable():
+    """Within the block (work that can be dropped: building tables before the integration),
+    a handled signal raises KeyboardInterrupt at once instead of waiting for a flag check.
+    Outside any :func:`stop_requests` block, Python's own SIGINT handling applies anyway."""
+    if not _active:
+        yield
+        return
+    request = _active[-1]
+    if request:
+        raise KeyboardInterrupt(request.signal_name)
+    previous, request.raise_now = request.raise_now, True
+    try:
+        yield
+    finally:
+        request.raise_now = previous
