@@ -153,6 +153,14 @@ def hardware_block(hardware, geometry, *, rtol=1e-6):
     blk[oml.H_WRONG] = 1.0 if hardware.wrong_polarity == "floating" else 0.0
     blk[oml.H_RTOL] = rtol
     blk[list(oml.H_TABLE_SLOTS)] = -1.0
+    # tether type and current law: a bare tether under the standard law (current_laws.py sets others)
+    blk[oml.H_TYPE] = oml.TYPE_BARE
+    blk[oml.H_LAW] = oml.LAW_STANDARD
+    blk[oml.H_R_HARDWARE] = hardware.R_ohm
+    blk[oml.H_W_MAX] = hardware.W_e_W
+    blk[oml.H_HARVEST_MAX] = math.inf
+    blk[oml.H_PERIMETER] = geometry.perimeter_m
+    blk[oml.H_CTRL_FRACTION] = 1.0
     return blk
 
 

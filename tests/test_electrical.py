@@ -122,8 +122,8 @@ def test_accurate_solver_against_reference(case):
 def test_floating_against_reference(case):
     # reference: the slow solver with i = 0 at both ends (EDTSim/TeMPEST "floating" tether)
     xb, xins, s = case
-    plen, pa, pe, pb = oml.straight_pieces(float(xb), float(xins), float(s))
-    phi0, phiE, q0 = oml.solve_floating(plen, pa, pe, pb, MU, 1e-10, math.nan)
+    pieces = oml.straight_pieces(float(xb), float(xins), float(s))
+    phi0, phiE, q0 = oml.solve_floating(pieces, MU, 1e-10, math.nan)
     assert q0 / (xb + xins) == pytest.approx(ref_floating(xb, xins, s, MU), rel=1e-6)
 
 

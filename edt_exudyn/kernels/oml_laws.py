@@ -1,0 +1,349 @@
+"""Current-control laws and tether types, solved inside the OML model (docs/electrical.md,
+"Current laws" and "Tether types"; current_laws.py is the registry and builds the header).
+
+A law picks the emitter entry (oml_layout, EMIT_*) at each instant: a fixed resistor and
+supply (EMIT_FIXED with R(t), W_e(t)), or a held emitter current (EMIT_CURRENT, from which the
+resistor or the supply that realises it follows through phi_E = phi_C - r i_C + w / i_C). The
+same law code serves the straight tether (path PATH_STRAIGHT: fast tables where the emitter is
+the block's own, closed forms or the compiled solver otherwise) and the segment-wise tether
+(PATH_PIECES: the caller solves the final emitter once more while recording the segments).
+
+Normalised units (oml_layout): i = I / (sigma A |E|), phi = V / (|E| L*), r = R sigma A / L*,
+w = W / (sigma A E^2 L*).
+
+Laws with state. station_keeping is evaluated on the instantaneous energy semi-major axis
+a_E = -mu / (2 eps), eps = v^2/2 - U with U the point-mass plus J2 potential: constant under
+the zonal field, so it moves only with drag and thrust and serves as the orbit mean without
+averaging (no controller state). Its throttle is continuous in a_E, so the adaptive
+integrator sees a smooth right-hand side. libration_suppression reads its current fraction
+from the block's controller slot H_CTRL_FRACTION, which the attitude model's controller
+writes from its libration state with ``libration_current_fraction``.
+"""
+import math
+
+import numpy as np
+
+from ..constants import SECONDS_PER_DAY
+from .jit import njit
+from .oml_closed import crossing_current_set, oml_solve, segments_solve
+from .oml_layout import (EMIT_CURRENT, EMIT_FIXED, EMIT_FLOATING, H_C_NEG, H_CTRL_FRACTION, H_ECLIPSE_BLOCK,
+                         H_GM, H_HARVEST_MAX, H_I_LIMIT, H_I_SET, H_J_PHOTO, H_J_THERMIONIC, H_JD0, H_KSTAR,
+                         H_LAW, H_LB, H_LINS, H_MU, H_PERIMETER, H_PV_POWER, H_R, H_R_HARDWARE, H_RTOL,
+                         H_S_NEG, H_SHADOW, H_SIGMA_A, H_SK_BAND, H_SK_J2, H_SK_TARGET, H_TYPE, H_VC, H_W_MAX,
+                         H_WE, H_WRONG, LAW_CONSTANT_CURRENT, LAW_CURRENT_LIMIT, LAW_HARVEST_OPTIMAL,
+                         LAW_LIBRATION_SUPPRESSION, LAW_STANDARD, LAW_STATION_KEEPING, STATUS_EMITTING,
+                         STATUS_FLOATING, STATUS_ZERO, TYPE_BARE, TYPE_BPT, TYPE_LWT)
+from .oml_shooting import solve_pieces, straight_pieces
+from .oml_tables import _active_anodic, _active_cathodic, oml_fast
+from .shadow import EARTH_RADIUS_M, SHADOW_NONE, sunlit_fraction_at
+
+PATH_STRAIGHT = 0
+PATH_PIECES = 1
+_GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
+
+
+# ---- context of a law: sunlight and the orbit ---------------------------------------------------
+@njit
+def energy_semi_major_axis(r, v, gm, j2):
+    """a_E = -mu / (2 eps), eps = v^2/2 - mu/r (1 - J2 (R_e/r)^2 P2(sin lat)) (m): the semi-major
+    axis of the total orbital energy in the zonal field, constant without drag and thrust."""
+    rn = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    sl = r[2] / rn
+    u = gm / rn * (1.0 - j2 * (EARTH_RADIUS_M / rn) ** 2 * 0.5 * (3.0 * sl * sl - 1.0))
+    eps = 0.5 * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - u
+    return -gm / (2.0 * eps)
+
+
+@njit
+def law_context(t_s, r, v, blk):
+    """(sunlit fraction, energy semi-major axis in m) that the block's tether type and law read,
+    at time t_s (s from the epoch) and inertial r (m), v (m/s); 1 and NaN where unused."""
+    sunlit = 1.0
+    typ = blk[H_TYPE]
+    if (typ == TYPE_LWT or typ == TYPE_BPT) and blk[H_SHADOW] != SHADOW_NONE:
+        sunlit = sunlit_fraction_at(blk[H_JD0] + t_s / SECONDS_PER_DAY, r, int(blk[H_SHADOW]))
+    a_m = math.nan
+    if blk[H_LAW] == LAW_STATION_KEEPING:
+        a_m = energy_semi_major_axis(r, v, blk[H_GM], blk[H_SK_J2])
+    return sunlit, a_m
+
+
+@njit
+def station_keeping_throttle(a_m, target_m, band_m):
+    """Supply fraction in [0, 1]: 1 at the band's lower edge and below, 0 at its upper edge and
+    above, linear between (a proportional law: thrust balances drag inside the band)."""
+    if not a_m == a_m:
+        return 0.0
+    return min(1.0, max(0.0, (target_m + band_m - a_m) / (2.0 * band_m)))
+
+
+@njit
+def libration_current_fraction(theta, theta_dot, phi, phi_dot, n, torque_in, torque_out, limit_rad):
+    """Current fraction in [0, 1] of the libration_suppression law from a libration state.
+
+    theta, phi (rad): in-plane and out-of-plane libration angles; theta_dot, phi_dot (rad/s):
+    their rates relative to the orbital frame; n (rad/s): orbital rate; torque_in, torque_out:
+    the Lorentz torque per unit current about the two libration axes (any units, signed so that
+    a positive product with the rate adds libration energy). Linear-theory amplitude
+    A = max(sqrt(theta^2 + (theta_dot/(sqrt(3) n))^2), sqrt(phi^2 + (phi_dot/(2 n))^2)).
+    The full current flows while the Lorentz torque removes libration energy
+    (torque_in theta_dot + torque_out phi_dot <= 0) or while A <= limit/2; while it pumps, the
+    current falls linearly from 1 at A = limit/2 to 0 at A = limit. This is the energy-rate
+    switching of Corsi & Iess (2001, Acta Astronaut. 48, 491) made continuous; the gains are ours.
+    """
+    a_in = math.sqrt(theta * theta + (theta_dot / (math.sqrt(3.0) * n)) ** 2)
+    a_out = math.sqrt(phi * phi + (phi_dot / (2.0 * n)) ** 2)
+    amp = max(a_in, a_out)
+    if torque_in * theta_dot + torque_out * phi_dot <= 0.0 or amp <= 0.5 * limit_rad:
+        return 1.0
+    return min(1.0, max(0.0, 2.0 * (limit_rad - amp) / limit_rad))
+
+
+@njit
+def emission_normalised(blk, sunlit, Lstar, absE):
+    """LWT emission p (j_th + nu j_ph) L* / (sigma A |E|) of the cathodic bare part (normalised)."""
+    j = blk[H_J_THERMIONIC] + sunlit * blk[H_J_PHOTO]
+    return blk[H_PERIMETER] * j * Lstar / (blk[H_SIGMA_A] * absE)
+
+
+# ---- the two solves a law uses ---------------------------------------------------------------
+@njit
+def _zero_current(s, w, blk):
+    return s < 0.0 and w == 0.0 and (blk[H_WRONG] == 0.0 or blk[H_MU] == 0.0)
+
+
+@njit
+def _solve_fixed(path, Em, N0, blk, tblk, native, pieces, xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess):
+    """Fixed resistor r and supply w. native: (r, w) are those of the table block tblk.
+    Returns (integral of i dxi, i_C, phi0 (NaN from the tables), status)."""
+    if path == PATH_PIECES:
+        if _zero_current(s, w, blk):
+            return 0.0, 0.0, math.nan, STATUS_ZERO
+        phi0, iC, phiE, q0, status = segments_solve(pieces, (EMIT_FIXED, phi_C, r, w, 0.0), mu, rtol, guess, s,
+                                                    np.empty((0, 2)), 1, np.empty((0, 3)))
+        return q0, iC, phi0, status
+    xi = xi_b + xi_ins
+    if native:
+        i_av, iC, a, b, c = oml_fast(Em, N0, tblk)
+        status = STATUS_EMITTING if iC > 0.0 else (STATUS_ZERO if i_av == 0.0 else STATUS_FLOATING)
+        return i_av * xi, iC, math.nan, status
+    if s < 0.0 and w > 0.0 and mu == 0.0 and tblk[H_C_NEG] >= 0.0 and tblk[H_S_NEG] >= 0.0:
+        X = math.log(xi_b)
+        i_av, iC, done = _active_cathodic(tblk, X, xi_b, xi_ins, phi_C, r, w, guess)
+        if not done:
+            i_av, iC, done = _active_anodic(tblk, X, xi_b, xi_ins, phi_C, r, w, guess)
+        if done:
+            return i_av * xi, iC, math.nan, STATUS_EMITTING
+    i_av, iC, phi0, phiE, status = oml_solve(xi_b, xi_ins, s, phi_C, r, w, mu, blk[H_WRONG], rtol, guess)
+    return i_av * xi, iC, phi0, status
+
+
+@njit
+def _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r, w, i_set, mu, rtol, guess):
+    """Emitter current held at i_set. Returns (integral of i dxi, phi_E, phi0)."""
+    if path == PATH_STRAIGHT:
+        if s > 0.0 and mu == 0.0:
+            phi0, phiE, q, ok = crossing_current_set(xi_b, xi_ins, i_set)
+            if ok:
+                return q, phiE, phi0
+        pieces = straight_pieces(xi_b, xi_ins, s)
+    phi0, iC, phiE, q0, status = solve_pieces(pieces, (EMIT_CURRENT, phi_C, r, w, i_set), mu, rtol, guess)
+    return q0, phiE, phi0
+
+
+@njit
+def _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_hat, mu, rtol, guess):
+    """Power in the load resistor when the emitter current is i_hat (normalised): i (phi_C +
+    w/i - phi_E - r0 i), the drop across the load times the current. Returns (P, q, phi0)."""
+    q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_hat, mu, rtol, guess)
+    return i_hat * (phi_C - phiE - r0 * i_hat) + w, q, phi0
+
+
+# ---- the laws --------------------------------------------------------------------------------
+@njit
+def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu, rtol, guess, sunlit, a_m):
+    """The law of the block at one instant, normalised as above.
+
+    Returns (emitter, q, i_C, phi0, status, R_ohm, W_e_W, feasible): emitter the final entry
+    (kind, phi_C, r, w, i_set); q = integral of i dxi, i_C, phi0, status of its solution (on
+    PATH_PIECES q is NaN when no solve was needed: the caller solves the entry);
+    R_ohm the series resistance and W_e_W the supply power in use; feasible = 0.0 where the
+    law's set point could not be met (the nearest feasible value is then in use).
+    """
+    sA = blk[H_SIGMA_A]
+    Iunit = sA * absE
+    Punit = Iunit * absE * Lstar
+    Rscale = Lstar / sA                       # R = r L* / (sigma A)
+    R0 = blk[H_R]
+    r0 = R0 / Rscale
+    W0 = blk[H_WE]
+    law = blk[H_LAW]
+    typ = blk[H_TYPE]
+    tblk = blk
+    native = True
+    W = W0
+    if typ == TYPE_BPT:
+        # the photovoltaic segment is the supply: full power in sunlight, the unbiased tether's
+        # own tables in the umbra, the compiled solver in the penumbra
+        W = sunlit * blk[H_PV_POWER]
+        if sunlit <= 0.0:
+            o = int(blk[H_ECLIPSE_BLOCK])
+            if o >= 0:
+                tblk = blk[o:]
+            else:
+                native = False
+        elif sunlit < 1.0:
+            native = False
+    w = W / Punit
+    if typ == TYPE_LWT:
+        # no emitter: the cathodic part of the tether emits, i = 0 at both ends
+        emitter = (EMIT_FLOATING, phi_C, 0.0, 0.0, 0.0)
+        if path == PATH_PIECES:
+            return emitter, math.nan, 0.0, math.nan, STATUS_FLOATING, R0, 0.0, 1.0
+        pc = straight_pieces(xi_b, xi_ins, s, emission_normalised(blk, sunlit, Lstar, absE))
+        phi0, iC, phiE, q0, status = solve_pieces(pc, emitter, mu, rtol, guess)
+        return emitter, q0, 0.0, phi0, status, R0, 0.0, 1.0
+    fixed = (EMIT_FIXED, phi_C, r0, w, 0.0)
+    if law == LAW_STANDARD:
+        if path == PATH_PIECES:
+            return fixed, math.nan, 0.0, math.nan, STATUS_EMITTING, R0, W, 1.0
+        q, iC, phi0, status = _solve_fixed(path, Em, N0, blk, tblk, native, pieces, xi_b, xi_ins, s, phi_C, r0, w,
+                                           mu, rtol, guess)
+        return fixed, q, iC, phi0, status, R0, W if iC > 0.0 else 0.0, 1.0
+    if law == LAW_STATION_KEEPING:
+        tau = station_keeping_throttle(a_m, blk[H_SK_TARGET], blk[H_SK_BAND])
+        if s > 0.0 or tau == 0.0:
+            # the switch is open: no drag from the tether, no thrust wanted
+            return (EMIT_FIXED, phi_C, r0, 0.0, 0.0), 0.0, 0.0, math.nan, STATUS_ZERO, R0, 0.0, 1.0
+        W = tau * blk[H_W_MAX]
+        w = W / Punit
+        fixed = (EMIT_FIXED, phi_C, r0, w, 0.0)
+        if path == PATH_PIECES:
+            return fixed, math.nan, 0.0, math.nan, STATUS_EMITTING, R0, W, 1.0
+        q, iC, phi0, status = _solve_fixed(path, Em, N0, blk, tblk, tau == 1.0, pieces, xi_b, xi_ins, s, phi_C, r0,
+                                           w, mu, rtol, guess)
+        return fixed, q, iC, phi0, status, R0, W, 1.0
+    # the remaining laws start from the natural (standard) solution
+    q, iC, phi0, status = _solve_fixed(path, Em, N0, blk, tblk, native, pieces, xi_b, xi_ins, s, phi_C, r0, w,
+                                       mu, rtol, guess)
+    natural = (fixed, q, iC, phi0, status, R0, W if iC > 0.0 else 0.0, 1.0)
+    if law == LAW_CURRENT_LIMIT:
+        i_lim = blk[H_I_LIMIT] / Iunit
+        if not (status == STATUS_EMITTING and iC > i_lim):
+            return natural
+        q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_lim, mu, rtol, phi0)
+        r = (phi_C + w / i_lim - phiE) / i_lim
+        return (EMIT_CURRENT, phi_C, r, w, i_lim), q, i_lim, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
+    if law == LAW_CONSTANT_CURRENT:
+        i_set = blk[H_I_SET] / Iunit
+        if s > 0.0:
+            # passive: the variable resistor can only lower the natural current
+            if not (status == STATUS_EMITTING and iC >= i_set):
+                return fixed, q, iC, phi0, status, R0, W if iC > 0.0 else 0.0, 0.0
+            q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_set, mu, rtol, phi0)
+            r = (phi_C + w / i_set - phiE) / i_set
+            return (EMIT_CURRENT, phi_C, r, w, i_set), q, i_set, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
+        # active: the supply sets the current, up to the power available
+        w_max = w
+        if w_max <= 0.0:
+            return fixed, q, iC, phi0, status, R0, W if iC > 0.0 else 0.0, 0.0
+        qs, phiE, phis = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, 0.0, i_set, mu, rtol, phi0)
+        w_need = i_set * (phiE + r0 * i_set - phi_C)
+        if w_need > w_max or w_need < 0.0:
+            return fixed, q, iC, phi0, status, R0, W if iC > 0.0 else 0.0, 0.0
+        return ((EMIT_CURRENT, phi_C, r0, w_need, i_set), qs, i_set, phis, STATUS_EMITTING, R0,
+                w_need * Punit, 1.0)
+    if law == LAW_HARVEST_OPTIMAL:
+        if not (s > 0.0 and status == STATUS_EMITTING):
+            return natural
+        # P(i) vanishes at i = 0 and at the natural current (no load) and is unimodal between
+        lo = 0.0
+        hi = iC
+        x1 = hi - _GOLDEN * (hi - lo)
+        x2 = lo + _GOLDEN * (hi - lo)
+        p1, q1, f1 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x1, mu, rtol, phi0)
+        p2, q2, f2 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x2, mu, rtol, phi0)
+        for _ in range(60):
+            if hi - lo <= 1e-9 * iC:
+                break
+            if p1 < p2:
+                lo, x1, p1 = x1, x2, p2
+                x2 = lo + _GOLDEN * (hi - lo)
+                p2, q2, f2 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x2, mu, rtol, phi0)
+            else:
+                hi, x2, p2 = x2, x1, p1
+                x1 = hi - _GOLDEN * (hi - lo)
+                p1, q1, f1 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x1, mu, rtol, phi0)
+        i_opt = 0.5 * (lo + hi)
+        p_opt, q, phi0 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_opt, mu, rtol, phi0)
+        p_max = blk[H_HARVEST_MAX] / Punit
+        if p_opt > p_max:
+            # capped: the larger current that harvests p_max (more drag, the deorbit's side)
+            lo = i_opt
+            hi = iC
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                pm, qm, fm = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, mid, mu, rtol, phi0)
+                if pm > p_max:
+                    lo = mid
+                else:
+                    hi = mid
+                if hi - lo <= 1e-10 * iC:
+                    break
+            i_opt = 0.5 * (lo + hi)
+            p_opt, q, phi0 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_opt, mu, rtol, phi0)
+        r = r0 + p_opt / (i_opt * i_opt) if i_opt > 0.0 else r0
+        return (EMIT_CURRENT, phi_C, r0, w, i_opt), q, i_opt, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
+    if law == LAW_LIBRATION_SUPPRESSION:
+        f = blk[H_CTRL_FRACTION]
+        if f >= 1.0 or status != STATUS_EMITTING:
+            return natural
+        if f <= 0.0:
+            return (EMIT_FIXED, phi_C, r0, 0.0, 0.0), 0.0, 0.0, math.nan, STATUS_ZERO, R0, 0.0, 1.0
+        i_t = f * iC
+        if s > 0.0:
+            q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_t, mu, rtol, phi0)
+            r = (phi_C + w / i_t - phiE) / i_t
+            return (EMIT_CURRENT, phi_C, r, w, i_t), q, i_t, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
+        q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, 0.0, i_t, mu, rtol, phi0)
+        w_need = max(0.0, i_t * (phiE + r0 * i_t - phi_C))
+        return (EMIT_CURRENT, phi_C, r0, w_need, i_t), q, i_t, phi0, STATUS_EMITTING, R0, w_need * Punit, 1.0
+    return natural
+
+
+@njit
+def oml_law_fast(Em, N0, blk, sunlit, a_m):
+    """Straight tether under the block's tether type and current law, SI in and out.
+
+    Em (V/m), N0 (m^-3); sunlit, a_m from ``law_context``. Returns (i_av, i_C, phi_C, xi_t,
+    L* m, R_ohm, W_e_W, P_harvest_W, feasible): the first five as oml_fast (i_av over the whole
+    length, normalised with sigma |E_m| A, signed along +u_t), then the series resistance and
+    supply power in use, the power dissipated in the resistance above the hardware's own
+    (the harvested power), and 0.0 where the law's set point was infeasible.
+    """
+    if blk[H_LAW] == LAW_STANDARD and blk[H_TYPE] == TYPE_BARE:
+        # the default law: the tables, nothing else
+        i_av, iC, phi_C, xi_t, Lstar = oml_fast(Em, N0, blk)
+        return i_av, iC, phi_C, xi_t, Lstar, blk[H_R], blk[H_WE] if iC > 0.0 else 0.0, 0.0, 1.0
+    if not (Em != 0.0 and N0 > 0.0):
+        return 0.0, 0.0, 0.0, 0.0, math.inf, blk[H_R], 0.0, 0.0, 1.0
+    absE = abs(Em)
+    Lstar = blk[H_KSTAR] * (absE / (N0 * N0)) ** (1.0 / 3.0)
+    xi_b = blk[H_LB] / Lstar
+    xi_ins = blk[H_LINS] / Lstar
+    s = 1.0 if Em > 0.0 else -1.0
+    phi_C = blk[H_VC] / (absE * Lstar)
+    emitter, q, iC, phi0, status, R, W, feasible = apply_law(
+        PATH_STRAIGHT, Em, N0, blk, np.empty((0, 5)), xi_b, xi_ins, s, phi_C, Lstar, absE, blk[H_MU], blk[H_RTOL],
+        math.nan, sunlit, a_m)
+    I_C = iC * blk[H_SIGMA_A] * absE
+    return (q / (xi_b + xi_ins), iC, phi_C, xi_b, Lstar, R, W, (R - blk[H_R_HARDWARE]) * I_C * I_C, feasible)
+
+
+@njit
+def bench_law(Em, N0, blk, sunlit, a_m):
+    """Sum of i_av over arrays of inputs: the timing loop for oml_law_fast."""
+    acc = 0.0
+    for k in range(Em.shape[0]):
+        acc += oml_law_fast(Em[k], N0[k], blk, sunlit[k], a_m[k])[0]
+    return acc
