@@ -100,55 +100,88 @@ def _altitude_axis():
 
 
 class NeutralDensityTable(spw.TabulatedField):
-    """Tabulated ln rho for the span [jd_start, jd_end]; ``block`` feeds the kernel.
+    """Tabulated ln rho, anchors built as windows of time need them
+    (space_weather.TabulatedField); ``block`` feeds the kernel (kernels/env_tables.py,
+    kind 2), with times in s after ``epoch_jd``.
 
-    ``block`` is the flat float64 array of kernels/env_tables.py (kind 2), with times in
-    s after ``epoch_jd`` (= jd_start). ``nbytes`` is its size.
+    Schedule: with day-by-day indices an anchor every day (held from 03:00 UT, ramped into
+    from the previous day's over 00:00-03:00); with constant indices an anchor at noon on
+    days of year 1, 6, ..., 361 (``CONSTANT_SW_ANCHOR_DAYS`` apart) with linear blends.
+    MSIS reads the date only as the day of year (NRLMSISE-00 ignores the year, MSIS 2.x
+    takes the day of year), so these anchors are exactly the same every year: any span
+    needs at most 73, shared with every other run through the disk cache.
     """
 
+    kind = "msis"
+    label = "atmosphere table"
     _kernel_many = staticmethod(K.neutral_density_table_many_kg_m3)
 
-    @classmethod
-    def build(cls, jd_start: float, jd_end: float, sw, *, version=0, cache=True) -> "NeutralDensityTable":
-        """Tabulate (or load from the cache) MSIS over the UTC days of [jd_start, jd_end]."""
-        version = _msis_version(version)
-        cls.check_span(jd_start, jd_end, sw)
-        day0, day1 = int(spw.day_number(jd_start)), int(spw.day_number(jd_end))
-        daily = isinstance(sw, spw.SpaceWeatherHistory)
-        days = K.anchor_days(day0, day1, 1 if daily else CONSTANT_SW_ANCHOR_DAYS)
-        start = (np.array(days) + spw.JD_UNIX_EPOCH - jd_start) * 86400.0
-        n_ut = round(24 / UT_STEP_H)
-        if daily:      # each day's values from 03:00, reached by a ramp from the previous day's
-            anchor_t, ramp_t = start + 86400.0 / n_ut, start + 86400.0
-        else:          # linear between noons
-            anchor_t = ramp_t = start + 43200.0
-        ds, alt_m = _altitude_axis()
-        n_lat, n_lst = round(180 / LAT_STEP_DEG) + 1, round(24 / LST_STEP_H)
-        header = K.table_header(K.KIND_NEUTRAL, spw.ut_of_day_s(jd_start), anchor_t, ramp_t, n_ut, n_lat, n_lst,
-                                ALT_NODES, [ALT_MIN_KM * 1e3, ALT_STRETCH_KM * 1e3, ds])
+    def __init__(self, epoch_jd, sw, *, version=0, jd_end=None, cache=True):
+        self.version = _msis_version(version)
+        super().__init__(epoch_jd, sw, jd_end=jd_end, cache=cache)
 
-        def build_block():
-            size = n_ut * n_lat * n_lst * ALT_NODES
-            block = np.empty(header.size + len(days) * size)
-            block[:header.size] = header
-            for i, day in enumerate(days):
-                block[header.size + i * size:header.size + (i + 1) * size] = \
-                    _day_table(day, n_ut, n_lat, n_lst, alt_m, sw, version).ravel()
-            return block
+    def scheduled_days(self, day_a, day_b):
+        days = np.arange(int(day_a), int(day_b) + 1)
+        if self.daily_indices:
+            return days.tolist()
+        doy = days - days.astype("datetime64[D]").astype("datetime64[Y]").astype("datetime64[D]").astype(np.int64)
+        return days[(doy % CONSTANT_SW_ANCHOR_DAYS == 0) & (doy <= 360)].tolist()
 
-        inputs = {"layout": K.LAYOUT_VERSION, "header": header.tolist(), "days": days, "version": version,
-                  "pymsis": pymsis.__version__, "sw": sw.cache_key(jd_start, jd_end)}
-        block = spw.cached_table("msis", inputs, build_block) if cache else build_block()
-        return cls(jd_start, block)
+    def anchor_times(self, days):
+        start = (np.asarray(days, dtype=np.float64) + spw.JD_UNIX_EPOCH - self.epoch_jd) * 86400.0
+        if self.daily_indices:      # each day's values from 03:00, reached by a ramp from the previous day's
+            return start + 86400.0 * UT_STEP_H / 24.0, start + 86400.0
+        return start + 43200.0, start + 43200.0      # linear between noons
+
+    def anchor_source(self, day):
+        day_of_year = int(day - np.datetime64(int(day), "D").astype("datetime64[Y]").astype("datetime64[D]")
+                          .astype(np.int64)) + 1
+        inputs = {"layout": K.LAYOUT_VERSION, "version": self.version, "pymsis": pymsis.__version__,
+                  "grid": [UT_STEP_H, LAT_STEP_DEG, LST_STEP_H, ALT_NODES, ALT_MIN_KM, ALT_MAX_KM, ALT_STRETCH_KM]}
+        if self.daily_indices:
+            jd = day + spw.JD_UNIX_EPOCH
+            inputs.update(day=int(day), sw=self.sw.cache_key(jd, jd + 0.5))
+        else:
+            inputs.update(day_of_year=day_of_year, sw=self.sw.cache_key(0.0, 0.0))
+        _, alt_m = _altitude_axis()
+
+        def compute(stop):
+            return _day_table(day, *_grid_sizes(), alt_m, self.sw, self.version, stop).ravel()
+        return inputs, compute
+
+    def header(self, anchor_t, ramp_t, extra):
+        ds, _ = _altitude_axis()
+        n_ut, n_lat, n_lst = _grid_sizes()
+        return K.table_header(K.KIND_NEUTRAL, spw.ut_of_day_s(self.epoch_jd), anchor_t, ramp_t, n_ut, n_lat, n_lst,
+                              ALT_NODES, [ALT_MIN_KM * 1e3, ALT_STRETCH_KM * 1e3, ds])
 
 
-def _day_table(day: int, n_ut, n_lat, n_lst, alt_m, sw, version) -> np.ndarray:
-    """ln rho on [n_ut, n_lat, n_lst, n_alt] for the UTC day ``day`` (one pymsis call)."""
+def _grid_sizes():
+    return round(24 / UT_STEP_H), round(180 / LAT_STEP_DEG) + 1, round(24 / LST_STEP_H)
+
+
+def zero_density_block() -> np.ndarray:
+    """A valid neutral-density block that gives rho = 0 everywhere (ln rho = -1000): the
+    right-hand side of a run without drag never reads rho, and its output column comes
+    from MSIS directly (environment.DensityTables), so no table is built for it."""
+    n_ut = n_lst = 4
+    n_lat = n_alt = 3
+    header = K.table_header(K.KIND_NEUTRAL, 0.0, [0.0], [0.0], n_ut, n_lat, n_lst, n_alt,
+                            [ALT_MIN_KM * 1e3, ALT_STRETCH_KM * 1e3, 1.0])
+    return np.concatenate([header, np.full(n_ut * n_lat * n_lst * n_alt, -1000.0)])
+
+
+def _day_table(day: int, n_ut, n_lat, n_lst, alt_m, sw, version, stop=None) -> np.ndarray:
+    """ln rho on [n_ut, n_lat, n_lst, n_alt] for the UTC day ``day`` (one pymsis call per
+    UT node, with the stop request ``stop`` checked between them)."""
     ut_h = np.arange(n_ut) * 24.0 / n_ut
     lat = np.linspace(-90.0, 90.0, n_lat)
     lst_h = np.arange(n_lst) * 24.0 / n_lst
     u, la, s, h = np.meshgrid(ut_h, lat, lst_h, alt_m / 1e3, indexing="ij")
     jd = day + spw.JD_UNIX_EPOCH + u / 24.0
     lon = (15.0 * (s - u)) % 360.0
-    rho = _msis(jd.ravel(), la.ravel(), lon.ravel(), h.ravel(), sw, version)
-    return np.log(rho).reshape(u.shape)
+    rho = np.empty(u.shape)
+    for j in range(n_ut):
+        spw.check_stop(stop)
+        rho[j] = _msis(jd[j].ravel(), la[j].ravel(), lon[j].ravel(), h[j].ravel(), sw, version).reshape(u.shape[1:])
+    return np.log(rho)

@@ -157,14 +157,48 @@ def _grid():
     return np.arange(n_ut) * UT_STEP_H, lon_g.ravel(), lat_g.ravel(), lon_of
 
 
-def _anchor_parameters(day: int, f107a_sfu: float, ccir_or_ursi: int):
+@contextlib.contextmanager
+def _parameters_only(mid_month: bool):
+    """PyIRI for the table's layer parameters, without work whose result the table drops.
+
+    ``IRI_density_1day`` ends by building the profile at the altitudes asked for: the
+    table stores the parameters only (the kernel builds the profile), so that step is
+    skipped. On the 15th (``mid_month``) PyIRI weights the next month by 0
+    (main_library.day_of_the_month_corr) but still computes its monthly means: the first
+    month's are handed back for the second call (1 x A + 0 x B = 1 x A + 0 x A, the same
+    numbers in half the time)."""
+    stock_month, stock_profile = iri.IRI_monthly_mean_par, iri.reconstruct_density_from_parameters_1level
+    held = []
+
+    def once(*args, **kwargs):
+        if held:
+            return held.pop()
+        out = stock_month(*args, **kwargs)
+        held.append(out)
+        return out
+
+    if mid_month:
+        iri.IRI_monthly_mean_par = once
+    iri.reconstruct_density_from_parameters_1level = lambda *args, **kwargs: None
+    try:
+        yield
+    finally:
+        iri.IRI_monthly_mean_par, iri.reconstruct_density_from_parameters_1level = stock_month, stock_profile
+
+
+def _anchor_parameters(day: int, f107a_sfu: float, ccir_or_ursi: int, stop=None):
     """The 6 profile parameters of one UTC day on [n_ut, n_lat, n_lst, 6] (SI, see
-    kernels/env_tables.py) and PyIRI's constant E layer (hmE, B_E_top, B_E_bot in m)."""
+    kernels/env_tables.py) and PyIRI's constant E layer (hmE, B_E_top, B_E_bot in m).
+    ``stop``: a stop request checked between PyIRI calls (space_weather.check_stop)."""
     ut_h, lon, lat, lon_of = _grid()
     n_ut, n_lst = lon_of.shape
+    mid_month = np.datetime64(int(day), "D").item().day == MID_MONTH_DAY
+    calls = []
     # a few UT nodes per PyIRI call: same speed, a third of PyIRI's peak memory
-    calls = [_day_parameters(day, ut_h[i:i + _UT_PER_CALL], lon, lat, f107a_sfu, ccir_or_ursi)
-             for i in range(0, n_ut, _UT_PER_CALL)]
+    for i in range(0, n_ut, _UT_PER_CALL):
+        spw.check_stop(stop)
+        with _parameters_only(mid_month):
+            calls.append(_day_parameters(day, ut_h[i:i + _UT_PER_CALL], lon, lat, f107a_sfu, ccir_or_ursi))
     f2, f1, e = ({k: np.concatenate([c[layer][k] for c in calls]) for k in calls[0][layer]
                   if np.ndim(calls[0][layer][k]) == 2} for layer in range(3))
     if any(np.unique(e[k]).size != 1 for k in ("hm", "B_top", "B_bot")):
@@ -180,46 +214,65 @@ def _anchor_parameters(day: int, f107a_sfu: float, ccir_or_ursi: int):
     return par, [e[k][0, 0] * 1e3 for k in ("hm", "B_top", "B_bot")]
 
 
-class ElectronDensityTable(spw.TabulatedField):
-    """Tabulated PyIRI layer parameters for [jd_start, jd_end]; ``block`` feeds the kernel.
+def _mid_month_days(day_a: int, day_b: int) -> list:
+    """The 15ths from the month before ``day_a`` to the month after ``day_b``."""
+    months = np.arange(np.datetime64(int(day_a), "D").astype("datetime64[M]") - 1,
+                       np.datetime64(int(day_b), "D").astype("datetime64[M]") + 2)
+    return (months.astype("datetime64[D]") + (MID_MONTH_DAY - 1)).astype(np.int64).tolist()
 
-    ``block`` is the flat float64 array of kernels/env_tables.py (kind 1), with times in
-    s after ``epoch_jd`` (= jd_start). ``nbytes`` is its size.
+
+class ElectronDensityTable(spw.TabulatedField):
+    """Tabulated PyIRI layer parameters, anchors built as windows of time need them
+    (space_weather.TabulatedField); ``block`` feeds the kernel (kernels/env_tables.py,
+    kind 1), with times in s after ``epoch_jd``.
+
+    Schedule: an anchor at noon on every 15th (PyIRI's parameters are its monthly means
+    there, linear in the day in between); with day-by-day indices also at most
+    ``HISTORY_ANCHOR_DAYS`` apart (the 81-day mean drifts), from the run's first day.
+    With constant indices a month's anchor is the same every year but for the secular
+    change of the magnetic field (PyIRI's modip, a fraction of a degree over several
+    years): a table computes each calendar month once, for the first year it reaches,
+    and reuses it in the later years, so any span needs at most 12 anchors.
     """
 
+    kind = "iri"
+    label = "ionosphere table"
+    n_extra = 3               # hmE, B_E_top, B_E_bot (m): constant in PyIRI 0.1.7
     _kernel_many = staticmethod(K.electron_density_table_many_m3)
 
-    @classmethod
-    def build(cls, jd_start: float, jd_end: float, sw, *, ccir_or_ursi=0, cache=True) -> "ElectronDensityTable":
-        """Tabulate (or load from the cache) PyIRI over the UTC days of [jd_start, jd_end]."""
+    def __init__(self, epoch_jd, sw, *, ccir_or_ursi=0, jd_end=None, cache=True):
         if ccir_or_ursi not in (0, 1):
             raise ValueError(f"`ccir_or_ursi` must be 0 (CCIR) or 1 (URSI), got {ccir_or_ursi!r}")
-        cls.check_span(jd_start, jd_end, sw)
-        day0, day1 = int(spw.day_number(jd_start)), int(spw.day_number(jd_end))
-        months = np.arange(np.datetime64(day0, "D").astype("datetime64[M]"),
-                           np.datetime64(day1, "D").astype("datetime64[M]") + 1)
-        mid_months = (months.astype("datetime64[D]") + (MID_MONTH_DAY - 1)).astype(np.int64).tolist()
-        max_gap = HISTORY_ANCHOR_DAYS if isinstance(sw, spw.SpaceWeatherHistory) else 10**6
-        days = K.anchor_days(day0, day1, max_gap, extra=mid_months)
-        f107a = [sw.at(d + spw.JD_UNIX_EPOCH).f107_81day_sfu for d in days]
-        noon_t = (np.array(days) + spw.JD_UNIX_EPOCH + 0.5 - jd_start) * 86400.0
+        super().__init__(epoch_jd, sw, jd_end=jd_end, cache=cache)
+        self.ccir_or_ursi = ccir_or_ursi
+        self._year_of_month: dict = {}
+
+    def scheduled_days(self, day_a, day_b):
+        mids = _mid_month_days(day_a, day_b)
+        if self.daily_indices:
+            mids = sorted({d for m0, m1 in zip(mids, mids[1:]) for d in K.anchor_days(m0, m1, HISTORY_ANCHOR_DAYS)})
+        return [d for d in mids if day_a <= d <= day_b]
+
+    def anchor_times(self, days):
+        noon_t = (np.asarray(days, dtype=np.float64) + spw.JD_UNIX_EPOCH + 0.5 - self.epoch_jd) * 86400.0
+        return noon_t, noon_t
+
+    def anchor_source(self, day):
+        f107a = self.sw.at(day + spw.JD_UNIX_EPOCH).f107_81day_sfu
+        date = np.datetime64(int(day), "D").item()
+        if not self.daily_indices and date.day == MID_MONTH_DAY:
+            year = self._year_of_month.setdefault(date.month, date.year)
+            day = int(np.datetime64(f"{year:04d}-{date.month:02d}-{MID_MONTH_DAY:02d}", "D").astype(np.int64))
+        inputs = {"layout": K.LAYOUT_VERSION, "day": int(day), "f107a": f107a, "ccir_or_ursi": self.ccir_or_ursi,
+                  "grid": [UT_STEP_H, LAT_STEP_DEG, LST_STEP_H], "pyiri": PyIRI.__version__}
+
+        def compute(stop):
+            data, e_layer = _anchor_parameters(day, f107a, self.ccir_or_ursi, stop)
+            return np.concatenate([e_layer, data.ravel()])
+        return inputs, compute
+
+    def header(self, anchor_t, ramp_t, extra):
         _, lon, _, lon_of = _grid()
         n_ut, n_lst = lon_of.shape
-
-        def build_block():
-            header = K.table_header(K.KIND_ELECTRON, spw.ut_of_day_s(jd_start), noon_t, noon_t,
-                                    n_ut, lon.size // n_lst, n_lst, K.N_EP, [0.0, 0.0, 0.0])
-            size = n_ut * lon.size * K.N_EP
-            block = np.empty(header.size + len(days) * size)
-            for i, (day, f) in enumerate(zip(days, f107a)):
-                data, e_layer = _anchor_parameters(day, f, ccir_or_ursi)
-                block[header.size + i * size:header.size + (i + 1) * size] = data.ravel()
-            header[[K.H_HME_M, K.H_BE_TOP_M, K.H_BE_BOT_M]] = e_layer
-            block[:header.size] = header
-            return block
-
-        inputs = {"layout": K.LAYOUT_VERSION, "epoch_jd": repr(float(jd_start)), "days": days, "f107a": f107a,
-                  "grid": [UT_STEP_H, LAT_STEP_DEG, LST_STEP_H], "ccir_or_ursi": ccir_or_ursi,
-                  "pyiri": PyIRI.__version__}
-        block = spw.cached_table("iri", inputs, build_block) if cache else build_block()
-        return cls(jd_start, block)
+        return K.table_header(K.KIND_ELECTRON, spw.ut_of_day_s(self.epoch_jd), anchor_t, ramp_t,
+                              n_ut, lon.size // n_lst, n_lst, K.N_EP, list(extra))

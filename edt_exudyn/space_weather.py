@@ -27,22 +27,24 @@ F10.7 of the previous day 130.1 sfu (129.9 observed on 2000-01-01), 81-day centr
 (MIT licence); the 1999-12-31 row carries only F10.7_OBS = 130.1, the benchmark's
 previous-day flux, so that day-by-day runs can start on the benchmark epoch.
 
-Also here: the on-disk cache for the environment tables (``cached_table``), because every
-table is keyed by the space weather that built it.
+Also here: ``TabulatedField``, the base of the environment tables (anchors built as a run
+reaches them, kept in memory and in the disk cache of cache.py), because every table is
+keyed by the space weather that built it.
 """
 from __future__ import annotations
 
 import csv
 import dataclasses
 import hashlib
-import json
 import math
-import os
-import warnings
+import sys
+from collections import OrderedDict
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
+from . import cache as _cache
 
 JD_UNIX_EPOCH = 2440587.5
 SAMPLE_FILE = resources.files("edt_exudyn") / "data" / "SW-2000-sample.csv"
@@ -301,64 +303,96 @@ def from_celestrak_csv(path) -> SpaceWeatherHistory:
                                ap_daily=table[:, 8].copy(), ap_3h=table[:, 0:8].copy())
 
 
-# ---------------------------------------------------------------- table cache
+# ---------------------------------------------------------------- tables built anchor by anchor
 
 def cache_dir() -> Path:
-    """Directory of built environment tables: $EDT_EXUDYN_CACHE or ~/.cache/edt_exudyn."""
-    return Path(os.environ.get("EDT_EXUDYN_CACHE") or Path.home() / ".cache" / "edt_exudyn")
+    """Directory of built environment tables (cache.py)."""
+    return _cache.cache_dir()
 
 
-_LOADED: dict = {}
+# Anchors held in memory, least recently used first. The cap bounds a process's table
+# memory whatever the span: a year of reusable anchors (12 IRI months, 8 MB each; 73 MSIS
+# days, 0.9 MB each) fits, so long runs with constant indices never rebuild or reload.
+MEMORY_CAP_BYTES = 256e6
+_MEMORY: OrderedDict = OrderedDict()
 
 
-def _remember(path, block):
-    if len(_LOADED) >= 4:            # a few tables per process: bounded memory in long sessions
-        _LOADED.pop(next(iter(_LOADED)))
-    _LOADED[path] = block
-    return block
+def _remember(path, data):
+    _MEMORY[path] = data
+    _MEMORY.move_to_end(path)
+    total = sum(a.nbytes for a in _MEMORY.values())
+    while total > MEMORY_CAP_BYTES and len(_MEMORY) > 1:
+        old, dropped = _MEMORY.popitem(last=False)
+        total -= dropped.nbytes
+        _cache.unpin(old)              # no longer in use here: the disk cap may evict it
+    return data
 
 
-def cached_table(kind: str, inputs: dict, build) -> np.ndarray:
-    """The block ``build()`` returns, stored under a hash of ``inputs`` (JSON-able).
+class BuildInterrupted(Exception):
+    """A stop request (Ctrl-C, SIGTERM) arrived while a table anchor was being built."""
 
-    Runs of a parameter sweep share the epoch, span and space weather, so they share the
-    tables. Writes go through a temporary file and an atomic rename, so parallel runs can
-    race safely; an unwritable cache only costs the rebuild.
-    """
-    digest = hashlib.sha256(json.dumps([kind, inputs], sort_keys=True).encode()).hexdigest()[:24]
-    path = cache_dir() / f"{kind}-{digest}.npy"
-    if path in _LOADED:              # the runs of a sweep in one worker process share it
-        return _LOADED[path]
-    if path.is_file():
-        try:
-            return _remember(path, np.load(path))
-        except (OSError, ValueError):
-            pass                     # a damaged file: rebuild and overwrite it
-    block = _remember(path, build())
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")
-        np.save(tmp, block)
-        os.replace(tmp, path)
-    except OSError as exc:
-        warnings.warn(f"could not cache the {kind} table in {path.parent}: {exc}", stacklevel=2)
-    return block
+
+def check_stop(stop):
+    """Raise BuildInterrupted if the stop request ``stop`` (None, or a falsy/truthy object) is set."""
+    if stop:
+        raise BuildInterrupted()
 
 
 class TabulatedField:
-    """Base of the density tables (atmosphere.NeutralDensityTable, ionosphere.ElectronDensityTable):
-    a flat float64 ``block`` for the kernels of kernels/env_tables.py, with times in s after
-    ``epoch_jd`` (= the span's start). Subclasses set ``_kernel_many`` and ``build``."""
+    """Base of the density tables (atmosphere.NeutralDensityTable,
+    ionosphere.ElectronDensityTable): anchors (UT-periodic days, kernels/env_tables.py)
+    built when a window of time first needs them, and the flat float64 block of a window
+    for the kernels, with times in s after ``epoch_jd`` (the run's start).
 
+    Anchors follow a schedule fixed by the calendar (subclasses: ``scheduled_days``), not
+    by the run's span, so runs and sweeps that reach the same anchors share them through
+    the disk cache (cache.py) and the memory held is a few anchors whatever the span.
+    With day-by-day indices (a file) the schedule starts on the run's first day and, when
+    ``jd_end`` is given, ends on its last day, so that no anchor needs indices the run
+    does not (the file need only cover the run).
+
+    ``window(t0_s, t1_s)`` is the block of the anchors that cover [t0_s, t1_s]: the last
+    anchor at or before t0_s through the first one after t1_s. ``block`` is the last window.
+    ``built`` lists the anchor days computed by the model (not loaded) by this table.
+    """
+
+    kind = ""                 # cache file prefix
+    label = ""                # what the progress bar says
+    n_extra = 0               # leading values of an anchor's array that go to the header tail
     _kernel_many = None
 
-    def __init__(self, epoch_jd: float, block: np.ndarray):
+    def __init__(self, epoch_jd: float, sw, *, jd_end: float | None = None, cache: bool = True):
         self.epoch_jd = float(epoch_jd)
-        self.block = block
+        self.sw = sw
+        self.jd_end = None if jd_end is None else float(jd_end)
+        self.cache = cache
+        self.daily_indices = isinstance(sw, SpaceWeatherHistory)
+        self.epoch_day = int(day_number(self.epoch_jd))
+        self.built: list = []
+        self._windows: dict = {}
+        self.block = None
 
+    # ---- what a subclass provides
+    def scheduled_days(self, day_a: int, day_b: int) -> list:
+        """The calendar's anchor days in [day_a, day_b] (UTC days since 1970)."""
+        raise NotImplementedError
+
+    def anchor_times(self, days) -> tuple:
+        """(T, R): anchor times and blend-start times (s after the epoch) of ``days``."""
+        raise NotImplementedError
+
+    def anchor_source(self, day: int) -> tuple:
+        """(cache inputs, compute) of the anchor on ``day``; compute(stop) -> flat array
+        (``n_extra`` header values, then the anchor's data)."""
+        raise NotImplementedError
+
+    def header(self, anchor_t, ramp_t, extra) -> np.ndarray:
+        raise NotImplementedError
+
+    # ---- shared
     @property
     def nbytes(self) -> int:
-        return self.block.nbytes
+        return 0 if self.block is None else self.block.nbytes
 
     @staticmethod
     def check_span(jd_start: float, jd_end: float, sw) -> None:
@@ -366,8 +400,81 @@ class TabulatedField:
             raise ValueError(f"`jd_end` must be finite and after `jd_start`, got {jd_start}, {jd_end}")
         sw.check_covers(jd_start, jd_end)
 
+    @classmethod
+    def build(cls, jd_start: float, jd_end: float, sw, *, cache=True, **options):
+        """The table of the whole span [jd_start, jd_end] at once (``block`` covers it)."""
+        table = cls(jd_start, sw, jd_end=jd_end, cache=cache, **options)
+        cls.check_span(jd_start, jd_end, sw)
+        table.window(0.0, (jd_end - jd_start) * 86400.0)
+        return table
+
+    def _schedule(self, day_a: int, day_b: int) -> list:
+        days = self.scheduled_days(day_a, day_b)
+        if not self.daily_indices:
+            return days
+        first = self.epoch_day
+        last = None if self.jd_end is None else int(day_number(self.jd_end))
+        days = [d for d in days if d > first and (last is None or d < last)]
+        days = [first] + days + ([last] if last is not None and last > first else [])
+        return [d for d in days if day_a <= d <= day_b] or [first]
+
+    def bracket(self, t0_s: float, t1_s: float) -> tuple:
+        """(anchor days covering [t0_s, t1_s], time until which they do: the last one's T,
+        or inf where the schedule ends and its last anchor is held)."""
+        d0 = int(day_number(self.epoch_jd + t0_s / 86400.0))
+        d1 = int(day_number(self.epoch_jd + t1_s / 86400.0))
+        days = self._schedule(d0 - 40, d1 + 40)      # anchor gaps are at most a month
+        anchor_t, _ = self.anchor_times(days)
+        lo = max(int(np.searchsorted(anchor_t, t0_s, side="right")) - 1, 0)
+        hi = min(int(np.searchsorted(anchor_t, t1_s, side="right")), len(days) - 1)
+        valid = float(anchor_t[hi]) if anchor_t[hi] > t1_s else math.inf
+        return days[lo:hi + 1], valid
+
+    def window(self, t0_s: float, t1_s: float, stop=None) -> np.ndarray:
+        """The block covering [t0_s, t1_s] (s after the epoch), anchors built as needed;
+        raises BuildInterrupted when ``stop`` is set while building."""
+        days = tuple(self.bracket(t0_s, t1_s)[0])
+        if days not in self._windows:
+            anchors = self._anchors(days, stop)
+            anchor_t, ramp_t = self.anchor_times(days)
+            header = self.header(anchor_t, ramp_t, anchors[0][:self.n_extra])
+            if len(self._windows) >= 2:     # the run's window and the output rows' previous one
+                self._windows.pop(next(iter(self._windows)))
+            self._windows[days] = np.concatenate([header] + [a[self.n_extra:] for a in anchors])
+        self.block = self._windows[days]
+        return self.block
+
+    def _anchors(self, days, stop):
+        sources = [self.anchor_source(d) for d in days]
+        paths = [_cache.path_for(self.kind, inputs) for inputs, _ in sources]
+        out = [None] * len(days)
+        missing = []
+        for i, path in enumerate(paths):
+            if path in _MEMORY:
+                _MEMORY.move_to_end(path)
+                out[i] = _MEMORY[path]
+            elif self.cache and (loaded := _cache.load(path)) is not None:
+                out[i] = _remember(path, loaded)
+            else:
+                missing.append(i)
+        if missing:
+            from tqdm import tqdm
+            span = f"day {days[missing[0]] - self.epoch_day} to {days[missing[-1]] - self.epoch_day}"
+            with tqdm(total=len(missing), desc=f"{self.label}, {span}", unit="anchor", file=sys.stderr,
+                      delay=1.0, leave=False) as bar:
+                for i in missing:
+                    check_stop(stop)
+                    data = np.ascontiguousarray(sources[i][1](stop), dtype=np.float64)
+                    self.built.append(days[i])
+                    if self.cache:
+                        _cache.store(paths[i], data)
+                    out[i] = _remember(paths[i], data)
+                    bar.update(1)
+        return out
+
     def __call__(self, t_s, lat_rad, lon_rad, alt_m) -> np.ndarray:
         """Interpolated values at arrays of (s after epoch, rad, rad, m), broadcast together."""
         args = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (t_s, lat_rad, lon_rad, alt_m)))
-        out = type(self)._kernel_many(*(np.ascontiguousarray(a.ravel()) for a in args), self.block)
+        block = self.window(float(np.min(args[0])), float(np.max(args[0]))) if args[0].size else self.block
+        out = type(self)._kernel_many(*(np.ascontiguousarray(a.ravel()) for a in args), block)
         return out.reshape(args[0].shape)

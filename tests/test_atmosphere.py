@@ -101,10 +101,11 @@ def test_table_cache_and_size(tmp_path, monkeypatch):
     assert sorted(spw.cache_dir().glob("msis-*.npy")) == files          # loaded, not rebuilt
     other = atmosphere.NeutralDensityTable.build(JD_2000, JD_2000 + 2.0,
                                                  spw.SpaceWeather(150.0, 166.2, 30.0, sw.ap_3h))
-    assert len(list(spw.cache_dir().glob("msis-*.npy"))) == len(files) + 1
+    assert len(list(spw.cache_dir().glob("msis-*.npy"))) == 2 * len(files)    # one file per anchor
     assert not np.array_equal(first.block, other.block)
-    # constant indices: anchors 5 days apart, 0.87 MB each
-    assert first.nbytes < 2 * 0.9e6
+    # constant indices: anchors at noon on days of year 1, 6, ... (0.87 MB each); the
+    # 2 days from Jan 1 00:00 lie between Dec 27 (day 361 of 1999), Jan 1 and Jan 6
+    assert len(files) == 3 and first.nbytes < 3 * 0.9e6
 
 
 def test_table_rejects_bad_spans():
