@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from pathlib import Path
 
-from .errors import CaseError
+from .errors import CaseError, Interrupted
 
 DEFAULT_CASE = "PER1"
 
@@ -33,27 +35,48 @@ def _progress_bar(total_s, label):
 
 def cmd_run(args):
     from .case import load_case
-    from .simulation import run_case
+    from .checkpoint import RunStream, prepare_run_dir
+    from .interrupt import abandonable, stop_requests
+    from .simulation import preflight, run_case
 
     case = load_case(args.case or DEFAULT_CASE, args.set or [])
-    bar, update = _progress_bar(case["simulation.duration_days"] * 86400.0, case.name)
-    try:
-        result = run_case(case, progress=update)
-    finally:
-        bar.close()
-    d = result.write(args.outdir)
-    s = result.summary
+    preflight(case)
+    # the output place is checked (and a finished run protected) before anything is computed
+    rundir = prepare_run_dir(args.outdir, case.name, force=args.force, resume=args.resume)
+    # from here to the last byte written a signal only sets a flag: the run stops at its next
+    # chunk and what was computed is written whole, whatever further signals arrive
+    with stop_requests() as stop:
+        stream = RunStream(rundir, case, case.simulation.checkpoint_every_s, resume=args.resume)
+        bar, update = _progress_bar(case.simulation.duration_s, case.name)
+        try:
+            result = run_case(case, progress=update, stream=stream)
+        except BaseException:
+            stream.abandon()
+            raise
+        finally:
+            bar.close()
+        s = result.summary
+        interrupted = s["stop_reason"].startswith("interrupted")
+        result.write(args.outdir, timeseries=False)
+        stream.finish(keep_checkpoint=interrupted)
     print(f"{case.name}: {s['stop_reason']} after {s['simulated_days']:.4f} simulated days "
           f"({s['wall_time_s']:.2f} s wall)")
     if s.get("deorbit_days") is not None:
-        print(f"deorbit time: {s['deorbit_days']:.3f} days (to {case['simulation.stop_altitude_km']:g} km)")
-    print(f"wrote {d / 'timeseries.csv'} and {d / 'summary.json'}")
-    if case["tether.enabled"] or case["simulation.stop_altitude_km"] > 0:
+        print(f"deorbit time: {s['deorbit_days']:.3f} days (to {case.simulation.stop_altitude_m / 1e3:g} km)")
+    print(f"wrote {rundir / 'timeseries.csv'} and {rundir / 'summary.json'}")
+    if interrupted or stop:
+        print(f"interrupted ({stop.signal_name}): the files hold what was computed"
+              + ("; `--resume` continues the run" if interrupted else " (the run had finished)"), file=sys.stderr)
+        return stop.exit_code
+    if case.tether.enabled or case.simulation.stop_altitude_m > 0:
         from .plotting import plot_run
-        print("wrote " + ", ".join(str(f) for f in plot_run(d)))
-    if s["stop_reason"].startswith("interrupted"):
-        print("interrupted: the files hold what was computed before Ctrl-C", file=sys.stderr)
-        return 130
+        try:
+            with stop_requests(), abandonable():
+                figures = plot_run(rundir)
+        except KeyboardInterrupt as exc:
+            print("interrupted while drawing the figures: the data files are complete", file=sys.stderr)
+            return _signal_exit_code(exc)
+        print("wrote " + ", ".join(str(f) for f in figures))
     return 0 if s["success"] else 1
 
 
@@ -101,6 +124,31 @@ def cmd_plot(args):
     return 0
 
 
+def cmd_campaign(args):
+    from .campaign import run_campaign
+
+    overlays = {}
+    for spec in args.overlay or []:
+        kind, sep, directory = spec.partition("=")
+        if not sep or not directory:
+            raise CaseError("--overlay", spec, "expected SIMULATOR=DIR, e.g. tempest=runs/tempest")
+        overlays[kind] = directory
+    campaign, report, comparison = run_campaign(args.outdir, quick=args.quick, jobs=args.jobs, scheduler=args.scheduler,
+                                                overlays=overlays, against=args.against)
+    failed = [c["name"] for c in campaign["checks"] if c["passed"] is False]
+    print(f"checks: {sum(c['passed'] is True for c in campaign['checks'])} pass, {len(failed)} fail, "
+          f"{sum(c['passed'] is None for c in campaign['checks'])} not evaluated")
+    for name in failed:
+        print(f"  FAIL {name}")
+    print(f"wrote {report} and {Path(args.outdir) / 'campaign.json'}")
+    if comparison is not None:
+        for f in comparison["flagged"]:
+            print(f"CHANGED {f['case']} {f['metric']}: {f['old']} -> {f['new']} ({f['reason']})")
+        print(f"against {args.against}: {len(comparison['flagged'])} changes beyond tolerance "
+              f"({comparison['compared']} figures of merit compared)")
+    return 1 if failed or campaign["failures"] or (comparison and comparison["flagged"]) else 0
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="edt-exudyn", description="Electrodynamic tether simulator")
     sub = p.add_subparsers(dest="command", required=True)
@@ -108,6 +156,9 @@ def build_parser():
     r.add_argument("case", nargs="?", help=f"case name (see `edt-exudyn cases`) or TOML path; default {DEFAULT_CASE}")
     r.add_argument("-o", "--outdir", default="results", help="output directory (default results/)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case key, e.g. orbit.inclination_deg=60")
+    how = r.add_mutually_exclusive_group()
+    how.add_argument("--force", action="store_true", help="replace a run already in OUTDIR/NAME")
+    how.add_argument("--resume", action="store_true", help="continue the run in OUTDIR/NAME from its last checkpoint")
     r.set_defaults(func=cmd_run)
     sw = sub.add_parser("sweep", help="run a grid of overrides in parallel; writes OUTDIR/NAME/sweep.csv")
     sw.add_argument("case")
@@ -127,19 +178,43 @@ def build_parser():
     pl.add_argument("rundir", nargs="+", help="OUTDIR/NAME of a run, or of sweeps (one map panel each)")
     pl.add_argument("--animate", action="store_true", help="flexible tether: also write a GIF of the shape")
     pl.set_defaults(func=cmd_plot)
+    cp = sub.add_parser("campaign", help="run every benchmark case of the paper; writes OUTDIR/report.html and campaign.json")
+    cp.add_argument("-o", "--outdir", default="results/campaign", help="output directory (default results/campaign/)")
+    cp.add_argument("--quick", action="store_true", help="shortened spans: the whole campaign in a few minutes")
+    cp.add_argument("--jobs", type=int, default=None, help="local processes (default: all cores)")
+    cp.add_argument("--scheduler", default=None, help="Dask scheduler address (needs the [cluster] extra)")
+    cp.add_argument("--against", default=None, metavar="OLD/campaign.json",
+                    help="flag figures of merit that changed beyond their tolerances (exit 1)")
+    cp.add_argument("--overlay", action="append", metavar="tempest=DIR", help="draw TeMPEST-C tables of DIR on the figures")
+    cp.set_defaults(func=cmd_campaign)
     return p
+
+
+def _signal_exit_code(exc) -> int:
+    name = exc.args[0] if exc.args and str(exc.args[0]).startswith("SIG") else "SIGINT"
+    return 128 + int(getattr(signal, name, signal.SIGINT))
+
+
+def _sigterm_as_interrupt(signum, _frame):
+    # outside the run loops SIGTERM ends the command like Ctrl-C does (their own handlers take over inside)
+    raise KeyboardInterrupt("SIGTERM")
 
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     try:
         return args.func(args)
     except _input_errors() as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except Interrupted as exc:
+        print(f"interrupted ({exc.signal_name}): {exc}", file=sys.stderr)
+        return 128 + int(getattr(signal, exc.signal_name, signal.SIGINT))
+    except KeyboardInterrupt as exc:
         print("interrupted before the integration started: nothing was computed", file=sys.stderr)
-        return 130
+        return _signal_exit_code(exc)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""The one error type for bad input: it names the file, the key and the reason."""
+"""The error types a user sees: bad input (exit 2) and a run stopped by a signal."""
 
 
 class CaseError(ValueError):
@@ -10,3 +10,12 @@ class CaseError(ValueError):
         self.reason = reason
         where = f"{self.path}: {key}" if key else self.path
         super().__init__(f"{where}: {reason}")
+
+
+class Interrupted(Exception):
+    """A SIGINT or SIGTERM stopped the work after what was computed was saved (the CLI exits
+    with 128 + the signal's number). ``signal_name``: "SIGINT" or "SIGTERM"."""
+
+    def __init__(self, signal_name, message):
+        self.signal_name = signal_name or "SIGINT"
+        super().__init__(message)

@@ -1,56 +1,133 @@
 """Parameter sweeps: a grid of overrides of one case, run in parallel on local processes or
 on a Dask distributed cluster, recorded row by row in ``OUTDIR/NAME/sweep.csv``.
 
-Rows are appended (and flushed) as runs finish, so an interrupted sweep loses nothing;
-started again with the same command it skips the rows already recorded. A run that fails
-is recorded as failed with its message and does not stop the sweep.
+Integrity of the file, since a sweep is stopped, killed and restarted:
+
+- each row is written whole (one write, flushed to disk) as its run finishes; a torn last row
+  (a kill during the write) is detected on restart, dropped and its run done again;
+- ``sweep.json`` next to it records the sweep's fingerprint: the case file's hash, every
+  ``--set`` and the varied keys; a restart under another fingerprint is refused (exit 2)
+  rather than mixing rows of different sweeps;
+- grid values keep full precision in their labels (``repr``), so neighbouring points never
+  share a label; a key varied twice is an error;
+- a run that fails is a row (status ``failed``, its message); an interrupted run is not a row
+  (it runs again on restart). Started again with the same command, a sweep skips the rows
+  already there.
+
+Signals: SIGINT or SIGTERM stops the sweep within a second, ending the running workers; the
+finished rows stay. Workers end with their parent: a local worker whose parent died exits
+(it watches its parent process); a Dask task whose future was released (its client gone)
+stops its run at the next chunk.
 """
 from __future__ import annotations
 
 import csv
+import io
 import itertools
+import json
 import math
 import os
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 
 from .case import load_case, parse_override
-from .errors import CaseError
+from .errors import CaseError, Interrupted
 
 RESULT_COLUMNS = ("status", "deorbit_days", "stop_reason", "simulated_days", "final_alt_m", "wall_time_s", "message")
+STATUSES = ("ok", "failed")
+MAX_GRID_POINTS = 1_000_000
+WATCH_PERIOD_S = 0.25
+
+
+def _range_values(key, spec):
+    try:
+        start, stop, step = (float(x) for x in spec.split(":"))
+    except ValueError:
+        raise CaseError("--vary", key, f"START:STOP:STEP must be numbers, got {spec!r}") from None
+    if not all(math.isfinite(x) for x in (start, stop, step)):
+        raise CaseError("--vary", key, f"START:STOP:STEP must be finite, got {spec!r}")
+    if step <= 0 or stop < start:
+        raise CaseError("--vary", key, f"needs STEP > 0 and STOP >= START, got {spec!r}")
+    n = math.floor((stop - start) / step + 1e-9) + 1
+    if n > MAX_GRID_POINTS:
+        raise CaseError("--vary", key, f"{spec!r} gives {n:.3g} values, more than the {MAX_GRID_POINTS:,} runs "
+                        "a sweep takes")
+    # 15 significant digits: 0.1 * 3 is labelled 0.3, not 0.30000000000000004
+    values = [float(f"{start + k * step:.15g}") for k in range(n)]
+    if len(set(values)) != len(values):
+        raise CaseError("--vary", key, f"STEP is too small for distinct values in {spec!r}")
+    return values
 
 
 def parse_vary(text: str) -> tuple[str, list]:
     """``KEY=START:STOP:STEP`` (STOP included) or ``KEY=V1,V2,...`` -> (key, values)."""
-    if "=" not in text:
-        raise CaseError("--vary", text, "expected KEY=START:STOP:STEP or KEY=V1,V2,...")
+    if not isinstance(text, str) or "=" not in text:
+        raise CaseError("--vary", str(text), "expected KEY=START:STOP:STEP or KEY=V1,V2,...")
     key, spec = text.split("=", 1)
     key = key.strip()
     spec = spec.strip()
+    if not key:
+        raise CaseError("--vary", text, "expected KEY=START:STOP:STEP or KEY=V1,V2,...")
     if spec.count(":") == 2:
-        try:
-            start, stop, step = (float(x) for x in spec.split(":"))
-        except ValueError:
-            raise CaseError("--vary", key, f"START:STOP:STEP must be numbers, got {spec!r}") from None
-        if step <= 0 or stop < start:
-            raise CaseError("--vary", key, f"needs STEP > 0 and STOP >= START, got {spec!r}")
-        n = int(math.floor((stop - start) / step + 1e-9))
-        return key, [round(start + k * step, 12) for k in range(n + 1)]
+        return key, _range_values(key, spec)
     values = [parse_override(f"{key}={v}")[1] for v in spec.split(",") if v.strip()]
     if not values:
         raise CaseError("--vary", key, "no values given")
+    labels = [_label(v) for v in values]
+    if len(set(labels)) != len(labels):
+        raise CaseError("--vary", key, f"a value is given twice in {spec!r}")
     return key, values
 
 
 def grid(varies: list[tuple[str, list]]) -> list[dict]:
     keys = [k for k, _ in varies]
+    dup = sorted({k for k in keys if keys.count(k) > 1})
+    if dup:
+        raise CaseError("--vary", dup[0], "varied more than once")
+    size = math.prod(len(v) for _, v in varies)
+    if size > MAX_GRID_POINTS:
+        raise CaseError("--vary", ", ".join(keys), f"the grid has {size:,} points, more than the "
+                        f"{MAX_GRID_POINTS:,} runs a sweep takes")
     return [dict(zip(keys, combo)) for combo in itertools.product(*(v for _, v in varies))]
 
 
 def _label(value) -> str:
-    return repr(value) if isinstance(value, str) else f"{value:g}" if isinstance(value, float) else str(value)
+    # repr keeps every bit of a float (the shortest string that reads back to the same value)
+    return repr(value) if isinstance(value, (str, float)) else str(value)
+
+
+def _watch_parent(parent_pid):
+    while True:
+        time.sleep(WATCH_PERIOD_S)
+        if os.getppid() != parent_pid:
+            os._exit(3)
+
+
+def _worker_init(parent_pid):
+    """Local workers: the parent decides about SIGINT (it ends them); a worker whose parent
+    died exits on its own rather than finishing an orphaned run."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+
+
+def _watch_dask_task(done: threading.Event):
+    """In a Dask task: stop the run when the scheduler has released the task (its client is gone)."""
+    try:
+        from distributed import get_worker
+        from distributed.worker import thread_state
+        worker, key = get_worker(), thread_state.key
+    except (ImportError, ValueError, AttributeError):
+        return
+    import signal
+    from . import interrupt
+    while not done.wait(WATCH_PERIOD_S):
+        ts = worker.state.tasks.get(key)
+        if ts is None or ts.state in ("cancelled", "released", "forgotten"):
+            for request in list(interrupt._active):
+                request.set(signal.SIGTERM)
+            return
 
 
 def run_point(case_path: str, base_overrides: list, point: dict) -> dict:
@@ -58,78 +135,206 @@ def run_point(case_path: str, base_overrides: list, point: dict) -> dict:
     from .simulation import run_case
 
     t0 = time.perf_counter()
-    row = {k: v for k, v in point.items()}
+    row = dict(point)
+    done = threading.Event()
+    threading.Thread(target=_watch_dask_task, args=(done,), daemon=True).start()
     try:
-        case = load_case(case_path, list(base_overrides) + [(k, v) for k, v in point.items()])
-        res = run_case(case)
-        s = res.summary
+        case = load_case(case_path, list(base_overrides) + list(point.items()))
+        s = run_case(case).summary
         row.update(status="ok" if s["success"] else "failed", deorbit_days=s["deorbit_days"],
                    stop_reason=s["stop_reason"], simulated_days=s["simulated_days"],
                    final_alt_m=s["final_state"]["alt_m"], message="")
     except Exception as exc:  # a failed run is a row, not the end of the sweep
         row.update(status="failed", deorbit_days=None, stop_reason="error", simulated_days=None,
                    final_alt_m=None, message=f"{type(exc).__name__}: {exc}")
+    finally:
+        done.set()
     row["wall_time_s"] = time.perf_counter() - t0
     return row
 
 
-def _done_points(path: Path, keys: list[str]) -> set:
-    if not path.exists():
-        return set()
-    with open(path, newline="") as fh:
-        return {tuple(r[k] for k in keys) for r in csv.DictReader(fh)}
+def fingerprint(base, base_overrides, keys) -> dict:
+    """What makes two sweeps the same: the case file's content, every --set, the varied keys."""
+    from .checkpoint import file_sha256
+    return {"case": base.name, "case_file": str(base.path), "case_file_sha256": file_sha256(base.path),
+            "set": [f"{k}={_label(v)}" for k, v in base_overrides], "vary": list(keys)}
+
+
+class SweepFile:
+    """sweep.csv opened for appending whole rows, after checking it against the fingerprint
+    (module docstring); ``done`` holds the labels of the finished points."""
+
+    def __init__(self, path: Path, fields: list[str], keys: list[str], print_: dict):
+        self.path, self.fields, self.keys = path, fields, keys
+        meta = path.with_name("sweep.json")
+        if meta.exists():
+            try:
+                recorded = json.loads(meta.read_text())
+            except (OSError, ValueError) as exc:
+                raise CaseError(meta, "", f"not a readable sweep record ({exc})") from None
+            for what, option in (("case_file_sha256", "CASE"), ("set", "--set"), ("vary", "--vary")):
+                if recorded.get(what) != print_[what]:
+                    raise CaseError(path, option, f"the rows there come from another sweep ({what}: "
+                                    f"{recorded.get(what)!r} there, {print_[what]!r} now); use another -o")
+        elif path.exists() and path.stat().st_size > 0:
+            raise CaseError(path, "", "has no sweep.json recording its case and overrides; use another -o")
+        self.done = self._read_existing()
+        self.fh = open(path, "a", newline="")
+        if path.stat().st_size == 0:
+            self._write_line(fields)
+        if not meta.exists():
+            tmp = meta.with_name("sweep.json.part")
+            tmp.write_text(json.dumps(print_, indent=2) + "\n")
+            os.replace(tmp, meta)
+
+    def _read_existing(self) -> set:
+        if not self.path.exists() or self.path.stat().st_size == 0:
+            return set()
+        raw = self.path.read_bytes()
+        if not raw.endswith(b"\n"):
+            # a torn last row: drop it (its run is done again)
+            with open(self.path, "r+b") as fh:
+                fh.truncate(raw.rfind(b"\n") + 1)
+            raw = raw[:raw.rfind(b"\n") + 1]
+        rows = list(csv.reader(io.StringIO(raw.decode("utf-8", errors="replace"))))
+        if not rows:
+            return set()
+        if rows[0] != self.fields:
+            raise CaseError(self.path, "--vary", f"its columns are {rows[0]}, this sweep writes {self.fields}; "
+                            "use another -o")
+        done = set()
+        for r in rows[1:]:
+            if len(r) != len(self.fields) or r[len(self.keys)] not in STATUSES:
+                raise CaseError(self.path, "", f"a row is not a sweep row ({','.join(r)[:80]!r})")
+            done.add(tuple(r[:len(self.keys)]))
+        return done
+
+    def _write_line(self, values):
+        buf = io.StringIO()
+        csv.writer(buf).writerow(values)
+        self.fh.write(buf.getvalue())      # one write of the whole row
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+
+    def record(self, row: dict):
+        self._write_line([_label(row[k]) if k in self.keys else ("" if row.get(k) is None else row[k])
+                          for k in self.fields])
+
+    def close(self):
+        self.fh.close()
+
+
+def _interrupted_row(row) -> bool:
+    return str(row.get("stop_reason", "")).startswith("interrupted")
 
 
 def run_sweep(case, varies, *, outdir="results", base_overrides=(), jobs=None, scheduler=None, progress=True):
-    """Run the grid; returns the path of sweep.csv. See the module docstring."""
+    """Run the grid; returns the path of sweep.csv. See the module docstring.
+
+    Raises :class:`~edt_exudyn.errors.Interrupted` on SIGINT or SIGTERM (the finished rows are
+    on disk) and :class:`~edt_exudyn.errors.CaseError` on bad input, before anything runs.
+    """
+    from .checkpoint import check_output_dir
+    from .interrupt import stop_requests
+
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise CaseError("--jobs", str(jobs), "must be a whole number >= 1")
+    if isinstance(base_overrides, (str, dict)):
+        base_overrides = [base_overrides] if isinstance(base_overrides, str) else list(base_overrides.items())
+    base_overrides = [parse_override(o) if isinstance(o, str) else tuple(o) for o in base_overrides]
     base = load_case(case, list(base_overrides))  # fails early on a bad case or override
     points = grid(varies)
     for p in points:  # and on a bad varied key, before anything runs
         load_case(base.path, list(base_overrides) + list(p.items()))
     keys = [k for k, _ in varies]
-    out = Path(outdir) / base.name
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_dir(outdir, base.name)
     path = out / "sweep.csv"
-    done = _done_points(path, keys)
-    todo = [p for p in points if tuple(_label(p[k]) for k in keys) not in done]
-    new_file = not path.exists()
     fields = keys + list(RESULT_COLUMNS)
+    print_ = fingerprint(base, base_overrides, keys)
+    sheet = SweepFile(path, fields, keys, print_)
+    todo = [p for p in points if tuple(_label(p[k]) for k in keys) not in sheet.done]
     bar = None
     if progress:
-        from tqdm import tqdm
         import sys
+        from tqdm import tqdm
         bar = tqdm(total=len(points), initial=len(points) - len(todo), unit="run", desc=base.name, file=sys.stderr)
-    with open(path, "a", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=fields)
-        if new_file:
-            writer.writeheader()
-            fh.flush()
 
-        def record(row):
-            writer.writerow({k: (_label(row[k]) if k in keys else ("" if row.get(k) is None else row[k])) for k in fields})
-            fh.flush()
-            os.fsync(fh.fileno())
-            if bar is not None:
-                bar.update(1)
+    def record(row):
+        if _interrupted_row(row):
+            return
+        sheet.record(row)
+        if bar is not None:
+            bar.update(1)
 
-        args = [(str(base.path), list(base_overrides), p) for p in todo]
-        if scheduler:
-            from dask.distributed import Client, as_completed as dask_completed
-            client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
-            futures = [client.submit(run_point, *a, pure=False) for a in args]
-            for fut in dask_completed(futures):
-                record(fut.result())
-        elif (jobs or os.cpu_count() or 1) == 1 or len(args) <= 1:
-            for a in args:
-                record(run_point(*a))
-        else:
-            with ProcessPoolExecutor(max_workers=jobs or os.cpu_count(), mp_context=get_context("spawn")) as pool:
-                futures = [pool.submit(run_point, *a) for a in args]
-                for fut in as_completed(futures):
-                    record(fut.result())
-    if bar is not None:
-        bar.close()
+    args = [(str(base.path), list(base_overrides), p) for p in todo]
+    try:
+        with stop_requests() as stop:
+            if scheduler:
+                _run_dask(scheduler, args, record, stop)
+            elif (jobs or os.cpu_count() or 1) == 1 or len(args) <= 1:
+                for a in args:
+                    if stop:
+                        break
+                    record(run_point(*a))
+            else:
+                _run_local(jobs or os.cpu_count(), args, record, stop)
+            if stop:
+                raise Interrupted(stop.signal_name, f"{path} holds the finished runs; the same command continues")
+    finally:
+        sheet.close()
+        if bar is not None:
+            bar.close()
     return path
+
+
+def _run_local(jobs, args, record, stop):
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+    from multiprocessing import get_context
+
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_worker_init,
+                               initargs=(os.getpid(),))
+    try:
+        futures = {pool.submit(run_point, *a): a for a in args}
+        pending = set(futures)
+        while pending and not stop:
+            finished, pending = wait(pending, timeout=WATCH_PERIOD_S, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                try:
+                    record(fut.result())
+                except BrokenProcessPool as exc:
+                    point = futures[fut][2]
+                    record(dict(point, status="failed", deorbit_days=None, stop_reason="error", simulated_days=None,
+                                final_alt_m=None, wall_time_s=None, message=f"worker process died: {exc}"))
+    finally:
+        if stop:
+            # end the running workers now: their runs are not rows and run again on restart
+            for p in list(getattr(pool, "_processes", {}).values()):
+                p.kill()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_dask(scheduler, args, record, stop):
+    from dask.distributed import Client, wait
+
+    client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
+    futures = []
+    try:
+        futures = [client.submit(run_point, *a, pure=False) for a in args]
+        pending = set(futures)
+        while pending and not stop:
+            try:
+                finished, pending = wait(list(pending), timeout=WATCH_PERIOD_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            pending = set(pending)
+            for fut in finished:
+                record(fut.result())
+    finally:
+        if stop:
+            client.cancel(futures)
+        if isinstance(scheduler, str):
+            client.close()
 
 
 def read_sweep(path) -> list[dict]:

@@ -1,0 +1,190 @@
+"""What a run leaves on disk is always usable: run directories, flushed time series, checkpoints.
+
+- :func:`prepare_run_dir` checks the output path before anything runs (a file, an unwritable
+  place: exit 2 at once, not after the run), refuses to replace a run already there unless
+  ``force`` (or ``resume``), and clears every file a run writes, so nothing stale (a flexible
+  run's ``nodes.npz`` under a point-mass run) survives into the new one.
+- :class:`RunStream` appends the time series in flushed chunks as the integration goes, so a
+  killed run leaves a valid ``timeseries.csv`` of the rows so far, and writes ``checkpoint.npz``
+  every ``simulation.checkpoint_every_s`` of wall time: the integrator state (t, y, step size,
+  evaluations, output row) and the number of rows on disk. ``edt-exudyn run CASE --resume``
+  truncates the time series to the checkpoint's rows and continues from its state; since the
+  compiled loops' step sequence does not depend on where a run is cut (kernels/integrators.py),
+  the resumed files equal an uninterrupted run's.
+- :func:`case_fingerprint`: the case file's hash, its overrides and the hash of the resolved
+  inputs; a checkpoint (and a sweep, sweep.py) refuses to continue under another one.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CaseError
+
+# every file a run (and its figures) writes into OUTDIR/NAME
+RUN_FILES = ("timeseries.csv", "summary.json", "nodes.npz", "checkpoint.npz",
+             "elements.png", "magnetic_field.png", "densities.png", "tether.png", "current_vs_xi.png",
+             "tether_shape.png", "tether_dynamics.png", "tether_shape.gif")
+CHECKPOINT = "checkpoint.npz"
+TIMESERIES = "timeseries.csv"
+
+
+def file_sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def case_fingerprint(case) -> dict:
+    """The identity of a run's inputs: case file hash, overrides, hash of the resolved inputs."""
+    inputs = json.dumps(case.to_dict(), sort_keys=True, default=str)
+    return {"case_file": str(case.path), "case_file_sha256": file_sha256(case.path),
+            "overrides": [str(o) for o in case.overrides],
+            "inputs_sha256": hashlib.sha256(inputs.encode()).hexdigest()}
+
+
+def check_output_dir(outdir, name) -> Path:
+    """OUTDIR/NAME created and writable, or a CaseError naming ``-o`` (before the run starts)."""
+    outdir = Path(outdir)
+    d = outdir / name
+    for p in (outdir, d):
+        if p.exists() and not p.is_dir():
+            raise CaseError("-o", str(p), "is a file, not a directory")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        probe = d / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise CaseError("-o", str(d), f"cannot write there ({exc.strerror or exc})") from None
+    return d
+
+
+def prepare_run_dir(outdir, name, *, force=False, resume=False) -> Path:
+    """The run directory OUTDIR/NAME, checked and cleared for a new run (module docstring)."""
+    d = check_output_dir(outdir, name)
+    present = [f for f in RUN_FILES if (d / f).exists()]
+    if resume:
+        if not (d / CHECKPOINT).exists():
+            what = "the run there finished" if (d / "summary.json").exists() else "no run there"
+            raise CaseError(d, "--resume", f"nothing to resume: no {CHECKPOINT} ({what})")
+        return d
+    if present and not force:
+        raise CaseError(d, "", f"holds a run ({', '.join(present)}): use --force to replace it"
+                        + (" or --resume to continue it" if CHECKPOINT in present else ""))
+    for f in present:
+        (d / f).unlink()
+    for f in d.glob("*.part"):
+        f.unlink()
+    return d
+
+
+def _atomic_savez(path: Path, **arrays):
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path, case) -> dict:
+    """The state saved by :meth:`RunStream.checkpoint`, checked against ``case``'s fingerprint."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            state = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError) as exc:
+        raise CaseError(path, "", f"not a readable checkpoint ({exc})") from None
+    saved = json.loads(str(state.pop("fingerprint")))
+    now = case_fingerprint(case)
+    for key in ("case_file_sha256", "overrides", "inputs_sha256"):
+        if saved.get(key) != now[key]:
+            raise CaseError(path, "--resume", f"the checkpoint was written for other inputs ({key} differs: "
+                            f"{saved.get(key)!r} then, {now[key]!r} now)")
+    return state
+
+
+def _truncate_rows(path: Path, n_rows: int):
+    """Keep the header and the first ``n_rows`` complete rows of a CSV (drops a torn last row)."""
+    keep = 0
+    with open(path, "rb") as fh:
+        for i, line in enumerate(fh):
+            if not line.endswith(b"\n") or i > n_rows:
+                break
+            keep += len(line)
+    with open(path, "r+b") as fh:
+        fh.truncate(keep)
+    with open(path, "rb") as fh:
+        lines = sum(1 for _ in fh)
+    if lines != n_rows + 1:
+        raise CaseError(path, "--resume", f"holds {lines - 1} rows, the checkpoint expects {n_rows}")
+
+
+class RunStream:
+    """Time-series rows appended as they are computed, and checkpoints (module docstring).
+
+    ``rows(columns)`` appends a chunk (a dict of equal-length arrays; the first chunk fixes the
+    header), ``checkpoint(state, now=False)`` saves the integrator state when
+    ``every_s`` of wall time have passed since the last one (or ``now``), ``finish(keep_checkpoint)``
+    closes the file. With ``resume``, ``resume_state`` is the saved state and ``prior_columns``
+    the rows already on disk.
+    """
+
+    def __init__(self, rundir, case, every_s=300.0, *, resume=False):
+        self.dir = Path(rundir)
+        self.path = self.dir / TIMESERIES
+        self.case = case
+        self.every_s = float(every_s)
+        self.fingerprint = json.dumps(case_fingerprint(case))
+        self.resume_state = None
+        self.prior_columns = None
+        self.n_rows = 0
+        self.names = None
+        if resume:
+            self.resume_state = load_checkpoint(self.dir / CHECKPOINT, case)
+            self.n_rows = int(self.resume_state["rows"])
+            _truncate_rows(self.path, self.n_rows)
+            from .outputs import read_timeseries
+            self.prior_columns = read_timeseries(self.path)
+            self.names = list(self.prior_columns)
+            self.fh = open(self.path, "a", newline="")
+        else:
+            self.fh = open(self.path, "w", newline="")
+        self.last = time.monotonic()
+
+    def rows(self, columns: dict):
+        names = list(columns)
+        if self.names is None:
+            self.names = names
+            self.fh.write(",".join(names) + "\n")
+        elif names != self.names:
+            raise RuntimeError(f"time-series columns changed during the run: {names} after {self.names}")
+        data = np.column_stack([np.asarray(columns[n], dtype=np.float64) for n in names])
+        np.savetxt(self.fh, data, delimiter=",", fmt="%.15g")
+        self.fh.flush()
+        self.n_rows += data.shape[0]
+
+    def checkpoint(self, state: dict, now=False):
+        if not now and (self.every_s <= 0.0 or time.monotonic() - self.last < self.every_s):
+            return
+        os.fsync(self.fh.fileno())
+        _atomic_savez(self.dir / CHECKPOINT, rows=np.int64(self.n_rows), fingerprint=np.str_(self.fingerprint),
+                      **{k: np.asarray(v) for k, v in state.items()})
+        self.last = time.monotonic()
+
+    def abandon(self):
+        """The run failed before its end: close the file, and remove it if no row was written."""
+        self.fh.close()
+        if self.resume_state is None and self.n_rows == 0 and self.path.exists():
+            self.path.unlink()
+
+    def finish(self, keep_checkpoint=False):
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+        self.fh.close()
+        if not keep_checkpoint and (self.dir / CHECKPOINT).exists():
+            (self.dir / CHECKPOINT).unlink()
