@@ -133,6 +133,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "stop_altitude_km": Key(float, 0.0, None, "stop when the geodetic altitude falls below this"),
         "flex_solver": Key(str, "verlet", _choice("verlet", "rk44", "generalized_alpha"), "flexible tether: exudyn solver"),
         "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: the stable explicit step)"),
+        "output_format": Key(str, "csv", _choice("csv", "parquet"),
+                             "time series: csv (timeseries.csv) | parquet (timeseries.parquet)"),
     },
 }
 

@@ -163,10 +163,10 @@ class RunStream:
             self.fh.write(",".join(names) + "\n")
         elif names != self.names:
             raise RuntimeError(f"time-series columns changed during the run: {names} after {self.names}")
-        data = np.column_stack([np.asarray(columns[n], dtype=np.float64) for n in names])
-        np.savetxt(self.fh, data, delimiter=",", fmt="%.15g")
+        from .outputs import csv_rows
+        self.fh.write(csv_rows(names, columns).decode())      # full precision, several times savetxt's speed
         self.fh.flush()
-        self.n_rows += data.shape[0]
+        self.n_rows += len(columns[names[0]])
 
     def checkpoint(self, state: dict, now=False):
         if not now and (self.every_s <= 0.0 or time.monotonic() - self.last < self.every_s):

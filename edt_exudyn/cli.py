@@ -41,6 +41,7 @@ def cmd_run(args):
 
     case = load_case(args.case or DEFAULT_CASE, args.set or [])
     preflight(case)
+    _announce_first_compile()
     # the output place is checked (and a finished run protected) before anything is computed
     rundir = prepare_run_dir(args.outdir, case.name, force=args.force, resume=args.resume)
     # from here to the last byte written a signal only sets a flag: the run stops at its next
@@ -59,11 +60,16 @@ def cmd_run(args):
         interrupted = s["stop_reason"].startswith("interrupted")
         result.write(args.outdir, timeseries=False)
         stream.finish(keep_checkpoint=interrupted)
+        timeseries = stream.path
+        if not interrupted and case.simulation.output_format != "csv":
+            # streamed as CSV (valid after a kill, resumable), stored in the format asked for
+            from .outputs import convert_timeseries
+            timeseries = convert_timeseries(stream.path, case.simulation.output_format)
     print(f"{case.name}: {s['stop_reason']} after {s['simulated_days']:.4f} simulated days "
           f"({s['wall_time_s']:.2f} s wall)")
     if s.get("deorbit_days") is not None:
         print(f"deorbit time: {s['deorbit_days']:.3f} days (to {case.simulation.stop_altitude_m / 1e3:g} km)")
-    print(f"wrote {rundir / 'timeseries.csv'} and {rundir / 'summary.json'}")
+    print(f"wrote {timeseries} and {rundir / 'summary.json'}")
     if interrupted or stop:
         print(f"interrupted ({stop.signal_name}): the files hold what was computed"
               + ("; `--resume` continues the run" if interrupted else " (the run had finished)"), file=sys.stderr)
@@ -78,6 +84,32 @@ def cmd_run(args):
             return _signal_exit_code(exc)
         print("wrote " + ", ".join(str(f) for f in figures))
     return 0 if s["success"] else 1
+
+
+def _announce_first_compile():
+    """Say so on stderr when the compiled kernels are not in numba's cache yet (the first
+    run after an install or a kernel change compiles them, about a minute)."""
+    try:
+        import numba
+        from .kernels import jit
+    except ImportError:
+        return
+    if jit.__dict__.get("numba") is None:            # EDT_EXUDYN_NOJIT=1: nothing to compile
+        return
+    if not any(Path(numba.config.CACHE_DIR).rglob("integrators.*.nbi")):
+        print("compiling kernels, first run only (about a minute; Ctrl-C stops)", file=sys.stderr, flush=True)
+
+
+def cmd_cache(args):
+    from . import cache
+
+    if args.clear:
+        n, freed, kept = cache.clear()
+        print(f"removed {n} table files ({freed / 1e6:.1f} MB) from {cache.cache_dir()}"
+              + (f"; kept {kept} in use by a running process" if kept else ""))
+        return 0
+    print(cache.report())
+    return 0
 
 
 def cmd_cases(args):
@@ -108,6 +140,7 @@ def cmd_bench(args):
 
 
 def cmd_plot(args):
+    from .outputs import find_timeseries
     from .plotting import plot_run, plot_sweep_map
     dirs = [Path(d) for d in args.rundir]
     for d in dirs:
@@ -117,8 +150,8 @@ def cmd_plot(args):
         print(f"wrote {plot_sweep_map(dirs)}")
         return 0
     for d in dirs:
-        if not (d / "timeseries.csv").exists():
-            raise CaseError(d, "", "holds neither timeseries.csv nor sweep.csv")
+        if find_timeseries(d) is None:
+            raise CaseError(d, "", "holds neither a time series (timeseries.csv, .parquet) nor sweep.csv")
         for f in plot_run(d, animate=args.animate):
             print(f"wrote {f}")
     return 0
@@ -168,6 +201,10 @@ def build_parser():
     sw.add_argument("--scheduler", default=None, help="Dask scheduler address (needs the [cluster] extra)")
     sw.add_argument("-o", "--outdir", default="results")
     sw.set_defaults(func=cmd_sweep)
+    ca = sub.add_parser("cache", help="show the environment-table cache ($EDT_EXUDYN_CACHE, capped at "
+                                      "$EDT_EXUDYN_CACHE_MB, default 1024 MB); --clear empties it")
+    ca.add_argument("--clear", action="store_true", help="delete every table file not in use")
+    ca.set_defaults(func=cmd_cache)
     c = sub.add_parser("cases", help="list the shipped cases")
     c.set_defaults(func=cmd_cases)
     b = sub.add_parser("bench", help="measure speeds side by side with baselines")

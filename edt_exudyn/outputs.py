@@ -1,5 +1,22 @@
-"""Files a scientist opens elsewhere: timeseries.csv (one header row, SI units in the
-names) and summary.json (resolved inputs, versions, wall time, final state, stop reason)."""
+"""Files a scientist opens elsewhere: the time series (one row per output time, SI units in
+the column names) and summary.json (resolved inputs, versions, wall time, final state, stop
+reason).
+
+Time-series formats: ``WRITERS`` maps ``simulation.output_format`` to a writer class, so a
+format is one entry. Every writer has the same streaming API: ``open`` (the constructor,
+with the column names), ``append(columns)`` any number of times, ``close()``:
+
+- ``"csv"`` (default; ``timeseries.csv``, the interface contract): one header row, then
+  the values at full precision (the shortest decimal that reads back to the same float64,
+  so every value round-trips exactly, as %.17g would and %.15g nearly does). Each append
+  is written and flushed at once, so a killed run leaves a valid file of the rows so far.
+  The digits come from Arrow's C++ formatter, several times numpy.savetxt's speed
+  (``edt-exudyn bench`` measures both).
+- ``"parquet"`` (``timeseries.parquet``, pyarrow): columnar and compressed, one row
+  group per append; the file is readable once closed (its footer is written last).
+
+``read_timeseries(path)`` reads either, given the file or the run directory.
+"""
 from __future__ import annotations
 
 import json
@@ -10,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-DEPENDENCIES = ("numpy", "scipy", "numba", "exudyn", "pymsis", "PyIRI", "matplotlib")
+DEPENDENCIES = ("numpy", "scipy", "numba", "exudyn", "pymsis", "PyIRI", "matplotlib", "pyarrow")
+TIMESERIES_STEM = "timeseries"
+DEFAULT_FORMAT = "csv"
 
 
 def versions() -> dict:
@@ -23,23 +42,187 @@ def versions() -> dict:
     return out
 
 
-def write_timeseries(path: Path, columns: dict):
-    """CSV with one header row; written to a temporary name first so a crash leaves no half file."""
+def _as_table(names, columns):
+    import pyarrow as pa
+    return pa.table({n: np.ascontiguousarray(columns[n], dtype=np.float64) for n in names})
+
+
+class TimeseriesWriter:
+    """Streaming writer of one time series: ``append(columns)`` (a dict of equal-length
+    arrays, the same names as the first) then ``close()``. Usable as a context manager."""
+
+    suffix = ""
+
+    def __init__(self, path, names=None, *, append=False):
+        self.path = Path(path)
+        self.names = None if names is None else list(names)
+        self.append_to_existing = append
+        self.n_rows = 0
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+
+    def _check_names(self, columns):
+        names = list(columns)
+        if self.names is None:
+            self.names = names
+        elif names != self.names:
+            raise ValueError(f"time-series columns changed: {names} after {self.names}")
+
+    def append(self, columns: dict):
+        raise NotImplementedError
+
+    def close(self):
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+class CsvWriter(TimeseriesWriter):
+    """CSV, one header row; every ``append`` is formatted by Arrow and flushed."""
+
+    suffix = ".csv"
+
+    def __init__(self, path, names=None, *, append=False):
+        super().__init__(path, names, append=append)
+        self.fh = open(self.path, "ab" if append else "wb")
+        self._header_done = append
+
+    def append(self, columns: dict):
+        self._check_names(columns)
+        if not self._header_done:
+            self.fh.write((",".join(self.names) + "\n").encode())
+            self._header_done = True
+        self.fh.write(csv_rows(self.names, columns))
+        self.fh.flush()
+        self.n_rows += len(columns[self.names[0]]) if self.names else 0
+
+    def close(self):
+        if self.fh.closed:
+            return
+        if not self._header_done and self.names is not None:
+            self.fh.write((",".join(self.names) + "\n").encode())
+        self.fh.close()
+
+
+class ParquetWriter(TimeseriesWriter):
+    """Parquet (pyarrow), one row group per ``append``; valid once closed."""
+
+    suffix = ".parquet"
+
+    def __init__(self, path, names=None, *, append=False):
+        if append:
+            raise ValueError("a Parquet time series cannot be appended to once closed: use output_format = \"csv\"")
+        super().__init__(path, names)
+        self._writer = None
+
+    def append(self, columns: dict):
+        import pyarrow.parquet as pq
+
+        self._check_names(columns)
+        table = _as_table(self.names, columns)
+        if self._writer is None:
+            self._writer = pq.ParquetWriter(self.path, table.schema, compression="zstd")
+        self._writer.write_table(table)
+        self.n_rows += table.num_rows
+
+    def close(self):
+        import pyarrow.parquet as pq
+
+        if self._writer is None:
+            if self.names is None:
+                self.names = []
+            self._writer = pq.ParquetWriter(self.path, _as_table(self.names, {n: [] for n in self.names}).schema)
+        self._writer.close()
+
+
+WRITERS = {"csv": CsvWriter, "parquet": ParquetWriter}
+
+
+def timeseries_name(fmt: str = DEFAULT_FORMAT) -> str:
+    """The time-series file name of a run directory in format ``fmt`` (timeseries.csv, ...)."""
+    return TIMESERIES_STEM + WRITERS[fmt].suffix
+
+
+def _format_of(path: Path) -> str:
+    for fmt, writer in WRITERS.items():
+        if path.name.endswith(writer.suffix):
+            return fmt
+    raise ValueError(f"{path}: not a time-series file (expected {', '.join(timeseries_name(f) for f in WRITERS)})")
+
+
+def write_timeseries(path, columns: dict, fmt: str | None = None) -> Path:
+    """Write ``columns`` to ``path`` in ``fmt`` (default: from the file's suffix), through a
+    temporary name, so a crash leaves no half file. Returns the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=np.float64) for n in names]) if names else np.empty((0, 0))
-    tmp = path.with_suffix(".csv.part")
-    np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.15g")
+    fmt = fmt or _format_of(path)
+    tmp = path.with_name(path.name + ".part")
+    writer = WRITERS[fmt](tmp, list(columns))
+    try:
+        writer.append(columns)
+    finally:
+        writer.close()
     os.replace(tmp, path)
+    for other in WRITERS:            # a run directory holds one time series
+        stale = path.with_name(timeseries_name(other))
+        if path.name == timeseries_name(fmt) and stale != path and stale.exists():
+            stale.unlink()
+    return path
 
 
-def read_timeseries(path: Path) -> dict:
+def convert_timeseries(path, fmt: str) -> Path:
+    """Rewrite the time series at ``path`` in format ``fmt`` beside it (the original is
+    removed); returns the new file."""
     path = Path(path)
-    with open(path) as fh:
-        names = fh.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {n: data[:, j] for j, n in enumerate(names)}
+    if _format_of(path) == fmt:
+        return path
+    return write_timeseries(path.with_name(timeseries_name(fmt)), read_timeseries(path), fmt)
+
+
+def csv_rows(names, columns) -> bytes:
+    """The CSV lines (no header) of ``columns`` in the order ``names``, at full precision."""
+    import io
+
+    import pyarrow.csv as pacsv
+    buf = io.BytesIO()
+    table = _as_table(names, columns)
+    if table.num_rows:
+        pacsv.write_csv(table, buf, write_options=pacsv.WriteOptions(include_header=False, batch_size=65536))
+    return buf.getvalue()
+
+
+def find_timeseries(path) -> Path | None:
+    """The time-series file given itself or its run directory (any format), or None."""
+    path = Path(path)
+    if path.is_dir():
+        for fmt in WRITERS:
+            candidate = path / timeseries_name(fmt)
+            if candidate.is_file():
+                return candidate
+        return None
+    return path if path.is_file() else None
+
+
+def read_timeseries(path) -> dict:
+    """Column name -> float64 array from a time-series file or a run directory (csv or parquet)."""
+    found = find_timeseries(path)
+    if found is None:
+        raise FileNotFoundError(f"{path}: no {' or '.join(timeseries_name(f) for f in WRITERS)}")
+    if _format_of(found) == "parquet":
+        import pyarrow.parquet as pq
+        table = pq.read_table(found)
+    else:
+        import pyarrow.csv as pacsv
+        with open(found, "rb") as fh:
+            names = fh.readline().decode().strip().split(",")
+        if names == [""]:
+            return {}
+        table = pacsv.read_csv(found, convert_options=pacsv.ConvertOptions(
+            column_types={n: "float64" for n in names}))
+    return {n: table.column(n).to_numpy().astype(np.float64, copy=False) for n in table.column_names}
 
 
 def _jsonable(x):

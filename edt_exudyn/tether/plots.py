@@ -60,7 +60,7 @@ def plot_flexible(rundir, *, instants=None, animate=False) -> list[Path]:
     rundir = Path(rundir)
     with np.load(rundir / "nodes.npz") as z:
         data = {k: z[k] for k in z.files}
-    ts = read_timeseries(rundir / "timeseries.csv")
+    ts = read_timeseries(rundir)
     t_s = data["t_s"]
     local = orbital_frame_coordinates(data["node_positions_m"], data["cm_position_m"], data["cm_velocity_m_s"])
     name = rundir.name
