@@ -18,6 +18,7 @@ import numpy as np
 
 from . import constants
 from .kernels import gravity_sh as _k
+from .kernels.layout import GRAVITY_NMAX
 
 MODELS = ("kepler", "j2", "harmonics")
 MAX_DEGREE = 120
@@ -166,7 +167,7 @@ def _checked(block):
     b = np.ascontiguousarray(block, dtype=float)
     if b.ndim != 1 or b.size < _k.HEADER:
         raise ValueError("`block` must be a 1-D array from gravity_block")
-    nmax = int(b[3])
+    nmax = int(b[GRAVITY_NMAX])
     expected = _k.HEADER + 5 * _k.tri(nmax) + 2 * _k.tri(nmax + 1)
     if b.size != expected:
         raise ValueError(f"`block` has {b.size} entries, its header (nmax={nmax}) needs {expected}")

@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from .jit import njit
+from .layout import GRAVITY_KIND, GRAVITY_MMAX, GRAVITY_MU, GRAVITY_NMAX, GRAVITY_RADIUS
 
 KIND_KEPLER = 0
 KIND_J2 = 1
@@ -82,10 +83,10 @@ def _fill_vw(x, y, z, R, nrec, mrec, A, B, V, W):
 @njit
 def _harmonics_accel_xyz(x, y, z, block, VW):
     """ECEF acceleration (m/s^2) of the harmonic field, as a tuple; VW is scratch of 2 T(N+1)."""
-    mu = block[1]
-    R = block[2]
-    nmax = int(block[3])
-    mmax = int(block[4])
+    mu = block[GRAVITY_MU]
+    R = block[GRAVITY_RADIUS]
+    nmax = int(block[GRAVITY_NMAX])
+    mmax = int(block[GRAVITY_MMAX])
     t0 = tri(nmax)
     t1 = tri(nmax + 1)
     oC = HEADER
@@ -126,12 +127,12 @@ def _harmonics_accel_xyz(x, y, z, block, VW):
 @njit
 def _zonal_accel_xyz(x, y, z, block):
     """Point mass or analytic J2 acceleration (m/s^2): the same in any frame sharing the z axis."""
-    mu = block[1]
+    mu = block[GRAVITY_MU]
     r2 = x * x + y * y + z * z
     k = -mu / (r2 * math.sqrt(r2))
-    if int(block[0]) == KIND_KEPLER:
+    if int(block[GRAVITY_KIND]) == KIND_KEPLER:
         return k * x, k * y, k * z
-    R = block[2]
+    R = block[GRAVITY_RADIUS]
     j2 = -math.sqrt(5.0) * block[HEADER + 3]      # C_20 sits at index 3 of C
     q = 1.5 * j2 * R * R / r2
     s = 5.0 * z * z / r2
@@ -143,8 +144,8 @@ def _zonal_accel_xyz(x, y, z, block):
 def gravity_accel_ecef(r_ecef, block):
     """Gravitational acceleration (3,) (m/s^2) in the Earth-fixed frame at r_ecef (3,) (m)."""
     out = np.empty(3)
-    if int(block[0]) == KIND_HARMONICS:
-        VW = np.empty(2 * tri(int(block[3]) + 1))
+    if int(block[GRAVITY_KIND]) == KIND_HARMONICS:
+        VW = np.empty(2 * tri(int(block[GRAVITY_NMAX]) + 1))
         out[0], out[1], out[2] = _harmonics_accel_xyz(r_ecef[0], r_ecef[1], r_ecef[2], block, VW)
     else:
         out[0], out[1], out[2] = _zonal_accel_xyz(r_ecef[0], r_ecef[1], r_ecef[2], block)
@@ -160,14 +161,14 @@ def gravity_accel_eci(r_eci, theta, block):
     so they skip both rotations. Equations: physics.md, Gravity; Montenbruck & Gill 3.2.
     """
     out = np.empty(3)
-    if int(block[0]) != KIND_HARMONICS:
+    if int(block[GRAVITY_KIND]) != KIND_HARMONICS:
         out[0], out[1], out[2] = _zonal_accel_xyz(r_eci[0], r_eci[1], r_eci[2], block)
         return out
     # the rotation of frames.eci_to_ecef / ecef_to_eci, written out so that sin and cos are
     # evaluated once and no temporaries are allocated (tests check the two agree)
     c = math.cos(theta)
     s = math.sin(theta)
-    VW = np.empty(2 * tri(int(block[3]) + 1))
+    VW = np.empty(2 * tri(int(block[GRAVITY_NMAX]) + 1))
     ax, ay, az = _harmonics_accel_xyz(c * r_eci[0] + s * r_eci[1], c * r_eci[1] - s * r_eci[0],
                                       r_eci[2], block, VW)
     out[0] = c * ax - s * ay
@@ -188,9 +189,9 @@ def gravity_accel_eci_many(r_eci, theta, block):
 @njit
 def gravity_potential(r_ecef, block):
     """Gravitational potential U (m^2/s^2), U = mu/r (1 + ...) > 0, at r_ecef (3,) (m)."""
-    kind = int(block[0])
-    mu = block[1]
-    R = block[2]
+    kind = int(block[GRAVITY_KIND])
+    mu = block[GRAVITY_MU]
+    R = block[GRAVITY_RADIUS]
     x, y, z = r_ecef[0], r_ecef[1], r_ecef[2]
     r2 = x * x + y * y + z * z
     r = math.sqrt(r2)
@@ -199,8 +200,8 @@ def gravity_potential(r_ecef, block):
     if kind == KIND_J2:
         j2 = -math.sqrt(5.0) * block[HEADER + 3]
         return mu / r * (1.0 - j2 * R * R / r2 * 0.5 * (3.0 * z * z / r2 - 1.0))
-    nmax = int(block[3])
-    mmax = int(block[4])
+    nmax = int(block[GRAVITY_NMAX])
+    mmax = int(block[GRAVITY_MMAX])
     t0 = tri(nmax)
     t1 = tri(nmax + 1)
     oC = HEADER

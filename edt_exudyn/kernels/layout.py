@@ -75,3 +75,17 @@ ATT_Q_DY = 14
 ATT_Q_POS = 15            # offset of the E_m > 0 table (nx * ny values, row-major; -1: none)
 ATT_Q_NEG = 16            # offset of the E_m < 0 table
 ATT_SIZE = 17             # header size; the tables follow
+
+# header of the gravity block (gravity.gravity_block; the tables follow, kernels/gravity_sh.py)
+GRAVITY_KIND = 0          # 0 kepler, 1 j2, 2 harmonics
+GRAVITY_MU = 1            # gravitational parameter (m^3/s^2)
+GRAVITY_RADIUS = 2        # reference radius of the coefficients (m)
+GRAVITY_NMAX = 3          # maximum degree
+GRAVITY_MMAX = 4          # maximum order
+
+# header of the magnetic block (magnetic.field_block; kernels/magnetic_sh.py)
+MAGNETIC_KIND = 0         # 0 spherical harmonics, 1 displaced dipole
+MAGNETIC_NMAX = 1         # highest degree
+MAGNETIC_RADIUS = 2       # reference radius a (m)
+MAGNETIC_DIPOLE = 3       # displaced dipole: mu0 m / (4 pi) in ECEF (3 entries, T m^3)
+MAGNETIC_CENTRE = 6       # displaced dipole: its centre in ECEF (3 entries, m)

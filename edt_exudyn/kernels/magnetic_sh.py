@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from .jit import njit
+from .layout import MAGNETIC_CENTRE, MAGNETIC_DIPOLE, MAGNETIC_KIND, MAGNETIC_NMAX, MAGNETIC_RADIUS
 
 KIND_SPHERICAL_HARMONICS = 0.0
 KIND_DISPLACED_DIPOLE = 1.0
@@ -68,7 +69,7 @@ def sh_field_ecef_T(t_s, x, y, z, block):
     Returns the ECEF components as a tuple (Bx, By, Bz). Coefficients are
     g(t) = g + dg/dt * t_s (block layout in the module docstring).
     """
-    nmax = int(block[1])
+    nmax = int(block[MAGNETIC_NMAX])
     k = (nmax + 1) * (nmax + 2) // 2
     ig = HEADER
     ih = HEADER + k
@@ -85,7 +86,7 @@ def sh_field_ecef_T(t_s, x, y, z, block):
     else:               # on the axis: any longitude gives the same Cartesian vector
         cp = 1.0
         sp = 0.0
-    ar = block[2] / r
+    ar = block[MAGNETIC_RADIUS] / r
     ar2 = ar * ar
     c_ar = c * ar
 
@@ -154,16 +155,16 @@ def displaced_dipole_ecef_T(x, y, z, block):
 
     B = (3 (k . u) u - k) / d^3, with d = |r - r0|, u = (r - r0)/d, k = mu0 m / (4 pi).
     """
-    dx = x - block[6]
-    dy = y - block[7]
-    dz = z - block[8]
+    dx = x - block[MAGNETIC_CENTRE]
+    dy = y - block[MAGNETIC_CENTRE + 1]
+    dz = z - block[MAGNETIC_CENTRE + 2]
     d2 = dx * dx + dy * dy + dz * dz
     d = math.sqrt(d2)
-    kd = (block[3] * dx + block[4] * dy + block[5] * dz) / d2
+    kd = (block[MAGNETIC_DIPOLE] * dx + block[MAGNETIC_DIPOLE + 1] * dy + block[MAGNETIC_DIPOLE + 2] * dz) / d2
     inv_d3 = 1.0 / (d2 * d)
-    return ((3.0 * kd * dx - block[3]) * inv_d3,
-            (3.0 * kd * dy - block[4]) * inv_d3,
-            (3.0 * kd * dz - block[5]) * inv_d3)
+    return ((3.0 * kd * dx - block[MAGNETIC_DIPOLE]) * inv_d3,
+            (3.0 * kd * dy - block[MAGNETIC_DIPOLE + 1]) * inv_d3,
+            (3.0 * kd * dz - block[MAGNETIC_DIPOLE + 2]) * inv_d3)
 
 
 @njit
@@ -180,7 +181,7 @@ def field_eci_T(t_s, r_eci, theta, block):
     s = math.sin(theta)
     x = c * r_eci[0] + s * r_eci[1]
     y = -s * r_eci[0] + c * r_eci[1]
-    if block[0] == KIND_SPHERICAL_HARMONICS:
+    if block[MAGNETIC_KIND] == KIND_SPHERICAL_HARMONICS:
         bx, by, bz = sh_field_ecef_T(t_s, x, y, r_eci[2], block)
     else:
         bx, by, bz = displaced_dipole_ecef_T(x, y, r_eci[2], block)
