@@ -96,7 +96,8 @@ def _announce_first_compile():
         return
     if jit.__dict__.get("numba") is None:            # EDT_EXUDYN_NOJIT=1: nothing to compile
         return
-    if not any(Path(numba.config.CACHE_DIR).rglob("integrators.*.nbi")):
+    import glob
+    if not glob.glob(str(Path(numba.config.CACHE_DIR) / "**" / "integrators.*.nbi"), recursive=True):
         print("compiling kernels, first run only (about a minute; Ctrl-C stops)", file=sys.stderr, flush=True)
 
 
