@@ -1,67 +1,200 @@
-"""Figures from the files of a run directory (never from solver state): PNG files next to
-the time series. The panels follow the paper's figures: orbital elements (Fig. 1),
-magnetic field components (Fig. 2), plasma and neutral density (Fig. 3), and, for tether
-runs, the current and the force."""
+"""Figures from the files of a run directory (never from solver state), in one style: units on
+every axis, legends naming the model options, each figure written as PNG and SVG.
+
+The panels follow the reference paper's figures (Borderes-Motta et al. 2023): orbital elements
+(Fig. 1), magnetic field components (Fig. 2), plasma and neutral density (Fig. 3), i_av against
+L_b/L* with the OML laws (Figs. 4 and 6), the phi_C-filtered EM2 samples (Fig. 5), the active
+mode (Fig. 7) and the deorbit map (Fig. 8). A series spanning more than ``DENSE_ORBITS`` orbits
+is drawn as its orbit mean with the min-max envelope of each orbit shaded, not as a solid band
+of once-per-orbit oscillation. Other simulators' runs (``overlays``: label -> columns with the
+same SI names, e.g. tempest.read_table) are drawn on the same axes, dashed.
+"""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
+from cycler import cycler
 
+from . import constants as C
 from .outputs import read_timeseries
 
+DENSE_ORBITS = 12          # more orbits than this on one axis: orbit mean and envelope
+DPI = 120
+STYLE = {
+    "figure.figsize": (8.0, 5.0),
+    "font.size": 9,
+    "axes.titlesize": 9,
+    "axes.labelsize": 9,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "legend.fontsize": 7,
+    "legend.framealpha": 0.85,
+    "lines.linewidth": 0.9,
+    "axes.prop_cycle": cycler(color=["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]),
+    "svg.fonttype": "none",
+    "savefig.bbox": "tight",
+}
+LAW_LABELS = {"short": r"$0.3\,\xi_t^{3/2}$ (eq. 4, $\xi_t \ll 1$)",
+              "long": r"$1 - 1/\xi_t$ (eq. 5, exact for $\xi_t \geq 4$)"}
+# the paper's Fig. 5 filters EM2 on these phi_C values (+- 0.01)
+PHI_C_FILTERS = {"tape": (-0.60, -1.20), "round": (-0.05, -0.20)}
+PHI_C_WIDTH = 0.01
+# its Fig. 7: EM4 at 0.96 < L*/L_b < 1.04, EM5 at 0.197 < W_e/(sigma E_m^2 A L) < 0.203
+EM4_LSTAR_BAND = (0.96, 1.04)
+EM5_POWER_BAND = (0.197, 0.203)
 
-def _figure(nrows):
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend with the package's figure style applied."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(nrows, 1, figsize=(8, 2.2 * nrows + 0.8), sharex=True, squeeze=False)
-    return plt, fig, axes[:, 0]
+    plt.rcParams.update(STYLE)
+    return plt
 
 
-def _panels(path, title, t_days, panels):
-    plt, fig, axes = _figure(len(panels))
-    for ax, (label, curves, logy) in zip(axes, panels):
-        for y, name in curves:
-            ax.plot(t_days, y, lw=0.8, label=name)
-        ax.set_ylabel(label)
+def save(fig, png_path) -> Path:
+    """Write ``png_path`` and the same figure as .svg next to it; close the figure."""
+    import matplotlib.pyplot as plt
+    png_path = Path(png_path)
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png_path, dpi=DPI)
+    fig.savefig(png_path.with_suffix(".svg"))
+    plt.close(fig)
+    return png_path
+
+
+def run_case_of(summary: dict):
+    """The Case of a summary.json (its resolved inputs), for the electrical hardware and geometry."""
+    from .case import Case
+    return Case(summary["case"], Path(summary.get("case_file", summary["case"])), summary["inputs"])
+
+
+def model_label(inputs: dict) -> str:
+    """'edt_exudyn: <gravity>, <field>, <plasma>, <air>' from a summary's resolved inputs."""
+    p, env = inputs["perturbations"], inputs["environment"]
+    gravity = {"kepler": "Kepler", "j2": "J2"}.get(p["gravity"],
+                                                   f"EGM2008 {p['gravity_degree']}x{p['gravity_order']}")
+    parts = [gravity]
+    if env.get("enabled") or p.get("lorentz") or p.get("drag"):
+        parts += [{"igrf": "IGRF-14", "dipole": "centred dipole", "eccentric_dipole": "eccentric dipole"}[env["magnetic"]],
+                  "IRI (PyIRI, 81-day F10.7)", {"nrlmsise00": "NRLMSISE-00", "msis21": "MSIS 2.1"}[env["atmosphere"]]]
+    t = inputs.get("tether", {})
+    if t.get("enabled"):
+        parts.append(f"{t['cross_section']} tether, {t['attitude']}")
+        parts.append(f"wrong polarity: {inputs['electric']['wrong_polarity']}")
+    return "edt_exudyn: " + ", ".join(parts)
+
+
+def orbit_period_s(a_m) -> float:
+    return 2.0 * math.pi * math.sqrt(float(a_m) ** 3 / C.MU_EARTH_M3_S2)
+
+
+def orbit_mean(t_s, y, period_s):
+    """Per-orbit statistics of ``y``: (centre times, means, minima, maxima), one row per whole
+    or partial orbit with at least two samples."""
+    t_s, y = np.asarray(t_s, float), np.asarray(y, float)
+    k = np.floor((t_s - t_s[0]) / period_s).astype(int)
+    out = []
+    for j in np.unique(k):
+        sel = (k == j) & np.isfinite(y)
+        if np.count_nonzero(sel) >= 2:
+            out.append((t_s[sel].mean(), y[sel].mean(), y[sel].min(), y[sel].max()))
+    if not out:
+        return (np.array([]),) * 4
+    return tuple(np.array(c) for c in zip(*out))
+
+
+def draw_series(ax, t_s, y, *, period_s, label, dense_orbits=DENSE_ORBITS, **style):
+    """y against time in days; the orbit mean and envelope when the span holds more than
+    ``dense_orbits`` orbits (the label then says so)."""
+    t_s, y = np.asarray(t_s, float), np.asarray(y, float)
+    if t_s.size > 1 and (t_s[-1] - t_s[0]) > dense_orbits * period_s:
+        tc, mean, lo, hi = orbit_mean(t_s, y, period_s)
+        line = ax.plot(tc / 86400.0, mean, label=f"{label} (orbit mean, shaded: min-max per orbit)", **style)
+        ax.fill_between(tc / 86400.0, lo, hi, color=line[0].get_color(), alpha=0.2, lw=0)
+        return line
+    return ax.plot(t_s / 86400.0, y, label=label, **style)
+
+
+def time_panels(path, title, series, panels, *, period_s):
+    """One panel per (ylabel, column, scale, logy); ``series``: label -> (columns, style)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 1.9 * len(panels) + 1.0), sharex=True, squeeze=False, layout="constrained")
+    for ax, (ylabel, column, scale, logy) in zip(axes[:, 0], panels):
+        for label, (cols, style) in series.items():
+            if column in cols and "t_s" in cols:
+                draw_series(ax, cols["t_s"], np.asarray(cols[column], float) * scale, period_s=period_s,
+                            label=label, **style)
+        ax.set_ylabel(ylabel)
         if logy:
             ax.set_yscale("log")
-        if len(curves) > 1:
-            ax.legend(loc="upper right", fontsize=8)
-        ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time since epoch (days)")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    labels = list(series)
+    if len(labels) > 1 or any("orbit mean" in t for t in axes[0, 0].get_legend_handles_labels()[1]):
+        axes[0, 0].legend(loc="best")
+    axes[-1, 0].set_xlabel("time since epoch (days)")
+    fig.suptitle(f"{title}\n{labels[0]}")
+    return save(fig, path)
 
 
-class _Inputs:
-    """The resolved case values of a summary.json, read like a Case (``x["tether.length_m"]``)."""
-
-    def __init__(self, values):
-        self.values = values
-
-    def __getitem__(self, dotted):
-        section, key = dotted.split(".", 1)
-        return self.values[section][key]
+ELEMENT_PANELS = [("a (km)", "a_m", 1e-3, False), ("e (-)", "e", 1.0, False),
+                  ("i (deg)", "inc_deg", 1.0, False), ("altitude (km)", "alt_m", 1e-3, False)]
+FIELD_PANELS = [(r"$B_x$ (uT)", "Bx_T", 1e6, False), (r"$B_y$ (uT)", "By_T", 1e6, False),
+                (r"$B_z$ (uT)", "Bz_T", 1e6, False), (r"$E_m$ (V/km)", "Em_V_m", 1e3, False)]
+DENSITY_PANELS = [(r"$N_0$ (m$^{-3}$)", "ne_m3", 1.0, True), (r"$\rho$ (kg m$^{-3}$)", "rho_kg_m3", 1.0, True)]
+TETHER_PANELS = [("altitude (km)", "alt_m", 1e-3, False), (r"$i_{av}$ (-)", "i_av", 1.0, False),
+                 (r"$I_C$ (A)", "I_C_A", 1.0, False), ("|F| (mN)", "F_mN", 1.0, False)]
 
 
-# the paper's Fig. 7 filters EM2 on these phi_C values (+- 0.01)
-PHI_C_FILTERS = {"tape": (-0.60, -1.20), "round": (-0.05, -0.20)}
+def run_series(ts, summary, overlays):
+    """label -> (columns, line style): the run (with |F| in mN) and the overlays, dashed."""
+    ts = dict(ts)
+    if "Fx_N" in ts:
+        ts["F_mN"] = np.sqrt(ts["Fx_N"] ** 2 + ts["Fy_N"] ** 2 + ts["Fz_N"] ** 2) * 1e3
+    out = {model_label(summary["inputs"]): (ts, {})}
+    for label, cols in (overlays or {}).items():
+        out[label] = (cols, {"ls": "--", "color": "0.2"})
+    return out
 
 
-def _law_curve(inputs, phi_c, xi):
+def plot_run(rundir: Path, *, animate=False, overlays=None) -> list[Path]:
+    """The figures of a run directory (PNG and SVG); returns the PNG paths. ``overlays``:
+    label -> columns of another simulator's run of the same case."""
+    rundir = Path(rundir)
+    ts = read_timeseries(rundir)
+    summary = json.loads((rundir / "summary.json").read_text())
+    name = rundir.name
+    series = run_series(ts, summary, overlays)
+    period = orbit_period_s(ts["a_m"][0])
+    out = [time_panels(rundir / "elements.png", f"{name}: osculating elements", series, ELEMENT_PANELS,
+                       period_s=period)]
+    if "Bx_T" in ts:
+        out.append(time_panels(rundir / "magnetic_field.png", f"{name}: geomagnetic field (inertial axes) and E_m",
+                               series, FIELD_PANELS, period_s=period))
+    if "ne_m3" in ts:
+        out.append(time_panels(rundir / "densities.png", f"{name}: plasma and neutral density", series,
+                               DENSITY_PANELS, period_s=period))
+    if "I_C_A" in ts:
+        out.append(time_panels(rundir / "tether.png", f"{name}: altitude, tether current and Lorentz force", series,
+                               TETHER_PANELS, period_s=period))
+        out.append(current_law_figure(rundir / "current_vs_xi.png", [(name, ts, summary)]))
+    if (rundir / "nodes.npz").exists():
+        from .tether.plots import plot_flexible
+        out += plot_flexible(rundir, animate=animate)
+    return out
+
+
+def _law_curve(case, phi_c, xi):
     """i_av of the accurate solver along xi_t at fixed phi_C (E_m fixed, N0 and V_C chosen)."""
     from dataclasses import replace
 
     from .electrical import solve_straight
-    from .environment import electrical_hardware, tether_geometry
+    from .environment import electrical_hardware
 
-    geom, hw = tether_geometry(inputs), electrical_hardware(inputs)
+    geom, hw = case.tether_geometry, electrical_hardware(case)
     em = 0.1
     out = []
     for x in xi:
@@ -71,101 +204,140 @@ def _law_curve(inputs, phi_c, xi):
     return np.array(out)
 
 
-def plot_current_laws(rundir: Path, ts: dict, inputs) -> Path:
-    """i_av versus L_b/L* from the run with the analytic laws (paper Figs. 4-5), and for a run
-    with an emitter drop the phi_C-filtered samples with the solver's curves (Fig. 7)."""
-    plt, fig, axes = _figure(1)
-    ax = axes[0]
-    xi, iav, phic = ts["xi_t"], ts["i_av"], ts["phi_c"]
-    ok = np.isfinite(xi) & np.isfinite(iav) & (xi > 0)
-    ax.semilogx(xi[ok], iav[ok], ".", ms=2, alpha=0.4, label="run")
-    grid = np.logspace(np.log10(max(xi[ok].min(), 1e-3)), np.log10(xi[ok].max()), 60) if ok.any() else np.logspace(-1, 1, 60)
-    ax.semilogx(grid, 0.3 * grid ** 1.5, "k--", lw=1, label="0.3 xi_t^1.5 (xi_t << 1)")
-    ax.semilogx(grid[grid >= 1.5], 1 - 1 / grid[grid >= 1.5], "k:", lw=1, label="1 - 1/xi_t (exact for xi_t >= 4)")
-    vc = inputs["electric.emitter_drop_V"]
-    if vc != 0.0 and inputs["electric.mode"] == "passive":
-        for target in PHI_C_FILTERS[inputs["tether.cross_section"]]:
-            sel = ok & (np.abs(phic - target) <= 0.01)
-            line = ax.semilogx(xi[sel], iav[sel], "o", ms=3, label=f"run, phi_C = {target:+.2f} +- 0.01")
-            ax.semilogx(grid, _law_curve(inputs, target, grid), "-", lw=1, color=line[0].get_color(),
-                        label=f"OML solver, phi_C = {target:+.2f}")
-    ax.set_ylim(0, 1.05)
-    ax.set_xlabel("xi_t = L_b / L*")
-    ax.set_ylabel("i_av")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    fig.suptitle(f"{rundir.name}: normalised mean current")
-    fig.tight_layout()
-    path = rundir / "current_vs_xi.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+def _xi_axes(ax, xi):
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+    grid = np.logspace(np.log10(max(np.nanmin(xi), 1e-3)), np.log10(np.nanmax(xi)), 80) if xi.size \
+        else np.logspace(-1, 1, 80)
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel(r"$\xi_t = L_b / L_*$ (-)")
+    ax.set_ylabel(r"$i_{av}$ (-)")
+    return grid
 
 
-def plot_run(rundir: Path, *, animate=False) -> list[Path]:
-    rundir = Path(rundir)
-    ts = read_timeseries(rundir / "timeseries.csv")
-    t = ts["t_s"] / 86400.0
-    name = rundir.name
-    out = [_panels(rundir / "elements.png", f"{name}: osculating elements", t, [
-        ("a (km)", [(ts["a_m"] / 1e3, "a")], False),
-        ("e", [(ts["e"], "e")], False),
-        ("i (deg)", [(ts["inc_deg"], "i")], False),
-        ("altitude (km)", [(ts["alt_m"] / 1e3, "alt")], False),
-    ])]
-    if "Bx_T" in ts:
-        out.append(_panels(rundir / "magnetic_field.png", f"{name}: geomagnetic field, inertial frame", t, [
-            ("B_x (uT)", [(ts["Bx_T"] * 1e6, "Bx")], False),
-            ("B_y (uT)", [(ts["By_T"] * 1e6, "By")], False),
-            ("B_z (uT)", [(ts["Bz_T"] * 1e6, "Bz")], False),
-            ("E_m (V/km)", [(ts["Em_V_m"] * 1e3, "Em")], False),
-        ]))
-    if "ne_m3" in ts:
-        out.append(_panels(rundir / "densities.png", f"{name}: plasma and neutral density", t, [
-            ("N0 (m^-3)", [(ts["ne_m3"], "N0")], True),
-            ("rho (kg m^-3)", [(ts["rho_kg_m3"], "rho")], True),
-        ]))
-    if "I_C_A" in ts:
-        out.append(_panels(rundir / "tether.png", f"{name}: altitude, tether current and Lorentz force", t, [
-            ("altitude (km)", [(ts["alt_m"] / 1e3, "alt")], False),
-            ("i_av", [(ts["i_av"], "i_av")], False),
-            ("I_C (A)", [(ts["I_C_A"], "I_C")], False),
-            ("|F| (mN)", [(np.sqrt(ts["Fx_N"]**2 + ts["Fy_N"]**2 + ts["Fz_N"]**2) * 1e3, "|F|")], False),
-        ]))
-        summary = json.loads((rundir / "summary.json").read_text())
-        out.append(plot_current_laws(rundir, ts, _Inputs(summary["inputs"])))
-    if (rundir / "nodes.npz").exists():
-        from .tether.plots import plot_flexible
-        out += plot_flexible(rundir, animate=animate)
-    return out
+def current_law_figure(path, runs) -> Path:
+    """i_av against L_b/L* with the OML laws (the paper's Figs. 4-5), one panel per run
+    (``runs``: (title, columns, summary[, overlays: label -> columns with xi_t, i_av])); a run with an emitter drop also shows its
+    phi_C-filtered samples with the accurate solver's curves (Fig. 5)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 3.6 * len(runs)), squeeze=False, layout="constrained")
+    for ax, (title, ts, summary, *extra) in zip(axes[:, 0], runs):
+        case = run_case_of(summary)
+        xi, iav, phic = ts["xi_t"], ts["i_av"], ts["phi_c"]
+        ok = np.isfinite(xi) & np.isfinite(iav) & (xi > 0)
+        grid = _xi_axes(ax, xi[ok])
+        ax.plot(xi[ok], iav[ok], ".", ms=2.5, alpha=0.5, label=model_label(summary["inputs"]))
+        ax.plot(grid, 0.3 * grid ** 1.5, "k--", lw=1, label=LAW_LABELS["short"])
+        ax.plot(grid[grid >= 1.5], 1 - 1 / grid[grid >= 1.5], "k:", lw=1, label=LAW_LABELS["long"])
+        if case.electric.emitter_drop_V != 0.0 and case.electric.mode == "passive":
+            for target in PHI_C_FILTERS[case.tether.cross_section]:
+                sel = ok & (np.abs(phic - target) <= PHI_C_WIDTH)
+                line = ax.plot(xi[sel], iav[sel], "o", ms=3.5, label=rf"run, $\phi_C$ = {target:+.2f} $\pm$ {PHI_C_WIDTH}")
+                ax.plot(grid, _law_curve(case, target, grid), "-", lw=1, color=line[0].get_color(),
+                        label=rf"accurate OML solver, $\phi_C$ = {target:+.2f}")
+        for label, cols in (extra[0] if extra else {}).items():
+            if "xi_t" in cols and "i_av" in cols:
+                ax.plot(cols["xi_t"], cols["i_av"], "x", ms=3, color="0.2", label=label)
+        ax.set_ylim(0, min(1.05, max(0.05, 1.3 * float(np.nanmax(iav[ok])))) if ok.any() else 1.05)
+        ax.set_title(f"{title}: normalised mean current")
+        ax.legend(loc="upper left")
+    return save(fig, path)
 
 
-def plot_sweep_map(sweep_dirs, out_path=None) -> Path:
+def normalised_power(ts, case):
+    """w = W_e / (sigma E_m^2 A L) of each sample (the paper's Fig. 7 abscissa)."""
+    g = case.tether_geometry
+    L = case.tether_total_length_m
+    return case.electric.supply_power_W / (g.sigma_S_m * ts["Em_V_m"] ** 2 * g.area_m2 * L)
+
+
+def active_mode_figure(path, em4, em5) -> Path:
+    """The paper's Fig. 7: EM4's i_av against the normalised power where L* is within 4 % of
+    L_b, and EM5's i_av against L/L* where the normalised power is 0.2 +- 1.5 %. ``em4``,
+    ``em5``: (columns, summary) or None."""
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 7.2), layout="constrained")
+    for ax, run, which in ((axes[0], em4, "EM4"), (axes[1], em5, "EM5")):
+        ax.set_ylabel(r"$|i_{av}|$ (-)")
+        if run is None:
+            ax.set_title(f"{which}: not run")
+            continue
+        ts, summary = run
+        case = run_case_of(summary)
+        w = normalised_power(ts, case)
+        ratio = ts["Lstar_m"] / case.tether.length_m
+        iav = np.abs(ts["i_av"])
+        ok = np.isfinite(w) & np.isfinite(iav) & (ts["Em_V_m"] < 0)
+        if which == "EM4":
+            sel = ok & (ratio > EM4_LSTAR_BAND[0]) & (ratio < EM4_LSTAR_BAND[1])
+            ax.plot(w[ok], iav[ok], ".", ms=2, alpha=0.3, color="0.6", label="all active-mode samples")
+            ax.plot(w[sel], iav[sel], "o", ms=3.5, label=f"{model_label(summary['inputs'])}\n"
+                    f"{EM4_LSTAR_BAND[0]} < L*/L_b < {EM4_LSTAR_BAND[1]} ({np.count_nonzero(sel)} samples)")
+            ax.set_xscale("log")
+            ax.set_xlabel(r"$W_e / (\sigma_t E_m^2 A_t L)$ (-)")
+        else:
+            x = case.tether_total_length_m / ts["Lstar_m"]
+            sel = ok & (w > EM5_POWER_BAND[0]) & (w < EM5_POWER_BAND[1])
+            ax.plot(x[ok], iav[ok], ".", ms=2, alpha=0.3, color="0.6", label="all active-mode samples")
+            ax.plot(x[sel], iav[sel], "o", ms=3.5, label=f"{model_label(summary['inputs'])}\n"
+                    f"{EM5_POWER_BAND[0]} < W_e/(sigma E_m^2 A L) < {EM5_POWER_BAND[1]} ({np.count_nonzero(sel)} samples)")
+            ax.set_xlabel(r"$L / L_*$ (-)")
+        ax.set_title(f"{which}: active mode (thrust), E_m < 0")
+        ax.legend(loc="best")
+    return save(fig, path)
+
+
+def plot_sweep_map(sweep_dirs, out_path=None, *, overlays=None) -> Path:
     """Deorbit time versus inclination (the paper's Fig. 8) from one or more sweep.csv files
-    (e.g. PER1 tape and PER2 round on one page, one panel each)."""
+    (e.g. PER1 tape and PER2 round on one page, one panel each). ``overlays``: sweep name ->
+    {label: [(inclination_deg, deorbit_days), ...]} from other simulators."""
     import csv
 
+    from .libration_map import is_libration_map, plot_libration_map
     sweep_dirs = [Path(d) for d in sweep_dirs]
-    plt, fig, axes = _figure(len(sweep_dirs))
-    for ax, d in zip(axes, sweep_dirs):
+    if is_libration_map(sweep_dirs):      # ALV, rigid-bar and flexible sweeps on one map
+        return plot_libration_map(sweep_dirs, out_path)
+    plt = pyplot()
+    fig, axes = plt.subplots(len(sweep_dirs), 1, figsize=(8, 3.2 * len(sweep_dirs) + 0.6), squeeze=False, layout="constrained")
+    for ax, d in zip(axes[:, 0], sweep_dirs):
         with open(d / "sweep.csv", newline="") as fh:
             rows = list(csv.DictReader(fh))
-        key = next(k for k in rows[0] if k.endswith("inclination_deg")) if rows else "orbit.inclination_deg"
+        key = next((k for k in rows[0] if k.endswith("inclination_deg")), "orbit.inclination_deg") if rows \
+            else "orbit.inclination_deg"
         pts = sorted((float(r[key]), float(r["deorbit_days"])) for r in rows if r["status"] == "ok" and r["deorbit_days"])
         open_rows = sorted(float(r[key]) for r in rows if r["status"] == "ok" and not r["deorbit_days"])
         if pts:
-            ax.plot(*zip(*pts), "o-", label=f"{d.name} (edt_exudyn)")
+            ax.plot(*zip(*pts), "o-", label=f"{d.name}: edt_exudyn (ALV, EGM2008 4x4, IGRF-14, IRI, NRLMSISE-00)")
+        for label, other in ((overlays or {}).get(d.name, {})).items():
+            if other:
+                ax.plot(*zip(*sorted(other)), "s--", color="0.2", label=label)
         for inc in open_rows:
             ax.axvline(inc, color="0.8", lw=0.8)
         ax.set_ylabel("deorbit time (days)")
-        ax.set_yscale("log")
-        ax.set_title(d.name + (" (grey: no deorbit within the duration)" if open_rows else ""), fontsize=9)
-        ax.grid(alpha=0.3)
         if pts:
-            ax.legend(fontsize=8)
-    axes[-1].set_xlabel("inclination (deg)")
-    fig.tight_layout()
+            ax.set_yscale("log")
+        ax.set_title(d.name + (" (grey: no deorbit within the duration)" if open_rows else ""))
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="upper left")
+    axes[-1, 0].set_xlabel("inclination (deg)")
     path = Path(out_path) if out_path else sweep_dirs[0] / "deorbit_map.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save(fig, path)
+
+
+def energy_balance_figure(path, ts, energy_change_J_kg, work_J_kg, label) -> Path:
+    """The change of the orbital energy against the work of the Lorentz force, and their
+    difference (the work-energy check of the campaign)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.4), sharex=True, layout="constrained")
+    t = ts["t_s"] / 86400.0
+    axes[0].plot(t, energy_change_J_kg, label=r"$\Delta(v^2/2 - U_{J2})$")
+    axes[0].plot(t, work_J_kg, "--", label=r"$\int \mathbf{F}\cdot\mathbf{v}\,dt / M_s$")
+    axes[0].set_ylabel("specific energy (J/kg)")
+    axes[0].legend(loc="best")
+    axes[1].plot(t, energy_change_J_kg - work_J_kg)
+    axes[1].set_ylabel("difference (J/kg)")
+    axes[1].set_xlabel("time since epoch (days)")
+    fig.suptitle(f"work-energy balance\n{label}")
+    return save(fig, path)

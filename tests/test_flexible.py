@@ -15,6 +15,7 @@ import pytest
 
 from edt_exudyn import cli
 from edt_exudyn.case import load_case
+from edt_exudyn.crosscheck import curved_tether_crosscheck
 from edt_exudyn.electrical import solve_segments
 from edt_exudyn.environment import electrical_hardware, tether_geometry
 from edt_exudyn.forces import compose
@@ -178,9 +179,9 @@ def test_curved_tether_converges_and_meets_the_straight_law(tmp_path):
     # environment on every segment the segment-wise solver is the law (directions only, < 1e-5);
     # with each segment's own N0, B, v_rel, i_av converges as N grows (successive differences
     # shrink ~N^-2) to a value within 0.5 % of the law (the gradients along 2 km, ~-0.24 %).
-    res = R.curved_tether_crosscheck(duration_days=0.02, run_elements=20, max_instants=8,
-                                     figure=tmp_path / "fig6.png")
-    assert res.figure is not None and res.figure.exists()
+    res = curved_tether_crosscheck(duration_days=0.02, run_elements=20, max_instants=8, outdir=tmp_path)
+    assert res.figure == tmp_path / "curved_tether_fig6.png" and res.figure.exists()
+    assert res.figure.with_suffix(".svg").exists()
     rows = {r["N"]: r for r in res.table}
     assert all(r["instants"] == 8 for r in res.table)
     assert all(r["uniform_max_abs_dev"] < 1e-5 for r in res.table)
