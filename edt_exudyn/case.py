@@ -21,6 +21,7 @@ from pathlib import Path
 
 from . import constants as C
 from .errors import CaseError
+from .current_laws import LAW_NAMES, TETHER_TYPES
 
 ANY = object()
 
@@ -111,6 +112,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "damping_ratio": Key(float, 0.01, _num(0.0, 1.0), "flexible tether: material damping of the first axial mode"),
         "libration_inplane_deg": Key(float, 0.0, _num(-90.0, 90.0), "flexible tether: initial in-plane libration"),
         "libration_outplane_deg": Key(float, 0.0, _num(-90.0, 90.0), "flexible tether: initial out-of-plane libration"),
+        # tether types (current_laws.py; docs/electrical.md)
+        "type": Key(str, "bare", _choice(*TETHER_TYPES), "bare | lwt (low work function) | bpt (bare photovoltaic)"),
+        "work_function_eV": Key(float, 1.0, _num(0.0, lo_open=True), "lwt: work function of the coating"),
+        "richardson_A_m2_K2": Key(float, 1.20173e6, _num(0.0), "lwt: Richardson constant A_R"),
+        "temperature_K": Key(float, 300.0, _num(0.0, lo_open=True), "lwt: tether temperature"),
+        "photoemission_yield": Key(float, 0.0, _num(0.0, 1.0), "lwt: electrons per solar photon above the work function"),
+        "pv_power_W": Key(float, 0.0, _num(0.0), "bpt: photovoltaic power in full sunlight"),
+        "shadow": Key(str, "conical", _choice("none", "cylindrical", "conical"), "lwt, bpt: Earth shadow model"),
     },
     "electric": {
         "model": Key(str, "", None, "models/<name>.toml filling this section"),
@@ -122,6 +131,15 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "wrong_polarity": Key(str, "zero", _choice("zero", "floating"), "current when E_m has the wrong sign"),
         "ion_collection": Key(bool, False, None, "OML ion collection on cathodic segments (off in the paper's eqs. 4-5)"),
         "libration_limit_deg": Key(float, 0.0, _num(0.0), "flexible tether: current off above this libration (0: never)"),
+        # current laws (current_laws.py; docs/electrical.md)
+        "control": Key(str, "standard", _choice(*LAW_NAMES), "current law: " + " | ".join(LAW_NAMES)),
+        "current_limit_A": Key(float, 0.0, _num(0.0), "current_limit: emitter current cap"),
+        "load_resistance_ohm": Key(float, 0.0, _num(0.0), "harvest: load resistor in series"),
+        "harvest_max_W": Key(float, 0.0, _num(0.0), "harvest_optimal: cap on harvested power (0: none)"),
+        "current_set_A": Key(float, 0.0, _num(0.0), "constant_current: emitter current set point"),
+        "power_set_W": Key(float, 0.0, _num(0.0), "constant_power: supply power"),
+        "sk_target_km": Key(float, None, _num(0.0, lo_open=True), "station_keeping: target semi-major axis"),
+        "sk_band_km": Key(float, 5.0, _num(0.0, lo_open=True), "station_keeping: half-width of the band"),
     },
     "simulation": {
         "integrator": Key(str, "dop853", _choice("dop853", "rk4"), ""),
@@ -403,6 +421,31 @@ def _check_orbit(path, orbit: dict):
         raise CaseError(path, f"orbit.{given[0]}", f"perigee is below the Earth's surface ({perigee_alt_km:.1f} km altitude)")
 
 
+def _check_current_law(path, values: dict):
+    """Cross-key checks of electric.control and tether.type (current_laws.py)."""
+    e, t = values["electric"], values["tether"]
+    law = e["control"]
+    needs = {"current_limit": "current_limit_A", "harvest": "load_resistance_ohm", "constant_current": "current_set_A",
+             "constant_power": "power_set_W", "station_keeping": "supply_power_W",
+             "libration_suppression": "libration_limit_deg"}
+    if law in needs and not e[needs[law]] > 0.0 and not (law == "station_keeping" and t["type"] == "bpt"):
+        raise CaseError(path, f"electric.{needs[law]}", f"must be > 0 with electric.control = {law!r}")
+    if law == "station_keeping" and e["sk_target_km"] is None:
+        raise CaseError(path, "electric.sk_target_km", "must be set with electric.control = 'station_keeping'")
+    if law == "libration_suppression" and t["attitude"] in ("alv", "spinning"):
+        raise CaseError(path, "electric.control", f"'libration_suppression' needs a libration state "
+                        f"(tether.attitude = rigid_bar | lumped_mass | ancf), got {t['attitude']!r}")
+    if t["type"] == "lwt" and law != "standard":
+        raise CaseError(path, "electric.control", "a low-work-function tether has no emitter to control: "
+                        f"only 'standard', got {law!r}")
+    if t["type"] == "bpt":
+        if not t["pv_power_W"] > 0.0:
+            raise CaseError(path, "tether.pv_power_W", "must be > 0 with tether.type = 'bpt'")
+        if law not in ("standard", "constant_current", "station_keeping"):
+            raise CaseError(path, "electric.control", "a bare-photovoltaic tether takes 'standard', "
+                            f"'constant_current' or 'station_keeping', got {law!r}")
+
+
 def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     """Load, merge (models, then the case, then ``overrides``) and validate a case.
 
@@ -464,4 +507,5 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
         raise CaseError(path, "perturbations.gravity_order", "must be <= perturbations.gravity_degree")
     if values["simulation"]["stop_altitude_km"] < 0.0:
         raise CaseError(path, "simulation.stop_altitude_km", "must be >= 0")
+    _check_current_law(path, values)
     return Case(name=path.stem, path=path, values=values, overrides=tuple(f"{k}={v}" for k, v in items))

@@ -81,8 +81,9 @@ def electrical_hardware(case):
 
 
 def electrical_block(case):
-    from .electrical import fast_block
-    return np.array(fast_block(electrical_hardware(case), tether_geometry(case)))
+    """The hardware, tether type and current law of the case as one block (current_laws.py)."""
+    from .current_laws import electrical_block as block
+    return block(case)
 
 
 def tether_total_length_m(case) -> float:

@@ -16,7 +16,8 @@ from .kernels.frames import geodetic_from_ecef, osculating_elements
 from .kernels.jit import njit
 
 ENVIRONMENT_COLUMNS = ("Bx_T", "By_T", "Bz_T", "ne_m3", "rho_kg_m3", "Em_V_m")
-TETHER_COLUMNS = ("Lstar_m", "xi_t", "phi_c", "i_av", "I_C_A", "Fx_N", "Fy_N", "Fz_N")
+TETHER_COLUMNS = ("Lstar_m", "xi_t", "phi_c", "i_av", "I_C_A", "Fx_N", "Fy_N", "Fz_N",
+                  "R_ohm", "W_e_W", "P_harvest_W", "P_lorentz_W")
 ORBIT_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s",
                  "a_m", "e", "inc_deg", "raan_deg", "argp_deg", "ta_deg", "alt_m", "lat_deg", "lon_deg")
 
@@ -62,7 +63,7 @@ def environment_columns(t_s, y, u_rows, blocks, tether_on: bool) -> dict:
     y = np.ascontiguousarray(y[:, 0:6], dtype=np.float64)
     from .environment import direct_columns, table_windows
 
-    out = np.full((t_s.size, 14), np.nan)
+    out = np.full((t_s.size, len(ENVIRONMENT_COLUMNS) + len(TETHER_COLUMNS)), np.nan)
     u_rows = np.ascontiguousarray(u_rows, dtype=np.float64)
     for rows, window in table_windows(t_s, blocks):     # tables that grow with the run
         sample_environment(t_s[rows], y[rows], u_rows[rows], window, tether_on, out[rows])

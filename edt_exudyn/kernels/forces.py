@@ -19,7 +19,7 @@ from .layout import (BLK_ATMOSPHERE, BLK_ELECTRICAL, BLK_FORCE, BLK_GRAVITY, BLK
                      FORCE_TETHER_SIGN, FORCE_WGS84_A, FORCE_WGS84_F)
 from .frames import geodetic_from_ecef
 from .magnetic_sh import field_eci_T
-from .oml import H_LB, H_LINS, H_SIGMA_A, oml_fast
+from .oml import H_LB, H_LINS, H_SIGMA_A, law_context, oml_law_fast
 
 
 @njit
@@ -80,7 +80,8 @@ def tether_state_at(t_s, r, v, theta, lat, lon, h, u, blocks):
     n0 = electron_density_table_m3(t_s, lat, lon, h, blocks[BLK_IONOSPHERE])
     em = motional_field(relative_velocity(r, v, fb[FORCE_OMEGA]), B, u)
     eb = blocks[BLK_ELECTRICAL]
-    sol = oml_fast(em, n0, eb)
+    sunlit, a_m = law_context(t_s, r, v, eb)
+    sol = oml_law_fast(em, n0, eb, sunlit, a_m)   # (i_av, i_C, phi_C, xi_t, L*, R, W_e, P_harvest, feasible)
     length = eb[H_LB] + eb[H_LINS]
     c = sol[0] * eb[H_SIGMA_A] * abs(em) * length
     F = np.empty(3)
@@ -119,7 +120,8 @@ def accel_drag(t_s, r, v, ctx, blocks):
 @njit
 def sample_environment(t_s, y, u_rows, blocks, tether_on, out):
     """Output columns for every row: Bx, By, Bz (T), N0 (m^-3), rho (kg/m^3), E_m (V/m) and,
-    with a tether, L* (m), xi_t, phi_C, i_av, I_C (A), Fx, Fy, Fz (N): the same kernels as
+    with a tether, L* (m), xi_t, phi_C, i_av, I_C (A), Fx, Fy, Fz (N), R (ohm), W_e (W), P_harvest (W),
+    P_lorentz = F . v (W, inertial v: the orbital energy rate): the same kernels as
     the right-hand side. E_m is along the rows' u_t (the attitude model's tether direction;
     r/|r| when no tether is defined, as the paper does for the OPE runs)."""
     fb = blocks[BLK_FORCE]
@@ -140,6 +142,10 @@ def sample_environment(t_s, y, u_rows, blocks, tether_on, out):
             out[k, 11] = F[0]
             out[k, 12] = F[1]
             out[k, 13] = F[2]
+            out[k, 14] = sol[5]
+            out[k, 15] = sol[6]
+            out[k, 16] = sol[7]
+            out[k, 17] = F[0] * v[0] + F[1] * v[1] + F[2] * v[2]
         else:
             B = field_eci_T(t_s[k], r, theta, blocks[BLK_MAGNETIC])
             n0 = electron_density_table_m3(t_s[k], lat, lon, h, blocks[BLK_IONOSPHERE])

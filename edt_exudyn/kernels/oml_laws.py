@@ -68,13 +68,17 @@ def law_context(t_s, r, v, blk):
     return sunlit, a_m
 
 
+SK_GAIN_BAND = 0.2      # the throttle's proportional band, as a fraction of the hold band
+
+
 @njit
 def station_keeping_throttle(a_m, target_m, band_m):
-    """Supply fraction in [0, 1]: 1 at the band's lower edge and below, 0 at its upper edge and
-    above, linear between (a proportional law: thrust balances drag inside the band)."""
+    """Supply fraction in [0, 1]: a proportional law centred on the target, 1 at
+    target - SK_GAIN_BAND band / 2 and below, 0 at target + SK_GAIN_BAND band / 2 and above, so
+    that thrust balances drag close to the target, well inside the hold band."""
     if not a_m == a_m:
         return 0.0
-    return min(1.0, max(0.0, (target_m + band_m - a_m) / (2.0 * band_m)))
+    return min(1.0, max(0.0, 0.5 + (target_m - a_m) / (SK_GAIN_BAND * band_m)))
 
 
 @njit
@@ -115,40 +119,39 @@ def _zero_current(s, w, blk):
 @njit
 def _solve_fixed(path, Em, N0, blk, tblk, native, pieces, xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess):
     """Fixed resistor r and supply w. native: (r, w) are those of the table block tblk.
-    Returns (integral of i dxi, i_C, phi0 (NaN from the tables), status)."""
+    Returns (i_av over the whole length, i_C, phi0 (NaN from the tables), status)."""
     if path == PATH_PIECES:
         if _zero_current(s, w, blk):
             return 0.0, 0.0, math.nan, STATUS_ZERO
         phi0, iC, phiE, q0, status = segments_solve(pieces, (EMIT_FIXED, phi_C, r, w, 0.0), mu, rtol, guess, s,
                                                     np.empty((0, 2)), 1, np.empty((0, 3)))
-        return q0, iC, phi0, status
-    xi = xi_b + xi_ins
+        return q0 / (xi_b + xi_ins), iC, phi0, status
     if native:
         i_av, iC, a, b, c = oml_fast(Em, N0, tblk)
         status = STATUS_EMITTING if iC > 0.0 else (STATUS_ZERO if i_av == 0.0 else STATUS_FLOATING)
-        return i_av * xi, iC, math.nan, status
+        return i_av, iC, math.nan, status
     if s < 0.0 and w > 0.0 and mu == 0.0 and tblk[H_C_NEG] >= 0.0 and tblk[H_S_NEG] >= 0.0:
         X = math.log(xi_b)
         i_av, iC, done = _active_cathodic(tblk, X, xi_b, xi_ins, phi_C, r, w, guess)
         if not done:
             i_av, iC, done = _active_anodic(tblk, X, xi_b, xi_ins, phi_C, r, w, guess)
         if done:
-            return i_av * xi, iC, math.nan, STATUS_EMITTING
+            return i_av, iC, math.nan, STATUS_EMITTING
     i_av, iC, phi0, phiE, status = oml_solve(xi_b, xi_ins, s, phi_C, r, w, mu, blk[H_WRONG], rtol, guess)
-    return i_av * xi, iC, phi0, status
+    return i_av, iC, phi0, status
 
 
 @njit
 def _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r, w, i_set, mu, rtol, guess):
-    """Emitter current held at i_set. Returns (integral of i dxi, phi_E, phi0)."""
+    """Emitter current held at i_set. Returns (i_av over the whole length, phi_E, phi0)."""
     if path == PATH_STRAIGHT:
         if s > 0.0 and mu == 0.0:
             phi0, phiE, q, ok = crossing_current_set(xi_b, xi_ins, i_set)
             if ok:
-                return q, phiE, phi0
+                return q / (xi_b + xi_ins), phiE, phi0
         pieces = straight_pieces(xi_b, xi_ins, s)
     phi0, iC, phiE, q0, status = solve_pieces(pieces, (EMIT_CURRENT, phi_C, r, w, i_set), mu, rtol, guess)
-    return q0, phiE, phi0
+    return q0 / (xi_b + xi_ins), phiE, phi0
 
 
 @njit
@@ -164,9 +167,9 @@ def _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_hat, mu, rtol, guess
 def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu, rtol, guess, sunlit, a_m):
     """The law of the block at one instant, normalised as above.
 
-    Returns (emitter, q, i_C, phi0, status, R_ohm, W_e_W, feasible): emitter the final entry
-    (kind, phi_C, r, w, i_set); q = integral of i dxi, i_C, phi0, status of its solution (on
-    PATH_PIECES q is NaN when no solve was needed: the caller solves the entry);
+    Returns (emitter, i_av, i_C, phi0, status, R_ohm, W_e_W, feasible): emitter the final entry
+    (kind, phi_C, r, w, i_set); i_av (over the whole length), i_C, phi0, status of its solution
+    (on PATH_PIECES i_av is NaN when no solve was needed: the caller solves the entry);
     R_ohm the series resistance and W_e_W the supply power in use; feasible = 0.0 where the
     law's set point could not be met (the nearest feasible value is then in use).
     """
@@ -202,7 +205,7 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
             return emitter, math.nan, 0.0, math.nan, STATUS_FLOATING, R0, 0.0, 1.0
         pc = straight_pieces(xi_b, xi_ins, s, emission_normalised(blk, sunlit, Lstar, absE))
         phi0, iC, phiE, q0, status = solve_pieces(pc, emitter, mu, rtol, guess)
-        return emitter, q0, 0.0, phi0, status, R0, 0.0, 1.0
+        return emitter, q0 / (xi_b + xi_ins), 0.0, phi0, status, R0, 0.0, 1.0
     fixed = (EMIT_FIXED, phi_C, r0, w, 0.0)
     if law == LAW_STANDARD:
         if path == PATH_PIECES:
@@ -215,12 +218,14 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
         if s > 0.0 or tau == 0.0:
             # the switch is open: no drag from the tether, no thrust wanted
             return (EMIT_FIXED, phi_C, r0, 0.0, 0.0), 0.0, 0.0, math.nan, STATUS_ZERO, R0, 0.0, 1.0
-        W = tau * blk[H_W_MAX]
+        W = tau * (sunlit * blk[H_PV_POWER] if typ == TYPE_BPT else blk[H_W_MAX])
+        if W <= 0.0:
+            return (EMIT_FIXED, phi_C, r0, 0.0, 0.0), 0.0, 0.0, math.nan, STATUS_ZERO, R0, 0.0, 1.0
         w = W / Punit
         fixed = (EMIT_FIXED, phi_C, r0, w, 0.0)
         if path == PATH_PIECES:
             return fixed, math.nan, 0.0, math.nan, STATUS_EMITTING, R0, W, 1.0
-        q, iC, phi0, status = _solve_fixed(path, Em, N0, blk, tblk, tau == 1.0, pieces, xi_b, xi_ins, s, phi_C, r0,
+        q, iC, phi0, status = _solve_fixed(path, Em, N0, blk, tblk, native and tau == 1.0, pieces, xi_b, xi_ins, s, phi_C, r0,
                                            w, mu, rtol, guess)
         return fixed, q, iC, phi0, status, R0, W, 1.0
     # the remaining laws start from the natural (standard) solution
@@ -337,7 +342,7 @@ def oml_law_fast(Em, N0, blk, sunlit, a_m):
         PATH_STRAIGHT, Em, N0, blk, np.empty((0, 5)), xi_b, xi_ins, s, phi_C, Lstar, absE, blk[H_MU], blk[H_RTOL],
         math.nan, sunlit, a_m)
     I_C = iC * blk[H_SIGMA_A] * absE
-    return (q / (xi_b + xi_ins), iC, phi_C, xi_b, Lstar, R, W, (R - blk[H_R_HARDWARE]) * I_C * I_C, feasible)
+    return (q, iC, phi_C, xi_b, Lstar, R, W, (R - blk[H_R_HARDWARE]) * I_C * I_C, feasible)
 
 
 @njit

@@ -1,0 +1,176 @@
+"""Current-control laws (``electric.control``) and tether types (``tether.type``): the
+registry the engine reads (docs/electrical.md, "Current laws", "Tether types").
+
+A law is one ``CurrentLaw`` entry: its compiled kind (kernels/oml_layout.py, LAW_*), the
+case keys it reads, and ``configure(case, hardware) -> (hardware, header)``, which returns
+the hardware whose fast-path tables the law solves with (a fixed load resistor or a fixed
+supply is simply part of it) and the header entries (kernels/oml_layout.py, H_*) the
+compiled law reads. The compiled side is one branch of ``kernels/oml_laws.apply_law``; a law
+that only changes the hardware (``harvest``, ``constant_power``) needs no kernel at all.
+Adding a law: one entry here, its branch in apply_law if its emitter condition is new, its
+tests (tests/test_current_laws.py), and its row of the README's capability table.
+
+``electrical_block(case)`` builds the float64 block of the right-hand side from the case's
+hardware, tether type and law; every path (point mass, rigid bar, flexible) reads it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import numpy as np
+
+from . import constants as C
+from .kernels import oml_layout as K
+from .kernels.shadow import AU_M, SHADOW_CONICAL, SHADOW_CYLINDRICAL, SHADOW_NONE, SUN_RADIUS_M
+
+SHADOW_MODELS = {"none": SHADOW_NONE, "cylindrical": SHADOW_CYLINDRICAL, "conical": SHADOW_CONICAL}
+SUN_TEMPERATURE_K = 5772.0          # IAU 2015 nominal effective temperature
+PLANCK_J_S = 6.62607015e-34
+BOLTZMANN_J_K = 1.380649e-23
+LIGHT_M_S = 299792458.0
+
+
+@dataclass(frozen=True)
+class CurrentLaw:
+    name: str
+    kind: int                  # kernels/oml_layout.py LAW_*
+    keys: tuple                # electric.* keys the law reads
+    configure: object          # (case, hardware) -> (hardware, {H_*: value})
+    description: str
+    test: str                  # the test that backs its capability row
+
+
+def _standard(case, hw):
+    return hw, {}
+
+
+def _current_limit(case, hw):
+    return hw, {K.H_I_LIMIT: case.electric.current_limit_A}
+
+
+def _harvest(case, hw):
+    # the load is in series with the hardware's resistor: the tables include it
+    return replace(hw, R_ohm=hw.R_ohm + case.electric.load_resistance_ohm), {
+        K.H_R_LOAD: case.electric.load_resistance_ohm, K.H_R_HARDWARE: hw.R_ohm}
+
+
+def _harvest_optimal(case, hw):
+    cap = case.electric.harvest_max_W
+    return hw, {K.H_HARVEST_MAX: cap if cap > 0.0 else math.inf}
+
+
+def _constant_current(case, hw):
+    return hw, {K.H_I_SET: case.electric.current_set_A, K.H_W_MAX: hw.W_e_W}
+
+
+def _constant_power(case, hw):
+    return replace(hw, W_e_W=case.electric.power_set_W), {}
+
+
+def _station_keeping(case, hw):
+    j2 = 0.0 if case.perturbations.gravity == "kepler" else C.J2_EGM96
+    return hw, {K.H_SK_TARGET: case.electric.sk_target_m, K.H_SK_BAND: case.electric.sk_band_m,
+                K.H_W_MAX: hw.W_e_W, K.H_GM: C.MU_EARTH_M3_S2, K.H_SK_J2: j2}
+
+
+def _libration_suppression(case, hw):
+    return hw, {K.H_CTRL_FRACTION: 1.0}
+
+
+LAWS = {law.name: law for law in (
+    CurrentLaw("standard", K.LAW_STANDARD, (), _standard,
+               "fixed V_C, R and W_e (passive, active, wrong polarity)", "test_electrical.py"),
+    CurrentLaw("current_limit", K.LAW_CURRENT_LIMIT, ("current_limit_A",), _current_limit,
+               "a variable resistor caps the emitter current at current_limit_A",
+               "test_current_laws.py::test_current_limit_never_exceeded"),
+    CurrentLaw("harvest", K.LAW_HARVEST, ("load_resistance_ohm",), _harvest,
+               "a load resistor in series harvests R_L I_C^2", "test_current_laws.py::test_harvest_is_series_load"),
+    CurrentLaw("harvest_optimal", K.LAW_HARVEST_OPTIMAL, ("harvest_max_W",), _harvest_optimal,
+               "the load that maximises harvested power at each instant (capped at harvest_max_W)",
+               "test_current_laws.py::test_harvest_optimal_against_scan"),
+    CurrentLaw("constant_current", K.LAW_CONSTANT_CURRENT, ("current_set_A",), _constant_current,
+               "R(t) (passive) or W_e(t) (active) holds current_set_A where feasible",
+               "test_current_laws.py::test_constant_current"),
+    CurrentLaw("constant_power", K.LAW_CONSTANT_POWER, ("power_set_W",), _constant_power,
+               "the supply delivers power_set_W (active, or passive with a supply)",
+               "test_current_laws.py::test_constant_power_energy_balance"),
+    CurrentLaw("station_keeping", K.LAW_STATION_KEEPING, ("sk_target_km", "sk_band_km"), _station_keeping,
+               "throttled thrust holds the energy semi-major axis in the band (active)",
+               "test_current_laws.py::test_station_keeping"),
+    CurrentLaw("libration_suppression", K.LAW_LIBRATION_SUPPRESSION, ("libration_limit_deg",),
+               _libration_suppression, "a resistor law cuts the current while the Lorentz torque pumps libration",
+               "test_current_laws.py::test_libration_law"),
+)}
+LAW_NAMES = tuple(LAWS)
+TETHER_TYPES = ("bare", "lwt", "bpt")
+
+
+# ---- tether-type physics -------------------------------------------------------------------------
+def thermionic_current_density_A_m2(work_function_eV, temperature_K, richardson_A_m2_K2):
+    """Richardson-Dushman law j = A_R T^2 exp(-W / (k T)) (A/m^2)."""
+    w = work_function_eV * C.ELEMENTARY_CHARGE_C
+    return richardson_A_m2_K2 * temperature_K ** 2 * math.exp(-w / (BOLTZMANN_J_K * temperature_K))
+
+
+@lru_cache(maxsize=16)
+def solar_photon_flux_above_m2_s(threshold_eV):
+    """Photons per m^2 s at 1 AU with energy above ``threshold_eV``: the Sun as a black body at
+    SUN_TEMPERATURE_K, pi (R_sun/AU)^2 integral of 2 nu^2/c^2 / (exp(h nu/kT) - 1) d nu."""
+    from scipy.integrate import quad
+    kT = BOLTZMANN_J_K * SUN_TEMPERATURE_K
+    x0 = threshold_eV * C.ELEMENTARY_CHARGE_C / kT
+    integral = quad(lambda x: x * x / math.expm1(x) if x > 0 else 0.0, x0, max(x0, 0.0) + 60.0, limit=200)[0]
+    return math.pi * (SUN_RADIUS_M / AU_M) ** 2 * 2.0 * (kT / PLANCK_J_S) ** 3 / LIGHT_M_S ** 2 * integral
+
+
+def photoemission_current_density_A_m2(work_function_eV, yield_per_photon):
+    """j_ph = e Y Phi(E > W) (A/m^2) in full sunlight, the tether's projected area taken as its
+    emitting perimeter divided by pi (a round tether's diameter; the orientation average)."""
+    return C.ELEMENTARY_CHARGE_C * yield_per_photon * solar_photon_flux_above_m2_s(work_function_eV) / math.pi
+
+
+def tether_type_header(case) -> dict:
+    t = case.tether
+    head = {K.H_TYPE: {"bare": K.TYPE_BARE, "lwt": K.TYPE_LWT, "bpt": K.TYPE_BPT}[t.type],
+            K.H_SHADOW: SHADOW_MODELS[t.shadow] if t.type != "bare" else SHADOW_NONE, K.H_JD0: case.epoch_jd}
+    if t.type == "lwt":
+        head[K.H_J_THERMIONIC] = thermionic_current_density_A_m2(t.work_function_eV, t.temperature_K,
+                                                                 t.richardson_A_m2_K2)
+        head[K.H_J_PHOTO] = photoemission_current_density_A_m2(t.work_function_eV, t.photoemission_yield)
+    if t.type == "bpt":
+        head[K.H_PV_POWER] = t.pv_power_W
+    return head
+
+
+def _with_header(blk, header):
+    blk = np.array(blk)
+    for slot, value in header.items():
+        blk[slot] = value
+    return blk
+
+
+def electrical_block(case):
+    """The electrical block of a case: the fast-path tables of the hardware the law solves with,
+    the tether type and the law in its header; BPT appends the unbiased tether's block (its
+    umbra) at H_ECLIPSE_BLOCK. A fresh array per call: controllers may write its H_CTRL_* slots."""
+    from .electrical import fast_block, hardware_block
+    from .environment import electrical_hardware
+    hw = electrical_hardware(case)
+    geom = case.tether_geometry
+    law = LAWS[case.electric.control]
+    hw_law, header = law.configure(case, hw)
+    header = {K.H_LAW: float(law.kind), **tether_type_header(case), **header}
+    if case.tether.type == "lwt":
+        # no emitter and no tables: the emitting tether is solved by the compiled solver
+        return _with_header(hardware_block(hw_law, geom), header)
+    if case.tether.type == "bpt":
+        sunlit = fast_block(replace(hw_law, W_e_W=case.tether.pv_power_W), geom)
+        umbra = fast_block(hw_law, geom)
+        # the umbra block is read as blk[offset:], so its own table offsets stay valid
+        blk = np.concatenate([_with_header(sunlit, header), umbra])
+        blk[K.H_ECLIPSE_BLOCK] = sunlit.size
+        return blk
+    return _with_header(fast_block(hw_law, geom), header)
+
