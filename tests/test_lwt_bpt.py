@@ -1,0 +1,173 @@
+"""Tether types (tether.type = "lwt" | "bpt") and the Earth shadow (kernels/shadow.py,
+kernels/oml_laws.py, current_laws.py; docs/electrical.md).
+
+References: an independent slow solver of the LWT equations (scipy solve_ivp + brentq), the
+bare floating tether, the standard solver with the photovoltaic power as the supply, analytic
+eclipse fractions of a circular orbit, the black-body photon flux in closed form, and
+published solar coordinates.
+"""
+import datetime as dt
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+from scipy.special import zeta
+
+from edt_exudyn import constants as C
+from edt_exudyn import current_laws as CL
+from edt_exudyn import electrical as el
+from edt_exudyn.case import julian_date, load_case
+from edt_exudyn.kernels import oml, shadow
+
+TAPE = el.TetherGeometry.tape(0.02, 50e-6, 2000.0)
+K_B = 1.380649e-23
+
+
+def lwt_block(**tether):
+    return CL.electrical_block(load_case("LWT-deorbit", {f"tether.{k}": v for k, v in tether.items()}))
+
+
+def ref_lwt(xi_t, s, em, mu):
+    """Floating tether with emission em on its cathodic part, i = 0 at both ends: i_av."""
+    def f(x, y):
+        i, phi, _ = y
+        di = 0.75 * math.sqrt(phi) if phi > 0 else (-0.75 * mu * math.sqrt(-phi) - em if phi < 0 else 0.0)
+        return [di, i - s, i]
+
+    def end(p):
+        return solve_ivp(f, (0, xi_t), [0.0, p, 0.0], method="DOP853", rtol=1e-11, atol=1e-14).y[:, -1]
+    a, b = -0.5 * xi_t, 0.5 * xi_t
+    while end(a)[0] > 0:
+        a *= 2
+    while end(b)[0] < 0:
+        b *= 2
+    i, phi, q = end(brentq(lambda p: end(p)[0], a, b, xtol=1e-13, rtol=1e-13))
+    return q / xi_t
+
+
+def test_richardson_and_photon_flux():
+    # Richardson-Dushman by hand; the photon flux of the Sun's black body above 0 eV in closed
+    # form: pi (R_sun/AU)^2 2 (kT/h)^3 / c^2 * 2 zeta(3)
+    j = CL.thermionic_current_density_A_m2(1.0, 400.0, 1.20173e6)
+    assert j == pytest.approx(1.20173e6 * 400.0 ** 2 * math.exp(-C.ELEMENTARY_CHARGE_C / (K_B * 400.0)), rel=1e-12)
+    kT = K_B * CL.SUN_TEMPERATURE_K
+    total = math.pi * (shadow.SUN_RADIUS_M / shadow.AU_M) ** 2 * 2 * (kT / 6.62607015e-34) ** 3 / 299792458.0 ** 2 \
+        * 2 * zeta(3)
+    assert CL.solar_photon_flux_above_m2_s(1e-9) == pytest.approx(total, rel=1e-6)
+    fl = [CL.solar_photon_flux_above_m2_s(w) for w in (0.5, 1.0, 2.0, 4.0)]
+    assert np.all(np.diff(fl) < 0)
+
+
+def test_lwt_emission_off_equals_bare_floating():
+    # no emission (work function 50 eV, no photoemission): the LWT is the bare tether with zero
+    # current at its cathodic end, i.e. the floating bare tether (a -10 kV emitter drop keeps the
+    # bare tether's emitter from emitting); ions on, both polarities
+    blk = lwt_block(work_function_eV=50.0, photoemission_yield=0.0)
+    blk[oml.H_MU] = el.MU_ION
+    hw = el.ElectricalHardware(V_C_V=-1e4, ion_collection=True, wrong_polarity="floating")
+    for Em, N0 in ((0.12, 5e11), (0.2, 2e12), (-0.15, 1e12)):
+        sol = oml.oml_law_fast(Em, N0, blk, 1.0, math.nan)
+        ref = el.solve_straight(Em, N0, hw, TAPE)
+        assert ref.status == "floating" and sol[1] == 0.0
+        assert sol[0] == pytest.approx(ref.i_av, rel=1e-7)
+    off = lwt_block(work_function_eV=50.0, photoemission_yield=0.0)
+    assert oml.oml_law_fast(0.12, 5e11, off, 1.0, math.nan)[0] == 0.0     # no ions, no emission: no current
+
+
+def test_lwt_against_reference():
+    # reference: the slow floating-tether solver above with the emission term, normalised by hand
+    blk = lwt_block()
+    j_th = 1.20173e6 * 400.0 ** 2 * math.exp(-C.ELEMENTARY_CHARGE_C / (K_B * 400.0))
+    j_ph = C.ELEMENTARY_CHARGE_C * 1e-4 * CL.solar_photon_flux_above_m2_s(1.0) / math.pi
+    sA = TAPE.sigma_S_m * TAPE.area_m2
+    for Em, N0, sunlit in ((0.12, 5e11, 1.0), (0.2, 2e12, 0.0), (0.08, 1e11, 0.4)):
+        sol = oml.oml_law_fast(Em, N0, blk, sunlit, math.nan)
+        Lstar = el.characteristic_length_m(Em, N0, TAPE)
+        em = TAPE.perimeter_m * (j_th + sunlit * j_ph) * Lstar / (sA * Em)
+        assert sol[3] == pytest.approx(TAPE.L_b_m / Lstar, rel=1e-12)
+        assert sol[0] == pytest.approx(ref_lwt(sol[3], 1.0, em, 0.0), rel=1e-6)
+        assert sol[0] > 0 and sol[1] == 0.0
+    # more emission, more current (the cathodic part is the bottleneck)
+    cur = [oml.oml_law_fast(0.12, 5e11, lwt_block(temperature_K=T), 1.0, math.nan)[0] for T in (300.0, 400.0, 500.0)]
+    assert np.all(np.diff(cur) > 0)
+
+
+def test_lwt_segment_wise_equals_straight():
+    blk = lwt_block()
+    u = np.array([0.0, 0.6, 0.8])
+    nodes = np.array([7e6, 0.0, 0.0]) + np.outer(np.linspace(0.0, 2000.0, 12), u)
+    B = np.array([2.5e-5, 0.0, 0.0])
+    v = np.array([0.0, 1000.0, -7400.0])
+    Em = float(np.dot(np.cross(v, B), u))
+    J0, J1, F, T = np.zeros(11), np.zeros(11), np.zeros(3), np.zeros(3)
+    seg = oml.oml_segments_law(nodes, np.tile(v, (11, 1)), np.tile(B, (11, 1)), np.full(11, 6e11), blk, nodes[0],
+                               math.nan, 1e-10, J0, J1, F, T, 0.7, math.nan)
+    st = oml.oml_law_fast(Em, 6e11, blk, 0.7, math.nan)
+    assert seg[0] == pytest.approx(st[0], rel=1e-7) and seg[1] == 0.0
+
+
+def test_bpt_eclipse_equals_bare_without_bias():
+    # umbra: the bare tether without supply (passive: its OML current; active: zero, wrong
+    # polarity); full sun: the standard solver with W_e = the photovoltaic power; penumbra: the
+    # supply scaled by the shadow function
+    blk = CL.electrical_block(load_case("BPT-thrust"))
+    g = el.TetherGeometry.round(2e-3, 6000.0)
+    sA = g.sigma_S_m * g.area_m2
+    for Em, N0 in ((0.1, 4e11), (-0.12, 8e11), (0.2, 2e12), (-0.05, 1e11)):
+        dark = oml.oml_law_fast(Em, N0, blk, 0.0, math.nan)
+        bare = el.solve_straight(Em, N0, el.ElectricalHardware(L_ins_m=4000.0), g)
+        assert dark[0] == pytest.approx(bare.i_av, rel=2e-3, abs=1e-12)
+        assert dark[6] == 0.0
+        for nu in (1.0, 0.5):
+            lit = oml.oml_law_fast(Em, N0, blk, nu, math.nan)
+            ref = el.solve_straight(Em, N0, el.ElectricalHardware(W_e_W=50.0 * nu, L_ins_m=4000.0), g)
+            assert lit[1] * sA * abs(Em) == pytest.approx(ref.I_C_A, rel=2e-3)
+            assert lit[6] == pytest.approx(50.0 * nu)
+
+
+def test_sun_position():
+    # published solar coordinates: declination 0 at the March equinox 2000-03-20 07:35 UT and
+    # +23.44 deg at the June solstice 2000-06-21 01:48 UT; distance 0.98329 AU at perihelion
+    # 2000-01-03 05:18 UT (Astronomical Almanac 2000); the low-precision series is good to ~0.01 deg
+    def dec(t):
+        s = shadow.sun_position_m(julian_date(t))
+        return math.degrees(math.asin(s[2] / np.linalg.norm(s)))
+    utc = dt.timezone.utc
+    assert dec(dt.datetime(2000, 3, 20, 7, 35, tzinfo=utc)) == pytest.approx(0.0, abs=0.02)
+    assert dec(dt.datetime(2000, 6, 21, 1, 48, tzinfo=utc)) == pytest.approx(23.439, abs=0.02)
+    r = np.linalg.norm(shadow.sun_position_m(julian_date(dt.datetime(2000, 1, 3, 5, 18, tzinfo=utc))))
+    assert r / shadow.AU_M == pytest.approx(0.98329, abs=2e-4)
+
+
+@pytest.mark.parametrize("beta_deg", [0.0, 35.0])
+def test_eclipse_fraction_circular_orbit(beta_deg):
+    # reference: the cylindrical shadow of a circular orbit at Sun angle beta above its plane,
+    # fraction = acos(sqrt(1 - (R/r)^2) / cos beta) / pi; the conical shadow's umbra lies inside
+    # the cylinder's and its mean darkness 1 - nu matches it to the penumbra's width
+    R = shadow.EARTH_RADIUS_M
+    r = R + 600e3
+    beta = math.radians(beta_deg)
+    sun = 1.496e11 * np.array([math.cos(beta), 0.0, math.sin(beta)])
+    u = np.linspace(0.0, 2 * math.pi, 200001)[:-1]
+    pos = r * np.stack([np.cos(u), np.sin(u), np.zeros_like(u)], axis=1)
+    cyl = np.array([shadow.sunlit_fraction(p, sun, shadow.SHADOW_CYLINDRICAL) for p in pos])
+    con = np.array([shadow.sunlit_fraction(p, sun, shadow.SHADOW_CONICAL) for p in pos])
+    ref = math.acos(math.sqrt(1 - (R / r) ** 2) / math.cos(beta)) / math.pi
+    assert np.mean(cyl == 0.0) == pytest.approx(ref, abs=2e-5)
+    assert np.mean(con == 0.0) < ref < np.mean(con < 1.0)
+    assert np.mean(1.0 - con) == pytest.approx(ref, rel=0.02)
+    assert np.all((con >= 0.0) & (con <= 1.0))
+
+
+def test_type_runs():
+    # the two types on the point-mass path: LWT carries no emitter current; BPT's supply follows
+    # the shadow (50 W in the sun, 0 W in the umbra, both seen within one orbit)
+    from edt_exudyn import run_case
+    over = {"simulation.duration_days": 0.07, "simulation.output_step_s": 120.0}
+    lwt = run_case(load_case("LWT-deorbit", over))
+    assert np.all(lwt["I_C_A"] == 0.0) and np.all(lwt["i_av"] > 0.0) and np.all(lwt["P_lorentz_W"] < 0.0)
+    bpt = run_case(load_case("BPT-thrust", over))
+    assert np.any(bpt["W_e_W"] == 50.0) and np.any(bpt["W_e_W"] == 0.0)
+    assert np.all((bpt["W_e_W"] >= 0.0) & (bpt["W_e_W"] <= 50.0))
