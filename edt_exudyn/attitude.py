@@ -76,6 +76,7 @@ class AttitudeModel:
     needs_tether: bool = False
     parameters: Callable = None               # (case, blocks) -> blocks[BLK_ATTITUDE], or None (an empty block)
     summary: Callable = None                  # columns -> {key: value} added to summary.json, or None
+    event: object = None                      # compiled stop event(y, blocks) -> bool (kernels/rhs.stop_event), or None
 
     @property
     def compiled(self) -> bool:
@@ -98,13 +99,18 @@ ATTITUDES: dict[str, AttitudeModel] = {
                                rigid_bar.rigid_bar_initial_state, rigid_bar.rigid_bar_directions,
                                rigid_bar.rigid_bar_columns, derivative=attitude_rigid_bar.derivative,
                                parameters=rigid_bar.attitude_block, summary=rigid_bar.rigid_bar_summary,
-                               needs_tether=True),
+                               event=attitude_rigid_bar.tumbled, run=rigid_bar.run_rigid_bar, needs_tether=True),
 }
 
 
 def compiled_derivatives() -> tuple:
     """The compiled models' derivative kernels, in registry order (kernels/rhs.py)."""
     return tuple(m.derivative for m in ATTITUDES.values() if m.compiled)
+
+
+def compiled_events() -> tuple:
+    """The compiled models' stop events (None: none), in registry order (kernels/rhs.py)."""
+    return tuple(m.event for m in ATTITUDES.values() if m.compiled)
 
 
 def attitude_index(name: str) -> float:

@@ -95,11 +95,12 @@ def orbit_period_s(a_m) -> float:
 
 def orbit_mean(t_s, y, period_s):
     """Per-orbit statistics of ``y``: (centre times, means, minima, maxima), one row per whole
-    or partial orbit with at least two samples."""
+    orbit with at least two samples (a partial last orbit would bias its mean)."""
     t_s, y = np.asarray(t_s, float), np.asarray(y, float)
     k = np.floor((t_s - t_s[0]) / period_s).astype(int)
+    whole = int(np.floor((t_s[-1] - t_s[0]) / period_s + 1e-9))
     out = []
-    for j in np.unique(k):
+    for j in range(max(whole, 1)):
         sel = (k == j) & np.isfinite(y)
         if np.count_nonzero(sel) >= 2:
             out.append((t_s[sel].mean(), y[sel].mean(), y[sel].min(), y[sel].max()))

@@ -73,6 +73,7 @@ def attitude_block(case, blocks) -> np.ndarray:
     header[L.ATT_CM_FROM_EMITTER] = s_cm
     header[L.ATT_GG_STEP] = GG_STEP_M
     header[L.ATT_LIMIT_RAD] = case.electric.libration_limit_rad
+    header[L.ATT_STOP_ON_TUMBLE] = float(case.simulation.stop_on_tumble)
     parts = [header]
     eb = blocks[L.BLK_ELECTRICAL]
     if case.tether.enabled and eb.size > 1:
@@ -165,3 +166,17 @@ def spinning_directions(traj, case) -> np.ndarray:
 def spinning_columns(traj, case, blocks) -> dict:
     """spin_angle_deg: the tether's angle from the local vertical in the orbital plane, [0, 360)."""
     return {"spin_angle_deg": np.degrees(_spin_angle_rad(traj, case)) % 360.0}
+
+
+def run_rigid_bar(case, blocks, y0, progress, **hooks):
+    """The compiled run (attitude._run_compiled); a stop on the bar's tumble event, which the
+    integrators locate like the altitude stop, is reported as STATUS_TUMBLED."""
+    from . import status as S
+    from .attitude import _run_compiled
+    traj = _run_compiled(case, blocks, y0, progress, **hooks)
+    if traj.status in (S.STATUS_ALTITUDE, S.STATUS_IMPACT) and case.simulation.stop_on_tumble:
+        length = case.tether_total_length_m
+        theta, phi = traj.y[-1, 6] / length, traj.y[-1, 7] / length
+        if math.cos(theta) * math.cos(phi) < 0.0:
+            traj.status, traj.message = S.STATUS_TUMBLED, S.message(S.STATUS_TUMBLED)
+    return traj

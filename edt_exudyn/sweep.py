@@ -34,7 +34,8 @@ from pathlib import Path
 from .case import load_case, parse_override
 from .errors import CaseError, Interrupted
 
-RESULT_COLUMNS = ("status", "deorbit_days", "stop_reason", "simulated_days", "final_alt_m", "wall_time_s", "message")
+RESULT_COLUMNS = ("status", "deorbit_days", "stop_reason", "simulated_days", "final_alt_m", "wall_time_s", "message",
+                  "tumbled", "libration_max_deg")   # the last two: librating attitudes (rigid_bar.py), else empty
 STATUSES = ("ok", "failed")
 MAX_GRID_POINTS = 1_000_000
 WATCH_PERIOD_S = 0.25
@@ -143,7 +144,8 @@ def run_point(case_path: str, base_overrides: list, point: dict) -> dict:
         s = run_case(case).summary
         row.update(status="ok" if s["success"] else "failed", deorbit_days=s["deorbit_days"],
                    stop_reason=s["stop_reason"], simulated_days=s["simulated_days"],
-                   final_alt_m=s["final_state"]["alt_m"], message="")
+                   final_alt_m=s["final_state"]["alt_m"], message="", tumbled=s.get("tumbled"),
+                   libration_max_deg=s.get("libration_max_deg"))
     except Exception as exc:  # a failed run is a row, not the end of the sweep
         row.update(status="failed", deorbit_days=None, stop_reason="error", simulated_days=None,
                    final_alt_m=None, message=f"{type(exc).__name__}: {exc}")

@@ -69,6 +69,7 @@ from .forces import relative_velocity, tether_state_at
 from .gravity_sh import gravity_accel_eci
 from .jit import njit
 from .layout import (ATT_CM_FROM_EMITTER, ATT_GG_STEP, ATT_INERTIA, ATT_LENGTH, ATT_LIMIT_RAD, ATT_LOCKED,
+                     ATT_STOP_ON_TUMBLE,
                      ATT_Q_DX, ATT_Q_DY, ATT_Q_NEG, ATT_Q_NX, ATT_Q_NY, ATT_Q_POS, ATT_Q_X0, ATT_Q_Y0, BLK_ATMOSPHERE,
                      BLK_ATTITUDE, BLK_ELECTRICAL, BLK_FORCE, BLK_GRAVITY, BLK_TERMS, CTX_HEIGHT, CTX_LAT, CTX_LON,
                      CTX_THETA, FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_OMEGA, FORCE_SYSTEM_MASS,
@@ -344,6 +345,16 @@ def evaluate(t, y, blocks, dy):
 def derivative(t, y, blocks, dy):
     """dy/dt of the rigid bar's state (10,), written into ``dy`` (module docstring)."""
     evaluate(t, y, blocks, dy)
+
+
+@njit
+def tumbled(y, blocks):
+    """The stop event (kernels/rhs.stop_event): the bar has passed the horizontal, d . e_r =
+    cos(theta) cos(phi) < 0, and ATT_STOP_ON_TUMBLE is set."""
+    ab = blocks[BLK_ATTITUDE]
+    if ab[ATT_STOP_ON_TUMBLE] == 0.0:
+        return False
+    return math.cos(y[6] / ab[ATT_LENGTH]) * math.cos(y[7] / ab[ATT_LENGTH]) < 0.0
 
 
 @njit

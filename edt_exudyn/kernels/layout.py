@@ -74,7 +74,8 @@ ATT_Q_Y0 = 13             # ln N0 of the first node (N0 in m^-3)
 ATT_Q_DY = 14
 ATT_Q_POS = 15            # offset of the E_m > 0 table (nx * ny values, row-major; -1: none)
 ATT_Q_NEG = 16            # offset of the E_m < 0 table
-ATT_SIZE = 17             # header size; the tables follow
+ATT_STOP_ON_TUMBLE = 17   # rigid bar: 1.0 ends the run when the bar passes the horizontal
+ATT_SIZE = 18             # header size; the tables follow
 
 # header of the gravity block (gravity.gravity_block; the tables follow, kernels/gravity_sh.py)
 GRAVITY_KIND = 0          # 0 kepler, 1 j2, 2 harmonics

@@ -1,0 +1,109 @@
+"""The libration-aware deorbit map: deorbit time versus inclination with the tether along the
+local vertical (ALV), as a rigid bar free to librate, and as a rigid bar under libration control
+(and flexible-tether sweeps, where given), with the fraction of runs whose bar tumbled.
+
+``edt-exudyn plot`` draws it when one of its sweep directories holds runs of a librating
+attitude (read from the sweep's sweep.json: its ``--set`` list):
+
+    edt-exudyn sweep PER1 --vary orbit.inclination_deg=0:90:5 -o results/alv
+    edt-exudyn sweep PER1 --vary orbit.inclination_deg=0:90:5 --set tether.attitude=rigid_bar -o results/bar
+    edt-exudyn sweep PER1 --vary orbit.inclination_deg=0:90:5 --set tether.attitude=rigid_bar \\
+        --set electric.libration_limit_deg=20 -o results/bar_control
+    edt-exudyn plot results/alv/PER1 results/bar/PER1 results/bar_control/PER1
+
+A run "tumbled" when its bar passed the horizontal at an output row (summary.json ``tumbled``,
+the sweep's ``tumbled`` column; edt_exudyn/rigid_bar.py).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+LIBRATING = ("rigid_bar", "lumped_mass", "ancf")
+
+
+def sweep_settings(sweep_dir) -> dict:
+    """{key: value text} of the sweep's ``--set`` overrides (sweep.json), {} without one."""
+    meta = Path(sweep_dir) / "sweep.json"
+    if not meta.exists():
+        return {}
+    out = {}
+    for item in json.loads(meta.read_text()).get("set", []):
+        key, _, value = item.partition("=")
+        out[key.strip()] = value.strip().strip("'\"")
+    return out
+
+
+def sweep_label(sweep_dir) -> tuple[str, str]:
+    """(attitude, legend label) of a sweep directory."""
+    s = sweep_settings(sweep_dir)
+    attitude = s.get("tether.attitude", "alv")
+    limit = float(s.get("electric.libration_limit_deg", "0") or 0.0)
+    names = {"alv": "ALV (tether on the local vertical)", "rigid_bar": "rigid bar",
+             "lumped_mass": "flexible tether (mass points)", "ancf": "flexible tether (ANCF)"}
+    label = names.get(attitude, attitude)
+    if attitude in LIBRATING:
+        label += f", libration control at {limit:g} deg" if limit > 0 else ", no libration control"
+    return attitude, label
+
+
+def is_libration_map(sweep_dirs) -> bool:
+    return any(sweep_label(d)[0] in LIBRATING for d in sweep_dirs)
+
+
+def _rows(sweep_dir):
+    from .sweep import read_sweep
+    rows = read_sweep(Path(sweep_dir) / "sweep.csv")
+    key = next((k for k in (rows[0] if rows else {}) if k.endswith("inclination_deg")), "orbit.inclination_deg")
+    out = []
+    for r in rows:
+        if r.get("status") != "ok":
+            continue
+        days = float(r["deorbit_days"]) if r.get("deorbit_days") else None
+        tumbled = str(r.get("tumbled", "")).lower() == "true"
+        out.append((float(r[key]), days, tumbled))
+    return sorted(out)
+
+
+def plot_libration_map(sweep_dirs, out_path=None) -> Path:
+    """Deorbit days versus inclination, one curve per sweep (open markers: the bar tumbled), and
+    below, the fraction of each sweep's runs that tumbled. Written next to the first sweep as
+    libration_map.png (and .svg)."""
+    from .plotting import pyplot, save
+
+    plt = pyplot()
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 7), sharex=False, gridspec_kw={"height_ratios": [3, 1.2]})
+    names, fractions = [], []
+    for i, d in enumerate(sweep_dirs):
+        attitude, label = sweep_label(d)
+        rows = _rows(d)
+        pts = [(inc, days) for inc, days, _ in rows if days is not None]
+        color = f"C{i}"
+        n_tumbled = sum(t for _, _, t in rows)
+        tag = f" (tumbled in {n_tumbled} of {len(rows)})" if attitude in LIBRATING else ""
+        if pts:
+            ax.plot(*zip(*pts), "-", color=color, lw=1.2, label=label + tag)
+        for tumbled, style in ((False, {}), (True, {"mfc": "none", "ms": 7})):
+            sel = [(inc, days) for inc, days, t in rows if days is not None and t == tumbled]
+            if sel:
+                ax.plot(*zip(*sel), "o", color=color, **dict({"ms": 5}, **style))
+        for inc, days, _ in rows:
+            if days is None:
+                ax.axvline(inc, color=color, lw=0.6, ls=":")
+        if attitude in LIBRATING:
+            names.append(label.replace(", ", "\n", 1))
+            fractions.append(n_tumbled / len(rows) if rows else 0.0)
+    ax.set_yscale("log")
+    ax.set_xlabel("inclination (deg)")
+    ax.set_ylabel("deorbit time (days)")
+    ax.set_title("deorbit time: open markers, the bar tumbled; dotted: no deorbit within the duration")
+    ax.legend(loc="upper left", fontsize=8)
+    bx.barh(range(len(names)), fractions, color=[f"C{i}" for i, d in enumerate(sweep_dirs)
+                                                  if sweep_label(d)[0] in LIBRATING])
+    bx.set_yticks(range(len(names)))
+    bx.set_yticklabels(names, fontsize=8)
+    bx.set_xlim(0.0, 1.0)
+    bx.set_xlabel("fraction of the runs in which the bar tumbled")
+    fig.tight_layout()
+    path = Path(out_path) if out_path else Path(sweep_dirs[0]) / "libration_map.png"
+    return save(fig, path)

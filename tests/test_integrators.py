@@ -1,0 +1,113 @@
+"""Compiled integrators (dop853, rk4, rk45, radau): the order of each, from error ratios at
+halved fixed steps against an independent reference (scipy's DOP853 at rtol 1e-13 on the
+same right-hand side), and the adaptive ones against the reference at their tolerance.
+
+The test system is the rigid bar (10 states: the orbit and a nonlinear libration of 20 and
+10 deg) in a Keplerian orbit of e = 0.05, one orbit long.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from edt_exudyn import load_case
+from edt_exudyn.forces import compose
+from edt_exudyn.kernels import integrators as KI
+from edt_exudyn.kernels.radau import radau
+from edt_exudyn.kernels.rhs import derivative
+from edt_exudyn.kernels.rk45 import rk45
+from edt_exudyn.propagator import INTEGRATORS, _dop853_tableau, propagate
+from edt_exudyn.simulation import initial_state
+
+ORBIT_S = 5800.0
+NO_OUTPUT = np.zeros(1)
+
+
+@pytest.fixture(scope="module")
+def system():
+    case = load_case("PER1", {"tether.attitude": "rigid_bar", "perturbations.gravity": "kepler",
+                              "perturbations.lorentz": False, "perturbations.drag": False,
+                              "environment.enabled": False, "orbit.eccentricity": 0.05,
+                              "tether.libration_inplane_deg": 20.0, "tether.libration_outplane_deg": 10.0})
+    blocks = compose(case)
+    y0 = initial_state(case)
+
+    def f(t, y):
+        dy = np.empty(y.size)
+        derivative(t, np.ascontiguousarray(y), blocks, dy)
+        return dy
+
+    ref = solve_ivp(f, (0.0, ORBIT_S), y0, method="DOP853", rtol=1e-13, atol=1e-9).y[:, -1]
+    return blocks, y0, ref
+
+
+def _fixed(method, blocks, y0, h):
+    """Integrate over ORBIT_S with steps of exactly h (h divides ORBIT_S)."""
+    out_y = np.empty((1, y0.size))
+    if method == "rk4":
+        res = KI.rk4(0.0, y0, h, ORBIT_S, NO_OUTPUT, out_y, 1, -math.inf, 10**7, blocks)
+        return res[2]
+    if method == "dop853":
+        # every step accepted (huge tolerances), each call one step of h
+        tab = _dop853_tableau()
+        t, y = 0.0, y0.copy()
+        for k in range(int(round(ORBIT_S / h))):
+            res = KI.dop853(t, y, h, (k + 1) * h, 1e300, 1e300, NO_OUTPUT, out_y, 1, -math.inf, 10**7, blocks, *tab)
+            t, y = res[1], res[2]
+        return y
+    kernel = rk45 if method == "rk45" else radau
+    res = kernel(0.0, y0, h, ORBIT_S, 1e-13, 1e-10, NO_OUTPUT, out_y, 1, -math.inf, 10**7, blocks, True)
+    assert res[0] == KI.STATUS_DONE
+    return res[2]
+
+
+def _error(y, ref):
+    # position (m) and the far tip's arc (m): the state's own units
+    return float(np.linalg.norm(np.r_[y[0:3] - ref[0:3], y[6:8] - ref[6:8]]))
+
+
+@pytest.mark.parametrize("method, order, h", [("rk4", 4, 58.0), ("rk45", 5, 29.0), ("radau", 5, 29.0),
+                                              ("dop853", 8, 290.0)])
+def test_order_from_error_ratios_at_halved_steps(system, method, order, h):
+    """Steps h, h/2, h/4, h/8: the differences of successive solutions shrink by 2^order (they are
+    the errors' differences, free of any reference's own error)."""
+    blocks, y0, _ = system
+    ys = [_fixed(method, blocks, y0, h / 2 ** k) for k in range(4)]
+    diffs = [_error(ys[k], ys[k + 1]) for k in range(3)]
+    observed = [math.log2(diffs[k] / diffs[k + 1]) for k in range(2)]
+    assert all(abs(p - order) < 0.4 for p in observed), (method, diffs, observed)
+
+
+@pytest.mark.parametrize("method", ["rk45", "radau", "dop853"])
+def test_adaptive_methods_meet_their_tolerance(system, method):
+    blocks, y0, ref = system
+    sim = {"integrator": method, "rtol": 1e-10, "atol": 1e-6, "step_s": 10.0, "duration_days": ORBIT_S / 86400.0,
+           "output_step_s": ORBIT_S / 4, "stop_altitude_km": 0.0}
+    traj = propagate(y0, blocks, sim)
+    assert traj.success, traj.message
+    assert np.isclose(traj.t_s[-1], ORBIT_S)
+    # global error over one orbit: within a few hundred tolerances of the 7,000 km radius
+    assert _error(traj.y[-1], ref) < 300 * 1e-10 * 7e6, (method, _error(traj.y[-1], ref))
+
+
+@pytest.mark.parametrize("method", ["rk45", "radau"])
+def test_altitude_stop_on_the_dense_output(method):
+    """Drag-only decay from 250 km: the stop at 240 km is located to within a second of where a
+    tightly tolerated DOP853 run puts it, on the method's own interpolant."""
+    case = load_case("PER1", {"perturbations.lorentz": False, "orbit.altitude_km": 250.0, "orbit.eccentricity": 0.0,
+                              "simulation.stop_altitude_km": 240.0, "simulation.duration_days": 3.0})
+    blocks = compose(case)
+    y0 = initial_state(case)
+    base = dict(case.values["simulation"], rtol=1e-11, atol=1e-6)
+    ref = propagate(y0, blocks, dict(base, integrator="dop853"))
+    got = propagate(y0, blocks, dict(base, integrator=method))
+    assert ref.status == got.status == KI.STATUS_ALTITUDE
+    assert abs(got.t_s[-1] - ref.t_s[-1]) < 1.0, (got.t_s[-1], ref.t_s[-1])
+
+
+def test_registry_and_case_choices():
+    assert {"dop853", "rk4", "rk45", "radau"} <= set(INTEGRATORS)
+    from edt_exudyn.errors import CaseError
+    with pytest.raises(CaseError, match="simulation.integrator"):
+        load_case("PER1", {"simulation.integrator": "euler"})

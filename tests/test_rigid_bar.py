@@ -1,0 +1,203 @@
+"""Rigid-bar and spinning attitudes (kernels/attitude_rigid_bar.py, kernels/attitude_spinning.py).
+
+References: linear libration theory (in-plane period T/sqrt(3), out-of-plane T/2 in a circular
+orbit; Beletsky & Levin 1993), the Jacobi integral of a rigid body in a circular Keplerian
+orbit (the energy in the orbiting frame), the ALV model (the bar locked on the local vertical,
+the tether spinning at zero rate), the time average of a fast spin, and the flexible tether
+on exudyn with a heavy end mass.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from edt_exudyn import constants as C
+from edt_exudyn import load_case, run_case
+from edt_exudyn.errors import CaseError
+from edt_exudyn.forces import compose
+from edt_exudyn.kernels import layout as L
+from edt_exudyn.kernels.rhs import derivative
+from edt_exudyn.propagator import propagate
+from edt_exudyn.rigid_bar import mass_properties
+from edt_exudyn.simulation import initial_state
+
+KEPLER = {"tether.attitude": "rigid_bar", "perturbations.gravity": "kepler", "perturbations.lorentz": False,
+          "perturbations.drag": False, "environment.enabled": False, "orbit.eccentricity": 0.0}
+
+
+def _kepler_bar(**over):
+    sets = dict(KEPLER, **{"simulation.rtol": 1e-12, "simulation.atol": 1e-9, "simulation.output_step_s": 10.0})
+    sets.update(over)
+    return load_case("PER1", sets)
+
+
+def _period(t, x):
+    """Mean period from the upward zero crossings of x(t) (linear interpolation)."""
+    k = np.nonzero((x[:-1] < 0.0) & (x[1:] >= 0.0))[0]
+    tc = t[k] - x[k] * (t[k + 1] - t[k]) / (x[k + 1] - x[k])
+    return np.diff(tc).mean(), tc.size
+
+
+def _orbit_period(case):
+    a = case.orbit.semi_major_axis_m
+    return 2.0 * math.pi * math.sqrt(a ** 3 / C.MU_EARTH_M3_S2)
+
+
+@pytest.mark.parametrize("plane, key, factor", [("inplane", "tether.libration_inplane_deg", 1.0 / math.sqrt(3.0)),
+                                                ("outplane", "tether.libration_outplane_deg", 0.5)])
+def test_small_libration_periods_match_linear_theory(plane, key, factor):
+    case = _kepler_bar(**{key: 0.5, "simulation.duration_days": 4.0 * 5800.0 / 86400.0})
+    res = run_case(case)
+    T = _orbit_period(case)
+    period, crossings = _period(res["t_s"], res[f"libration_{plane}_deg"])
+    assert crossings >= 4
+    assert abs(period / (factor * T) - 1.0) < 0.005, (period, factor * T)
+
+
+def test_jacobi_integral_conserved_in_circular_kepler_orbit():
+    """J = 1/2 I |d'_rel|^2 - 1/2 I |w x d|^2 + 1/2 n^2 I (1 - 3 (d . e_r)^2), computed here from
+    the bar's axis d and its inertial rate (w = n e_n the orbital frame's rate): conserved for any
+    amplitude when the orbit is circular (a large, coupled libration of 40 and 25 deg)."""
+    case = _kepler_bar(**{"tether.libration_inplane_deg": 40.0, "tether.libration_outplane_deg": 25.0,
+                          "simulation.duration_days": 0.25, "simulation.output_step_s": 300.0})
+    blocks = compose(case)
+    y0 = initial_state(case)
+    y0[8] += 0.3     # and a kick of the far tip's speed (m/s) out of the rest in the orbiting frame
+    traj = propagate(y0, blocks, case.values["simulation"])
+    assert traj.success
+    inertia = mass_properties(case)[2]
+    length = case.tether_total_length_m
+    J = []
+    for y in traj.y:
+        r, v = y[0:3], y[3:6]
+        rn = np.linalg.norm(r)
+        e_r = r / rn
+        h = np.cross(r, v)
+        e_n = h / np.linalg.norm(h)
+        e_t = np.cross(e_n, e_r)
+        theta, phi, p, q = y[6:10] / length
+        d = math.cos(phi) * (math.cos(theta) * e_r + math.sin(theta) * e_t) + math.sin(phi) * e_n
+        b_theta = np.cross(e_n, d) / math.cos(phi)
+        b_phi = np.cross(d, b_theta)
+        omega_bar = p * b_theta + q * b_phi
+        w = np.linalg.norm(h) / rn ** 2 * e_n
+        d_rel = np.cross(omega_bar, d) - np.cross(w, d)
+        n2 = C.MU_EARTH_M3_S2 / rn ** 3
+        J.append(0.5 * inertia * (d_rel @ d_rel - np.cross(w, d) @ np.cross(w, d))
+                 + 0.5 * n2 * inertia * (1.0 - 3.0 * (d @ e_r) ** 2))
+    J = np.array(J)
+    assert np.max(np.abs(J / J[0] - 1.0)) < 1e-9, np.max(np.abs(J / J[0] - 1.0))
+    # the libration really moved: the test is not of a bar at rest
+    assert np.ptp(traj.y[:, 6]) / length > 0.5
+
+
+def _em1(attitude, **over):
+    sets = {"tether.attitude": attitude, "simulation.duration_days": 0.05, "simulation.output_step_s": 60.0,
+            "simulation.integrator": "rk4", "simulation.step_s": 20.0}
+    sets.update(over)
+    return load_case("PER1", sets)
+
+
+def test_rigid_bar_right_hand_side_at_zero_libration_is_alv_bitwise():
+    bar, alv = _em1("rigid_bar"), _em1("alv")
+    bb, ba = compose(bar), compose(alv)
+    y_bar = initial_state(bar)
+    dy_bar, dy_alv = np.empty(10), np.empty(6)
+    for t in (0.0, 1234.5):
+        derivative(t, y_bar, bb, dy_bar)
+        derivative(t, y_bar[:6].copy(), ba, dy_alv)
+        assert np.array_equal(dy_bar[:6], dy_alv)
+    # and the bar does respond: the Lorentz torque drives the libration
+    assert dy_bar[8] != 0.0
+
+
+def test_rigid_bar_locked_at_zero_reproduces_alv_exactly():
+    bar, alv = _em1("rigid_bar"), _em1("alv")
+    bb = list(compose(bar))
+    bb[L.BLK_ATTITUDE] = bb[L.BLK_ATTITUDE].copy()
+    bb[L.BLK_ATTITUDE][L.ATT_LOCKED] = 1.0
+    t_bar = propagate(initial_state(bar), tuple(bb), bar.values["simulation"])
+    t_alv = propagate(initial_state(alv), compose(alv), alv.values["simulation"])
+    assert t_bar.success and t_alv.success
+    assert np.array_equal(t_bar.y[:, 0:6], t_alv.y)
+    assert np.all(t_bar.y[:, 6:8] == 0.0)
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "dop853"])
+def test_spinning_at_zero_rate_equals_alv(integrator):
+    spin = run_case(_em1("spinning", **{"simulation.integrator": integrator}))
+    alv = run_case(_em1("alv", **{"simulation.integrator": integrator}))
+    for col in ("x_m", "vz_m_s", "a_m"):
+        assert np.array_equal(spin[col], alv[col]), col
+    # the output rows' u_t: compiled here, numpy for ALV (equal to round-off)
+    for col in ("i_av", "Fx_N", "Em_V_m"):
+        assert np.allclose(spin[col], alv[col], rtol=1e-12, atol=0.0), col
+    assert np.all(spin["spin_angle_deg"] == 0.0)
+
+
+def test_spin_average_matches_the_resolved_fast_spin():
+    """A spin 16 times faster than the orbit: the orbit under the turn-averaged force follows the
+    one that resolves the spin (loss of semi-major axis within 1 %; the averaged run's steps are
+    orbit-sized)."""
+    over = {"simulation.duration_days": 0.25, "simulation.integrator": "dop853", "simulation.rtol": 1e-9,
+            "simulation.atol": 1e-4, "tether.spin_rate_deg_s": 360.0 * 16 / 5800.0}
+    resolved = run_case(_em1("spinning", **over))
+    averaged = run_case(_em1("spinning", **dict(over, **{"tether.spin_averaged": True})))
+    da_res = resolved["a_m"][-1] - resolved["a_m"][0]
+    da_avg = averaged["a_m"][-1] - averaged["a_m"][0]
+    assert da_res < -50.0      # the Lorentz drag does act on the spinning tether
+    assert abs(da_avg / da_res - 1.0) < 0.01, (da_avg, da_res)
+    # the spin angle column turns at the set rate
+    psi = np.unwrap(np.radians(resolved["spin_angle_deg"]))
+    assert np.allclose(np.degrees(psi - psi[0]), over["tether.spin_rate_deg_s"] * resolved["t_s"], atol=1e-6)
+
+
+def test_rigid_bar_columns_and_summary():
+    res = run_case(_em1("rigid_bar", **{"simulation.integrator": "dop853", "simulation.duration_days": 0.2,
+                                        "tether.libration_inplane_deg": 5.0}))
+    for col in ("libration_inplane_deg", "libration_outplane_deg", "libration_amplitude_deg", "current_on",
+                "i_av", "Fx_N"):
+        assert np.all(np.isfinite(res[col])), col
+    assert res["libration_inplane_deg"][0] == pytest.approx(5.0)
+    assert np.all(res["current_on"] == 1.0)
+    s = res.summary
+    assert s["tumbled"] in (True, False)
+    assert s["libration_max_deg"] == pytest.approx(np.max(res["libration_amplitude_deg"]))
+
+
+def test_libration_control_bounds_the_amplitude():
+    """EM1 on PER1 for one day: uncontrolled, the Lorentz torque pumps the libration past 30 deg;
+    with electric.libration_limit_deg = 15 the amplitude stays near the limit while the current
+    still flows a good part of the time."""
+    over = {"simulation.integrator": "dop853", "simulation.duration_days": 1.0, "simulation.output_step_s": 300.0}
+    free = run_case(_em1("rigid_bar", **over))
+    held = run_case(_em1("rigid_bar", **dict(over, **{"electric.libration_limit_deg": 15.0})))
+    assert free.summary["libration_max_deg"] > 30.0
+    assert held.summary["libration_max_deg"] < 20.0
+    assert 0.3 < held.summary["current_duty"] < 1.0
+    assert np.all((held["current_on"] >= 0.0) & (held["current_on"] <= 1.0))
+
+
+def test_bad_rigid_bar_mass_is_a_case_error():
+    with pytest.raises(CaseError, match="tether.end_mass_kg"):
+        load_case("PER1", {"tether.attitude": "rigid_bar", "tether.end_mass_kg": 600.0})
+    with pytest.raises(CaseError, match="tether.attitude"):
+        load_case("OPE1", {"tether.attitude": "rigid_bar"})
+
+
+@pytest.mark.slow
+def test_rigid_bar_agrees_with_flexible_tether_with_heavy_end_mass():
+    """A 250 kg end mass makes the 2 km tether stiff: over 0.2 days of EM1 the rigid bar's loss of
+    semi-major axis and its libration angles agree with the flexible chain within 5 %."""
+    over = {"tether.end_mass_kg": 250.0, "simulation.duration_days": 0.2, "simulation.output_step_s": 300.0,
+            "tether.libration_inplane_deg": 10.0, "tether.libration_outplane_deg": 5.0,
+            "simulation.integrator": "dop853", "tether.elements": 10, "simulation.flex_solver": "generalized_alpha",
+            "simulation.flex_step_s": 0.5}
+    bar = run_case(load_case("PER1", dict(over, **{"tether.attitude": "rigid_bar"})))
+    flex = run_case(load_case("PER1", dict(over, **{"tether.attitude": "lumped_mass"})))
+    da_bar = bar["a_m"][-1] - bar["a_m"][0]
+    da_flex = flex["a_m"][-1] - flex["a_m"][0]
+    assert abs(da_bar / da_flex - 1.0) < 0.05, (da_bar, da_flex)
+    for col in ("libration_inplane_deg", "libration_outplane_deg"):
+        scale = np.max(np.abs(flex[col]))
+        assert np.max(np.abs(bar[col] - flex[col])) < 0.05 * scale, col
