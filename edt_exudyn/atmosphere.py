@@ -4,8 +4,9 @@ Two paths:
 
 - ``density_kg_m3(t, lat_deg, lon_deg, alt_km, sw, *, version=0)`` calls pymsis directly.
   It is the reference, and the way to evaluate batches (outputs, plots, tests).
-- ``NeutralDensityTable.build(jd_start, jd_end, sw)`` tabulates ln rho once for a run;
-  the integrator reads it through the numba kernel
+- ``NeutralDensityTable(epoch_jd, sw)`` tabulates ln rho anchor by anchor as a run
+  reaches them (``window(t0_s, t1_s)``; ``build(jd_start, jd_end, sw)`` covers a whole
+  span at once); the integrator reads it through the numba kernel
   ``kernels.env_tables.neutral_density_table_kg_m3(t_s, lat, lon, alt_m, block)``.
 
 pymsis always receives F10.7 of the previous day, the 81-day centred mean and MSIS's
@@ -17,14 +18,15 @@ Table strategy: one anchor per UTC day when the indices change day to day (a Cel
 file); a day's values hold from 03:00 UT, reached by a linear ramp from the previous
 day's over 00:00-03:00, so a daily F10.7/Ap step stays a step for the integrator without
 a jump (lagging rather than anticipating it, as the thermosphere does). With constant
-indices only the day of year changes, so anchors every 5 days at noon with a linear
-blend. Each anchor is a UT-periodic day on UT 3 h x latitude 10 deg x local time 1 h x
+indices only the day of year changes, so anchors at noon on days of year 1, 6, ..., 361
+with a linear blend; MSIS ignores the year, so these 73 anchors serve every year. Each anchor is a UT-periodic day on UT 3 h x latitude 10 deg x local time 1 h x
 30 altitude nodes from 90 to 2100 km (spacing 13 km at 100 km, 58 km at 600 km, 180 km
 at 2000 km, following the scale height), interpolated on ln rho with Catmull-Rom stencils
-in all four. Per anchor: 109 k pymsis points, 0.87 MB, 0.25 s (MSIS 2.1 as fast: its
-points share time and place along the altitude axis). A 100-day run from the benchmark
-epoch: 18 MB and ~5 s with constant indices, 88 MB and ~25 s with a file (loaded 2-core
-machine); cached on disk (space_weather.cached_table), reloaded in < 0.1 s.
+in all four. Per anchor: 109 k pymsis points, 0.87 MB, 0.25-0.3 s (MSIS 2.1 as fast: its
+points share time and place along the altitude axis). Anchors are built as the run
+reaches them and cached on disk one file each (cache.py), reloaded in < 0.1 s. A run
+whose right-hand side does not read rho (no drag) builds no neutral-density table at
+all: its rho column comes from pymsis directly (environment.DensityTables).
 
 Measured against direct pymsis calls along a 1-day OPE9 orbit (circular, i = 75 deg,
 1500 random times): 0.10 % median, 0.63 % worst at 600 km; <= 0.14 % median and

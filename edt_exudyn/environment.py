@@ -4,9 +4,9 @@ right-hand side (kernels/layout.py), and the environment columns of the time ser
 Strategy (the integrator evaluates these tens of thousands of times per simulated day):
 the magnetic field is evaluated exactly in the kernel at every call (IGRF degree 13,
 ~0.6 us); the electron density (PyIRI) and the neutral density (NRLMSISE-00 through
-pymsis) are tabulated once per run span on a (UT, latitude, local time) grid and
-interpolated in the kernel (kernels/env_tables.py; the tables are cached on disk, so the
-runs of a sweep share them); the OML current comes from the tables of the fast path
+pymsis) are tabulated on a (UT, latitude, local time) grid and interpolated in the kernel
+(kernels/env_tables.py), their anchors built as the run reaches them (DensityTables) and
+cached on disk (cache.py), so the runs of a sweep share them; the OML current comes from the tables of the fast path
 (electrical.fast_block). The space-weather indices are those of the case (the benchmark
 pins the CelesTrak values of 2000-01-01) or of a CelesTrak-format file, never fetched.
 IRI is driven with the 81-day centred mean F10.7 (its coefficients are defined for
@@ -22,74 +22,188 @@ import numpy as np
 from . import space_weather as spw
 from .errors import CaseError
 
-NEEDS_ENVIRONMENT = ("environment.enabled", "perturbations.lorentz", "perturbations.drag", "perturbations.tether_drag")
-
-
-def needs_environment(case) -> bool:
-    return any(case[k] for k in NEEDS_ENVIRONMENT)
-
-
 def space_weather(case):
-    env = case.values["environment"]
-    if env["space_weather_file"]:
+    env = case.environment
+    if env.space_weather_file:
         try:
-            return spw.from_celestrak_csv(env["space_weather_file"])
+            return spw.from_celestrak_csv(env.space_weather_file)
         except spw.SpaceWeatherError as exc:
             raise CaseError(case.path, "environment.space_weather_file", str(exc)) from None
-    return spw.SpaceWeather(env["f107_sfu"], env["f107_81day_sfu"], env["ap"], tuple(env["ap_3h"]))
+    return spw.SpaceWeather(env.f107_sfu, env.f107_81day_sfu, env.ap, tuple(env.ap_3h))
 
 
 def _span_jd(case):
     jd0 = case.epoch_jd
-    return jd0, jd0 + max(case["simulation.duration_days"], 1.0 / 24.0)
+    return jd0, jd0 + max(case.simulation.duration_s / 86400.0, 1.0 / 24.0)
 
 
 def magnetic_block(case):
     from .magnetic import field_block
-    return field_block(case["environment.magnetic"], case.epoch_jd)
+    return field_block(case.environment.magnetic, case.epoch_jd)
+
+
+class DensityTables:
+    """The electron- and neutral-density tables of a run, grown as the run reaches new
+    anchors (space_weather.TabulatedField): the blocks the kernels read are windows of a
+    few anchors, replaced between chunks of the compiled loop (``update``, the
+    propagator's ``tables`` hook) and for the output rows (``windows``).
+
+    A table the right-hand side never reads is not built for the integrator: without drag
+    the neutral-density block is ``atmosphere.zero_density_block()`` and the rho column
+    comes from MSIS directly at the output rows (``direct_columns``), a few microseconds
+    per row against 0.3 s per table anchor. The electron density is always tabulated
+    (PyIRI costs about a second per call, whatever the number of points).
+    """
+
+    def __init__(self, case):
+        from .atmosphere import NeutralDensityTable, zero_density_block
+        from .ionosphere import ElectronDensityTable
+
+        self.case_path = case.path
+        self.sw = space_weather(case)
+        jd0, jd1 = _span_jd(case)
+        self.epoch_jd = jd0
+        p = case.perturbations
+        self.msis_version = 0 if case.environment.atmosphere == "nrlmsise00" else 2.1
+        self.iono = ElectronDensityTable(jd0, self.sw, jd_end=jd1)
+        self.atmo = (NeutralDensityTable(jd0, self.sw, version=self.msis_version, jd_end=jd1)
+                     if (p.drag or p.tether_drag) else None)
+        self._zero_rho = None if self.atmo is not None else zero_density_block()
+        self.valid_until_s = -math.inf
+
+    @property
+    def tables(self):
+        return [t for t in (self.iono, self.atmo) if t is not None]
+
+    def blocks_for(self, t0_s: float, t1_s: float, stop=None):
+        """(electron block, neutral block, time until which both hold) covering [t0_s, t1_s]."""
+        try:
+            iono = self.iono.window(t0_s, t1_s, stop)
+            atmo = self.atmo.window(t0_s, t1_s, stop) if self.atmo is not None else self._zero_rho
+        except spw.SpaceWeatherError as exc:
+            raise CaseError(self.case_path, "environment.space_weather_file", str(exc)) from None
+        valid = min(t.bracket(t0_s, t1_s)[1] for t in self.tables)
+        for b in (iono, atmo):
+            _register(b, self)
+        return iono, atmo, valid
+
+    def update(self, t_s: float, blocks, t_end_s: float | None = None):
+        """The propagator's hook: (blocks valid from ``t_s`` on, the time until which they
+        are). Anchors are built here; a stop request (Ctrl-C) while building returns the
+        blocks unchanged and ``t_s`` (the run then ends as interrupted, keeping its rows)."""
+        from .kernels.layout import BLK_ATMOSPHERE, BLK_IONOSPHERE
+
+        t_end_s = t_s if t_end_s is None else t_end_s
+        try:
+            with _abandonable():
+                iono, atmo, valid = self.blocks_for(t_s, t_end_s)
+        except (KeyboardInterrupt, spw.BuildInterrupted):
+            return blocks, t_s
+        if blocks[BLK_IONOSPHERE] is not iono or blocks[BLK_ATMOSPHERE] is not atmo:
+            blocks = list(blocks)
+            blocks[BLK_IONOSPHERE], blocks[BLK_ATMOSPHERE] = iono, atmo
+            blocks = tuple(blocks)
+        self.valid_until_s = valid
+        return blocks, valid
+
+    def windows(self, t_s, blocks):
+        """(rows, blocks) pairs covering the sorted output times ``t_s``: each slice of rows
+        with the table windows that hold there."""
+        t_s = np.asarray(t_s, dtype=np.float64)
+        i = 0
+        while i < t_s.size:
+            blocks, valid = self.update(float(t_s[i]), blocks)
+            if valid <= t_s[i]:              # interrupted while building: no table for these rows
+                raise KeyboardInterrupt
+            j = int(np.searchsorted(t_s, valid, side="right"))
+            yield slice(i, j), blocks
+            i = j
+
+    def direct_columns(self, t_s, y, blocks) -> dict:
+        """Columns computed by the models directly at the rows: rho when the run has no
+        neutral-density table (see the class docstring)."""
+        if self.atmo is not None or len(t_s) == 0:
+            return {}
+        from .atmosphere import density_kg_m3
+        from .kernels.layout import BLK_FORCE, FORCE_GMST0
+        from .recorder import orbit_columns
+
+        geo = orbit_columns(t_s, y[:, 0:6], blocks[BLK_FORCE][FORCE_GMST0])
+        rho = density_kg_m3(self.epoch_jd + np.asarray(t_s) / 86400.0, geo["lat_deg"], geo["lon_deg"],
+                            geo["alt_m"] / 1e3, self.sw, version=self.msis_version)
+        return {"rho_kg_m3": rho}
+
+
+def _abandonable():
+    """interrupt.abandonable (a signal raises at once while tables are built), where present."""
+    import contextlib
+    try:
+        from .interrupt import abandonable
+    except ImportError:
+        return contextlib.nullcontext()
+    return abandonable()
+
+
+# blocks made by DensityTables -> the tables (by identity; weak references to the blocks)
+_OWNERS: dict = {}
+
+
+def _register(block, tables):
+    import weakref
+    key = id(block)
+    if key in _OWNERS and _OWNERS[key][0]() is block:
+        return
+    for k in [k for k, (ref, _) in _OWNERS.items() if ref() is None]:
+        del _OWNERS[k]
+    _OWNERS[key] = (weakref.ref(block), tables)
+
+
+def tables_of(blocks):
+    """The DensityTables whose window is in ``blocks`` (a blocks tuple), or None."""
+    from .kernels.layout import BLK_IONOSPHERE
+    entry = _OWNERS.get(id(blocks[BLK_IONOSPHERE]))
+    if entry is None or entry[0]() is not blocks[BLK_IONOSPHERE]:
+        return None
+    return entry[1]
+
+
+def table_windows(t_s, blocks):
+    """(rows, blocks) pairs for output rows at the sorted times ``t_s``: the windows of the
+    tables that made ``blocks`` (DensityTables.windows), or all rows with ``blocks``."""
+    tables = tables_of(blocks)
+    if tables is None:
+        return [(slice(0, len(t_s)), blocks)]
+    return tables.windows(t_s, blocks)
+
+
+def direct_columns(t_s, y, blocks) -> dict:
+    """DensityTables.direct_columns of the tables that made ``blocks`` ({} for hand-made blocks)."""
+    tables = tables_of(blocks)
+    return {} if tables is None else tables.direct_columns(t_s, y, blocks)
 
 
 def density_blocks(case):
-    """(electron-density block, neutral-density block) over the run span."""
-    from .atmosphere import NeutralDensityTable
-    from .ionosphere import ElectronDensityTable
-
-    sw = space_weather(case)
-    jd0, jd1 = _span_jd(case)
-    try:
-        iono = ElectronDensityTable.build(jd0, jd1, sw)
-        atmo = NeutralDensityTable.build(jd0, jd1, sw, version=0 if case["environment.atmosphere"] == "nrlmsise00" else 2.1)
-    except spw.SpaceWeatherError as exc:
-        raise CaseError(case.path, "environment.space_weather_file", str(exc)) from None
-    return iono.block, atmo.block
+    """(electron-density block, neutral-density block) of the run's first window; the
+    tables grow from there (``tables_of(blocks).update``, DensityTables)."""
+    tables = DensityTables(case)
+    iono, atmo, _ = tables.blocks_for(0.0, 0.0)
+    return iono, atmo
 
 
 def tether_geometry(case):
-    from .electrical import TetherGeometry
-    t = case.values["tether"]
-    if t["cross_section"] == "tape":
-        return TetherGeometry.tape(t["width_m"], t["thickness_m"], t["length_m"], t["conductivity_S_m"])
-    return TetherGeometry.round(t["radius_m"], t["length_m"], t["conductivity_S_m"])
+    """The case's tether geometry (one construction: ``Case.tether_geometry``)."""
+    return case.tether_geometry
 
 
 def electrical_hardware(case):
     from .electrical import ElectricalHardware
-    e = case.values["electric"]
-    return ElectricalHardware(V_C_V=e["emitter_drop_V"], R_ohm=e["resistance_ohm"], W_e_W=e["supply_power_W"],
-                              L_ins_m=e["insulated_length_m"], wrong_polarity=e["wrong_polarity"],
-                              ion_collection=e["ion_collection"])
+    e = case.electric
+    return ElectricalHardware(V_C_V=e.emitter_drop_V, R_ohm=e.resistance_ohm, W_e_W=e.supply_power_W,
+                              L_ins_m=e.insulated_length_m, wrong_polarity=e.wrong_polarity,
+                              ion_collection=e.ion_collection)
 
 
 def electrical_block(case):
     """The hardware, tether type and current law of the case as one block (current_laws.py)."""
     from .current_laws import electrical_block as block
     return block(case)
-
-
-def tether_total_length_m(case) -> float:
-    return case["tether.length_m"] + case["electric.insulated_length_m"]
-
-
-def tether_width_m(case) -> float:
-    """Width of the tether's projected area for drag: the tape width or the diameter."""
-    return case["tether.width_m"] if case["tether.cross_section"] == "tape" else 2.0 * case["tether.radius_m"]

@@ -11,8 +11,9 @@ Two paths:
 
 - ``electron_density_m3(t, lat_deg, lon_deg, alt_km, sw)`` calls PyIRI directly: the
   reference, and the way to evaluate batches (outputs, plots, tests).
-- ``ElectronDensityTable.build(jd_start, jd_end, sw)`` tabulates PyIRI's layer parameters
-  once for a run; the integrator reads them through the numba kernel
+- ``ElectronDensityTable(epoch_jd, sw)`` tabulates PyIRI's layer parameters anchor by
+  anchor as a run reaches them (``window(t0_s, t1_s)``; ``build(jd_start, jd_end, sw)``
+  covers a whole span at once); the integrator reads them through the numba kernel
   ``kernels.env_tables.electron_density_table_m3(t_s, lat, lon, alt_m, block)``, which
   rebuilds PyIRI's profile at the point's altitude.
 
@@ -22,13 +23,16 @@ stores those 6 over UT 0.5 h x latitude 2.5 deg x local time 0.5 h (48 x 73 x 48
 the kernel evaluates the profile exactly in altitude: no altitude grid, and the topside
 shape, the F2 peak and the bottomside are PyIRI's own. Each anchor is one UTC day,
 ``IRI_density_1day`` over a 7.5-deg longitude lattice that maps onto the local-time
-lattice at every UT node (8.1 MB, 0.6 s on a quiet 2-core machine, 1-2.5 s loaded).
-PyIRI's parameters vary linearly in the day between mid-months (its monthly-mean
-interpolation) at fixed F10.7, so anchors sit at both ends of the run and on every 15th;
-with day-by-day indices (a CelesTrak file) also at most 10 days apart, for the drift of
-the 81-day mean. Anchors sit at noon and blend linearly. A 100-day run from the
-benchmark epoch: 5 anchors (40 MB) with constant indices, 13 anchors (105 MB) with a
-file; cached on disk (space_weather.cached_table), reloaded in < 0.1 s.
+lattice at every UT node (8.1 MB). PyIRI's parameters are its monthly means on the 15th
+and vary linearly in the day in between (main_library.day_of_the_month_corr) at fixed
+F10.7, so with constant indices the anchors are the 15ths at noon, blended linearly:
+PyIRI's own interpolation (in foF2 where the table blends ln NmF2: 0.2 % apart midway
+for a 20 % month-to-month change of NmF2, 1 % for 50 %). A 15th needs one month's means, not two
+(``_parameters_only``: 0.8 s of CPU, 2.2x less than a plain ``IRI_density_1day``); the
+same calendar month is reused in later years (ElectronDensityTable), so any span needs
+at most 12 anchors (97 MB). With day-by-day indices (a CelesTrak file) anchors also sit
+at most 10 days apart, for the drift of the 81-day mean, from the run's first day to its
+last. Anchors are cached on disk one file each (cache.py), reloaded in < 0.1 s.
 
 Measured against direct PyIRI calls along a 1-day OPE9 orbit (circular, i = 75 deg,
 1500 random times): 0.07 % median, 1.5 % worst at 600 km; <= 0.06 % and 1.2 % at
@@ -67,7 +71,7 @@ LST_STEP_H = 0.5                 # = the longitude lattice 15 * LST_STEP_H deg t
 HISTORY_ANCHOR_DAYS = 10         # F10.7a drifts: 0.3 % median, 2 % worst; 3-day gaps reach only 0.2 %
 MID_MONTH_DAY = 15               # PyIRI interpolates its monthly means between 15ths
 _CHUNK = 200                     # reference path: PyIRI evaluates chunk x chunk (time x place) grids
-_UT_PER_CALL = 16                # table build: UT nodes per PyIRI call
+_UT_PER_CALL = 48                # table build: UT nodes per PyIRI call (all of them: PyIRI's place functions once)
 
 _stock_coefficient_reader = iri_main.read_ccir_ursi_coeff
 
@@ -194,7 +198,8 @@ def _anchor_parameters(day: int, f107a_sfu: float, ccir_or_ursi: int, stop=None)
     n_ut, n_lst = lon_of.shape
     mid_month = np.datetime64(int(day), "D").item().day == MID_MONTH_DAY
     calls = []
-    # a few UT nodes per PyIRI call: same speed, a third of PyIRI's peak memory
+    # one PyIRI call for the day's UT nodes: 1.5x faster than three (it evaluates its functions
+    # of place once per call) for 40 MB more peak memory
     for i in range(0, n_ut, _UT_PER_CALL):
         spw.check_stop(stop)
         with _parameters_only(mid_month):

@@ -43,8 +43,14 @@ def versions() -> dict:
 
 
 def _as_table(names, columns):
+    """An Arrow table over the columns' memory (no copy). Built from buffers: ``pa.array``
+    on a numpy array imports pandas when installed (0.3 s, more than writing 30 k rows)."""
     import pyarrow as pa
-    return pa.table({n: np.ascontiguousarray(columns[n], dtype=np.float64) for n in names})
+    arrays = []
+    for n in names:
+        a = np.ascontiguousarray(columns[n], dtype=np.float64)
+        arrays.append(pa.Array.from_buffers(pa.float64(), a.size, [None, pa.py_buffer(a)]))
+    return pa.Table.from_arrays(arrays, names=list(names))
 
 
 class TimeseriesWriter:
