@@ -261,6 +261,90 @@ def bench_startup(repeat):
     return [("second `edt-exudyn run` of OPE9 for 0.1 days (whole process)", f"{t:.2f} s")]
 
 
+def _timed_child(cmd, env):
+    """(wall s, peak resident memory in bytes, stderr) of a child process."""
+    import os
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    err = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    wall = time.perf_counter() - t0
+    if proc.returncode not in (0, 1):
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {err.decode()[-2000:]}")
+    return wall, usage.ru_maxrss * 1024.0, err.decode()
+
+
+def _table_cache_env(directory):
+    """The environment of a child with an empty table cache in ``directory`` that still finds
+    the compiled kernels (kernels cached, tables not)."""
+    import os
+    from pathlib import Path
+
+    from .cache import cache_dir
+    numba_dir = cache_dir() / "numba"
+    if numba_dir.is_dir():
+        (Path(directory) / "numba").symlink_to(numba_dir)
+    return dict(os.environ, EDT_EXUDYN_CACHE=str(directory))
+
+
+def _table_bytes(directory):
+    from .cache import entries
+    return sum(size for _, size, _ in entries(directory))
+
+
+def bench_cold_start(repeat, quick):
+    """Issue 9: runs whose environment tables are not cached (the kernels are), and the cost
+    of writing the time series, against numpy.savetxt in the same run. Rows are yielded as
+    they are measured."""
+    import os
+    import random
+    import tempfile
+
+    from . import outputs
+    from .simulation import run_case
+
+    cli = [sys.executable, "-m", "edt_exudyn", "run"]
+    with tempfile.TemporaryDirectory() as d:
+        wall, rss, _ = _timed_child(cli + ["-o", os.path.join(d, "out")], _table_cache_env(d))
+        yield ("default run (PER1 at 60 deg), table cache empty (target <= 15 s)",
+               f"{wall:.1f} s wall, {rss / 1e9:.2f} GB peak, {_table_bytes(d) / 1e6:.0f} MB cached")
+    # a start date no run has used: nothing of it can be in any cache
+    epoch = f"20{random.randint(5, 25):02d}-{random.randint(1, 12):02d}-{random.randint(1, 28):02d}T00:00:00Z"
+    days = 200 if quick else 1000
+    with tempfile.TemporaryDirectory() as d:
+        wall, rss, _ = _timed_child(cli + ["OPE9", "-o", os.path.join(d, "out"), "--set", f'case.epoch="{epoch}"',
+                                           "--set", f"simulation.duration_days={days}",
+                                           "--set", "simulation.output_step_s=3600"], _table_cache_env(d))
+        yield (f"OPE9 {days} days, hourly rows, new start date (target <= 20 s, 1 GB, 200 MB)",
+               f"{wall:.1f} s wall, {rss / 1e9:.2f} GB peak, {_table_bytes(d) / 1e6:.0f} MB cached")
+    # time from the process start to the first finished chunk of a 3000-day run
+    script = ("import os, sys, time; t0 = time.perf_counter(); import edt_exudyn as edt\n"
+              "def first(t):\n    print(f'{time.perf_counter() - t0:.2f}', flush=True); os._exit(0)\n"
+              f"edt.run_case('OPE9', {{'simulation.duration_days': 3000.0, 'case.epoch': '{epoch}'}}, progress=first)\n")
+    with tempfile.TemporaryDirectory() as d:
+        out = subprocess.run([sys.executable, "-c", script], env=_table_cache_env(d), capture_output=True, text=True)
+        first = out.stdout.strip().splitlines()[-1] if out.stdout.strip() else f"failed: {out.stderr[-300:]}"
+        yield ("OPE9 3000 days, new start date: integrating after (target <= 20 s)", f"{first} s")
+    # writing: OPE9 with the environment, 60 s rows
+    span = 5.0 if quick else 20.0
+    result = run_case("OPE9", {"simulation.duration_days": span})
+    cols = result.columns
+    n = cols["t_s"].size
+    yield (f"OPE9 {span:g} days of 60 s rows ({n} rows x {len(cols)} columns): integrating",
+           f"{result.summary['integration_wall_time_s']:.2f} s")
+    data = np.column_stack([cols[k] for k in cols])
+    with tempfile.TemporaryDirectory() as d:
+        t_savetxt = _median_time(lambda: np.savetxt(os.path.join(d, "s.csv"), data, delimiter=",",
+                                                    header=",".join(cols), comments="", fmt="%.15g"), repeat)
+        t_csv = _median_time(lambda: outputs.write_timeseries(os.path.join(d, "timeseries.csv"), cols), repeat)
+        t_pq = _median_time(lambda: outputs.write_timeseries(os.path.join(d, "timeseries.parquet"), cols), repeat)
+    yield ("  write CSV (full precision, shortest round-trip digits)", f"{t_csv:.2f} s, {n / t_csv:,.0f} rows/s")
+    yield ("  write Parquet (zstd)", f"{t_pq:.2f} s, {n / t_pq:,.0f} rows/s")
+    yield ("  baseline: numpy.savetxt %.15g", f"{t_savetxt:.2f} s, {n / t_savetxt:,.0f} rows/s "
+                                              f"(CSV {t_savetxt / t_csv:.1f}x, Parquet {t_savetxt / t_pq:.1f}x)")
+
+
 def main(args):
     repeat = max(1, args.repeat)
     sections = [("propagator", lambda: bench_ope9(repeat, args.quick)),
@@ -268,7 +352,8 @@ def main(args):
                 ("electrical", lambda: bench_electrical(repeat, args.quick)),
                 ("deorbit", lambda: bench_deorbit(repeat, args.quick)),
                 ("flexible tether", lambda: _bench_flexible(repeat, args.quick)),
-                ("start-up", lambda: bench_startup(repeat))]
+                ("start-up", lambda: bench_startup(repeat)),
+                ("cold start and output (issue 9)", lambda: bench_cold_start(repeat, args.quick))]
     for title, fn in sections:
         print(f"[{title}]")
         for label, value in fn():
