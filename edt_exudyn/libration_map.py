@@ -8,7 +8,7 @@ attitude (read from the sweep's sweep.json: its ``--set`` list):
     edt-exudyn sweep PER1 --vary orbit.inclination_deg=0:90:5 -o results/alv
     edt-exudyn sweep PER1 --vary orbit.inclination_deg=0:90:5 --set tether.attitude=rigid_bar -o results/bar
     edt-exudyn sweep PER1 --vary orbit.inclination_deg=0:90:5 --set tether.attitude=rigid_bar \\
-        --set electric.libration_limit_deg=20 -o results/bar_control
+        --set electric.control=libration_suppression --set electric.libration_limit_deg=20 -o results/bar_control
     edt-exudyn plot results/alv/PER1 results/bar/PER1 results/bar_control/PER1
 
 A run "tumbled" when its bar passed the horizontal at an output row (summary.json ``tumbled``,
@@ -39,11 +39,15 @@ def sweep_label(sweep_dir) -> tuple[str, str]:
     s = sweep_settings(sweep_dir)
     attitude = s.get("tether.attitude", "alv")
     limit = float(s.get("electric.libration_limit_deg", "0") or 0.0)
+    if s.get("electric.control", "standard") != "libration_suppression" and attitude == "rigid_bar":
+        limit = 0.0
     names = {"alv": "ALV (tether on the local vertical)", "rigid_bar": "rigid bar",
              "lumped_mass": "flexible tether (mass points)", "ancf": "flexible tether (ANCF)"}
     label = names.get(attitude, attitude)
     if attitude in LIBRATING:
         label += f", libration control at {limit:g} deg" if limit > 0 else ", no libration control"
+        if attitude == "rigid_bar" and s.get("simulation.stop_on_tumble", "true") != "false":
+            label += " (stops when it tumbles)"
     return attitude, label
 
 

@@ -72,7 +72,8 @@ def attitude_block(case, blocks) -> np.ndarray:
     header[L.ATT_INERTIA] = inertia
     header[L.ATT_CM_FROM_EMITTER] = s_cm
     header[L.ATT_GG_STEP] = GG_STEP_M
-    header[L.ATT_LIMIT_RAD] = case.electric.libration_limit_rad
+    if case.electric.control == "libration_suppression":
+        header[L.ATT_LIMIT_RAD] = case.electric.libration_limit_rad
     header[L.ATT_STOP_ON_TUMBLE] = float(case.simulation.stop_on_tumble)
     parts = [header]
     eb = blocks[L.BLK_ELECTRICAL]

@@ -167,15 +167,29 @@ def test_rigid_bar_columns_and_summary():
 
 def test_libration_control_bounds_the_amplitude():
     """EM1 on PER1 for one day: uncontrolled, the Lorentz torque pumps the libration past 30 deg;
-    with electric.libration_limit_deg = 15 the amplitude stays near the limit while the current
-    still flows a good part of the time."""
-    over = {"simulation.integrator": "dop853", "simulation.duration_days": 1.0, "simulation.output_step_s": 300.0}
+    under the registry's libration_suppression law at 15 deg the amplitude stays near the limit
+    while the current still flows a good part of the time."""
+    over = {"simulation.integrator": "dop853", "simulation.duration_days": 1.0, "simulation.output_step_s": 300.0,
+            "simulation.stop_on_tumble": False}
     free = run_case(_em1("rigid_bar", **over))
-    held = run_case(_em1("rigid_bar", **dict(over, **{"electric.libration_limit_deg": 15.0})))
+    held = run_case(_em1("rigid_bar", **dict(over, **{"electric.control": "libration_suppression",
+                                                       "electric.libration_limit_deg": 15.0})))
     assert free.summary["libration_max_deg"] > 30.0
     assert held.summary["libration_max_deg"] < 20.0
     assert 0.3 < held.summary["current_duty"] < 1.0
     assert np.all((held["current_on"] >= 0.0) & (held["current_on"] <= 1.0))
+
+
+def test_rigid_bar_stops_when_it_tumbles():
+    """Uncontrolled, the EM1 bar on PER1 turns past the horizontal within days: the run ends there
+    with its own status (simulation.stop_on_tumble), its last row on the event."""
+    res = run_case(_em1("rigid_bar", **{"simulation.integrator": "dop853", "simulation.duration_days": 10.0,
+                                        "simulation.output_step_s": 600.0}))
+    s = res.summary
+    assert s["stop_reason"].startswith("tumbled") and s["success"] and s["deorbit_days"] is None
+    assert s["tumbled"] and s["simulated_days"] < 10.0
+    assert res["bar_vertical"][-1] == pytest.approx(0.0, abs=1e-6)
+    assert np.all(res["bar_vertical"][:-1] > 0.0)
 
 
 def test_bad_rigid_bar_mass_is_a_case_error():
@@ -183,6 +197,8 @@ def test_bad_rigid_bar_mass_is_a_case_error():
         load_case("PER1", {"tether.attitude": "rigid_bar", "tether.end_mass_kg": 600.0})
     with pytest.raises(CaseError, match="tether.attitude"):
         load_case("OPE1", {"tether.attitude": "rigid_bar"})
+    with pytest.raises(CaseError, match="electric.libration_limit_deg"):
+        load_case("PER1", {"tether.attitude": "rigid_bar", "electric.libration_limit_deg": 20.0})
 
 
 @pytest.mark.slow

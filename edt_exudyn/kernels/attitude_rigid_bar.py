@@ -45,17 +45,16 @@ Loads on the bar:
 - drag: the satellite's at the mother, the tether's (when on) at the tether's midpoint;
   the end mass has no drag area.
 
-Libration control (``electric.libration_limit_deg`` > 0): inside the right-hand side, the
-current is multiplied by c = 1 - w(A) s(P) (``libration_current_factor``): w switches on
-smoothly once the libration energy, written as an amplitude A = sqrt(A_in^2 + A_out^2) with
-the linear-theory A_in = sqrt(theta^2 + (theta'/(sqrt(3) n))^2), A_out = sqrt(phi^2 + (phi'/(2 n))^2),
-exceeds the limit; s switches on smoothly while the Lorentz torque feeds the libration
-(P = torque . (Omega - n e_n) > 0). Above the limit the current thus flows only while it
-removes libration energy: the energy-rate feedback of P. Williams (2006), "Energy rate feedback
-for libration control of electrodynamic tethers", J. Guid. Control Dyn. 29(1), 221-223, on top
-of the energy-threshold switching of J. Corsi & L. Iess (2001), "Stability and control of
-electrodynamic tethers for de-orbiting applications", Acta Astronautica 48, 491-501. Both
-switches are tanh ramps, so the right-hand side stays smooth for the adaptive integrators.
+Libration control: ``electric.control = "libration_suppression"`` with ``electric.libration_limit_deg``,
+the current-law registry's law (current_laws.py, kernels/oml_laws.libration_current_fraction: the
+energy-rate switching of Corsi & Iess 2001 made continuous), evaluated inside the right-hand side
+from the bar's state: the same fraction function, inputs and key as on the flexible tether. The
+law's rates are its own estimate, relative to the Keplerian frame (theta' = q / cos(phi) - n,
+phi' = -p); its torque is the bar's Lorentz torque. The fraction multiplies the straight-tether
+current (the OML profile keeps its natural shape; the flexible path instead re-solves the OML
+model with the emitter current held at the fraction, which a fast-path right-hand side cannot
+afford). Being stateless, it needs no controller state; the on/off law with hysteresis of the
+flexible tether does, and is not offered on the rigid bar (case.py refuses it).
 """
 import math
 
@@ -75,11 +74,11 @@ from .layout import (ATT_CM_FROM_EMITTER, ATT_GG_STEP, ATT_INERTIA, ATT_LENGTH, 
                      CTX_THETA, FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_OMEGA, FORCE_SYSTEM_MASS,
                      FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON, FORCE_TETHER_SIGN)
 from .oml import H_LB, H_LINS, oml_segments
+from .oml_laws import libration_current_fraction
+from .oml_layout import H_LAW, LAW_LIBRATION_SUPPRESSION
 
 LORENTZ_TERM = list(FORCES).index("lorentz")
 SQRT3 = math.sqrt(3.0)
-AMPLITUDE_RAMP = 0.1      # w(A): tanh ramp over +-10 % of the limit (in A^2)
-POWER_RAMP = 0.05         # s(P): tanh ramp over 5 % of |torque| n A_limit
 MIN_COS_PHI = 1e-12       # the chart's pole (bar along the orbit normal)
 
 
@@ -250,24 +249,18 @@ def drag_moment(t, r, v, u, ctx, blocks, arm_mother, arm_tether):
 
 
 @njit
-def libration_amplitude2(theta, phi, theta_dot, phi_dot, n):
-    """(A_in^2, A_out^2) (rad^2) of linear theory (the flexible tether's measure, tether/run.py),
-    theta taken in (-pi, pi] (a bar that has turned over counts as far from the vertical, whatever its turns)."""
-    theta = theta - 2.0 * math.pi * round(theta / (2.0 * math.pi))
-    a = theta_dot / (SQRT3 * n)
-    b = phi_dot / (2.0 * n)
-    return theta * theta + a * a, phi * phi + b * b
+def wrap_angle(theta):
+    """theta in (-pi, pi]: a bar that has turned over counts as far from the vertical, whatever its turns."""
+    return theta - 2.0 * math.pi * round(theta / (2.0 * math.pi))
 
 
 @njit
-def libration_current_factor(amplitude2, limit, power, power_scale):
-    """c = 1 - w(A) s(P) of the module docstring (1: full current)."""
-    lim2 = limit * limit
-    w = 0.5 * (1.0 + math.tanh((amplitude2 - lim2) / (AMPLITUDE_RAMP * lim2)))
-    if power_scale <= 0.0:
-        return 1.0
-    s = 0.5 * (1.0 + math.tanh(power / (POWER_RAMP * power_scale)))
-    return 1.0 - w * s
+def libration_amplitude2(theta, phi, theta_dot, phi_dot, n):
+    """(A_in^2, A_out^2) (rad^2) of linear theory (the flexible tether's measure), theta wrapped."""
+    theta = wrap_angle(theta)
+    a = theta_dot / (SQRT3 * n)
+    b = phi_dot / (2.0 * n)
+    return theta * theta + a * a, phi * phi + b * b
 
 
 @njit
@@ -305,12 +298,11 @@ def evaluate(t, y, blocks, dy):
         arm = sign * (current_centroid(em, n0, ab) * (eb[H_LB] + eb[H_LINS]) - s_cm)
         QL = np.array([arm * F[0], arm * F[1], arm * F[2]])
         limit = ab[ATT_LIMIT_RAD]
-        if limit > 0.0:
-            # the law's own estimate of the rates: the Keplerian frame rate n e_n
-            ain2, aout2 = libration_amplitude2(theta, phi, q / cp - n, -p, n)
+        if limit > 0.0 and eb[H_LAW] == LAW_LIBRATION_SUPPRESSION:
+            # torque . relative rate = theta' cos(phi) (T . b_phi) - phi' (T . b_theta)
             torque = _cross(d, QL)
-            power = _dot(torque, bt) * p + _dot(torque, bp) * (q - n * cp)
-            factor = libration_current_factor(ain2 + aout2, limit, power, math.sqrt(_dot(torque, torque)) * n * limit)
+            factor = libration_current_fraction(wrap_angle(theta), q / cp - n, phi, -p, n, cp * _dot(torque, bp),
+                                                -_dot(torque, bt), limit)
         m = fb[FORCE_SYSTEM_MASS]
         for j in range(3):
             a_lorentz[j] = factor * F[j] / m
