@@ -65,6 +65,10 @@ class DensityTables:
         self.epoch_jd = jd0
         p = case.perturbations
         self.msis_version = 0 if case.environment.atmosphere == "nrlmsise00" else 2.1
+        try:        # a file that does not cover the run is an input error before anything runs
+            self.sw.check_covers(jd0, jd1)
+        except spw.SpaceWeatherError as exc:
+            raise CaseError(case.path, "environment.space_weather_file", str(exc)) from None
         self.iono = ElectronDensityTable(jd0, self.sw, jd_end=jd1)
         self.atmo = (NeutralDensityTable(jd0, self.sw, version=self.msis_version, jd_end=jd1)
                      if (p.drag or p.tether_drag) else None)

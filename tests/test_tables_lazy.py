@@ -1,0 +1,150 @@
+"""Environment tables that grow with the run (space_weather.TabulatedField, environment.DensityTables):
+anchors built only when reached, reused across years, accurate across anchor boundaries."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import edt_exudyn as edt
+from edt_exudyn import atmosphere, cache, ionosphere, space_weather as spw
+
+JD_2000 = 2451544.5      # 2000-01-01T00:00 UTC
+DAY = 86400.0
+
+
+def _errors(table_values, reference):
+    e = np.abs(table_values / reference - 1.0)
+    return np.median(e), e.max()
+
+
+@pytest.fixture
+def fresh_cache(tmp_path, monkeypatch):
+    """An empty table cache of our own that still finds the compiled kernels."""
+    numba_dir = cache.cache_dir() / "numba"
+    monkeypatch.setenv("EDT_EXUDYN_CACHE", str(tmp_path))
+    if numba_dir.is_dir():
+        (tmp_path / "numba").symlink_to(numba_dir)
+    return tmp_path
+
+
+def _calendar_anchors(t_end_s):
+    """Independent of the package: the anchor days a run from 2000-01-01 over [0, t_end_s]
+    reaches. IRI: the 15th at noon on or before the start through the first one after the
+    end; MSIS (constant indices): noon of days of year 1, 6, ..., 361 likewise."""
+    days = np.arange(np.datetime64("1999-11-01"), np.datetime64("2001-03-01"))
+    noon_s = (days - np.datetime64("2000-01-01")).astype(float) * DAY + 0.5 * DAY
+    doy = (days - days.astype("datetime64[Y]")).astype(int) + 1
+    dom = (days - days.astype("datetime64[M]")).astype(int) + 1
+
+    def bracket(mask):
+        t = noon_s[mask]
+        return int(np.sum((t > t[t <= 0.0].max()) & (t < t[t > t_end_s].min()))) + 2
+    return bracket(dom == 15), bracket(((doy - 1) % 5 == 0) & (doy <= 361))
+
+
+def test_run_that_stops_early_builds_only_the_anchors_it_reached(fresh_cache):
+    # Reference: the calendar (_calendar_anchors) at the deorbit time, whatever the
+    # duration: PER1 at 0 deg reenters in about 5 days of a 400-day duration.
+    result = edt.run_case("PER1", {"orbit.inclination_deg": 0.0})
+    t_end = result["t_s"][-1]
+    assert result.summary["stop_reason"].startswith("altitude") and t_end < 20 * DAY
+    iri_expected, msis_expected = _calendar_anchors(t_end)
+    assert len(list(fresh_cache.glob("iri-*.npy"))) == iri_expected
+    assert len(list(fresh_cache.glob("msis-*.npy"))) == msis_expected
+    # and the columns along the run agree with direct PyIRI and pymsis (the tables grew
+    # under the integrator and under the output rows alike)
+    rows = np.linspace(0, result["t_s"].size - 1, 60).astype(int)
+    jd = JD_2000 + result["t_s"][rows] / DAY
+    lat, lon, alt_km = result["lat_deg"][rows], result["lon_deg"][rows], result["alt_m"][rows] / 1e3
+    ne = ionosphere.electron_density_m3(jd, lat, lon, alt_km, spw.BENCHMARK_2000)
+    rho = atmosphere.density_kg_m3(jd, lat, lon, alt_km, spw.BENCHMARK_2000)
+    for got, ref in ((result["ne_m3"][rows], ne), (result["rho_kg_m3"][rows], rho)):
+        median, worst = _errors(got, ref)
+        assert median < 0.01 and worst < 0.05, (median, worst)
+
+
+@pytest.mark.parametrize("cls", [ionosphere.ElectronDensityTable, atmosphere.NeutralDensityTable])
+def test_span_beyond_a_year_needs_no_more_anchors_than_a_year(cls):
+    # Reference: counting. With constant indices every anchor of a later year maps onto one
+    # of the first year's (the same cache file), so 3 years need as many distinct anchors
+    # as 1: 12 IRI months, 73 MSIS days of year.
+    table = cls(JD_2000, spw.BENCHMARK_2000)
+
+    def distinct(days):
+        return {cache.path_for(table.kind, table.anchor_source(d)[0]) for d in days}
+    d0 = table.epoch_day
+    one_year = distinct(table.scheduled_days(d0 - 40, d0 + 366))
+    three_years = distinct(table.scheduled_days(d0 - 40, d0 + 3 * 365 + 40))
+    assert len(three_years) == len(one_year) == (12 if cls is ionosphere.ElectronDensityTable else 73)
+
+
+def test_electron_density_across_anchor_and_year_boundaries(ope9_track):
+    # Reference: PyIRI called directly. Around the Jan 15 anchor (days 13.5-15.5), and in the
+    # next year (2000-12-28 .. 2001-01-10) where the table reuses the Dec 1999 and Jan 2000
+    # anchors for Dec 2000 and Jan 2001.
+    sw = spw.BENCHMARK_2000
+    table = ionosphere.ElectronDensityTable(JD_2000, sw)
+    for t0, span in ((13.5 * DAY, 2.0), (362.0 * DAY, 13.0)):
+        t, lat, lon, alt = ope9_track(300, days=span, seed=11)
+        t = t + t0
+        ref = ionosphere.electron_density_m3(JD_2000 + t / DAY, np.degrees(lat), np.degrees(lon), alt / 1e3, sw)
+        median, worst = _errors(table(t, lat, lon, alt), ref)
+        assert median < 0.01 and worst < 0.05, (t0 / DAY, median, worst)
+    # the months the table computed: Dec 15, 2000 and Jan 15, 2001 came from 1999's and 2000's anchors
+    assert table._year_of_month == {12: 1999, 1: 2000, 2: 2000}
+
+
+def test_neutral_density_across_the_year_boundary(ope9_track):
+    # Reference: pymsis called directly, from 2000-12-24 to 2001-01-08: the anchors of days
+    # of year 356 and 361 (2000, a leap year) blend into day 1 of 2001 (6 days later).
+    sw = spw.BENCHMARK_2000
+    table = atmosphere.NeutralDensityTable(JD_2000, sw)
+    t, lat, lon, alt = ope9_track(1500, days=15.0, seed=12)
+    t = t + 358.0 * DAY
+    ref = atmosphere.density_kg_m3(JD_2000 + t / DAY, np.degrees(lat), np.degrees(lon), alt / 1e3, sw)
+    median, worst = _errors(table(t, lat, lon, alt), ref)
+    assert median < 0.01 and worst < 0.05, (median, worst)
+
+
+def test_mid_month_anchor_equals_pyiri_on_the_15th():
+    # Reference: PyIRI's IRI_density_1day on the 15th, stock (both monthly means computed
+    # and the profile built): the shortcut of ionosphere._parameters_only changes no number.
+    import PyIRI
+    import PyIRI.edp_update as iri
+    ut, lon, lat, lon_of = ionosphere._grid()
+    day = int(np.datetime64("2000-03-15").astype(np.int64))
+    par, _ = ionosphere._anchor_parameters(day, 166.2, 0)
+    with ionosphere._fast_pyiri():
+        f2, *_ = iri.IRI_density_1day(2000, 3, 15, ut[:16], lon, lat, np.array([300.0]), 166.2, PyIRI.coeff_dir, 0)
+    hm = f2["hm"].reshape(16, -1, lon_of.shape[1])
+    expected = np.take_along_axis(hm, np.broadcast_to(lon_of[:16, None, :], hm.shape), axis=2) * 1e3
+    np.testing.assert_array_equal(par[:16, ..., 1], expected)
+
+
+def test_ctrl_c_during_a_table_build_exits_130_at_once(fresh_cache):
+    # Reference: the CLI contract. A start date no table was built for, so the first
+    # window's anchors are being computed when SIGINT arrives.
+    env = dict(os.environ, EDT_EXUDYN_CACHE=str(fresh_cache), PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", str(fresh_cache / "out"),
+                             "--set", 'case.epoch="2003-06-20T00:00:00Z"', "--set", "simulation.duration_days=3000"],
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
+    deadline = time.monotonic() + 120.0
+    while not list(fresh_cache.glob("*.npy")) and not list(fresh_cache.glob("*.tmp.npy")):
+        # the first anchor written: the build of the window is under way
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    time.sleep(0.3)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    elapsed = time.monotonic() - t0
+    assert proc.returncode == 130, err.decode()
+    assert elapsed < 2.0, elapsed             # within a second, plus process exit on a loaded machine
+    err = err.decode()
+    assert err.count("interrupted before the integration started: nothing was computed") == 1, err
+    assert "Traceback" not in err, err
