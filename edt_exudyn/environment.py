@@ -95,14 +95,19 @@ class DensityTables:
         """The propagator's hook: (blocks valid from ``t_s`` on, the time until which they
         are). Anchors are built here; a stop request (Ctrl-C) while building returns the
         blocks unchanged and ``t_s`` (the run then ends as interrupted, keeping its rows)."""
+        try:
+            with _abandonable():
+                return self.covering(t_s, blocks, t_end_s)
+        except (KeyboardInterrupt, spw.BuildInterrupted):
+            return blocks, t_s
+
+    def covering(self, t_s: float, blocks, t_end_s: float | None = None):
+        """As ``update``, but a signal does not stop the build: for rows already computed,
+        whose values must be written whole (the anchors are built or cached by then)."""
         from .kernels.layout import BLK_ATMOSPHERE, BLK_IONOSPHERE
 
         t_end_s = t_s if t_end_s is None else t_end_s
-        try:
-            with _abandonable():
-                iono, atmo, valid = self.blocks_for(t_s, t_end_s)
-        except (KeyboardInterrupt, spw.BuildInterrupted):
-            return blocks, t_s
+        iono, atmo, valid = self.blocks_for(t_s, t_end_s)
         if blocks[BLK_IONOSPHERE] is not iono or blocks[BLK_ATMOSPHERE] is not atmo:
             blocks = list(blocks)
             blocks[BLK_IONOSPHERE], blocks[BLK_ATMOSPHERE] = iono, atmo
@@ -116,9 +121,7 @@ class DensityTables:
         t_s = np.asarray(t_s, dtype=np.float64)
         i = 0
         while i < t_s.size:
-            blocks, valid = self.update(float(t_s[i]), blocks)
-            if valid <= t_s[i]:              # interrupted while building: no table for these rows
-                raise KeyboardInterrupt
+            blocks, valid = self.covering(float(t_s[i]), blocks)
             j = int(np.searchsorted(t_s, valid, side="right"))
             yield slice(i, j), blocks
             i = j
