@@ -148,3 +148,29 @@ def test_ctrl_c_during_a_table_build_exits_130_at_once(fresh_cache):
     err = err.decode()
     assert err.count("interrupted before the integration started: nothing was computed") == 1, err
     assert "Traceback" not in err, err
+
+
+def test_ctrl_c_during_a_table_build_in_the_run_keeps_the_rows(fresh_cache):
+    # Reference: the CLI contract after the first step. The third IRI anchor (Mar 15) is
+    # built when the run reaches day 12.5; SIGINT while it is built ends the run at once
+    # as interrupted, with the rows computed up to there written whole.
+    env = dict(os.environ, EDT_EXUDYN_CACHE=str(fresh_cache), PYTHONUNBUFFERED="1")
+    out_dir = fresh_cache / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", str(out_dir),
+                             "--set", 'case.epoch="2011-02-03T00:00:00Z"', "--set", "simulation.duration_days=3000",
+                             "--set", "simulation.output_step_s=3600"],
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
+    deadline = time.monotonic() + 120.0
+    while len([p for p in fresh_cache.glob("iri-*.npy") if ".tmp" not in p.name]) < 2:
+        # the first window's two anchors: then the run starts and reaches day 12.5 at once
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err.decode()
+    assert time.monotonic() - t0 < 3.0                 # the files are written, then the process exits
+    assert "interrupted (SIGINT): the files hold what was computed" in err.decode()
+    ts = edt.outputs.read_timeseries(out_dir / "OPE9")
+    assert ts["t_s"].size > 1 and np.all(np.diff(ts["t_s"]) == 3600.0) and np.all(np.isfinite(ts["ne_m3"]))
