@@ -79,6 +79,11 @@ class TimeseriesWriter:
     def close(self):
         raise NotImplementedError
 
+    @staticmethod
+    def read(path):
+        """The Arrow table of a file this writer wrote (None when it holds no columns)."""
+        raise NotImplementedError
+
     def __enter__(self):
         return self
 
@@ -113,6 +118,15 @@ class CsvWriter(TimeseriesWriter):
             self.fh.write((",".join(self.names) + "\n").encode())
         self.fh.close()
 
+    @staticmethod
+    def read(path):
+        import pyarrow.csv as pacsv
+        with open(path, "rb") as fh:
+            names = fh.readline().decode().strip().split(",")
+        if names == [""]:
+            return None
+        return pacsv.read_csv(path, convert_options=pacsv.ConvertOptions(column_types={n: "float64" for n in names}))
+
 
 class ParquetWriter(TimeseriesWriter):
     """Parquet (pyarrow), one row group per ``append``; valid once closed."""
@@ -143,6 +157,11 @@ class ParquetWriter(TimeseriesWriter):
                 self.names = []
             self._writer = pq.ParquetWriter(self.path, _as_table(self.names, {n: [] for n in self.names}).schema)
         self._writer.close()
+
+    @staticmethod
+    def read(path):
+        import pyarrow.parquet as pq
+        return pq.read_table(path)
 
 
 WRITERS = {"csv": CsvWriter, "parquet": ParquetWriter}
@@ -217,17 +236,9 @@ def read_timeseries(path) -> dict:
     found = find_timeseries(path)
     if found is None:
         raise FileNotFoundError(f"{path}: no {' or '.join(timeseries_name(f) for f in WRITERS)}")
-    if _format_of(found) == "parquet":
-        import pyarrow.parquet as pq
-        table = pq.read_table(found)
-    else:
-        import pyarrow.csv as pacsv
-        with open(found, "rb") as fh:
-            names = fh.readline().decode().strip().split(",")
-        if names == [""]:
-            return {}
-        table = pacsv.read_csv(found, convert_options=pacsv.ConvertOptions(
-            column_types={n: "float64" for n in names}))
+    table = WRITERS[_format_of(found)].read(found)
+    if table is None:
+        return {}
     return {n: table.column(n).to_numpy().astype(np.float64, copy=False) for n in table.column_names}
 
 
