@@ -227,6 +227,61 @@ def bench_electrical(repeat, quick):
     ]
 
 
+def bench_current_laws(repeat, quick):
+    """One row per current law and tether type on the fast path (solves/s against the standard
+    law on the same inputs), and PER1's deorbit speed with a 2 A current limit against PER1's."""
+    import math
+
+    from . import current_laws as CL
+    from .case import load_case
+    from .kernels import oml
+
+    rng = np.random.default_rng(1)
+    n = 20_000 if quick else 100_000
+    em = rng.uniform(0.01, 0.25, n)
+    n0 = 10 ** rng.uniform(9.5, 12.3, n)
+    sun = np.ones(n)
+    a_m = np.full(n, math.nan)
+
+    def rate(case, overrides, sign, sunlit=sun, a=a_m, m=n):
+        blk = CL.electrical_block(load_case(case, overrides))
+        oml.bench_law(sign * em[:10], n0[:10], blk, sunlit[:10], a[:10])
+        return m / _median_time(lambda: oml.bench_law(sign * em[:m], n0[:m], blk, sunlit[:m], a[:m]), repeat)
+
+    passive = rate("EM1-tape", {}, 1.0)
+    active = rate("EM4-round", {}, -1.0)
+    rows = [("standard law, EM1 tape (passive)", f"{passive:,.0f} solves/s"),
+            ("standard law, EM4 round (active)", f"{active:,.0f} solves/s")]
+    laws = [("current_limit 2 A", "EM1-tape", {"electric.control": "current_limit", "electric.current_limit_A": 2.0},
+             1.0, passive, n),
+            ("harvest 100 ohm", "EM1-tape", {"electric.control": "harvest", "electric.load_resistance_ohm": 100.0},
+             1.0, passive, n),
+            ("harvest_optimal", "EM1-tape", {"electric.control": "harvest_optimal"}, 1.0, passive, n // 50),
+            ("constant_current 1 A (passive)", "EM1-tape",
+             {"electric.control": "constant_current", "electric.current_set_A": 1.0}, 1.0, passive, n),
+            ("constant_current 0.1 A (active)", "EM4-round",
+             {"electric.control": "constant_current", "electric.current_set_A": 0.1}, -1.0, active, n // 50),
+            ("constant_power 30 W (active)", "EM4-round",
+             {"electric.control": "constant_power", "electric.power_set_W": 30.0}, -1.0, active, n)]
+    for label, case, over, sign, ref, m in laws:
+        r = rate(case, over, sign, m=m)
+        rows.append((f"{label}", f"{r:,.0f} solves/s ({r / ref:.2f} of standard)"))
+    sk_a = np.full(n, 6972.0e3) + rng.uniform(-600.0, 600.0, n)
+    r = rate("SK-600km", {}, -1.0, a=sk_a, m=n // 10)
+    rows.append(("station_keeping (active, throttled)", f"{r:,.0f} solves/s ({r / active:.2f} of standard)"))
+    r = rate("LWT-deorbit", {}, 1.0, m=n // 100)
+    rows.append(("lwt tether (compiled solver, no tables)", f"{r:,.0f} solves/s ({r / passive:.2f} of bare standard)"))
+    lit = rng.choice([0.0, 1.0], n)
+    r = rate("BPT-thrust", {}, -1.0, sunlit=lit)
+    rows.append(("bpt tether (sun and umbra)", f"{r:,.0f} solves/s ({r / active:.2f} of standard)"))
+    per1, _ = _run_speed("PER1", {}, repeat)
+    per1_cl, _ = _run_speed("EM1-current-limit", {}, repeat)
+    rows.append(("PER1 deorbit, standard", f"{per1:,.0f} sim days/s"))
+    rows.append(("PER1 deorbit with a 2 A current limit (EM1-current-limit)",
+                 f"{per1_cl:,.0f} sim days/s ({per1_cl / per1:.2f} of standard; target >= 0.7)"))
+    return rows
+
+
 def bench_deorbit(repeat, quick):
     import os
     import tempfile
@@ -350,6 +405,7 @@ def main(args):
     sections = [("propagator", lambda: bench_ope9(repeat, args.quick)),
                 ("environment", lambda: bench_environment(repeat, args.quick)),
                 ("electrical", lambda: bench_electrical(repeat, args.quick)),
+                ("current laws", lambda: bench_current_laws(repeat, args.quick)),
                 ("deorbit", lambda: bench_deorbit(repeat, args.quick)),
                 ("flexible tether", lambda: _bench_flexible(repeat, args.quick)),
                 ("start-up", lambda: bench_startup(repeat)),

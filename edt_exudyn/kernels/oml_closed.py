@@ -434,6 +434,41 @@ def oml_straight_profile(xi_b, xi_ins, s, phi_C, r, w, mu, wrong_floating, rtol,
     return prof, q0 / (xi_b + xi_ins), iC, phi0, phiE, status
 
 
+def _j_table(n=2001, z_max=5.0):
+    """J(Z) and dJ/dZ on a uniform grid of [0, z_max] (Gauss-Legendre, 16 points per cell)."""
+    z = np.linspace(0.0, z_max, n)
+    x, w = np.polynomial.legendre.leggauss(16)
+    a, b = z[:-1, None], z[1:, None]
+    zz = 0.5 * (b - a) * (x + 1.0) + a
+    cells = (0.5 * (b - a) * w * 4.0 * zz ** 3 / np.sqrt(1.0 + zz ** 6)).sum(axis=1)
+    return np.stack([np.concatenate([[0.0], np.cumsum(cells)]), 4.0 * z ** 3 / np.sqrt(1.0 + z ** 6)], axis=1)
+
+
+_J_TABLE = _j_table()
+_J_DZ = 5.0 / (_J_TABLE.shape[0] - 1)
+
+
+@njit
+def _J_fast(Z):
+    """J(Z^4) by cubic Hermite interpolation of _J_TABLE (exact derivatives; error ~1e-12),
+    the asymptotic series beyond Z = 5: the current-law paths call it at every evaluation."""
+    if Z >= 5.0:
+        return _J(Z)[0]
+    if Z < 0.4:
+        # J = sum_k binom(-1/2, k) 4 Z^(6k+4) / (6k+4): relative error < 1e-13 here
+        z6 = Z ** 6
+        return Z ** 4 * (1.0 + z6 * (-0.2 + z6 * (0.09375 + z6 * (-0.056818181818181816
+                                                                  + z6 * (0.0390625 - z6 * 0.028952205882352942)))))
+    t = Z / _J_DZ
+    k = min(int(t), _J_TABLE.shape[0] - 2)
+    u = t - k
+    h00 = (2.0 * u - 3.0) * u * u + 1.0
+    h01 = (3.0 - 2.0 * u) * u * u
+    h10 = ((u - 2.0) * u + 1.0) * u * _J_DZ
+    h11 = (u - 1.0) * u * u * _J_DZ
+    return (h00 * _J_TABLE[k, 0] + h10 * _J_TABLE[k, 1] + h01 * _J_TABLE[k + 1, 0] + h11 * _J_TABLE[k + 1, 1])
+
+
 @njit
 def crossing_current_set(xi_b, xi_ins, i_set):
     """Passive uniform tether without ions holding i_C = i_set in (0, 1) at a cathodic bare end:
@@ -447,7 +482,7 @@ def crossing_current_set(xi_b, xi_ins, i_set):
         return math.nan, math.nan, math.nan, False
     n = (1.0 - i_set) ** (1.0 / 3.0)
     phi0 = (i_set * (2.0 - i_set)) ** (2.0 / 3.0)
-    XB = n * _J(phi0 ** 0.25 / n)[0]
+    XB = n * _J_fast(phi0 ** 0.25 / n)
     if XB > xi_b:
         return math.nan, math.nan, math.nan, False
     phib = -(1.0 - i_set) * (xi_b - XB)

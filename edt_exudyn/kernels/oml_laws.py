@@ -29,12 +29,13 @@ from .oml_closed import crossing_current_set, oml_solve, segments_solve
 from .oml_layout import (EMIT_CURRENT, EMIT_FIXED, EMIT_FLOATING, H_C_NEG, H_CTRL_FRACTION, H_ECLIPSE_BLOCK,
                          H_GM, H_HARVEST_MAX, H_I_LIMIT, H_I_SET, H_J_PHOTO, H_J_THERMIONIC, H_JD0, H_KSTAR,
                          H_LAW, H_LB, H_LINS, H_MU, H_PERIMETER, H_PV_POWER, H_R, H_R_HARDWARE, H_RTOL,
-                         H_S_NEG, H_SHADOW, H_SIGMA_A, H_SK_BAND, H_SK_J2, H_SK_TARGET, H_TYPE, H_VC, H_W_MAX,
-                         H_WE, H_WRONG, LAW_CONSTANT_CURRENT, LAW_CURRENT_LIMIT, LAW_HARVEST_OPTIMAL,
+                         H_S_NEG, H_SHADOW, H_SIGMA_A, H_SK_BAND, H_SK_J2, H_SK_TARGET, H_TYPE, H_VC, H_W_MAX, T_DY, T_NY, T_X0, T_Y0,
+                         H_WE, H_WRONG, LAW_CONSTANT_CURRENT, LAW_CONSTANT_POWER, LAW_CURRENT_LIMIT, LAW_HARVEST,
+                         LAW_HARVEST_OPTIMAL,
                          LAW_LIBRATION_SUPPRESSION, LAW_STANDARD, LAW_STATION_KEEPING, STATUS_EMITTING,
                          STATUS_FLOATING, STATUS_ZERO, TYPE_BARE, TYPE_BPT, TYPE_LWT)
 from .oml_shooting import solve_pieces, straight_pieces
-from .oml_tables import _active_anodic, _active_cathodic, oml_fast
+from .oml_tables import _active_anodic, _active_cathodic, _table_eval, oml_fast
 from .shadow import EARTH_RADIUS_M, SHADOW_NONE, sunlit_fraction_at
 
 PATH_STRAIGHT = 0
@@ -142,23 +143,97 @@ def _solve_fixed(path, Em, N0, blk, tblk, native, pieces, xi_b, xi_ins, s, phi_C
 
 
 @njit
-def _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r, w, i_set, mu, rtol, guess):
+def _table_root(blk, o, X, y_lo, y_hi, target, along_y):
+    """Root in z of q0(z) = target on the table at offset o, q0 increasing in z: z = X (1-D table,
+    along_y False) or z = Y at fixed X (along_y True), bracketed by [y_lo, y_hi] (Illinois).
+    Returns (q1, q2, z, ok) at the root."""
+    za = y_lo
+    zb = y_hi
+    fa = 0.0
+    fb = 0.0
+    for end in range(2):
+        z = za if end == 0 else zb
+        v0, v1, v2, ok, flagged = _table_eval(blk, o, X if along_y else z, z if along_y else 0.0)
+        if not ok or flagged or not (v0 == v0):
+            return 0.0, 0.0, 0.0, False
+        if end == 0:
+            fa = v0 - target
+        else:
+            fb = v0 - target
+    if not (fa <= 0.0 <= fb):
+        return 0.0, 0.0, 0.0, False
+    side = 0
+    z = za
+    v1 = 0.0
+    v2 = 0.0
+    for _ in range(60):
+        zl = z
+        z = (za * fb - zb * fa) / (fb - fa) if fb != fa else 0.5 * (za + zb)
+        v0, v1, v2, ok, flagged = _table_eval(blk, o, X if along_y else z, z if along_y else 0.0)
+        if not ok or flagged or not (v0 == v0 and v1 == v1 and v2 == v2):
+            return 0.0, 0.0, 0.0, False
+        f = v0 - target
+        if f == 0.0 or abs(z - zl) < 1e-13 * (1.0 + abs(z)):
+            break
+        if (f > 0.0) == (fb > 0.0):
+            zb, fb = z, f
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            za, fa = z, f
+            if side == -1:
+                fb *= 0.5
+            side = -1
+    return v1, v2, z, True
+
+
+@njit
+def _active_current_set(blk, xi_b, xi_ins, i_set):
+    """Active mode without ions holding i_C = i_set, from the tables of the fast path: a cathodic
+    tip is the (0, 0) trajectory at collecting length l = xi_b + phi0 with i(l) = i_set; an anodic
+    tip the shooting map's i_C(xi_b, P) = i_set. Returns (i_av, phi_E, phi0, ok)."""
+    oc = int(blk[H_C_NEG])
+    osm = int(blk[H_S_NEG])
+    if oc < 0 or osm < 0:
+        return 0.0, 0.0, 0.0, False
+    X = math.log(xi_b)
+    target = math.log(i_set)
+    v1, v2, z, ok = _table_root(blk, oc, 0.0, blk[oc + T_X0], X, target, False)
+    if ok:
+        phi0 = math.exp(z) - xi_b
+    else:
+        Pmax = blk[osm + T_Y0] + (blk[osm + T_NY] - 1.0) * blk[osm + T_DY]
+        v1, v2, z, ok = _table_root(blk, osm, X, 0.0, Pmax, target, True)
+        if not ok:
+            return 0.0, 0.0, 0.0, False
+        phi0 = z * z * xi_b
+    phiE = math.exp(v1) + (i_set + 1.0) * xi_ins
+    return (math.exp(v2) + i_set * xi_ins) / (xi_b + xi_ins), phiE, phi0, True
+
+
+@njit
+def _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r, w, i_set, mu, rtol, guess, tblk):
     """Emitter current held at i_set. Returns (i_av over the whole length, phi_E, phi0)."""
     if path == PATH_STRAIGHT:
         if s > 0.0 and mu == 0.0:
             phi0, phiE, q, ok = crossing_current_set(xi_b, xi_ins, i_set)
             if ok:
                 return q / (xi_b + xi_ins), phiE, phi0
+        if s < 0.0 and mu == 0.0:
+            i_av, phiE, phi0, ok = _active_current_set(tblk, xi_b, xi_ins, i_set)
+            if ok:
+                return i_av, phiE, phi0
         pieces = straight_pieces(xi_b, xi_ins, s)
     phi0, iC, phiE, q0, status = solve_pieces(pieces, (EMIT_CURRENT, phi_C, r, w, i_set), mu, rtol, guess)
     return q0 / (xi_b + xi_ins), phiE, phi0
 
 
 @njit
-def _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_hat, mu, rtol, guess):
+def _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_hat, mu, rtol, guess, tblk):
     """Power in the load resistor when the emitter current is i_hat (normalised): i (phi_C +
     w/i - phi_E - r0 i), the drop across the load times the current. Returns (P, q, phi0)."""
-    q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_hat, mu, rtol, guess)
+    q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_hat, mu, rtol, guess, tblk)
     return i_hat * (phi_C - phiE - r0 * i_hat) + w, q, phi0
 
 
@@ -236,7 +311,7 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
         i_lim = blk[H_I_LIMIT] / Iunit
         if not (status == STATUS_EMITTING and iC > i_lim):
             return natural
-        q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_lim, mu, rtol, phi0)
+        q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_lim, mu, rtol, phi0, tblk)
         r = (phi_C + w / i_lim - phiE) / i_lim
         return (EMIT_CURRENT, phi_C, r, w, i_lim), q, i_lim, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
     if law == LAW_CONSTANT_CURRENT:
@@ -245,14 +320,14 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
             # passive: the variable resistor can only lower the natural current
             if not (status == STATUS_EMITTING and iC >= i_set):
                 return fixed, q, iC, phi0, status, R0, W if iC > 0.0 else 0.0, 0.0
-            q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_set, mu, rtol, phi0)
+            q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_set, mu, rtol, phi0, tblk)
             r = (phi_C + w / i_set - phiE) / i_set
             return (EMIT_CURRENT, phi_C, r, w, i_set), q, i_set, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
         # active: the supply sets the current, up to the power available
         w_max = w
         if w_max <= 0.0:
             return fixed, q, iC, phi0, status, R0, W if iC > 0.0 else 0.0, 0.0
-        qs, phiE, phis = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, 0.0, i_set, mu, rtol, phi0)
+        qs, phiE, phis = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, 0.0, i_set, mu, rtol, phi0, tblk)
         w_need = i_set * (phiE + r0 * i_set - phi_C)
         if w_need > w_max or w_need < 0.0:
             return fixed, q, iC, phi0, status, R0, W if iC > 0.0 else 0.0, 0.0
@@ -266,21 +341,21 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
         hi = iC
         x1 = hi - _GOLDEN * (hi - lo)
         x2 = lo + _GOLDEN * (hi - lo)
-        p1, q1, f1 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x1, mu, rtol, phi0)
-        p2, q2, f2 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x2, mu, rtol, phi0)
+        p1, q1, f1 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x1, mu, rtol, phi0, tblk)
+        p2, q2, f2 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x2, mu, rtol, phi0, tblk)
         for _ in range(60):
             if hi - lo <= 1e-9 * iC:
                 break
             if p1 < p2:
                 lo, x1, p1 = x1, x2, p2
                 x2 = lo + _GOLDEN * (hi - lo)
-                p2, q2, f2 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x2, mu, rtol, phi0)
+                p2, q2, f2 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x2, mu, rtol, phi0, tblk)
             else:
                 hi, x2, p2 = x2, x1, p1
                 x1 = hi - _GOLDEN * (hi - lo)
-                p1, q1, f1 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x1, mu, rtol, phi0)
+                p1, q1, f1 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, x1, mu, rtol, phi0, tblk)
         i_opt = 0.5 * (lo + hi)
-        p_opt, q, phi0 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_opt, mu, rtol, phi0)
+        p_opt, q, phi0 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_opt, mu, rtol, phi0, tblk)
         p_max = blk[H_HARVEST_MAX] / Punit
         if p_opt > p_max:
             # capped: the larger current that harvests p_max (more drag, the deorbit's side)
@@ -288,7 +363,7 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
             hi = iC
             for _ in range(60):
                 mid = 0.5 * (lo + hi)
-                pm, qm, fm = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, mid, mu, rtol, phi0)
+                pm, qm, fm = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, mid, mu, rtol, phi0, tblk)
                 if pm > p_max:
                     lo = mid
                 else:
@@ -296,7 +371,7 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
                 if hi - lo <= 1e-10 * iC:
                     break
             i_opt = 0.5 * (lo + hi)
-            p_opt, q, phi0 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_opt, mu, rtol, phi0)
+            p_opt, q, phi0 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_opt, mu, rtol, phi0, tblk)
         r = r0 + p_opt / (i_opt * i_opt) if i_opt > 0.0 else r0
         return (EMIT_CURRENT, phi_C, r0, w, i_opt), q, i_opt, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
     if law == LAW_LIBRATION_SUPPRESSION:
@@ -307,10 +382,10 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
             return (EMIT_FIXED, phi_C, r0, 0.0, 0.0), 0.0, 0.0, math.nan, STATUS_ZERO, R0, 0.0, 1.0
         i_t = f * iC
         if s > 0.0:
-            q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_t, mu, rtol, phi0)
+            q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_t, mu, rtol, phi0, tblk)
             r = (phi_C + w / i_t - phiE) / i_t
             return (EMIT_CURRENT, phi_C, r, w, i_t), q, i_t, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
-        q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, 0.0, i_t, mu, rtol, phi0)
+        q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, 0.0, i_t, mu, rtol, phi0, tblk)
         w_need = max(0.0, i_t * (phiE + r0 * i_t - phi_C))
         return (EMIT_CURRENT, phi_C, r0, w_need, i_t), q, i_t, phi0, STATUS_EMITTING, R0, w_need * Punit, 1.0
     return natural
@@ -326,10 +401,13 @@ def oml_law_fast(Em, N0, blk, sunlit, a_m):
     supply power in use, the power dissipated in the resistance above the hardware's own
     (the harvested power), and 0.0 where the law's set point was infeasible.
     """
-    if blk[H_LAW] == LAW_STANDARD and blk[H_TYPE] == TYPE_BARE:
-        # the default law: the tables, nothing else
+    law = blk[H_LAW]
+    if blk[H_TYPE] == TYPE_BARE and (law == LAW_STANDARD or law == LAW_HARVEST or law == LAW_CONSTANT_POWER):
+        # laws that are fixed hardware: the tables, nothing else
         i_av, iC, phi_C, xi_t, Lstar = oml_fast(Em, N0, blk)
-        return i_av, iC, phi_C, xi_t, Lstar, blk[H_R], blk[H_WE] if iC > 0.0 else 0.0, 0.0, 1.0
+        I_C = iC * blk[H_SIGMA_A] * abs(Em)
+        return (i_av, iC, phi_C, xi_t, Lstar, blk[H_R], blk[H_WE] if iC > 0.0 else 0.0,
+                (blk[H_R] - blk[H_R_HARDWARE]) * I_C * I_C, 1.0)
     if not (Em != 0.0 and N0 > 0.0):
         return 0.0, 0.0, 0.0, 0.0, math.inf, blk[H_R], 0.0, 0.0, 1.0
     absE = abs(Em)
