@@ -43,6 +43,13 @@ def _choice(*names):
     return check
 
 
+def _vector(*sizes):
+    """A list of numbers with one of the given lengths."""
+    def check(x):
+        return None if len(x) in sizes else f"must hold {' or '.join(map(str, sizes))} numbers, got {len(x)}"
+    return check
+
+
 @dataclass(frozen=True)
 class Key:
     type: type | tuple
@@ -92,6 +99,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "mass_kg": Key(float, 500.0, _num(0.0, lo_open=True), "total system mass M_s"),
         "ballistic_coefficient_kg_m2": Key(float, 45.5, _num(0.0, lo_open=True), "beta_s = M_s/A_s"),
         "drag_coefficient": Key(float, 2.0, _num(0.0), "C_D"),
+        "inertia_kg_m2": Key(list, [100.0, 100.0, 100.0], _vector(3, 9),
+                             "flexible tether: mother's inertia, principal moments (3) or row-major tensor (9), body frame"),
+        "tether_attachment_m": Key(list, [0.0, 0.0, 0.0], _vector(3),
+                                   "flexible tether: attachment point from the mother's centre of mass, body frame"),
     },
     "tether": {
         "model": Key(str, "", None, "models/<name>.toml filling this section"),
@@ -110,6 +121,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "elements": Key(int, 10, _num(1, 400), "elements of a flexible tether"),
         "end_mass_kg": Key(float, 15.0, _num(0.0, lo_open=True), "flexible tether: mass at the far tip"),
         "damping_ratio": Key(float, 0.01, _num(0.0, 1.0), "flexible tether: material damping of the first axial mode"),
+        "lateral_damping_ratio": Key(float, 0.0, _num(0.0, 1.0),
+                                     "flexible tether: damping ratio of the first string mode (falls as 1/omega above)"),
+        "end_inertia_kg_m2": Key(list, [1.0, 1.0, 1.0], _vector(3, 9),
+                                 "flexible tether: end mass's inertia, principal moments (3) or row-major tensor (9)"),
+        "end_attachment_m": Key(list, [0.0, 0.0, 0.0], _vector(3),
+                                "flexible tether: attachment point from the end mass's centre of mass, body frame"),
         "libration_inplane_deg": Key(float, 0.0, _num(-90.0, 90.0), "flexible tether: initial in-plane libration"),
         "libration_outplane_deg": Key(float, 0.0, _num(-90.0, 90.0), "flexible tether: initial out-of-plane libration"),
         # tether types (current_laws.py; docs/electrical.md)
@@ -131,6 +148,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "wrong_polarity": Key(str, "zero", _choice("zero", "floating"), "current when E_m has the wrong sign"),
         "ion_collection": Key(bool, False, None, "OML ion collection on cathodic segments (off in the paper's eqs. 4-5)"),
         "libration_limit_deg": Key(float, 0.0, _num(0.0), "flexible tether: current off above this libration (0: never)"),
+        "libration_hysteresis_deg": Key(float, 2.0, _num(0.0),
+                                        "flexible tether: the libration switch stops controlling this far below the limit"),
+        "current_ramp_s": Key(float, 0.0, _num(0.0),
+                              "flexible tether: the current goes from off to on over this time (start, libration switch)"),
         # current laws (current_laws.py; docs/electrical.md)
         "control": Key(str, "standard", _choice(*LAW_NAMES), "current law: " + " | ".join(LAW_NAMES)),
         "current_limit_A": Key(float, 0.0, _num(0.0), "current_limit: emitter current cap"),
@@ -149,8 +170,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "duration_days": Key(float, 5.0, _num(0.0, lo_open=True), ""),
         "output_step_s": Key(float, 60.0, _num(0.0, lo_open=True), "time-series sampling"),
         "stop_altitude_km": Key(float, 0.0, None, "stop when the geodetic altitude falls below this"),
-        "flex_solver": Key(str, "verlet", _choice("verlet", "rk44", "generalized_alpha"), "flexible tether: exudyn solver"),
-        "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: the stable explicit step)"),
+        "flex_solver": Key(str, "generalized_alpha", _choice("verlet", "rk44", "generalized_alpha"),
+                           "flexible tether: exudyn solver"),
+        "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: 0.5 s implicit, the stable explicit step)"),
+        "flex_spectral_radius": Key(float, 0.6, _num(0.0, 1.0), "flexible tether: generalized-alpha's rho_inf"),
         "output_format": Key(str, "csv", _choice("csv", "parquet"),
                              "time series: csv (timeseries.csv) | parquet (timeseries.parquet)"),
     },
@@ -245,7 +268,11 @@ def _coerce(path, dotted, spec: Key, value):
     if spec.type is list:
         if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
             raise CaseError(path, dotted, f"must be a list of numbers, got {value!r}")
-        return [float(v) for v in value]
+        value = [float(v) for v in value]
+        reason = spec.check(value) if spec.check is not None else None
+        if reason:
+            raise CaseError(path, dotted, reason)
+        return value
     if not isinstance(value, spec.type) or (spec.type is int and isinstance(value, bool)):
         raise CaseError(path, dotted, f"must be {spec.type.__name__}, got {type(value).__name__} {value!r}")
     if spec.type is float and not math.isfinite(value):
@@ -421,6 +448,17 @@ def _check_orbit(path, orbit: dict):
         raise CaseError(path, f"orbit.{given[0]}", f"perigee is below the Earth's surface ({perigee_alt_km:.1f} km altitude)")
 
 
+def _check_flexible(path, values: dict):
+    """Cross-key checks of the flexible tether's end bodies."""
+    t = values["tether"]
+    if t["attitude"] == "ancf":
+        for key, offset in (("satellite.tether_attachment_m", values["satellite"]["tether_attachment_m"]),
+                            ("tether.end_attachment_m", t["end_attachment_m"])):
+            if any(offset):
+                raise CaseError(path, key, "must be [0, 0, 0] with tether.attitude = 'ancf' "
+                                "(its end bodies are point masses on the end nodes)")
+
+
 def _check_current_law(path, values: dict):
     """Cross-key checks of electric.control and tether.type (current_laws.py)."""
     e, t = values["electric"], values["tether"]
@@ -508,4 +546,5 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     if values["simulation"]["stop_altitude_km"] < 0.0:
         raise CaseError(path, "simulation.stop_altitude_km", "must be >= 0")
     _check_current_law(path, values)
+    _check_flexible(path, values)
     return Case(name=path.stem, path=path, values=values, overrides=tuple(f"{k}={v}" for k, v in items))

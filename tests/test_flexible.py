@@ -154,16 +154,14 @@ def test_loads_are_evaluated_at_every_right_hand_side(em1):
         case, blocks, y0, (model, mbs, handles, loads) = em1_system(em1, elements=5)
         loads.record = True
         seen = []
-        inner = R.tether_loads
+        inner = loads.generalized
 
         def spy(*args):
-            inner(*args)
-            seen.append(args[9][-1].copy())     # force on the end mass
-        R.tether_loads, saved = spy, R.tether_loads
-        try:
-            run = simulate(mbs, handles, 60.0, 30.0, solver=solver, step_s=step)
-        finally:
-            R.tether_loads = saved
+            out = inner(*args)
+            seen.append(loads.forces[-1].copy())     # force on the end mass
+            return out
+        loads.generalized = spy                      # the one compiled call per evaluation
+        run = simulate(mbs, handles, 60.0, 30.0, solver=solver, step_s=step)
         steps = run.solver_stats["steps"]
         times = np.array(loads.times)
         assert steps > 0 and loads.calls == len(seen) == run.load_calls
@@ -199,14 +197,14 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
                                   "simulation.duration_days=0.01", "simulation.flex_solver=generalized_alpha"])
     _, blocks, y0 = em1
     calls = [0]
-    original = R.FlexibleLoads.__call__
+    original = R.FlexibleLoads.generalized
 
-    def call(self, t, x, v):
+    def call(self, t, q, q_t, theta):
         calls[0] += 1
         if calls[0] == 300:
             os.kill(os.getpid(), signal.SIGINT)
-        return original(self, t, x, v)
-    monkeypatch.setattr(R.FlexibleLoads, "__call__", call)
+        return original(self, t, q, q_t, theta)
+    monkeypatch.setattr(R.FlexibleLoads, "generalized", call)
     traj = R.run_flexible(case, blocks, y0)
     assert traj.status == 2 and traj.message.startswith("interrupted")
     assert not traj.success
@@ -222,8 +220,10 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
 
 def test_current_law_switches_the_current_off_above_the_libration_limit(em1):
     # Reference: a run without the Lorentz force. A tether started at 4 deg in-plane has a
-    # linear-theory amplitude of 4 deg: with a 3 deg limit the current stays off, and the run must
-    # then be the Lorentz-free one (to roundoff); with a 6 deg limit the current flows at first.
+    # libration amplitude of 4 deg: with a 3 deg limit the switch controls from the start and, over
+    # this first quarter of a libration period, the Lorentz torque would pump the libration, so the
+    # current stays off and the run must be the Lorentz-free one (to roundoff); with a 6 deg limit
+    # the current flows at first (tether/control.py).
     def run(*extra):
         case = load_case("EM1-tape", ["tether.attitude=lumped_mass", "tether.elements=5",
                                       "simulation.duration_days=0.01", "simulation.flex_solver=generalized_alpha",
@@ -239,9 +239,9 @@ def test_current_law_switches_the_current_off_above_the_libration_limit(em1):
     np.testing.assert_allclose(off.y, free.y, rtol=0, atol=1e-6)
     np.testing.assert_allclose(c["libration_inplane_deg"], free.columns["libration_inplane_deg"], atol=1e-9)
     # with 6 deg the current flows until the Lorentz torque (and bowing) drives the amplitude past
-    # the limit (measured: after ~7 min), then it is off exactly where the amplitude exceeds it
+    # the limit, then the switch controls; below limit - hysteresis (4 deg) the current is on
     c6 = on.columns
-    np.testing.assert_array_equal(c6["current_on"], (c6["libration_amplitude_deg"] <= 6.0).astype(float))
+    assert np.all(c6["current_on"][c6["libration_amplitude_deg"] <= 6.0 - 2.0] == 1.0)
     assert c6["current_on"][0] == 1.0 and c6["i_av"][0] > 0.0 and (c6["current_on"] == 0.0).any()
     assert np.all((c6["i_av"] > 0.0) == (c6["current_on"] == 1.0))
     assert np.max(np.abs(c6["libration_inplane_deg"] - c["libration_inplane_deg"])) > 1e-3

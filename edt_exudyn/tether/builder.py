@@ -9,8 +9,12 @@ discretisations:
     exudyn integrates as a Lie group); the chain's first and last points are the bodies'
     attachment points, so the end springs pull on the bodies there, and the half-segment
     tether masses at the ends are added to the bodies (so "41 mass points" is N = 40: 39 free
-    points and the two bodies). Gravity and J2 act on the bodies at their centres of mass (no
-    gravity-gradient torque on a body itself).
+    points and the two bodies). Gravity and J2 act on the bodies at their centres of mass; the
+    gravity-gradient torque 3 mu/r^5 r x (I r) on each body is a ``LoadTorqueVector`` updated at
+    every step (``BodyTorques``; it changes at the orbit rate, ~5e-4 of itself over a 0.5 s step,
+    so holding it over a step is harmless, unlike gravity itself, shared/exudyn-notes.md). The
+    tension-only law is N = max(0, k dl + c dl/dt): a slack or fast-retracting element carries no
+    force (explicit solvers: a symbolic spring law; implicit: tension.ActiveSet).
 ``"ancf"``
     N ``ObjectANCFCable`` elements (cubic Hermite, ``NodePointSlope1`` nodes; tension and
     compression: the 3D cable has no axial-force user function). The mother satellite and the
@@ -42,6 +46,7 @@ from exudyn.advancedUtilities import CreateSymbolicUserFunction
 from exudyn.rigidBodyUtilities import RigidBodyInertia
 
 from ..constants import MU_EARTH_M3_S2
+from ..kernels.layout import GRAVITY_MU
 from .loads import ExtraLoads, LoadPoints, LoadState, add_distributed_loads
 
 Discretisation = Literal["lumped_mass", "ancf"]
@@ -60,7 +65,8 @@ class FlexibleTetherModel:
     Body frames: at the start, body x points along the tether from the mother satellite towards
     the end mass and body z along the orbit normal. Attachment points are in these body frames,
     relative to each body's centre of mass (e.g. ``end_attachment_m=(-0.3, 0, 0)`` puts the end
-    mass 0.3 m beyond the tether's end). Inertias are principal moments about body x, y, z.
+    mass 0.3 m beyond the tether's end). Inertias are principal moments about body x, y, z (3 values)
+    or the full tensor in the body frame (3 x 3), about the body's centre of mass.
 
     ``axial_damping_ratio`` is the damping ratio of the first axial mode (the two bodies on the
     tether's spring EA/L); it sets the Kelvin-Voigt coefficient c = 2 zeta EA / omega_1 of
@@ -79,8 +85,8 @@ class FlexibleTetherModel:
     deployment: Deployment = "up"
     prestretch: bool = True
     tension_only: bool = True              # lumped_mass only
-    mother_inertia_kg_m2: tuple[float, float, float] = (100.0, 100.0, 100.0)
-    end_inertia_kg_m2: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    mother_inertia_kg_m2: tuple = (100.0, 100.0, 100.0)
+    end_inertia_kg_m2: tuple = (1.0, 1.0, 1.0)
     mother_attachment_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     end_attachment_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
@@ -101,8 +107,11 @@ class FlexibleTetherModel:
         if self.deployment not in DEPLOYMENTS:
             raise ValueError(f"`deployment` must be one of {DEPLOYMENTS}, got {self.deployment!r}")
         for name in ("mother_inertia_kg_m2", "end_inertia_kg_m2"):
-            if np.shape(getattr(self, name)) != (3,) or min(getattr(self, name)) <= 0.0:
-                raise ValueError(f"`{name}` must be three positive principal moments, got {getattr(self, name)!r}")
+            tensor = inertia_tensor(getattr(self, name))
+            eig = np.linalg.eigvalsh(tensor) if tensor is not None and np.allclose(tensor, tensor.T) else None
+            if eig is None or eig[0] <= 0.0 or 2.0 * eig.max() > eig.sum() * (1.0 + 1e-12):
+                raise ValueError(f"`{name}` must be three positive principal moments or a symmetric positive "
+                                 f"3 x 3 tensor meeting the triangle inequality, got {getattr(self, name)!r}")
         for name in ("mother_attachment_m", "end_attachment_m"):
             if np.shape(getattr(self, name)) != (3,):
                 raise ValueError(f"`{name}` must have 3 components, got {getattr(self, name)!r}")
@@ -140,6 +149,14 @@ class FlexibleTetherModel:
         return 2.0 * self.axial_damping_ratio * self.axial_stiffness_N / omega_1
 
 
+def inertia_tensor(value):
+    """3 x 3 inertia tensor of 3 principal moments or a nested 3 x 3 sequence (None if neither)."""
+    a = np.asarray(value, dtype=float)
+    if a.shape == (3,):
+        return np.diag(a)
+    return a if a.shape == (3, 3) else None
+
+
 @dataclass(frozen=True)
 class TetherSensors:
     """Sensor numbers (read with mbs.GetSensorValues), each tuple ordered from mother to end."""
@@ -148,6 +165,7 @@ class TetherSensors:
     body_position: tuple[int, int]     # centres of mass of mother and end body
     body_velocity: tuple[int, int]
     tension: tuple[int, ...]           # N axial forces (ANCF: at the element midpoints)
+    body_rotation: tuple = ()          # lumped: rotation matrices (body to inertial) of mother and end
 
 
 @dataclass(frozen=True)
@@ -169,6 +187,8 @@ class TetherHandles:
     body_mass_kg: np.ndarray           # (2,) incl. the half end segments for lumped
     system_container: object           # keeps the exudyn system alive
     keep_alive: tuple = ()             # symbolic user functions must outlive the system
+    ode2_index: np.ndarray = None      # system ODE2 indices of the nodes' coordinates, in ``nodes`` order
+    torque_loads: tuple = ()           # lumped: gravity-gradient LoadTorqueVector of mother and end
 
     def center_of_mass(self, body_positions, point_positions, point_slopes=None):
         """System centre of mass (..., 3) from bodies (..., 2, 3), points (..., N+1, 3), ANCF slopes."""
@@ -195,8 +215,9 @@ def _hermite(xi, le):
 
 
 def _tension_only_force(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):
-    # converted to an exudyn symbolic function (C++, no Python call): zero force when slack
-    return (stiffness * deltaL + damping * deltaL_t) * (exu.symbolic.sign(deltaL) + 1.0) * 0.5
+    # converted to an exudyn symbolic function (C++, no Python call): N = max(0, k dl + c dl/dt)
+    axial = stiffness * deltaL + damping * deltaL_t
+    return axial * (exu.symbolic.sign(axial) + 1.0) * 0.5
 
 
 def _line_geometry(model, r_cm, v_cm, libration_deg, mu):
@@ -278,7 +299,7 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
     if np.linalg.norm(np.cross(r_cm, v_cm)) == 0.0:
         raise ValueError("`r_cm_eci` and `v_cm_eci` must not be parallel (no orbit plane)")
 
-    mu_m3_s2 = MU_EARTH_M3_S2 if gravity_block is None else float(gravity_block[1])
+    mu_m3_s2 = MU_EARTH_M3_S2 if gravity_block is None else float(gravity_block[GRAVITY_MU])
     d, rotation, omega, s, slope_factor = _line_geometry(model, r_cm, v_cm, libration_deg, mu_m3_s2)
     n_el, le, rho_a = model.elements, model.element_length_m, model.mass_per_length_kg_m
     lumped = model.discretisation == "lumped_mass"
@@ -325,20 +346,25 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
 
     ov = exu.OutputVariableType
     keep_alive = ()
+    torque_loads = ()
     if lumped:
-        body_nodes, body_objects, attach_markers = [], [], []
+        body_nodes, body_objects, attach_markers, torques = [], [], [], []
         for position, mass, inertia, attachment in zip(
                 bodies, body_mass, (model.mother_inertia_kg_m2, model.end_inertia_kg_m2), attachments):
             created = mbs.CreateRigidBody(
                 referencePosition=position, referenceRotationMatrix=rotation,
                 initialVelocity=velocity(position), initialAngularVelocity=omega,
-                inertia=RigidBodyInertia(mass=mass, inertiaTensor=np.diag(inertia)),
+                inertia=RigidBodyInertia(mass=mass, inertiaTensor=inertia_tensor(inertia)),
                 nodeType=exu.NodeType.RotationRotationVector, show=False, returnDict=True)
             body_nodes.append(int(created["nodeNumber"]))
             body_objects.append(int(created["bodyNumber"]))
             node_marker(created["nodeNumber"], mass)
             attach_markers.append(mbs.AddMarker(eii.MarkerBodyPosition(
                 bodyNumber=created["bodyNumber"], localPosition=list(attachment))))
+            rigid = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=created["bodyNumber"], localPosition=[0, 0, 0]))
+            torques.append(int(mbs.AddLoad(eii.LoadTorqueVector(markerNumber=rigid, loadVector=[0.0, 0.0, 0.0],
+                                                                  bodyFixed=False))))
+        torque_loads = tuple(torques)
         inner = []
         for k in range(1, n_el):
             node = mbs.AddNode(eii.NodePoint(referenceCoordinates=list(points[k]),
@@ -377,7 +403,8 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
             point_position=along_chain(ov.Position), point_velocity=along_chain(ov.Velocity),
             body_position=tuple(sensor(bodyNumber=b, outputVariableType=ov.Position) for b in body_objects),
             body_velocity=tuple(sensor(bodyNumber=b, outputVariableType=ov.Velocity) for b in body_objects),
-            tension=tuple(sensor(objectNumber=e, outputVariableType=ov.ForceLocal) for e in elements))
+            tension=tuple(sensor(objectNumber=e, outputVariableType=ov.ForceLocal) for e in elements),
+            body_rotation=tuple(sensor(bodyNumber=b, outputVariableType=ov.RotationMatrix) for b in body_objects))
     else:
         nodes = [int(mbs.AddNode(eii.NodePointSlope1(
             referenceCoordinates=list(points[k]) + list(slopes[k]),
@@ -422,7 +449,8 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
             tension=tuple(sensor(bodyNumber=e, localPosition=[le / 2, 0, 0], outputVariableType=ov.ForceLocal)
                           for e in elements))
 
-    reference = np.concatenate([mbs.GetNodeParameter(n, "referenceCoordinates") for n in nodes])
+    node_reference = [np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float) for n in nodes]
+    reference = np.concatenate(node_reference)
     load_points = LoadPoints(node_numbers=tuple(nodes), interpolation=interpolation,
                              reference_blocks_m=reference.reshape(-1, 3), mass_kg=load_mass,
                              tether_length_m=load_length, tether_nodes=tether_nodes,
@@ -432,6 +460,8 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
                                         earth_angle_rad=earth_angle_rad, extra_loads=extra_loads,
                                         gravity_expansion=gravity_expansion, state=load_state)
     mbs.Assemble()
+    ode2_index = np.concatenate([int(mbs.GetNodeODE2Index(n)) + np.arange(r.size)
+                                 for n, r in zip(nodes, node_reference)])
     handles = TetherHandles(
         model=model, mu_m3_s2=mu_m3_s2, nodes=tuple(nodes),
         coordinate_index=tuple(int(mbs.GetNodeODE2Index(n)) for n in nodes),
@@ -439,5 +469,6 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
         load_points=load_points, load_object=None if load_object is None else int(load_object),
         load_state=load_state,
         sensors=sensors, point_mass_kg=point_mass, slope_moment_kg_m=slope_moment,
-        body_mass_kg=body_mass, system_container=system_container, keep_alive=keep_alive)
+        body_mass_kg=body_mass, system_container=system_container, keep_alive=keep_alive,
+        ode2_index=ode2_index.astype(np.int64), torque_loads=torque_loads)
     return mbs, handles

@@ -5,8 +5,10 @@ or spherical harmonics; the Lorentz force and drag later, through ``extra_loads`
 a single ``ObjectGenericODE2`` with a zero mass matrix whose ``forceUserFunction`` evaluates
 all load points at once (numpy and numba), at every right-hand-side evaluation. One call per
 node (``LoadForceVector`` user functions) is about 4x slower, and a force held constant over a
-step puts the orbit off by tens of metres (shared/exudyn-notes.md). The kernels here could move
-to ``kernels/`` (they are compiled with its decorator).
+step puts the orbit off by tens of metres (docs: README "Flexible tether"). The compiled kernels
+are in kernels/tether_loads.py. An ``extra_loads`` object with a ``generalized(t, q, q_t, theta)``
+method (tether/model.py ``FlexibleLoads``) takes the whole evaluation, gravity included, in one
+compiled call; a plain callable gets the load points and returns their forces.
 
 Load points are linear combinations of node coordinates, so the same code serves both
 discretisations: a mass point or rigid-body reference point is one coordinate block, and a
@@ -46,8 +48,11 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 
 from ..constants import OMEGA_EARTH_RAD_S
-from ..kernels.gravity_sh import KIND_KEPLER, gravity_accel_eci
-from ..kernels.jit import njit
+from ..kernels.gravity_sh import KIND_KEPLER
+from ..kernels.layout import GRAVITY_KIND
+from ..kernels.tether_loads import (GRADIENT_STEP_M, GRAVITY_EXACT, GRAVITY_LINEAR, GRAVITY_NONE,  # noqa: F401
+                                    perturbing_gravity_forces, perturbing_gravity_forces_linear, gravity_load,
+                                    scatter)
 
 ExtraLoads = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 """``extra_loads(t_s, positions_m (n, 3), velocities_m_s (n, 3)) -> forces_N (n, 3)``.
@@ -106,131 +111,15 @@ class LoadState:
     extra: dict = field(default_factory=dict)
 
 
-@njit
-def perturbing_gravity_forces(r_m, theta_rad, mass_kg, block):
-    """Gravity of ``block`` minus its central term, times mass: forces (N), shape (n, 3).
-
-    r_m (n, 3) inertial positions (m), theta_rad Earth rotation angle (rad), mass_kg (n,).
-    exudyn computes the central term -mu m r / r^3 in C++ (ObjectConnectorGravity), so only the
-    rest (J2 or the harmonics) is evaluated here, with the same kernel as the point-mass
-    propagator (kernels/gravity_sh.py), so the two paths cannot drift.
-    """
-    mu = block[1]
-    out = np.empty_like(r_m)
-    for i in range(r_m.shape[0]):
-        a = gravity_accel_eci(r_m[i], theta_rad, block)
-        r2 = r_m[i, 0] ** 2 + r_m[i, 1] ** 2 + r_m[i, 2] ** 2
-        central = -mu / (r2 * np.sqrt(r2))
-        for j in range(3):
-            out[i, j] = (a[j] - central * r_m[i, j]) * mass_kg[i]
-    return out
-
-
-@njit
-def _perturbing_accel(r, theta_rad, block):
-    a = gravity_accel_eci(r, theta_rad, block)
-    r2 = r[0] ** 2 + r[1] ** 2 + r[2] ** 2
-    central = -block[1] / (r2 * np.sqrt(r2))
-    for j in range(3):
-        a[j] -= central * r[j]
-    return a
-
-
-GRADIENT_STEP_M = 100.0   # central-difference step of the linear expansion
-
-
-@njit
-def perturbing_gravity_forces_linear(r_m, theta_rad, mass_kg, block):
-    """``perturbing_gravity_forces`` from a first-order expansion about the mass centre.
-
-    a(r) = a(c) + G (r - c), G by central differences (step GRADIENT_STEP_M): 7 field
-    evaluations for any number of points; exact total force, gradient to O((r - c)^2 / r^2).
-    """
-    n = r_m.shape[0]
-    c = np.zeros(3)
-    total = 0.0
-    for i in range(n):
-        total += mass_kg[i]
-        for j in range(3):
-            c[j] += mass_kg[i] * r_m[i, j]
-    for j in range(3):
-        c[j] /= total
-    a0 = _perturbing_accel(c, theta_rad, block)
-    grad = np.empty((3, 3))       # grad[i, j] = d a_i / d r_j
-    h = GRADIENT_STEP_M
-    for j in range(3):
-        c[j] += h
-        ap = _perturbing_accel(c, theta_rad, block)
-        c[j] -= 2.0 * h
-        am = _perturbing_accel(c, theta_rad, block)
-        c[j] += h
-        for i in range(3):
-            grad[i, j] = (ap[i] - am[i]) / (2.0 * h)
-    out = np.empty_like(r_m)
-    for k in range(n):
-        d0 = r_m[k, 0] - c[0]
-        d1 = r_m[k, 1] - c[1]
-        d2 = r_m[k, 2] - c[2]
-        for i in range(3):
-            out[k, i] = mass_kg[k] * (a0[i] + grad[i, 0] * d0 + grad[i, 1] * d1 + grad[i, 2] * d2)
-    return out
-
-
-@njit
-def _apply(ptr, cols, vals, blocks_m, offset):
-    """Sparse rows (CSR: ptr, cols, vals) times blocks (n_blocks, 3), plus offset blocks when given."""
-    n = ptr.shape[0] - 1
-    out = np.zeros((n, 3))
-    for k in range(n):
-        for e in range(ptr[k], ptr[k + 1]):
-            b = cols[e]
-            w = vals[e]
-            for j in range(3):
-                out[k, j] += w * (blocks_m[b, j] + offset[b, j])
-    return out
-
-
-@njit
-def _scatter(ptr, cols, vals, forces, generalized):
-    """generalized (n_blocks, 3) += interpolation^T forces (n_points, 3): virtual work."""
-    for k in range(ptr.shape[0] - 1):
-        for e in range(ptr[k], ptr[k + 1]):
-            b = cols[e]
-            w = vals[e]
-            for j in range(3):
-                generalized[b, j] += w * forces[k, j]
-
-
-@njit
-def _gravity_load(q, q_t, ptr, cols, vals, reference, mass_kg, theta_rad, block, mode, with_velocity):
-    """Load-point positions and velocities (n, 3) and generalized non-central gravity (n_blocks, 3).
-
-    mode 0: no gravity, 1: exact at every point, 2: linear expansion about the mass centre.
-    The interpolation is sparse (CSR). One compiled call per right-hand side: numpy's
-    per-operation overhead was most of the cost.
-    """
-    blocks_q = q.reshape((-1, 3))
-    x = _apply(ptr, cols, vals, reference, blocks_q)
-    if with_velocity:
-        v = _apply(ptr, cols, vals, q_t.reshape((-1, 3)), np.zeros_like(reference))
-    else:
-        v = np.zeros((0, 3))
-    generalized = np.zeros_like(reference)
-    if mode == 1:
-        _scatter(ptr, cols, vals, perturbing_gravity_forces(x, theta_rad, mass_kg, block), generalized)
-    elif mode == 2:
-        _scatter(ptr, cols, vals, perturbing_gravity_forces_linear(x, theta_rad, mass_kg, block), generalized)
-    return x, v, generalized
-
-
-@njit
-def _add_scattered(ptr, cols, vals, forces, generalized):
-    """generalized += interpolation^T forces, returned flat (3 n_blocks,)."""
-    _scatter(ptr, cols, vals, np.ascontiguousarray(forces), generalized)
-    return generalized.reshape(-1)
-
-
 GRAVITY_EXPANSIONS = ("exact", "linear")
+
+
+def _csr(interpolation):
+    """(ptr, cols, vals): the interpolation matrix in compressed sparse rows (row-major order)."""
+    interpolation = np.asarray(interpolation, dtype=float)
+    rows, cols = np.nonzero(interpolation)
+    ptr = np.searchsorted(rows, np.arange(interpolation.shape[0] + 1)).astype(np.int64)
+    return ptr, cols.astype(np.int64), np.ascontiguousarray(interpolation[rows, cols])
 
 
 def _empty_sparse(n):
@@ -252,16 +141,12 @@ def add_distributed_loads(mbs, points, *, gravity_block=None, earth_angle_rad=0.
     """
     if gravity_expansion not in GRAVITY_EXPANSIONS:
         raise ValueError(f"`gravity_expansion` must be one of {GRAVITY_EXPANSIONS}, got {gravity_expansion!r}")
-    has_gravity = gravity_block is not None and int(gravity_block[0]) != KIND_KEPLER
+    has_gravity = gravity_block is not None and int(gravity_block[GRAVITY_KIND]) != KIND_KEPLER
     if not has_gravity and extra_loads is None:
         return None
-    mode = 0 if not has_gravity else (1 if gravity_expansion == "exact" else 2)
+    mode = GRAVITY_NONE if not has_gravity else (GRAVITY_EXACT if gravity_expansion == "exact" else GRAVITY_LINEAR)
     block = np.ascontiguousarray(gravity_block if has_gravity else np.zeros(5), dtype=float)
-    interpolation = np.asarray(points.interpolation, dtype=float)
-    rows, cols_ = np.nonzero(interpolation)        # CSR of the interpolation (row-major order)
-    ptr = np.searchsorted(rows, np.arange(interpolation.shape[0] + 1)).astype(np.int64)
-    cols = cols_.astype(np.int64)
-    vals = np.ascontiguousarray(interpolation[rows, cols_])
+    ptr, cols, vals = _csr(points.interpolation)
     reference = np.ascontiguousarray(points.reference_blocks_m, dtype=float)
     mass = np.ascontiguousarray(points.mass_kg, dtype=float)
     n_coordinates = reference.size
@@ -269,17 +154,23 @@ def add_distributed_loads(mbs, points, *, gravity_block=None, earth_angle_rad=0.
 
     with_velocity = extra_loads is not None
     no_rates = np.zeros(0)
+    fused = hasattr(extra_loads, "generalized")
+    if fused:
+        extra_loads.bind(ptr, cols, vals, reference, mass, block, mode)
 
     def evaluate(t, q, q_t):
         # exudyn passes q and q_t as lists (fromiter is the fastest conversion); q_t is converted
         # only when a load needs velocities
         theta = earth_angle_rad + OMEGA_EARTH_RAD_S * t
-        x, velocities, generalized = _gravity_load(
-            np.fromiter(q, float, n_coordinates), np.fromiter(q_t, float, n_coordinates) if with_velocity else no_rates,
-            ptr, cols, vals, reference, mass, theta, block, mode, with_velocity)
-        if extra_loads is None:
-            return generalized.reshape(-1)
-        return _add_scattered(ptr, cols, vals, extra_loads(t, x, velocities), generalized)
+        q = np.fromiter(q, float, n_coordinates)
+        q_t = np.fromiter(q_t, float, n_coordinates) if with_velocity else no_rates
+        if fused:
+            return extra_loads.generalized(t, q, q_t, theta)
+        x, velocities, generalized = gravity_load(q, q_t, ptr, cols, vals, reference, mass, theta, block, mode,
+                                                  with_velocity)
+        if extra_loads is not None:
+            scatter(ptr, cols, vals, np.ascontiguousarray(extra_loads(t, x, velocities)), generalized)
+        return generalized.reshape(-1)
 
     def force(mbs, t, item_number, q, q_t):
         state.calls += 1

@@ -5,8 +5,9 @@ picked from the highest axial frequency of the straight tether between its two b
 exact small eigenproblem, see ``max_axial_frequency_rad_s``), times a safety factor.
 ``"generalized_alpha"`` is implicit and steps over the axial waves (numerically damped); its
 default step of 0.5 s keeps the centre-of-mass orbit error near a metre over two orbits
-(shared/exudyn-notes.md). With it, the tension-only springs act as linear springs (any spring
-user function removes exudyn's analytic Jacobian and Newton fails at orbital coordinates).
+(README "Flexible tether"). With it, the tension-only chain is a set of linear springs switched
+on and off by an active set after every step's Newton solve (tension.ActiveSet; any spring user
+function removes exudyn's analytic Jacobian and Newton fails at orbital coordinates).
 It runs full Newton by default (a Jacobian every iteration; one iteration per step is typical):
 exudyn's modified Newton is faster per step but was measured to go silently wrong on the ANCF
 tether (2 km, 10 elements, 1500 s): at 0.125 s the centre of mass ended 46 m off an RK44
@@ -23,6 +24,8 @@ a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
 ``TetherDestroyedError`` (as does a failing exudyn solver), or, with ``stop_on_error``, ends the
 run with what was computed. A ``callback`` sees every output sample (a controller, a stop
 condition) and Ctrl-C ends the run cleanly at the next output step (``stop_reason``).
+Per-step work (the libration switch, the bodies' gravity-gradient torques) runs in exudyn's
+pre-step hook with the state at the start of the step (``step_hooks``).
 """
 import contextlib
 import signal
@@ -33,6 +36,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 import exudyn as exu
+
+from .bodies import BodyTorques
+from .tension import MAX_SWITCH_ITERATIONS, ActiveSet, gauss_tensions, slack_statistics
 
 SOLVERS = {
     "verlet": exu.DynamicSolverType.VelocityVerlet,
@@ -59,8 +65,9 @@ class TetherRun:
     Libration angles are those of the line from the lower to the upper body (mother to end
     for deployment "up") in the orbital frame of the centre of mass (e_r radial, e_n orbit
     normal, e_t = e_n x e_r): in-plane = atan2(u.e_t, u.e_r), out-of-plane = asin(u.e_n).
-    Tension is the axial force (N) per element (negative = compression, which only the
-    tension-only chain with an explicit solver excludes).
+    Tension is the axial force (N) per element: the chain's springs (tension-only: never
+    negative, under every solver), or for ANCF the mean of the element's two Gauss-point
+    tensions (``tension_gauss_N``; negative = compression, tension.py).
     """
     time_s: np.ndarray                   # (n_out,)
     positions_m: np.ndarray              # (n_out, N+1, 3) tether points (attachment points at the ends)
@@ -80,6 +87,10 @@ class TetherRun:
     stop_reason: str = "duration"        # "duration", "callback", "interrupted" or "error: ..."
     load_calls: int = 0                  # evaluations of the Python load object (0: none)
     solver_stats: dict = None            # exudyn's step and Newton counters of the run
+    slack_fraction: np.ndarray = None    # (n_out,) elements (ANCF: Gauss points) with tension <= 0
+    tension_min_N: np.ndarray = None     # (n_out,) smallest element (ANCF: Gauss-point) tension
+    tension_gauss_N: np.ndarray = None   # ANCF: (n_out, 2N) tension at the Gauss points
+    body_rotations: np.ndarray = None    # lumped: (n_out, 2, 3, 3) body-to-inertial rotation matrices
 
 
 @dataclass(frozen=True)
@@ -167,11 +178,13 @@ def _settings(solver, n_steps, end_time_s, spectral_radius=None, modified_newton
 
 
 def _read(mbs, sensors):
-    """One sample of the current state: point values (N+1, d) and rates, bodies (2, 3) x 2, tensions (N,)."""
+    """One sample of the current state: point values (N+1, d) and rates, bodies (2, 3) x 2,
+    tensions (N,), body rotations (2, 3, 3) or (0,)."""
     def get(numbers):
         return np.array([mbs.GetSensorValues(n) for n in numbers], dtype=float)
+    rotations = get(sensors.body_rotation).reshape(-1, 3, 3) if sensors.body_rotation else np.zeros((0, 3, 3))
     return (get(sensors.point_position), get(sensors.point_velocity), get(sensors.body_position)[:, :3],
-            get(sensors.body_velocity)[:, :3], get(sensors.tension).reshape(-1))
+            get(sensors.body_velocity)[:, :3], get(sensors.tension).reshape(-1), rotations)
 
 
 @contextlib.contextmanager
@@ -191,7 +204,7 @@ def _sigint_as_flag():
 
 
 def _sample(handles, t_s, sample):
-    points, rates, body_positions, body_velocities, tension = sample
+    points, rates, body_positions, body_velocities, tension, _ = sample
     slopes = slope_rates = None
     if handles.model.discretisation == "ancf":
         slopes, slope_rates = points[:, 3:], rates[:, 3:]
@@ -202,7 +215,7 @@ def _sample(handles, t_s, sample):
 
 def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None, callback=None,
              progress=None, stop_on_error=False, spectral_radius=None, modified_newton=False,
-             newton_tolerance=None):
+             newton_tolerance=None, step_hooks=()):
     """Integrate the system from its built initial state for ``duration_s`` seconds.
 
     One exudyn solver runs the whole span, stopped at every output step to read the sensors
@@ -234,6 +247,10 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
         modified Newton (Jacobian kept while it contracts; see the module docstring).
     newton_tolerance : float, optional
         generalized-alpha: Newton's relative residual tolerance (exudyn's default 1e-8).
+    step_hooks : sequence of callables
+        ``hook(mbs, t_s, q, q_t)`` before every integration step, with the nodes' displacement
+        coordinates and rates in ``handles.nodes`` order (the libration switch). The bodies'
+        gravity-gradient torques (bodies.BodyTorques) are always updated there.
 
     Ctrl-C (SIGINT, or a KeyboardInterrupt from the callbacks) ends the run at the next output step
     with ``stop_reason`` "interrupted" and the samples computed so far.
@@ -268,20 +285,44 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     calls0 = load_state.calls
     stop_reason = "duration"
 
-    # tension-only springs are a user function, which generalized-alpha cannot take (see top)
-    linear_springs = (solver == "generalized_alpha" and model.discretisation == "lumped_mass"
-                      and model.tension_only)
+    # tension-only springs are a user function, which generalized-alpha cannot take: active set
+    implicit = solver == "generalized_alpha"
+    active_set = (ActiveSet(mbs, handles) if implicit and model.discretisation == "lumped_mass"
+                  and model.tension_only else None)
+    if active_set is not None:
+        settings.timeIntegration.discontinuous.maxIterations = MAX_SWITCH_ITERATIONS
+        settings.timeIntegration.discontinuous.iterationTolerance = 0.5
+        settings.timeIntegration.discontinuous.ignoreMaxIterations = True
+    hooks = list(step_hooks)
+    if handles.torque_loads:
+        hooks.append(BodyTorques(handles))
+    index = handles.ode2_index
     print_to_console = exu.config.printToConsole
     exu.config.printToConsole = False  # exudyn warns on the console ("VelocityVerlet: still under development")
     start = time.perf_counter()
     sigint = contextlib.ExitStack()
     interrupted = sigint.enter_context(_sigint_as_flag())
     try:
-        if linear_springs:
-            for element in handles.elements:
-                mbs.SetObjectParameter(element, "springForceUserFunction", 0)
+        if active_set is not None:
+            active_set.start()
+            mbs.SetPostNewtonUserFunction(active_set.post_newton)
+
+        def pre_step(mbs, t):
+            if active_set is not None:
+                active_set.new_step()
+            if hooks:
+                q = mbs.systemData.GetODE2Coordinates()[index]
+                q_t = mbs.systemData.GetODE2Coordinates_t()[index]
+                for hook in hooks:
+                    hook(mbs, t, q, q_t)
+            return True
+        if hooks or active_set is not None:
+            mbs.SetPreStepUserFunction(pre_step)
         mbs.Assemble()   # the state as built (Assemble takes the nodes' initial values)
-        implicit = solver == "generalized_alpha"
+        if active_set is not None:   # the initial accelerations with the set of the state as built
+            active_set.post_newton(mbs, 0.0)
+        if hooks:        # the loads of the initial accelerations see the state as built
+            pre_step(mbs, 0.0)
         integrator = exu.MainSolverImplicitSecondOrder() if implicit else exu.MainSolverExplicit()
         integrator.InitializeSolver(mbs, settings)
         samples = [_read(mbs, sensors)]
@@ -317,19 +358,21 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
             stop_reason = "interrupted"
         it = integrator.it
         solver_stats = {"steps": (len(samples) - 1) * per_output, "newton_iterations": int(it.newtonStepsCount),
-                        "jacobian_updates": int(it.newtonJacobiCount)}
+                        "jacobian_updates": int(it.newtonJacobiCount),
+                        "tension_switches": active_set.switches if active_set is not None else 0}
         integrator.FinalizeSolver(mbs, settings)
     finally:
         sigint.close()
         wall_time_s = time.perf_counter() - start
         exu.config.printToConsole = print_to_console
-        if linear_springs:
-            for element in handles.elements:
-                mbs.SetObjectParameter(element, "springForceUserFunction", handles.keep_alive[0])
+        mbs.SetPreStepUserFunction(0)
+        mbs.SetPostNewtonUserFunction(0)
+        if active_set is not None:
+            active_set.finish(handles.keep_alive[0])
         mbs.Assemble()
 
     n_samples = len(samples)
-    points, point_rates, body_positions, body_velocities, tension = (np.array(a) for a in zip(*samples))
+    points, point_rates, body_positions, body_velocities, tension, rotations = (np.array(a) for a in zip(*samples))
     positions, velocities = points[..., :3], point_rates[..., :3]
     slopes = slope_rates = None
     if model.discretisation == "ancf":   # CoordinatesTotal / Coordinates_t: position and slope
@@ -337,6 +380,11 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     cm_position = handles.center_of_mass(body_positions, positions, slopes)
     cm_velocity = handles.center_of_mass(body_velocities, velocities, slope_rates)
     inplane, outplane = libration_deg(body_positions, cm_position, cm_velocity, model.deployment)
+    tension_gauss = None
+    if slopes is not None:
+        tension_gauss = gauss_tensions(positions, slopes, velocities, slope_rates, model)
+        tension = 0.5 * (tension_gauss[:, 0::2] + tension_gauss[:, 1::2])
+    slack, tension_min = slack_statistics(tension if tension_gauss is None else tension_gauss)
     return TetherRun(
         time_s=np.arange(n_samples) * output_step_s, positions_m=positions, velocities_m_s=velocities,
         body_positions_m=body_positions, body_velocities_m_s=body_velocities, cm_position_m=cm_position,
@@ -345,7 +393,9 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
                          else _arc_length(positions, slopes, model.element_length_m)),
         libration_inplane_deg=inplane, libration_outplane_deg=outplane,
         tension_max_N=float(tension.max()), solver=solver, step_s=step_s, wall_time_s=wall_time_s,
-        stop_reason=stop_reason, load_calls=load_state.calls - calls0, solver_stats=solver_stats)
+        stop_reason=stop_reason, load_calls=load_state.calls - calls0, solver_stats=solver_stats,
+        slack_fraction=slack, tension_min_N=tension_min, tension_gauss_N=tension_gauss,
+        body_rotations=rotations if rotations.shape[1:] == (2, 3, 3) else None)
 
 
 def _length(positions):

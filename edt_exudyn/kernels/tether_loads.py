@@ -1,0 +1,574 @@
+"""Compiled loads of the flexible tether (edt_exudyn/tether/): one call per right-hand-side evaluation.
+
+``generalized_loads`` is the whole load path of a case in one compiled call: exudyn's node
+coordinates -> load points (a sparse interpolation) -> non-central gravity (J2 or harmonics),
+segment-wise Lorentz force, satellite and tether drag, lateral damping -> generalized forces
+(the transpose of the interpolation, virtual work). The per-step kernels of the solver side
+(libration measure and current switch, gravity-gradient torque on the
+end bodies) are here too, so that no per-segment or per-point work runs in Python.
+
+Arrays named ``x, v`` are load-point positions and velocities (n_points, 3), inertial, SI;
+``nodes`` (N+1,) indexes the tether's polyline among them (node 0 at the mother, the emitter
+end), ``receivers`` (N, 2) and ``receiver_xi`` (2,) say where segment k's load goes
+(tether/loads.py ``LoadPoints``). Parameter and state vectors are indexed by the P_*, S_*, D_*
+and C_* names below.
+"""
+import math
+
+import numpy as np
+
+from . import oml as K
+from .env_tables import electron_density_table_m3, neutral_density_table_kg_m3
+from .forces import geodetic_position, relative_velocity
+from .gravity_sh import gravity_accel_eci
+from .jit import njit
+from .layout import (BLK_ATMOSPHERE, BLK_ELECTRICAL, BLK_FORCE, BLK_IONOSPHERE, BLK_MAGNETIC, FORCE_GMST0,
+                     FORCE_OMEGA)
+from .magnetic_sh import field_eci_T
+
+FIELD_STEP_M = 100.0         # central-difference step of the B and N0 expansions
+GRADIENT_STEP_M = 100.0      # central-difference step of the gravity expansion
+EXPANSION_MIN_SEGMENTS = 8   # fewer segments: B and N0 exactly at every midpoint (as cheap)
+
+# params of tether_loads
+(P_LORENTZ, P_DRAG, P_TETHER_DRAG, P_SAT_CDA, P_TETHER_CDW, P_RTOL, P_EXACT_FIELDS, P_RAMP_S,
+ P_LATERAL_RATE) = range(9)
+P_SIZE = 9
+# state of tether_loads (written by the kernel and by the current switch)
+S_PHI0, S_CURRENT_ON = range(2)
+S_SIZE = 2
+# diagnostics of segment_electrics
+D_IAV, D_IC, D_IAV_A, D_EREF, D_LSTAR, D_NREF, D_FX, D_FY, D_FZ, D_STATUS, D_PHI0 = range(11)
+D_SIZE = 11
+# gravity modes of generalized_loads
+GRAVITY_NONE, GRAVITY_EXACT, GRAVITY_LINEAR = 0, 1, 2
+# libration measure (libration_measure's output)
+(L_THETA, L_PHI, L_ENERGY, L_UX, L_UY, L_UZ, L_RATE_X, L_RATE_Y, L_RATE_Z, L_MEAN_MOTION, L_CX, L_CY,
+ L_CZ) = range(13)
+L_SIZE = 13
+# libration switch: parameters and state
+C_ENERGY_OFF, C_ENERGY_ON, C_ENABLED = range(3)
+C_PARAM_SIZE = 3
+C_MODE, C_ON, C_ENERGY, C_POWER = range(4)
+C_STATE_SIZE = 4
+
+
+# ---- load points -------------------------------------------------------------------------------
+@njit
+def apply_interpolation(ptr, cols, vals, blocks_m, offset):
+    """Sparse rows (CSR: ptr, cols, vals) times blocks (n_blocks, 3), plus offset blocks when given."""
+    n = ptr.shape[0] - 1
+    out = np.zeros((n, 3))
+    with_offset = offset.shape[0] == blocks_m.shape[0]
+    for k in range(n):
+        for e in range(ptr[k], ptr[k + 1]):
+            b = cols[e]
+            w = vals[e]
+            for j in range(3):
+                out[k, j] += w * (blocks_m[b, j] + (offset[b, j] if with_offset else 0.0))
+    return out
+
+
+@njit
+def scatter(ptr, cols, vals, forces, generalized):
+    """generalized (n_blocks, 3) += interpolation^T forces (n_points, 3): virtual work."""
+    for k in range(ptr.shape[0] - 1):
+        for e in range(ptr[k], ptr[k + 1]):
+            b = cols[e]
+            w = vals[e]
+            for j in range(3):
+                generalized[b, j] += w * forces[k, j]
+
+
+# ---- gravity beyond the central term -----------------------------------------------------------
+@njit
+def _perturbing_accel(r, theta_rad, block):
+    a = gravity_accel_eci(r, theta_rad, block)
+    r2 = r[0] ** 2 + r[1] ** 2 + r[2] ** 2
+    central = -block[1] / (r2 * np.sqrt(r2))
+    for j in range(3):
+        a[j] -= central * r[j]
+    return a
+
+
+@njit
+def perturbing_gravity_forces(r_m, theta_rad, mass_kg, block):
+    """Gravity of ``block`` minus its central term, times mass: forces (N), shape (n, 3).
+
+    exudyn computes the central term -mu m r / r^3 in C++ (ObjectConnectorGravity), so only the
+    rest (J2 or the harmonics) is evaluated here, with the point-mass propagator's kernel
+    (kernels/gravity_sh.py), so the two paths cannot drift.
+    """
+    out = np.empty_like(r_m)
+    for i in range(r_m.shape[0]):
+        a = _perturbing_accel(r_m[i], theta_rad, block)
+        for j in range(3):
+            out[i, j] = a[j] * mass_kg[i]
+    return out
+
+
+@njit
+def perturbing_gravity_forces_linear(r_m, theta_rad, mass_kg, block):
+    """``perturbing_gravity_forces`` from a first-order expansion about the mass centre.
+
+    a(r) = a(c) + G (r - c), G by central differences (step GRADIENT_STEP_M): 7 field
+    evaluations for any number of points; exact total force, gradient to O((r - c)^2 / r^2).
+    """
+    n = r_m.shape[0]
+    c = np.zeros(3)
+    total = 0.0
+    for i in range(n):
+        total += mass_kg[i]
+        for j in range(3):
+            c[j] += mass_kg[i] * r_m[i, j]
+    for j in range(3):
+        c[j] /= total
+    a0 = _perturbing_accel(c, theta_rad, block)
+    grad = np.empty((3, 3))       # grad[i, j] = d a_i / d r_j
+    h = GRADIENT_STEP_M
+    for j in range(3):
+        c[j] += h
+        ap = _perturbing_accel(c, theta_rad, block)
+        c[j] -= 2.0 * h
+        am = _perturbing_accel(c, theta_rad, block)
+        c[j] += h
+        for i in range(3):
+            grad[i, j] = (ap[i] - am[i]) / (2.0 * h)
+    out = np.empty_like(r_m)
+    for k in range(n):
+        d0 = r_m[k, 0] - c[0]
+        d1 = r_m[k, 1] - c[1]
+        d2 = r_m[k, 2] - c[2]
+        for i in range(3):
+            out[k, i] = mass_kg[k] * (a0[i] + grad[i, 0] * d0 + grad[i, 1] * d1 + grad[i, 2] * d2)
+    return out
+
+
+@njit
+def gravity_load(q, q_t, ptr, cols, vals, reference, mass_kg, theta_rad, block, mode, with_velocity):
+    """Load-point positions and velocities (n, 3) and generalized non-central gravity (n_blocks, 3).
+
+    q, q_t: the nodes' displacement coordinates and rates (exudyn's, flat); mode GRAVITY_*.
+    """
+    x = apply_interpolation(ptr, cols, vals, reference, q.reshape((-1, 3)))
+    if with_velocity:
+        v = apply_interpolation(ptr, cols, vals, q_t.reshape((-1, 3)), np.zeros((0, 3)))
+    else:
+        v = np.zeros((0, 3))
+    generalized = np.zeros_like(reference)
+    if mode == GRAVITY_EXACT:
+        scatter(ptr, cols, vals, perturbing_gravity_forces(x, theta_rad, mass_kg, block), generalized)
+    elif mode == GRAVITY_LINEAR:
+        scatter(ptr, cols, vals, perturbing_gravity_forces_linear(x, theta_rad, mass_kg, block), generalized)
+    return x, v, generalized
+
+
+# ---- segment-wise electrics --------------------------------------------------------------------
+@njit
+def _log_density(t_s, r, theta, fb, iblk):
+    lat, lon, h = geodetic_position(r, theta, fb)
+    return math.log(electron_density_table_m3(t_s, lat, lon, h, iblk))
+
+
+@njit
+def _field_expansion(t_s, mid, theta, blocks, B, N0):
+    """B and N0 at the segment midpoints from first-order expansions about their centroid:
+    B linear, ln N0 linear, gradients by central differences (7 evaluations of each)."""
+    fb = blocks[BLK_FORCE]
+    mblk = blocks[BLK_MAGNETIC]
+    iblk = blocks[BLK_IONOSPHERE]
+    n = mid.shape[0]
+    c = np.zeros(3)
+    for k in range(n):
+        for j in range(3):
+            c[j] += mid[k, j] / n
+    b0 = field_eci_T(t_s, c, theta, mblk)
+    l0 = _log_density(t_s, c, theta, fb, iblk)
+    grad = np.empty((3, 3))
+    lgrad = np.empty(3)
+    for j in range(3):
+        c[j] += FIELD_STEP_M
+        bp = field_eci_T(t_s, c, theta, mblk)
+        lp = _log_density(t_s, c, theta, fb, iblk)
+        c[j] -= 2.0 * FIELD_STEP_M
+        bm = field_eci_T(t_s, c, theta, mblk)
+        lm = _log_density(t_s, c, theta, fb, iblk)
+        c[j] += FIELD_STEP_M
+        for i in range(3):
+            grad[i, j] = (bp[i] - bm[i]) / (2.0 * FIELD_STEP_M)
+        lgrad[j] = (lp - lm) / (2.0 * FIELD_STEP_M)
+    for k in range(n):
+        d0 = mid[k, 0] - c[0]
+        d1 = mid[k, 1] - c[1]
+        d2 = mid[k, 2] - c[2]
+        for i in range(3):
+            B[k, i] = b0[i] + grad[i, 0] * d0 + grad[i, 1] * d1 + grad[i, 2] * d2
+        N0[k] = math.exp(l0 + lgrad[0] * d0 + lgrad[1] * d1 + lgrad[2] * d2)
+
+
+@njit
+def segment_electrics(t_s, P, V, blocks, rtol, exact_fields, guess, B, N0, vrel, J0, J1, Ek, diag):
+    """Segment-wise OML state of the polyline P (n+1, 3) (node 0 at the emitter) moving with V.
+
+    Fills B (n, 3), N0 (n,), vrel (n, 3) at the segment midpoints, J0, J1 (n,) (oml_segments),
+    Ek (n,) = (v_rel,k x B_k) . u_k and diag (D_*): i_av, I_C (A), I_av (A), E_ref (length-weighted
+    mean E_k, V/m), L* (m) and N0_ref of the normalisation, the Lorentz force (N), the solver's
+    status and tip bias. guess: the previous tip bias (NaN: none). With 8 segments or more, B and
+    N0 come from first-order expansions about the polyline's centre unless ``exact_fields``.
+    """
+    fb = blocks[BLK_FORCE]
+    omega = fb[FORCE_OMEGA]
+    theta = fb[FORCE_GMST0] + omega * t_s
+    n = P.shape[0] - 1
+    mid = np.empty((n, 3))
+    for k in range(n):
+        for j in range(3):
+            mid[k, j] = 0.5 * (P[k, j] + P[k + 1, j])
+        vm = 0.5 * (V[k] + V[k + 1])
+        vr = relative_velocity(mid[k], vm, omega)
+        for j in range(3):
+            vrel[k, j] = vr[j]
+    if exact_fields or n < EXPANSION_MIN_SEGMENTS:
+        for k in range(n):
+            b = field_eci_T(t_s, mid[k], theta, blocks[BLK_MAGNETIC])
+            for j in range(3):
+                B[k, j] = b[j]
+            lat, lon, h = geodetic_position(mid[k], theta, fb)
+            N0[k] = electron_density_table_m3(t_s, lat, lon, h, blocks[BLK_IONOSPHERE])
+    else:
+        _field_expansion(t_s, mid, theta, blocks, B, N0)
+    F = np.zeros(3)
+    T = np.zeros(3)
+    eb = blocks[BLK_ELECTRICAL]
+    # the current law's context (sunlight, energy semi-major axis) from the emitter end's state
+    sunlit, a_m = K.law_context(t_s, P[0], V[0], eb)
+    sol = K.oml_segments_law(P, vrel, B, N0, eb, P[0], guess, rtol, J0, J1, F, T, sunlit, a_m)
+    i_av, i_c, i_av_a, phi0, status = sol[0], sol[1], sol[2], sol[3], sol[4]
+    ltot = 0.0
+    esum = 0.0
+    nsum = 0.0
+    for k in range(n):
+        d = P[k + 1] - P[k]
+        lk = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        cx = vrel[k, 1] * B[k, 2] - vrel[k, 2] * B[k, 1]
+        cy = vrel[k, 2] * B[k, 0] - vrel[k, 0] * B[k, 2]
+        cz = vrel[k, 0] * B[k, 1] - vrel[k, 1] * B[k, 0]
+        Ek[k] = (cx * d[0] + cy * d[1] + cz * d[2]) / lk
+        ltot += lk
+        esum += Ek[k] * lk
+        nsum += N0[k] * lk
+    eref = esum / ltot
+    nref = nsum / ltot
+    diag[D_IAV] = i_av
+    diag[D_IC] = i_c
+    diag[D_IAV_A] = i_av_a
+    diag[D_EREF] = eref
+    diag[D_LSTAR] = eb[K.H_KSTAR] * (abs(eref) / (nref * nref)) ** (1.0 / 3.0) if nref > 0.0 else math.inf
+    diag[D_NREF] = nref
+    diag[D_FX] = F[0]
+    diag[D_FY] = F[1]
+    diag[D_FZ] = F[2]
+    diag[D_STATUS] = status
+    diag[D_PHI0] = phi0
+    return phi0
+
+
+@njit
+def current_factor(t_s, params, state):
+    """Scale of the tether current: the switch (S_CURRENT_ON, 0 or 1) times the start ramp
+    min(1, t / P_RAMP_S) (a start device: the current grows from zero instead of jumping)."""
+    f = state[S_CURRENT_ON]
+    ramp = params[P_RAMP_S]
+    if ramp > 0.0 and t_s < ramp:
+        f *= max(t_s, 0.0) / ramp
+    return f
+
+
+# ---- lateral damping and the rigid mode --------------------------------------------------------
+@njit
+def rigid_motion(x, v, mass):
+    """Centre of mass c, its velocity w_c and the angular velocity w of the best rigid motion
+    (solve I w = H, I and H the inertia and angular momentum about c; regularised along the
+    tether axis, where a line of points has no inertia)."""
+    c = np.zeros(3)
+    vc = np.zeros(3)
+    total = 0.0
+    for i in range(x.shape[0]):
+        total += mass[i]
+        for j in range(3):
+            c[j] += mass[i] * x[i, j]
+            vc[j] += mass[i] * v[i, j]
+    for j in range(3):
+        c[j] /= total
+        vc[j] /= total
+    inertia = np.zeros((3, 3))
+    h = np.zeros(3)
+    for i in range(x.shape[0]):
+        d = x[i] - c
+        dv = v[i] - vc
+        d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        for a in range(3):
+            inertia[a, a] += mass[i] * d2
+            for b in range(3):
+                inertia[a, b] -= mass[i] * d[a] * d[b]
+        h[0] += mass[i] * (d[1] * dv[2] - d[2] * dv[1])
+        h[1] += mass[i] * (d[2] * dv[0] - d[0] * dv[2])
+        h[2] += mass[i] * (d[0] * dv[1] - d[1] * dv[0])
+    trace = inertia[0, 0] + inertia[1, 1] + inertia[2, 2]
+    for a in range(3):
+        inertia[a, a] += 1e-9 * trace
+    w = np.linalg.solve(inertia, h)
+    return c, vc, w
+
+
+@njit
+def add_lateral_damping(x, v, mass, rate, forces):
+    """forces -= rate m_i (v_i - v_rigid(x_i)): mass-proportional damping of the motion relative
+    to the best rigid motion (rigid_motion). It leaves the orbit and the libration (the rigid
+    mode) alone: zero total force and, to the regularisation, zero torque about c. Its damping
+    ratio is rate / (2 omega_k) for a mode at omega_k, so it falls with frequency."""
+    c, vc, w = rigid_motion(x, v, mass)
+    for i in range(x.shape[0]):
+        d = x[i] - c
+        vr0 = vc[0] + w[1] * d[2] - w[2] * d[1]
+        vr1 = vc[1] + w[2] * d[0] - w[0] * d[2]
+        vr2 = vc[2] + w[0] * d[1] - w[1] * d[0]
+        forces[i, 0] -= rate * mass[i] * (v[i, 0] - vr0)
+        forces[i, 1] -= rate * mass[i] * (v[i, 1] - vr1)
+        forces[i, 2] -= rate * mass[i] * (v[i, 2] - vr2)
+
+
+# ---- the tether's environment loads -------------------------------------------------------------
+@njit
+def tether_loads(t_s, x, v, blocks, nodes, receivers, receiver_xi, mass, params, state, forces, diag):
+    """Lorentz, drag and lateral damping forces (N) on the load points x (n_points, 3) moving with v.
+
+    Written into ``forces``. mass (n_points,): the mass each load point stands for. params (P_*),
+    state (S_*: tip-bias seed, current switch). The electrical state lands in diag (D_*), scaled
+    with the current (current_factor: zero when off).
+    """
+    fb = blocks[BLK_FORCE]
+    omega = fb[FORCE_OMEGA]
+    theta = fb[FORCE_GMST0] + omega * t_s
+    n = nodes.shape[0] - 1
+    for i in range(forces.shape[0]):
+        for j in range(3):
+            forces[i, j] = 0.0
+    for j in range(diag.shape[0]):
+        diag[j] = 0.0
+    P = np.empty((n + 1, 3))
+    V = np.empty((n + 1, 3))
+    for k in range(n + 1):
+        for j in range(3):
+            P[k, j] = x[nodes[k], j]
+            V[k, j] = v[nodes[k], j]
+    xa = receiver_xi[0]
+    xb = receiver_xi[1]
+    scale = current_factor(t_s, params, state)
+    if params[P_LORENTZ] != 0.0 and scale != 0.0:
+        B = np.empty((n, 3))
+        N0 = np.empty(n)
+        vrel = np.empty((n, 3))
+        J0 = np.empty(n)
+        J1 = np.empty(n)
+        Ek = np.empty(n)
+        phi0 = segment_electrics(t_s, P, V, blocks, params[P_RTOL], params[P_EXACT_FIELDS] != 0.0,
+                                 state[S_PHI0], B, N0, vrel, J0, J1, Ek, diag)
+        if phi0 == phi0:
+            state[S_PHI0] = phi0
+        for j in (D_IAV, D_IC, D_IAV_A, D_FX, D_FY, D_FZ):
+            diag[j] *= scale
+        for k in range(n):
+            d = P[k + 1] - P[k]
+            lk = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            fx = (d[1] * B[k, 2] - d[2] * B[k, 1]) / lk
+            fy = (d[2] * B[k, 0] - d[0] * B[k, 2]) / lk
+            fz = (d[0] * B[k, 1] - d[1] * B[k, 0]) / lk
+            # point weights with the segment's total J0 and first moment J1 (lever rule)
+            wb = scale * (J1[k] - J0[k] * xa * lk) / ((xb - xa) * lk)
+            wa = scale * J0[k] - wb
+            ia = receivers[k, 0]
+            ib = receivers[k, 1]
+            forces[ia, 0] += wa * fx
+            forces[ia, 1] += wa * fy
+            forces[ia, 2] += wa * fz
+            forces[ib, 0] += wb * fx
+            forces[ib, 1] += wb * fy
+            forces[ib, 2] += wb * fz
+    if params[P_DRAG] != 0.0:
+        lat, lon, h = geodetic_position(x[0], theta, fb)
+        rho = neutral_density_table_kg_m3(t_s, lat, lon, h, blocks[BLK_ATMOSPHERE])
+        vr = relative_velocity(x[0], v[0], omega)
+        speed = math.sqrt(vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2])
+        c = -0.5 * rho * params[P_SAT_CDA] * speed
+        for j in range(3):
+            forces[0, j] += c * vr[j]
+    if params[P_TETHER_DRAG] != 0.0:
+        for k in range(n):
+            m = 0.5 * (P[k] + P[k + 1])
+            vr = relative_velocity(m, 0.5 * (V[k] + V[k + 1]), omega)
+            speed = math.sqrt(vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2])
+            if speed == 0.0:
+                continue
+            d = P[k + 1] - P[k]
+            lk = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            cos_a = (d[0] * vr[0] + d[1] * vr[1] + d[2] * vr[2]) / (lk * speed)
+            l_perp = lk * math.sqrt(max(0.0, 1.0 - cos_a * cos_a))
+            lat, lon, h = geodetic_position(m, theta, fb)
+            rho = neutral_density_table_kg_m3(t_s, lat, lon, h, blocks[BLK_ATMOSPHERE])
+            c = -0.25 * rho * params[P_TETHER_CDW] * l_perp * speed     # half on each receiver
+            for j in range(3):
+                forces[receivers[k, 0], j] += c * vr[j]
+                forces[receivers[k, 1], j] += c * vr[j]
+    if params[P_LATERAL_RATE] != 0.0:
+        add_lateral_damping(x, v, mass, params[P_LATERAL_RATE], forces)
+
+
+@njit
+def generalized_loads(t_s, q, q_t, ptr, cols, vals, reference, mass, theta_rad, gravity, gravity_mode,
+                      blocks, nodes, receivers, receiver_xi, params, state, forces, diag):
+    """The whole load path of a case in one call: generalized forces (flat, 3 n_blocks,) of the
+    non-central gravity and of ``tether_loads`` on the nodes' coordinates q (exudyn's
+    displacements) moving with q_t. forces (n_points, 3) keeps the point forces of tether_loads."""
+    x, v, generalized = gravity_load(q, q_t, ptr, cols, vals, reference, mass, theta_rad, gravity, gravity_mode,
+                                     True)
+    tether_loads(t_s, x, v, blocks, nodes, receivers, receiver_xi, mass, params, state, forces, diag)
+    scatter(ptr, cols, vals, forces, generalized)
+    return generalized.reshape(-1)
+
+
+# ---- per-step kernels: libration measure and switch, gravity-gradient torque -------------------
+@njit
+def libration_measure(x, v, mass, out):
+    """Libration of the rigid mode of the load points x, v (mother first, far tip last), in out (L_*).
+
+    The direction u is the principal axis of the points' second moment about their centre of
+    mass (oriented from the mother to the far tip); its rate is w x u with w the angular
+    velocity of the best rigid motion (rigid_motion): a mass-weighted fit, so string and axial
+    vibrations, which carry little angular momentum, hardly enter it. Angles (rad) in the
+    orbital frame of the centre of mass (e_r, e_t = e_n x e_r, e_n = h/|h|): in-plane
+    theta = atan2(u.e_t, u.e_r), out-of-plane phi = asin(u.e_n). Rate u' relative to the orbital
+    frame (L_RATE_*), n = |h|/r^2, and the libration energy of a rigid dumbbell on a circular
+    orbit (Jacobi integral, time in units of 1/n, zero at rest on the local vertical):
+    E = |u'|^2/(2 n^2) + (1 - cos^2 phi)/2 + 3 (1 - cos^2 theta cos^2 phi)/2,
+    so a pure in-plane swing of amplitude A has E = 3/2 sin^2 A, a pure out-of-plane one 2 sin^2 A.
+    """
+    c, vc, w = rigid_motion(x, v, mass)
+    second = np.zeros((3, 3))
+    for i in range(x.shape[0]):
+        d = x[i] - c
+        for a in range(3):
+            for b in range(3):
+                second[a, b] += mass[i] * d[a] * d[b]
+    vals, vecs = np.linalg.eigh(second)
+    u = vecs[:, 2].copy()
+    tip = x[x.shape[0] - 1] - x[0]
+    if u[0] * tip[0] + u[1] * tip[1] + u[2] * tip[2] < 0.0:
+        u = -u
+    h = np.cross(c, vc)
+    r2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+    hn = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
+    n = hn / r2
+    e_r = c / math.sqrt(r2)
+    e_n = h / hn
+    e_t = np.cross(e_n, e_r)
+    # rate of u relative to the orbital frame (which turns with h / r^2)
+    rate = np.cross(w - h / r2, u)
+    cr = u[0] * e_r[0] + u[1] * e_r[1] + u[2] * e_r[2]
+    ct = u[0] * e_t[0] + u[1] * e_t[1] + u[2] * e_t[2]
+    cn = u[0] * e_n[0] + u[1] * e_n[1] + u[2] * e_n[2]
+    cn = max(-1.0, min(1.0, cn))
+    theta = math.atan2(ct, cr)
+    phi = math.asin(cn)
+    cos2_phi = 1.0 - cn * cn
+    cos2_theta = cr * cr / max(cr * cr + ct * ct, 1e-300)
+    kinetic = 0.5 * (rate[0] * rate[0] + rate[1] * rate[1] + rate[2] * rate[2]) / (n * n)
+    out[L_THETA] = theta
+    out[L_PHI] = phi
+    out[L_ENERGY] = kinetic + 0.5 * (1.0 - cos2_phi) + 1.5 * (1.0 - cos2_theta * cos2_phi)
+    for j in range(3):
+        out[L_UX + j] = u[j]
+        out[L_RATE_X + j] = rate[j]
+        out[L_CX + j] = c[j]
+    out[L_MEAN_MOTION] = n
+
+
+@njit
+def libration_switch(t_s, x, v, mass, blocks, cparams, cstate, measure):
+    """One step of the libration current switch (tether/control.py): returns the switch (0 or 1).
+
+    Energy-rate feedback with hysteresis: below C_ENERGY_ON the current is on; once the libration
+    energy reaches C_ENERGY_OFF the switch controls until the energy is back below C_ENERGY_ON,
+    and while it controls the current is on only when its torque takes energy out of the
+    libration. That torque is estimated for a straight tether carrying a current whose first
+    moment about the centre of mass has the sign of E_m (true when the centre of mass is near
+    the emitter end): tau ~ sign(E_m) u x (u x B), so its libration power is
+    -sign(E_m) B . (u x u') with B at the centre of mass.
+    """
+    libration_measure(x, v, mass, measure)
+    energy = measure[L_ENERGY]
+    cstate[C_ENERGY] = energy
+    if cparams[C_ENABLED] == 0.0:
+        cstate[C_ON] = 1.0
+        return 1.0
+    if cstate[C_MODE] == 0.0 and energy >= cparams[C_ENERGY_OFF]:
+        cstate[C_MODE] = 1.0
+    elif cstate[C_MODE] == 1.0 and energy <= cparams[C_ENERGY_ON]:
+        cstate[C_MODE] = 0.0
+    on = 1.0
+    if cstate[C_MODE] == 1.0:
+        fb = blocks[BLK_FORCE]
+        omega = fb[FORCE_OMEGA]
+        theta = fb[FORCE_GMST0] + omega * t_s
+        c = np.empty(3)
+        u = np.empty(3)
+        rate = np.empty(3)
+        for j in range(3):
+            c[j] = measure[L_CX + j]
+            u[j] = measure[L_UX + j]
+            rate[j] = measure[L_RATE_X + j]
+        B = field_eci_T(t_s, c, theta, blocks[BLK_MAGNETIC])
+        vc = np.zeros(3)
+        total = 0.0
+        for i in range(x.shape[0]):
+            total += mass[i]
+            for j in range(3):
+                vc[j] += mass[i] * v[i, j]
+        vr = relative_velocity(c, vc / total, omega)
+        em = ((vr[1] * B[2] - vr[2] * B[1]) * u[0] + (vr[2] * B[0] - vr[0] * B[2]) * u[1]
+              + (vr[0] * B[1] - vr[1] * B[0]) * u[2])
+        ur = np.cross(u, rate)
+        power = -(1.0 if em >= 0.0 else -1.0) * (B[0] * ur[0] + B[1] * ur[1] + B[2] * ur[2])
+        cstate[C_POWER] = power
+        on = 1.0 if power <= 0.0 else 0.0
+    else:
+        cstate[C_POWER] = 0.0
+    cstate[C_ON] = on
+    return on
+
+
+@njit
+def rotation_matrix(psi):
+    """Rotation matrix of the rotation vector psi (Rodrigues' formula)."""
+    angle = math.sqrt(psi[0] * psi[0] + psi[1] * psi[1] + psi[2] * psi[2])
+    out = np.eye(3)
+    if angle == 0.0:
+        return out
+    k = psi / angle
+    s = math.sin(angle)
+    c1 = 1.0 - math.cos(angle)
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return out + s * kx + c1 * (kx @ kx)
+
+
+@njit
+def gravity_gradient_torque(r, rotation, inertia_body, mu):
+    """Gravity-gradient torque (N m, inertial) on a rigid body at r (m) with attitude ``rotation``
+    (body to inertial) and inertia tensor ``inertia_body`` (kg m^2, body frame, about its centre
+    of mass): tau = 3 mu / |r|^5 r x (I r), I = R I_b R^T (Hughes, Spacecraft Attitude Dynamics,
+    1986, sec. 8.1)."""
+    inertia = rotation @ inertia_body @ rotation.T
+    ir = inertia @ r
+    r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    f = 3.0 * mu / (r2 * r2 * math.sqrt(r2))
+    return f * np.cross(r, ir)

@@ -1,0 +1,126 @@
+"""Tension of the flexible tether: the tension-only chain under implicit solvers, ANCF tension at
+the Gauss points, and the slack statistics of every output row.
+
+Chain, implicit solvers (``ActiveSet``): exudyn's generalized-alpha cannot take a spring user
+function (it drops the spring's analytic Jacobian and Newton fails at orbital coordinates, see
+the README "Flexible tether"), so each element is a linear spring-damper whose stiffness and
+damping are switched between (EA/Le, c/Le) and (0, 0) by an active set: after Newton has
+converged on a step, exudyn's post-Newton hook computes every element's axial force
+k (l - l0) + c dl/dt with the linear law; an active element whose force is negative, or an
+inactive one whose force would be positive, is switched and the step is solved again
+(exudyn's discontinuous iteration, at most ``MAX_SWITCH_ITERATIONS`` solves). From the third
+solve on only switches to slack are allowed, so the set settles and an element that ends the step
+active carries tension. So N = max(0, k dl + c dl/dt) at the end of every step, as the explicit
+solvers' symbolic law gives at every evaluation (builder.py).
+
+ANCF (``gauss_tensions``): the 3D cable carries compression (exudyn has no axial-force user
+function for it): a compressed element buckles against its small bending stiffness. Its tension
+is read from the axial strain eps = |r'| - 1 (and its rate, for the Kelvin-Voigt damping) at the
+two Gauss points of each element, where the strain of the cubic Hermite interpolation is
+superconvergent (the Barlow points); at the midpoint the strain carries the parasitic oscillation
+of the interpolation (membrane locking), which made the old midpoint values noise-dominated.
+Compression is reported as negative tension and counted as slack.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+MAX_SWITCH_ITERATIONS = 6
+GAUSS_XI = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
+
+
+class ActiveSet:
+    """Tension-only chain under an implicit solver: exudyn post-Newton hook (module docstring)."""
+
+    def __init__(self, mbs, handles):
+        model = handles.model
+        self.mbs = mbs
+        self.elements = handles.elements
+        self.rest_length = np.array([mbs.GetObjectParameter(e, "referenceLength") for e in self.elements], float)
+        self.stiffness = model.axial_stiffness_N / model.element_length_m
+        self.damping = model.axial_damping_N_s / model.element_length_m
+        self.active = np.ones(len(self.elements), dtype=bool)
+        self.sensors = handles.sensors
+        inner = handles.nodes[1:-1]
+        self.inner_index = np.concatenate([int(mbs.GetNodeODE2Index(n)) + np.arange(3) for n in inner]) \
+            if inner else np.zeros(0, dtype=np.int64)
+        self.inner_reference = np.concatenate([np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float)
+                                               for n in inner]) if inner else np.zeros(0)
+        self.solves = 0
+        self.switches = 0
+        self.forces = np.zeros(len(self.elements))
+
+    def start(self):
+        """Linear springs, all active (the user function is removed for the implicit solver)."""
+        for element in self.elements:
+            self.mbs.SetObjectParameter(element, "springForceUserFunction", 0)
+            self.mbs.SetObjectParameter(element, "stiffness", self.stiffness)
+            self.mbs.SetObjectParameter(element, "damping", self.damping)
+        self.active[:] = True
+
+    def finish(self, symbolic):
+        for element in self.elements:
+            self.mbs.SetObjectParameter(element, "stiffness", self.stiffness)
+            self.mbs.SetObjectParameter(element, "damping", self.damping)
+            self.mbs.SetObjectParameter(element, "springForceUserFunction", symbolic)
+
+    def new_step(self):
+        self.solves = 0
+
+    def polyline(self):
+        mbs = self.mbs
+        q = mbs.systemData.GetODE2Coordinates()
+        q_t = mbs.systemData.GetODE2Coordinates_t()
+        s = self.sensors
+        ends = [np.asarray(mbs.GetSensorValues(n), float) for n in (s.point_position[0], s.point_position[-1],
+                                                                      s.point_velocity[0], s.point_velocity[-1])]
+        inner = (self.inner_reference + q[self.inner_index]).reshape(-1, 3)
+        inner_v = q_t[self.inner_index].reshape(-1, 3)
+        P = np.ascontiguousarray(np.vstack([ends[0], inner, ends[1]]))
+        V = np.ascontiguousarray(np.vstack([ends[2], inner_v, ends[3]]))
+        return P, V
+
+    def post_newton(self, mbs, t):
+        """exudyn's post-Newton hook: [number of switches, no step-size request]."""
+        self.solves += 1
+        P, V = self.polyline()
+        d, dv = np.diff(P, axis=0), np.diff(V, axis=0)
+        length = np.sqrt(np.einsum("ij,ij->i", d, d))
+        self.forces = (self.stiffness * (length - self.rest_length)
+                       + self.damping * np.einsum("ij,ij->i", d, dv) / length)
+        want = self.forces > 0.0
+        if self.solves >= 3:
+            want &= self.active          # settle: only switches to slack
+        changed = np.nonzero(want != self.active)[0]
+        for k in changed:
+            on = bool(want[k])
+            mbs.SetObjectParameter(self.elements[k], "stiffness", self.stiffness if on else 0.0)
+            mbs.SetObjectParameter(self.elements[k], "damping", self.damping if on else 0.0)
+            self.active[k] = on
+        self.switches += changed.size
+        return [float(changed.size), -1.0]
+
+
+def gauss_tensions(positions, slopes, velocities, slope_rates, model):
+    """ANCF tension (N) at the two Gauss points of every element, (..., 2N), from the axial strain
+    eps = |r'| - 1 and its rate (EA eps + c eps_t), positions/slopes and rates (..., N+1, 3)."""
+    le = model.element_length_m
+    r0, r1 = positions[..., :-1, :], positions[..., 1:, :]
+    d0, d1 = slopes[..., :-1, :], slopes[..., 1:, :]
+    w0, w1 = velocities[..., :-1, :], velocities[..., 1:, :]
+    e0, e1 = slope_rates[..., :-1, :], slope_rates[..., 1:, :]
+    out = []
+    for x in GAUSS_XI:
+        a, b, c = (6 * x - 6 * x ** 2) / le, 1 - 4 * x + 3 * x ** 2, 3 * x ** 2 - 2 * x
+        r_s = a * (r1 - r0) + b * d0 + c * d1
+        r_st = a * (w1 - w0) + b * e0 + c * e1
+        stretch = np.linalg.norm(r_s, axis=-1)
+        rate = np.einsum("...i,...i->...", r_s, r_st) / stretch
+        out.append(model.axial_stiffness_N * (stretch - 1.0) + model.axial_damping_N_s * rate)
+    # element k's two points next to each other: (..., N, 2) -> (..., 2N)
+    return np.stack(out, axis=-1).reshape(*positions.shape[:-2], -1)
+
+
+def slack_statistics(tension):
+    """(slack fraction, minimum tension) per row of tensions (n_out, m): slack = tension <= 0."""
+    return (tension <= 0.0).mean(axis=-1), tension.min(axis=-1)
