@@ -90,6 +90,24 @@ def test_current_limit_run(limit):
         assert np.all(res["R_ohm"] >= 0.0)
 
 
+@pytest.mark.parametrize("limit", [0.5, 100.0])
+def test_current_limit_flexible(limit):
+    # the flexible path (segment-wise law on the exudyn chain): the limit holds to the solver's
+    # tolerance; above the natural current the run equals the standard one exactly
+    from edt_exudyn import run_case
+    over = {"tether.attitude": "lumped_mass", "tether.elements": 4, "simulation.duration_days": 0.002,
+            "simulation.output_step_s": 30.0}
+    res = run_case(load_case("EM1-tape", {**over, "electric.control": "current_limit",
+                                          "electric.current_limit_A": limit}))
+    assert np.all(res["I_C_A"] <= limit * (1 + 1e-8))
+    if limit < 10:
+        assert np.all(np.isclose(res["I_C_A"], limit, rtol=1e-8))
+    else:
+        ref = run_case(load_case("EM1-tape", over))
+        for col in ("x_m", "I_C_A", "Fx_N", "tension_max_N"):
+            assert np.array_equal(res[col], ref[col])
+
+
 def test_harvest_is_series_load():
     # reference: the standard accurate solver with R = R_hw + R_L; P_harvest = R_L I_C^2
     blk = law_block("EM3-tape", control="harvest", load_resistance_ohm=150.0)
