@@ -19,9 +19,10 @@ file); a day's values hold from 03:00 UT, reached by a linear ramp from the prev
 day's over 00:00-03:00, so a daily F10.7/Ap step stays a step for the integrator without
 a jump (lagging rather than anticipating it, as the thermosphere does). With constant
 indices only the day of year changes, so anchors at noon on days of year 1, 6, ..., 361
-with a linear blend; MSIS ignores the year, so these 73 anchors serve every year. Each anchor is a UT-periodic day on UT 3 h x latitude 10 deg x local time 1 h x
-30 altitude nodes from 90 to 2100 km (spacing 13 km at 100 km, 58 km at 600 km, 180 km
-at 2000 km, following the scale height), interpolated on ln rho with Catmull-Rom stencils
+with a linear blend; MSIS ignores the year, so these 73 anchors serve every year. Each
+anchor is a UT-periodic day on UT 3 h x latitude 10 deg x local time 1 h x 30 altitude
+nodes from 90 to 2100 km (spacing 13 km at 100 km, 58 km at 600 km, 180 km at 2000 km,
+following the scale height), interpolated on ln rho with Catmull-Rom stencils
 in all four. Per anchor: 109 k pymsis points, 0.87 MB, 0.25-0.3 s (MSIS 2.1 as fast: its
 points share time and place along the altitude axis). Anchors are built as the run
 reaches them and cached on disk one file each (cache.py), reloaded in < 0.1 s. A run

@@ -317,17 +317,24 @@ def bench_startup(repeat):
 
 
 def _timed_child(cmd, env):
-    """(wall s, peak resident memory in bytes, stderr) of a child process."""
+    """(wall s, CPU s, peak resident memory in bytes, the run's own wall s from its output) of a
+    child `edt-exudyn run`."""
     import os
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    err = proc.stderr.read()
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    wall = time.perf_counter() - t0
+    import re
+    import tempfile
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, env=env, stdout=out, stderr=err)
+        _, status, usage = os.wait4(proc.pid, 0)          # this child's own CPU time and peak memory
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        out, err = out.read(), err.read()
     if proc.returncode not in (0, 1):
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {err.decode()[-2000:]}")
-    return wall, usage.ru_maxrss * 1024.0, err.decode()
+    run_wall = re.search(r"\(([0-9.]+) s wall\)", out.decode())
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss * 1024.0, float(run_wall[1]) if run_wall else math.nan
 
 
 def _table_cache_env(directory):
@@ -361,18 +368,19 @@ def bench_cold_start(repeat, quick):
 
     cli = [sys.executable, "-m", "edt_exudyn", "run"]
     with tempfile.TemporaryDirectory() as d:
-        wall, rss, _ = _timed_child(cli + ["-o", os.path.join(d, "out")], _table_cache_env(d))
+        wall, cpu, rss, run_wall = _timed_child(cli + ["-o", os.path.join(d, "out")], _table_cache_env(d))
         yield ("default run (PER1 at 60 deg), table cache empty (target <= 15 s)",
-               f"{wall:.1f} s wall, {rss / 1e9:.2f} GB peak, {_table_bytes(d) / 1e6:.0f} MB cached")
+               f"{wall:.1f} s wall ({cpu:.1f} s CPU; the run {run_wall:.1f} s, the rest start-up, files and "
+               f"figures), {rss / 1e9:.2f} GB peak, {_table_bytes(d) / 1e6:.0f} MB cached")
     # a start date no run has used: nothing of it can be in any cache
     epoch = f"20{random.randint(5, 25):02d}-{random.randint(1, 12):02d}-{random.randint(1, 28):02d}T00:00:00Z"
     days = 200 if quick else 1000
     with tempfile.TemporaryDirectory() as d:
-        wall, rss, _ = _timed_child(cli + ["OPE9", "-o", os.path.join(d, "out"), "--set", f'case.epoch="{epoch}"',
+        wall, cpu, rss, _ = _timed_child(cli + ["OPE9", "-o", os.path.join(d, "out"), "--set", f'case.epoch="{epoch}"',
                                            "--set", f"simulation.duration_days={days}",
                                            "--set", "simulation.output_step_s=3600"], _table_cache_env(d))
         yield (f"OPE9 {days} days, hourly rows, new start date (target <= 20 s, 1 GB, 200 MB)",
-               f"{wall:.1f} s wall, {rss / 1e9:.2f} GB peak, {_table_bytes(d) / 1e6:.0f} MB cached")
+               f"{wall:.1f} s wall ({cpu:.1f} s CPU), {rss / 1e9:.2f} GB peak, {_table_bytes(d) / 1e6:.0f} MB cached")
     # time from the process start to the first finished chunk of a 3000-day run
     script = ("import os, sys, time; t0 = time.perf_counter(); import edt_exudyn as edt\n"
               "def first(t):\n    print(f'{time.perf_counter() - t0:.2f}', flush=True); os._exit(0)\n"
@@ -398,6 +406,21 @@ def bench_cold_start(repeat, quick):
     yield ("  write Parquet (zstd)", f"{t_pq:.2f} s, {n / t_pq:,.0f} rows/s")
     yield ("  baseline: numpy.savetxt %.15g", f"{t_savetxt:.2f} s, {n / t_savetxt:,.0f} rows/s "
                                               f"(CSV {t_savetxt / t_csv:.1f}x, Parquet {t_savetxt / t_pq:.1f}x)")
+    if not quick:    # a long run at 60 s rows: the run against writing its time series
+        t0 = time.perf_counter()
+        result = run_case("OPE9", {"simulation.duration_days": 400.0})
+        t_run = time.perf_counter() - t0
+        n = result.columns["t_s"].size
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            outputs.write_timeseries(os.path.join(d, "timeseries.csv"), result.columns)
+            t_csv = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            outputs.write_timeseries(os.path.join(d, "timeseries.parquet"), result.columns)
+            t_pq = time.perf_counter() - t0
+        yield (f"OPE9 400 days of 60 s rows ({n:,} rows): the run (integration "
+               f"{result.summary['integration_wall_time_s']:.1f} s)", f"{t_run:.1f} s")
+        yield ("  write CSV / Parquet", f"{t_csv:.1f} s / {t_pq:.1f} s")
 
 
 def main(args):

@@ -5,7 +5,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -126,51 +125,44 @@ def test_mid_month_anchor_equals_pyiri_on_the_15th():
     np.testing.assert_array_equal(par[:16, ..., 1], expected)
 
 
-def test_ctrl_c_during_a_table_build_exits_130_at_once(fresh_cache):
-    # Reference: the CLI contract. A start date no table was built for, so the first
-    # window's anchors are being computed when SIGINT arrives.
-    env = dict(os.environ, EDT_EXUDYN_CACHE=str(fresh_cache), PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", str(fresh_cache / "out"),
-                             "--set", 'case.epoch="2003-06-20T00:00:00Z"', "--set", "simulation.duration_days=3000"],
+def _interrupt_ope9_run(cache_root, epoch, anchors_before_signal, delay_s, *sets):
+    """Run OPE9 for 3000 days from ``epoch`` in a child with the table cache ``cache_root``;
+    once ``anchors_before_signal`` IRI anchors are on disk, wait ``delay_s`` and send SIGINT.
+    Returns (exit code, stderr, s from the signal to the exit)."""
+    env = dict(os.environ, EDT_EXUDYN_CACHE=str(cache_root), PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", str(cache_root / "out"),
+                             "--set", f'case.epoch="{epoch}"', "--set", "simulation.duration_days=3000",
+                             *[a for s in sets for a in ("--set", s)]],
                             stderr=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
     deadline = time.monotonic() + 120.0
-    while not list(fresh_cache.glob("*.npy")) and not list(fresh_cache.glob("*.tmp.npy")):
-        # the first anchor written: the build of the window is under way
+    while len([p for p in cache_root.glob("iri-*.npy") if ".tmp" not in p.name]) < anchors_before_signal:
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         time.sleep(0.05)
-    time.sleep(0.3)
+    time.sleep(delay_s)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
-    elapsed = time.monotonic() - t0
-    assert proc.returncode == 130, err.decode()
+    _, err = proc.communicate(timeout=30)
+    return proc.returncode, err.decode(), time.monotonic() - t0
+
+
+def test_ctrl_c_during_a_table_build_exits_130_at_once(fresh_cache):
+    # Reference: the CLI contract. A start date no table was built for; SIGINT while the
+    # second anchor of the first window is computed (the first one is on disk).
+    code, err, elapsed = _interrupt_ope9_run(fresh_cache, "2003-06-20T00:00:00Z", 1, 0.3)
+    assert code == 130, err
     assert elapsed < 2.0, elapsed             # within a second, plus process exit on a loaded machine
-    err = err.decode()
     assert err.count("interrupted before the integration started: nothing was computed") == 1, err
     assert "Traceback" not in err, err
 
 
 def test_ctrl_c_during_a_table_build_in_the_run_keeps_the_rows(fresh_cache):
-    # Reference: the CLI contract after the first step. The third IRI anchor (Mar 15) is
-    # built when the run reaches day 12.5; SIGINT while it is built ends the run at once
-    # as interrupted, with the rows computed up to there written whole.
-    env = dict(os.environ, EDT_EXUDYN_CACHE=str(fresh_cache), PYTHONUNBUFFERED="1")
-    out_dir = fresh_cache / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", str(out_dir),
-                             "--set", 'case.epoch="2011-02-03T00:00:00Z"', "--set", "simulation.duration_days=3000",
-                             "--set", "simulation.output_step_s=3600"],
-                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
-    deadline = time.monotonic() + 120.0
-    while len([p for p in fresh_cache.glob("iri-*.npy") if ".tmp" not in p.name]) < 2:
-        # the first window's two anchors: then the run starts and reaches day 12.5 at once
-        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-        time.sleep(0.05)
-    time.sleep(1.0)
-    t0 = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130, err.decode()
-    assert time.monotonic() - t0 < 3.0                 # the files are written, then the process exits
-    assert "interrupted (SIGINT): the files hold what was computed" in err.decode()
-    ts = edt.outputs.read_timeseries(out_dir / "OPE9")
+    # Reference: the CLI contract after the first step. The first window holds two anchors;
+    # the run then reaches day 12.5 at once and builds the third (Mar 15): SIGINT while it
+    # is built ends the run as interrupted, with the rows computed up to there written whole.
+    code, err, elapsed = _interrupt_ope9_run(fresh_cache, "2011-02-03T00:00:00Z", 2, 1.0,
+                                             "simulation.output_step_s=3600")
+    assert code == 130, err
+    assert elapsed < 3.0, elapsed              # the files are written, then the process exits
+    assert "interrupted (SIGINT): the files hold what was computed" in err
+    ts = edt.outputs.read_timeseries(fresh_cache / "out" / "OPE9")
     assert ts["t_s"].size > 1 and np.all(np.diff(ts["t_s"]) == 3600.0) and np.all(np.isfinite(ts["ne_m3"]))
