@@ -182,6 +182,20 @@ def test_constant_current():
     assert n_ok > 5 and n_ok < 25
 
 
+def test_constant_current_run():
+    # a run of the active case: the rows the law could serve hold the set point within 1 %, the
+    # others are reported (law_feasible = 0) with the full supply in use
+    from edt_exudyn import run_case
+    case = load_case("EM4-constant-current", {"simulation.duration_days": 0.07, "simulation.output_step_s": 60.0})
+    res = run_case(case)
+    ok = res["law_feasible"] == 1.0
+    active = res["Em_V_m"] < 0
+    assert np.any(ok & active) and np.any(~ok)
+    assert np.allclose(res["I_C_A"][ok & active], 0.1, rtol=1e-2)
+    assert np.all(res["W_e_W"][ok] <= 50.0 + 1e-9)
+    assert np.allclose(res["W_e_W"][~ok & active], 50.0)
+
+
 def test_constant_power_energy_balance():
     # the supply delivers power_set_W; the balance of the OML equations,
     # W_e = Joule + collection + emitter (|V_C| I_C + R I_C^2) + F . v_rel, closes to 1e-6 on the

@@ -121,7 +121,8 @@ def accel_drag(t_s, r, v, ctx, blocks):
 def sample_environment(t_s, y, u_rows, blocks, tether_on, out):
     """Output columns for every row: Bx, By, Bz (T), N0 (m^-3), rho (kg/m^3), E_m (V/m) and,
     with a tether, L* (m), xi_t, phi_C, i_av, I_C (A), Fx, Fy, Fz (N), R (ohm), W_e (W), P_harvest (W),
-    P_lorentz = F . v (W, inertial v: the orbital energy rate): the same kernels as
+    P_lorentz = F . v (W, inertial v: the orbital energy rate), law_feasible (0: the current law's set
+    point could not be met): the same kernels as
     the right-hand side. E_m is along the rows' u_t (the attitude model's tether direction;
     r/|r| when no tether is defined, as the paper does for the OPE runs)."""
     fb = blocks[BLK_FORCE]
@@ -146,6 +147,7 @@ def sample_environment(t_s, y, u_rows, blocks, tether_on, out):
             out[k, 15] = sol[6]
             out[k, 16] = sol[7]
             out[k, 17] = F[0] * v[0] + F[1] * v[1] + F[2] * v[2]
+            out[k, 18] = sol[8]
         else:
             B = field_eci_T(t_s[k], r, theta, blocks[BLK_MAGNETIC])
             n0 = electron_density_table_m3(t_s[k], lat, lon, h, blocks[BLK_IONOSPHERE])
