@@ -41,7 +41,7 @@ def cmd_run(args):
 
     case = load_case(args.case or DEFAULT_CASE, args.set or [])
     preflight(case)
-    _announce_first_compile()
+    _compile_first(case)
     # the output place is checked (and a finished run protected) before anything is computed
     rundir = prepare_run_dir(args.outdir, case.name, force=args.force, resume=args.resume)
     # from here to the last byte written a signal only sets a flag: the run stops at its next
@@ -86,19 +86,35 @@ def cmd_run(args):
     return 0 if s["success"] else 1
 
 
-def _announce_first_compile():
-    """Say so on stderr when the compiled kernels are not in numba's cache yet (the first
-    run after an install or a kernel change compiles them, about a minute)."""
+def _kernels_compiled() -> bool:
+    """Whether the compiled kernels are in numba's cache (kernels/jit.py)."""
     try:
         import numba
         from .kernels import jit
     except ImportError:
-        return
+        return True
     if jit.__dict__.get("numba") is None:            # EDT_EXUDYN_NOJIT=1: nothing to compile
-        return
+        return True
     import glob
-    if not glob.glob(str(Path(numba.config.CACHE_DIR) / "**" / "integrators.*.nbi"), recursive=True):
-        print("compiling kernels, first run only (about a minute; Ctrl-C stops)", file=sys.stderr, flush=True)
+    return bool(glob.glob(str(Path(numba.config.CACHE_DIR) / "**" / "integrators.*.nbi"), recursive=True))
+
+
+def _compile_first(case):
+    """The first run after an install or a kernel change compiles the kernels (about a
+    minute): say so on stderr, and compile them here, on a few steps of the case, before the
+    run's signal handling starts. Inside the run loop a Ctrl-C only sets a flag checked
+    between chunks, so it would wait for the compile to end; here it ends the command at
+    once (exit 130, nothing computed)."""
+    if _kernels_compiled():
+        return
+    print("compiling kernels, first run only (about a minute; Ctrl-C stops)", file=sys.stderr, flush=True)
+    from .attitude import ATTITUDES
+    if not ATTITUDES[case.tether.attitude].compiled:
+        return
+    from .case import load_case
+    from .simulation import run_case
+    days = min(case.simulation.duration_s / 86400.0, 1e-3)
+    run_case(load_case(case.path, list(case.overrides) + [f"simulation.duration_days={days!r}"]))
 
 
 def cmd_cache(args):
