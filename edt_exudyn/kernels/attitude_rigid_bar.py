@@ -50,7 +50,9 @@ the current-law registry's law (current_laws.py, kernels/oml_laws.libration_curr
 energy-rate switching of Corsi & Iess 2001 made continuous), evaluated inside the right-hand side
 from the bar's state: the same fraction function, inputs and key as on the flexible tether. The
 law's rates are its own estimate, relative to the Keplerian frame (theta' = q / cos(phi) - n,
-phi' = -p); its torque is the bar's Lorentz torque. The fraction multiplies the straight-tether
+phi' = -p); its torque is the bar's Lorentz torque; its switch on the sign of the torque's power
+is a tanh ramp here (``suppression_fraction``: a discontinuous right-hand side makes the adaptive
+step crawl where the state slides along the switch). The fraction multiplies the straight-tether
 current (the OML profile keeps its natural shape; the flexible path instead re-solves the OML
 model with the emitter current held at the fraction, which a fast-path right-hand side cannot
 afford). Being stateless, it needs no controller state; the on/off law with hysteresis of the
@@ -80,6 +82,7 @@ from .oml_layout import H_LAW, LAW_LIBRATION_SUPPRESSION
 LORENTZ_TERM = list(FORCES).index("lorentz")
 SQRT3 = math.sqrt(3.0)
 MIN_COS_PHI = 1e-12       # the chart's pole (bar along the orbit normal)
+POWER_RAMP = 0.1          # width of the libration law's energy-rate switch (suppression_fraction)
 
 
 @njit
@@ -264,6 +267,27 @@ def libration_amplitude2(theta, phi, theta_dot, phi_dot, n):
 
 
 @njit
+def suppression_fraction(theta, theta_dot, phi, phi_dot, n, torque_in, torque_out, limit):
+    """The libration_suppression law's current fraction (kernels/oml_laws.libration_current_fraction)
+    with its switch on the sign of the torque's power P = torque_in theta' + torque_out phi' made a
+    tanh ramp of width POWER_RAMP |torque| n limit: 1 - (1 - f_pump) s(P), f_pump the law's value
+    while the torque pumps. A discontinuous switch lets the state slide along the switching surface
+    (where the Lorentz torque exceeds the gravity gradient's, at low inclinations), and an adaptive
+    step then crawls (measured: 4e5 evaluations per simulated day against 1e4)."""
+    rate2 = theta_dot * theta_dot + phi_dot * phi_dot
+    # the law's value on its pumping branch (torques along the rates: a positive power)
+    f_pump = libration_current_fraction(theta, theta_dot, phi, phi_dot, n, theta_dot, phi_dot, limit) \
+        if rate2 > 0.0 else 1.0
+    if f_pump >= 1.0:
+        return 1.0
+    power = torque_in * theta_dot + torque_out * phi_dot
+    scale = POWER_RAMP * math.sqrt(torque_in * torque_in + torque_out * torque_out) * n * limit
+    if not scale > 0.0:
+        return 1.0
+    return 1.0 - (1.0 - f_pump) * 0.5 * (1.0 + math.tanh(power / scale))
+
+
+@njit
 def bar_state(y, ab):
     """(theta, phi, p, q) from the scaled state."""
     L = ab[ATT_LENGTH]
@@ -299,10 +323,9 @@ def evaluate(t, y, blocks, dy):
         QL = np.array([arm * F[0], arm * F[1], arm * F[2]])
         limit = ab[ATT_LIMIT_RAD]
         if limit > 0.0 and eb[H_LAW] == LAW_LIBRATION_SUPPRESSION:
-            # torque . relative rate = theta' cos(phi) (T . b_phi) - phi' (T . b_theta)
             torque = _cross(d, QL)
-            factor = libration_current_fraction(wrap_angle(theta), q / cp - n, phi, -p, n, cp * _dot(torque, bp),
-                                                -_dot(torque, bt), limit)
+            factor = suppression_fraction(wrap_angle(theta), q / cp - n, phi, -p, n, cp * _dot(torque, bp),
+                                          -_dot(torque, bt), limit)
         m = fb[FORCE_SYSTEM_MASS]
         for j in range(3):
             a_lorentz[j] = factor * F[j] / m
