@@ -55,10 +55,11 @@ MODES = {
     "full": {
         "ope": [], "em": [],
         "energy": ["simulation.duration_days=0.25", "simulation.output_step_s=10"],
-        "flexible": ["tether.elements=10", "simulation.duration_days=0.1", "electric.libration_limit_deg=10"],
+        # flexible runs cost ~1e-4 sim days per second (measured, quick mode): hours, not days
+        "flexible": ["tether.elements=10", "simulation.duration_days=0.05", "electric.libration_limit_deg=10"],
         "map_inclinations": "0:90:5", "map": [],
-        "crosscheck": {"duration_days": 1.0, "run_elements": 40, "elements": (2, 5, 10, 20, 40),
-                       "max_instants": None},
+        "crosscheck": {"duration_days": 0.1, "run_elements": 20, "elements": (2, 5, 10, 20, 40),
+                       "max_instants": 60},
     },
     "quick": {
         "ope": ["simulation.duration_days=1"],
@@ -173,6 +174,14 @@ def _execute(tasks, jobs=None, scheduler=None):
             yield fut.result()
 
 
+def _compile_kernels():
+    """Compile (or load) the kernels here, on a minute of EM1, before the worker processes
+    start: after a kernel change each of them would otherwise compile them at the same time."""
+    from .case import load_case
+    from .simulation import run_case
+    run_case(load_case("EM1-tape", ["simulation.duration_days=0.001"]))
+
+
 def _job_done(d: Path, job: Job) -> bool:
     from .outputs import find_timeseries
     try:
@@ -222,6 +231,8 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
     tasks.sort(key=lambda t: order["crosscheck" if t[0] == "crosscheck" else t[1].group])
     skipped = len(job_list) + 1 - len(tasks)
     log(f"campaign ({mode}): {len(tasks)} runs to do, {skipped} already done, in {outdir}")
+    if tasks and not scheduler:
+        _compile_kernels()
     failures = {}
     for kind, payload, result, error in _execute(tasks, jobs, scheduler):
         name = "curved-tether check" if kind == "crosscheck" else payload.name

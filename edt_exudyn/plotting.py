@@ -134,8 +134,10 @@ def time_panels(path, title, series, panels, *, period_s):
         if logy:
             ax.set_yscale("log")
     labels = list(series)
-    if len(labels) > 1 or any("orbit mean" in t for t in axes[0, 0].get_legend_handles_labels()[1]):
-        axes[0, 0].legend(loc="best")
+    for ax in axes[:, 0]:
+        drawn = ax.get_legend_handles_labels()[1]
+        if len(drawn) > 1 or (drawn and "orbit mean" in drawn[0] and ax is axes[0, 0]):
+            ax.legend(loc="best")
     axes[-1, 0].set_xlabel("time since epoch (days)")
     fig.suptitle(f"{title}\n{labels[0]}")
     return save(fig, path)

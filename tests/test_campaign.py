@@ -5,16 +5,17 @@ secular theory, the OML laws, the work-energy theorem) are the campaign's; here 
 synthetic series with a known drift and the comparison rules are tested against values built
 in the test."""
 import json
-from html import escape as html_escape
 import math
 import re
 import shutil
+from html import escape as html_escape
 
 import numpy as np
 import pytest
 
 from edt_exudyn import cli
-from edt_exudyn.campaign import (EM, MAPS, OPE, compare, load_campaign, plan, secular_slope, tolerance_of)
+from edt_exudyn.campaign import (EM, MAPS, OPE, Job, _execute, compare, load_campaign, plan, secular_slope,
+                                 tolerance_of)
 from edt_exudyn.errors import CaseError
 from edt_exudyn.report import expected_sections
 
@@ -128,3 +129,47 @@ def test_bad_against_file_exits_2(tmp_path, capsys):
     assert cli.main(["campaign", "--quick", "-o", str(tmp_path / "c"), "--against", str(bad)]) == 2
     assert "format" in capsys.readouterr().err
     assert cli.main(["campaign", "--quick", "-o", str(tmp_path / "c"), "--overlay", "nonsense"]) == 2
+
+
+def test_tempest_overlay_is_drawn_on_the_figures(campaign_dir, tmp_path, capsys):
+    # TeMPEST-C tables written here in its format (test_tempest.write_sample) from our own runs:
+    # the overlay must reproduce our curves where it is drawn, and the report must list it
+    from edt_exudyn.outputs import read_timeseries
+    from test_tempest import write_sample
+    runs = campaign_dir / "quick" / "runs"
+    ope1 = read_timeseries(runs / "OPE1")
+    write_sample(tmp_path / "OPE1.out", {"MET_(days)": ope1["t_s"] / 86400.0, "Alt_J2_(km)": ope1["alt_m"] / 1e3,
+                                         "Eccentricity": ope1["e"], "Inclin_(deg)": ope1["inc_deg"]},
+                 [("MET_(days)", "{:15.9f}"), ("Alt_J2_(km)", "{:11.4f}"), ("Eccentricity", "{:13.9f}"),
+                  ("Inclin_(deg)", "{:13.7f}")])
+    days = [r for r in json.loads((campaign_dir / "campaign.json").read_text())["maps"]["PER2"]["rows"]
+            if r["inclination_deg"] == 20.0][0]["deorbit_days"]
+    t = np.linspace(0.0, 2 * days, 50)
+    write_sample(tmp_path / "PER2_i20.out", {"MET_(days)": t, "Alt_J2_(km)": 565.0 - 60.0 * t / days},
+                 [("MET_(days)", "{:15.9f}"), ("Alt_J2_(km)", "{:11.4f}")])
+    capsys.readouterr()
+    assert cli.main(["campaign", "--quick", "-o", str(campaign_dir), "--overlay", f"tempest={tmp_path}"]) == 0
+    assert "0 runs to do" in capsys.readouterr().out
+    html = (campaign_dir / "report.html").read_text()
+    section = html[html.index('<section id="tempest">'):]
+    assert "OPE1.out" in section and "PER2" in section and "20 deg" in section
+    assert "OPE1, osculating elements" in html          # Figs. 1-3 drawn for the overlaid case too
+    assert (campaign_dir / "quick" / "figures" / "OPE1_elements.svg").exists()
+    # a directory without tables is bad input
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert cli.main(["campaign", "--quick", "-o", str(campaign_dir), "--overlay", f"tempest={empty}"]) == 2
+
+
+def test_local_processes_and_dask_give_identical_runs():
+    # Reference: the same job on two executors (spawned processes, a Dask LocalCluster)
+    import dask.distributed as distributed
+    tasks = [("job", Job(f"OPE{k}", f"OPE{k}", ("simulation.duration_days=0.05",), "OPE")) for k in (1, 9)]
+    local = {p.name: r for _, p, r, err in _execute(tasks, jobs=2) if err is None}
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
+            distributed.Client(cl) as client:
+        remote = {p.name: r for _, p, r, err in _execute(tasks, scheduler=client) if err is None}
+    assert set(local) == set(remote) == {"OPE1", "OPE9"}
+    for name in local:
+        for col in ("t_s", "x_m", "vz_m_s", "a_m"):
+            np.testing.assert_array_equal(local[name]["columns"][col], remote[name]["columns"][col])
