@@ -41,7 +41,7 @@ def cmd_run(args):
 
     case = load_case(args.case or DEFAULT_CASE, args.set or [])
     preflight(case)
-    _compile_first(case)
+    _compile_first(case, args.case or DEFAULT_CASE, args.set or [])
     # the output place is checked (and a finished run protected) before anything is computed
     rundir = prepare_run_dir(args.outdir, case.name, force=args.force, resume=args.resume)
     # from here to the last byte written a signal only sets a flag: the run stops at its next
@@ -99,7 +99,7 @@ def _kernels_compiled() -> bool:
     return bool(glob.glob(str(Path(numba.config.CACHE_DIR) / "**" / "integrators.*.nbi"), recursive=True))
 
 
-def _compile_first(case):
+def _compile_first(case, name, overrides):
     """The first run after an install or a kernel change compiles the kernels (about a
     minute): say so on stderr, and compile them here, on a few steps of the case, before the
     run's signal handling starts. Inside the run loop a Ctrl-C only sets a flag checked
@@ -114,7 +114,7 @@ def _compile_first(case):
     from .case import load_case
     from .simulation import run_case
     days = min(case.simulation.duration_s / 86400.0, 1e-3)
-    run_case(load_case(case.path, list(case.overrides) + [f"simulation.duration_days={days!r}"]))
+    run_case(load_case(name, list(overrides) + [f"simulation.duration_days={days!r}"]))
 
 
 def cmd_cache(args):
