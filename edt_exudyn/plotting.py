@@ -207,14 +207,19 @@ def _law_curve(case, phi_c, xi):
     return np.array(out)
 
 
-def _xi_axes(ax, xi):
+def readable_log(axis):
+    """Plain-number labels at 1, 2 and 5 of each decade on a logarithmic axis."""
     from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(ScalarFormatter())
+    axis.set_minor_formatter(NullFormatter())
+
+
+def _xi_axes(ax, xi):
     grid = np.logspace(np.log10(max(np.nanmin(xi), 1e-3)), np.log10(np.nanmax(xi)), 80) if xi.size \
         else np.logspace(-1, 1, 80)
     ax.set_xscale("log")
-    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-    ax.xaxis.set_major_formatter(ScalarFormatter())
-    ax.xaxis.set_minor_formatter(NullFormatter())
+    readable_log(ax.xaxis)
     ax.set_xlabel(r"$\xi_t = L_b / L_*$ (-)")
     ax.set_ylabel(r"$i_{av}$ (-)")
     return grid
@@ -321,6 +326,7 @@ def plot_sweep_map(sweep_dirs, out_path=None, *, overlays=None) -> Path:
         ax.set_ylabel("deorbit time (days)")
         if pts:
             ax.set_yscale("log")
+            readable_log(ax.yaxis)
         ax.set_title(d.name + (" (grey: no deorbit within the duration)" if open_rows else ""))
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="upper left")
