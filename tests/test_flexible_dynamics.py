@@ -161,3 +161,90 @@ def test_libration_switch_keeps_the_current_off_while_it_would_pump():
     assert duty.max() > 0.0 and duty.min() < 1.0
     on = runs["switch"]["i_av"] > 0.0
     np.testing.assert_array_equal(on, runs["switch"]["current_on"] == 1.0)
+
+
+def _explicit_comparison(attitude, elements, days):
+    """Default settings against explicit RK44 at its stable step: (cm, shape, tension) errors."""
+    case, blocks, y0 = em1(attitude, f"tether.elements={elements}", f"simulation.duration_days={days}",
+                           f"simulation.output_step_s={days * 86400 / 6}")
+    default = R.run_flexible(case, blocks, y0).run
+    explicit = R.run_flexible(case, blocks, y0, solver="rk44").run
+    assert default.solver == "generalized_alpha" and abs(default.step_s - 0.5) < 0.01
+    cm = np.linalg.norm(default.cm_position_m - explicit.cm_position_m, axis=1).max()
+    shape = np.linalg.norm((default.positions_m - default.cm_position_m[:, None])
+                           - (explicit.positions_m - explicit.cm_position_m[:, None]), axis=2).max()
+    tension = np.abs(default.tension_N - explicit.tension_N).max()
+    return cm, shape, tension, explicit.tension_N.max()
+
+
+@pytest.mark.parametrize("attitude, elements", [("lumped_mass", 10), ("ancf", 4)])
+def test_default_solver_follows_an_explicit_run_briefly(attitude, elements):
+    # Reference: RK44 at its stable step (5-20 ms) over 0.003 days (4 min) with the full loads.
+    # Measured: centre of mass 7.5 cm for both (generalized-alpha's start: a ~0.3 mm/s offset that
+    # the free-fall test sees too), shape 4 mm (chain) and 0.33 m (ANCF, 500 m elements), tension
+    # 7e-5 N (chain); the explicit ANCF run's tension rings by +-0.3 N in the cable's axial modes
+    # (damping ratio 0.01), which generalized-alpha damps numerically, so ANCF's bound is loose.
+    cm, shape, tension, scale = _explicit_comparison(attitude, elements, 0.003)
+    assert cm < 0.15
+    assert shape < (0.02 if attitude == "lumped_mass" else 0.6)
+    assert tension < (1e-3 if attitude == "lumped_mass" else 0.9 * scale)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("attitude, elements", [("lumped_mass", 40), ("ancf", 10)])
+def test_default_solver_follows_an_explicit_run_over_005_days(attitude, elements):
+    # Reference: RK44 at its stable step over 0.05 days, full EM1 loads (the Lorentz force bows the
+    # tether by ~100-250 m). Measured for ANCF (10 elements): centre of mass 0.32 m at 0.5 s,
+    # 0.077 m at 0.25 s, 0.015 m at 0.125 s (second order); the 35 m once reported by the bench was
+    # its reference at 0.125 s under generalized-alpha with rho_inf 0.9, not the model (solve.py).
+    cm, shape, tension, scale = _explicit_comparison(attitude, elements, 0.05)
+    assert cm < 1.0 and shape < 2.0 and tension < 0.2 * scale
+
+
+def _decay_m(t, y):
+    r = np.linalg.norm(y[:, :3], axis=1)
+    a = 1.0 / (2.0 / r - (y[:, 3:] ** 2).sum(axis=1) / MU)
+    period = 2 * np.pi * np.sqrt(a[0] ** 3 / MU)
+    return a[t > t[-1] - period].mean() - a[t < period].mean()
+
+
+@pytest.mark.slow
+def test_stiff_limit_matches_the_point_mass_decay():
+    # Reference: the ALV point-mass run (straight tether along the local vertical). With a 250 kg
+    # end mass the tether stays straight and vertical, so the loss of semi-major axis over 0.2
+    # days (orbit means of the osculating a) agrees within 5 % for both discretisations.
+    from edt_exudyn.simulation import run_case
+    alv = run_case("EM1-tape", ["simulation.duration_days=0.2", "simulation.output_step_s=60"])
+    y = np.column_stack([alv[k] for k in ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s")])
+    reference = _decay_m(alv["t_s"], y)
+    assert reference < -100.0          # measured -299 m
+    for attitude in ("lumped_mass", "ancf"):
+        case, blocks, y0 = em1(attitude, "tether.elements=10", "tether.end_mass_kg=250",
+                               "simulation.duration_days=0.2", "simulation.output_step_s=60")
+        traj = R.run_flexible(case, blocks, y0)
+        assert traj.success
+        assert _decay_m(traj.t_s, traj.y) == pytest.approx(reference, rel=0.05)
+
+
+@pytest.mark.slow
+def test_libration_switch_controls_a_two_day_run():
+    # References: the ALV run's decay and the limit itself. EM1-tape, 15 kg end mass, 10 elements,
+    # limit 20 deg, the current ramped over 5 min, lateral damping 0.2: after the first orbit the
+    # libration stays below 25 deg, the current is on at least half the time, and the semi-major
+    # axis falls by at least half the ALV run's loss (measured: 13.7 / 20.2 deg in / out of plane,
+    # duty 0.74, 7.13 km against the ALV run's 10.48 km).
+    from edt_exudyn.simulation import run_case
+    alv = run_case("EM1-tape", ["simulation.duration_days=2", "simulation.output_step_s=60"])
+    y = np.column_stack([alv[k] for k in ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s")])
+    case, blocks, y0 = em1("lumped_mass", "tether.elements=10", "simulation.duration_days=2",
+                           "simulation.output_step_s=60", "electric.libration_limit_deg=20",
+                           "electric.current_ramp_s=300", "tether.lateral_damping_ratio=0.2",
+                           "tether.damping_ratio=0.02")
+    traj = R.run_flexible(case, blocks, y0)
+    assert traj.success
+    c = traj.columns
+    after = traj.t_s > 2 * np.pi * np.sqrt(A_600 ** 3 / MU)
+    assert np.abs(c["libration_inplane_deg"][after]).max() < 25.0
+    assert np.abs(c["libration_outplane_deg"][after]).max() < 25.0
+    assert np.mean(c["current_duty"][1:]) >= 0.5
+    assert _decay_m(traj.t_s, traj.y) <= 0.5 * _decay_m(alv["t_s"], y)

@@ -12,7 +12,7 @@ discretisations:
     points and the two bodies). Gravity and J2 act on the bodies at their centres of mass; the
     gravity-gradient torque 3 mu/r^5 r x (I r) on each body is a ``LoadTorqueVector`` updated at
     every step (``BodyTorques``; it changes at the orbit rate, ~5e-4 of itself over a 0.5 s step,
-    so holding it over a step is harmless, unlike gravity itself, shared/exudyn-notes.md). The
+    so holding it over a step is harmless, unlike gravity itself, docs/exudyn-notes.md). The
     tension-only law is N = max(0, k dl + c dl/dt): a slack or fast-retracting element carries no
     force (explicit solvers: a symbolic spring law; implicit: tension.ActiveSet).
 ``"ancf"``
@@ -26,7 +26,7 @@ discretisations:
 
 Central gravity is all C++: one ``ObjectConnectorGravity`` from a ground marker at the origin to
 each mass point (for ANCF, two per element at the Gauss points: lumping gravity onto the cable
-nodes leaves unbalanced slope loads, shared/exudyn-notes.md). J2 and any other distributed load go
+nodes leaves unbalanced slope loads, docs/exudyn-notes.md). J2 and any other distributed load go
 through the one GenericODE2 of loads.py.
 
 Initial state: the tether is straight along the local vertical (or tilted by the optional

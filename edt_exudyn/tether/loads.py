@@ -5,7 +5,7 @@ or spherical harmonics; the Lorentz force and drag later, through ``extra_loads`
 a single ``ObjectGenericODE2`` with a zero mass matrix whose ``forceUserFunction`` evaluates
 all load points at once (numpy and numba), at every right-hand-side evaluation. One call per
 node (``LoadForceVector`` user functions) is about 4x slower, and a force held constant over a
-step puts the orbit off by tens of metres (docs: README "Flexible tether"). The compiled kernels
+step puts the orbit off by tens of metres (docs/exudyn-notes.md). The compiled kernels
 are in kernels/tether_loads.py. An ``extra_loads`` object with a ``generalized(t, q, q_t, theta)``
 method (tether/model.py ``FlexibleLoads``) takes the whole evaluation, gravity included, in one
 compiled call; a plain callable gets the load points and returns their forces.

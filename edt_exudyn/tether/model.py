@@ -1,6 +1,6 @@
 """From a case to the flexible tether: the model, its loads and the built exudyn system.
 
-- ``satellite.mass_kg`` is the total system mass M_s (docs/physics: the point-mass path's mass):
+- ``satellite.mass_kg`` is the total system mass M_s (docs/physics.md: the point-mass path's mass):
   the mother satellite gets M_s - m_tether - m_end, so the orbit carries the same mass as on the
   point-mass path.
 - Tether: ``tether.length_m`` + ``electric.insulated_length_m`` long (the whole conductor), cross

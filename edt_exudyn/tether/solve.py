@@ -5,7 +5,7 @@ picked from the highest axial frequency of the straight tether between its two b
 exact small eigenproblem, see ``max_axial_frequency_rad_s``), times a safety factor.
 ``"generalized_alpha"`` is implicit and steps over the axial waves (numerically damped); its
 default step of 0.5 s keeps the centre-of-mass orbit error near a metre over two orbits
-(README "Flexible tether"). With it, the tension-only chain is a set of linear springs switched
+(docs/exudyn-notes.md). With it, the tension-only chain is a set of linear springs switched
 on and off by an active set after every step's Newton solve (tension.ActiveSet; any spring user
 function removes exudyn's analytic Jacobian and Newton fails at orbital coordinates).
 It runs full Newton by default (a Jacobian every iteration; one iteration per step is typical):

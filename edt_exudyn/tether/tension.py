@@ -3,7 +3,7 @@ the Gauss points, and the slack statistics of every output row.
 
 Chain, implicit solvers (``ActiveSet``): exudyn's generalized-alpha cannot take a spring user
 function (it drops the spring's analytic Jacobian and Newton fails at orbital coordinates, see
-the README "Flexible tether"), so each element is a linear spring-damper whose stiffness and
+docs/exudyn-notes.md), so each element is a linear spring-damper whose stiffness and
 damping are switched between (EA/Le, c/Le) and (0, 0) by an active set: after Newton has
 converged on a step, exudyn's post-Newton hook computes every element's axial force
 k (l - l0) + c dl/dt with the linear law; an active element whose force is negative, or an
