@@ -60,6 +60,8 @@ def cmd_run(args):
         interrupted = s["stop_reason"].startswith("interrupted")
         result.write(args.outdir, timeseries=False)
         stream.finish(keep_checkpoint=interrupted)
+        if interrupted or stop:
+            _saved.append(True)
         timeseries = stream.path
         if not interrupted and case.simulation.output_format != "csv":
             # streamed as CSV (valid after a kill, resumable), stored in the format asked for
@@ -249,15 +251,22 @@ def _signal_exit_code(exc) -> int:
     return 128 + int(getattr(signal, name, signal.SIGINT))
 
 
-def _sigterm_as_interrupt(signum, _frame):
-    # outside the run loops SIGTERM ends the command like Ctrl-C does (their own handlers take over inside)
-    raise KeyboardInterrupt("SIGTERM")
+# set once a run's files are written: from then on a signal cannot lose anything and is ignored
+_saved = []
+
+
+def _outside_runs(signum, _frame):
+    # outside the run loops SIGINT and SIGTERM alike end the command at once (the loops' own
+    # handlers, interrupt.stop_requests, take over inside them)
+    if not _saved:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, _outside_runs)
     try:
         return args.func(args)
     except _input_errors() as exc:
@@ -269,6 +278,12 @@ def main(argv=None):
     except KeyboardInterrupt as exc:
         print("interrupted before the integration started: nothing was computed", file=sys.stderr)
         return _signal_exit_code(exc)
+    finally:
+        if _saved:
+            # Python's finalisation puts the default handlers back: a further signal while the
+            # interpreter shuts down would then kill it with a signal instead of the exit code
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)
 
 
 if __name__ == "__main__":

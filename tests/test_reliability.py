@@ -1,0 +1,350 @@
+"""Nothing lost, nothing silent: stop reasons, signals, run directories and sweep files.
+
+References: Kepler's equation for the impact times, the run's own uninterrupted files for the
+interrupted ones (rows must be a prefix, never lost), the process table for leaked workers.
+"""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import edt_exudyn as edt
+from edt_exudyn import constants as C
+from edt_exudyn.errors import CaseError
+from edt_exudyn.forces import compose
+from edt_exudyn.kernels import status as S
+from edt_exudyn.propagator import propagate
+from edt_exudyn.sweep import parse_vary, read_sweep, run_sweep
+
+KEPLER = """description = "reliability: Kepler orbit"
+[orbit]
+altitude_km = 600.0
+inclination_deg = {inc}
+[perturbations]
+gravity = "{gravity}"
+[simulation]
+duration_days = {days}
+output_step_s = {step}
+checkpoint_every_s = 0.2
+"""
+
+
+def _case(tmp_path, name="kep", inc=51.6, gravity="kepler", days=0.2, step=60.0, extra=""):
+    p = tmp_path / f"{name}.toml"
+    p.write_text(KEPLER.format(inc=inc, gravity=gravity, days=days, step=step) + extra)
+    return p
+
+
+def cli(*args, timeout=300, **kw):
+    return subprocess.run([sys.executable, "-m", "edt_exudyn", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, **kw)
+
+
+def popen(*args):
+    return subprocess.Popen([sys.executable, "-m", "edt_exudyn", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(path: Path, timeout=120.0):
+    t0 = time.monotonic()
+    while not path.exists():
+        if time.monotonic() - t0 > timeout:
+            raise AssertionError(f"{path} did not appear within {timeout} s")
+        time.sleep(0.05)
+
+
+def _one_line_error(res):
+    assert res.returncode == 2, res.stderr
+    # one line naming the problem (other lines: the first run's compile notice and warnings)
+    errors = [line for line in res.stderr.splitlines() if line.startswith("error:")]
+    assert "Traceback" not in res.stderr and len(errors) == 1, res.stderr
+
+
+# ---- stop reasons -------------------------------------------------------------------------------
+def _time_to_radius(a, e, r_target, mu=C.MU_EARTH_M3_S2):
+    """Kepler's equation: time from apogee down to radius r_target (a(1-e) < r_target < a(1+e))."""
+    E = math.acos((1.0 - r_target / a) / e)           # eccentric anomaly on the way to perigee
+    M_target = 2 * math.pi - (E - e * math.sin(E))      # outbound from perigee is E; inbound is 2 pi - E
+    return (M_target - math.pi) * math.sqrt(a ** 3 / mu)
+
+
+def test_surface_impact_at_keplers_time(tmp_path):
+    # an equatorial orbit whose perigee lies inside the Earth, started at apogee: it must stop at
+    # the surface (geodetic height 0 = r - a_WGS84 on the equator) at the time Kepler's equation gives
+    case = edt.load_case(_case(tmp_path, inc=0.0, days=0.2, step=30.0))
+    rp, ra = C.WGS84_A_M - 500e3, C.WGS84_A_M + 800e3
+    a, e = 0.5 * (rp + ra), (ra - rp) / (ra + rp)
+    v_apo = math.sqrt(C.MU_EARTH_M3_S2 * (1 - e) / (a * (1 + e)))
+    y0 = np.array([-ra, 0.0, 0.0, 0.0, -v_apo, 0.0])
+    traj = propagate(y0, compose(case), case.values["simulation"], floor_m=0.0)
+    assert traj.status == S.STATUS_IMPACT and "surface" in traj.message
+    assert not traj.success
+    t_ref = _time_to_radius(a, e, C.WGS84_A_M)
+    assert traj.t_s[-1] == pytest.approx(t_ref, abs=1e-3)
+    r = np.linalg.norm(traj.y[:, :3], axis=1)
+    assert r.min() >= C.WGS84_A_M - 1e-3            # no row below the surface
+
+
+def test_floor_impact_with_drag_150km(tmp_path):
+    # the issue's example: 150 km with drag and no stop altitude went 29 rows underground
+    p = tmp_path / "drag150.toml"
+    p.write_text("description = 'drag at 150 km'\n[orbit]\naltitude_km = 150.0\ninclination_deg = 51.6\n"
+                 "[perturbations]\ngravity = 'j2'\ndrag = true\n[simulation]\nduration_days = 2.0\n"
+                 "output_step_s = 600.0\n")
+    res = edt.run_case(p)
+    s = res.summary
+    assert s["status"] == S.STATUS_IMPACT and not s["success"] and "90 km" in s["stop_reason"]
+    assert res["alt_m"].min() >= 90e3 - 1.0 and res["alt_m"][-1] == pytest.approx(90e3, abs=1.0)
+    assert np.all(np.isfinite(res["rho_kg_m3"]))
+
+
+def test_floor_impact_long_conductive_tether():
+    # the issue's example: EM1-tape with a 100 km, 1e12 S/m tether went to -2,487 km "successfully"
+    res = edt.run_case("EM1-tape", {"tether.length_m": 1e5, "tether.conductivity_S_m": 1e12,
+                                    "simulation.duration_days": 1.0})
+    s = res.summary
+    assert s["status"] == S.STATUS_IMPACT and not s["success"]
+    assert res["alt_m"].min() >= 90e3 - 1.0
+
+
+def test_non_finite_force_stops_with_reason(tmp_path):
+    # at the Earth's centre gravity is infinite: the run stops at once, naming the force
+    case = edt.load_case(_case(tmp_path))
+    y0 = np.array([0.0, 0.0, 0.0, 7000.0, 0.0, 0.0])
+    for integrator in ("dop853", "rk4"):
+        sim = dict(case.values["simulation"], integrator=integrator)
+        traj = propagate(y0, compose(case), sim, floor_m=-np.inf)
+        assert traj.status == S.STATUS_NOT_FINITE_FORCE and "force" in traj.message
+        assert traj.t_s[-1] == 0.0 and not traj.success
+
+
+@pytest.mark.parametrize("integrator,step", [("rk4", 1e-12), ("dop853", None)])
+def test_step_collapse_stops_instead_of_hanging(tmp_path, integrator, step):
+    # t + h == t: before, RK4 looped for ever; now both stop with the step-collapse reason
+    case = edt.load_case(_case(tmp_path))
+    y0 = np.array(edt.simulation.initial_state(case))
+    sim = dict(case.values["simulation"], integrator=integrator, duration_days=2e7, output_step_s=1e11,
+               step_s=step or 10.0)
+    resume = {"t": 1e12, "y": y0, "h": 1e-6, "nfev": 0, "i_out": 1}
+    t0 = time.perf_counter()
+    traj = propagate(y0, compose(case), sim, floor_m=-np.inf, resume=resume)
+    assert time.perf_counter() - t0 < 5.0
+    assert traj.status == S.STATUS_STEP_TOO_SMALL and not traj.success
+
+
+def test_result_does_not_depend_on_chunking(tmp_path, monkeypatch):
+    # the chunk length follows the wall clock; the step sequence must not (resume equality rests on it)
+    import edt_exudyn.propagator as P
+    case = edt.load_case(_case(tmp_path, gravity="j2", days=0.5))
+    y0 = edt.simulation.initial_state(case)
+    runs = []
+    for wall in (1e-9, 10.0):      # one-step chunks, then one chunk
+        monkeypatch.setattr(P, "CHUNK_WALL_S", wall)
+        runs.append(propagate(y0, compose(case), case.values["simulation"]))
+    assert np.array_equal(runs[0].y, runs[1].y)    # bit for bit (each chunk re-evaluates f at its start)
+
+
+# ---- bad input ----------------------------------------------------------------------------------
+def test_bad_inputs_exit_2_in_one_line(tmp_path):
+    c = _case(tmp_path)
+    (tmp_path / "dir.toml").mkdir()
+    (tmp_path / "latin1.toml").write_bytes(b'description = "\xff\xfe"\n')
+    out = tmp_path / "o"
+    cases = [
+        (["run", c, "-o", out, "--set", "simulation.output_step_s=1e-9"], "simulation.output_step_s"),
+        (["run", c, "-o", out, "--set", 'case.epoch="1800-01-01T00:00:00Z"', "--set", "environment.enabled=true"],
+         "case.epoch"),
+        (["run", c, "-o", out, "--set", 'case.epoch="2200-01-01T00:00:00Z"', "--set", "perturbations.drag=true"],
+         "case.epoch"),
+        (["run", tmp_path / "dir.toml", "-o", out], "directory"),
+        (["run", tmp_path / "latin1.toml", "-o", out], "UTF-8"),
+        (["run", c, "-o", out, "--set", "orbit.altitude_km=400000"], "Moon"),
+        (["run", c, "-o", out, "--set", "tether.enabled=true", "--set", "tether.length_m=7e5"], "tether.length_m"),
+        (["run", c, "-o", out, "--set", 'simulation.integrator="rk4"', "--set", "simulation.step_s=1e-12"],
+         "simulation.step_s"),
+        (["sweep", c, "--vary", "orbit.inclination_deg=0,1", "--jobs", "-3", "-o", out], "--jobs"),
+        (["sweep", c, "--vary", "orbit.inclination_deg=0,1", "--vary", "orbit.inclination_deg=2", "-o", out],
+         "more than once"),
+        (["sweep", c, "--vary", "orbit.inclination_deg=0:1e9:1e-9", "-o", out], "1,000,000"),
+    ]
+    for args, needle in cases:
+        res = cli(*args)
+        _one_line_error(res)
+        assert needle in res.stderr, (args, res.stderr)
+    assert not (out / "kep" / "timeseries.csv").exists()
+
+
+def test_api_overrides_apply(tmp_path):
+    case = edt.load_case(_case(tmp_path))
+    r = edt.run_case(case, {"simulation.duration_days": 0.01})
+    assert r["t_s"][-1] == pytest.approx(864.0)
+    r = edt.run_case(case, "simulation.duration_days=0.02")          # one string: one override
+    assert r["t_s"][-1] == pytest.approx(1728.0)
+    with pytest.raises(CaseError, match="override"):
+        edt.load_case(_case(tmp_path), [42])
+
+
+# ---- run directories ----------------------------------------------------------------------------
+def test_rerun_refused_forced_and_stale_files_cleared(tmp_path):
+    c = _case(tmp_path, days=0.05)
+    out = tmp_path / "o"
+    assert cli("run", c, "-o", out).returncode == 0
+    rundir = out / "kep"
+    before = (rundir / "timeseries.csv").read_bytes()
+    (rundir / "nodes.npz").write_bytes(b"stale flexible run")
+    res = cli("run", c, "-o", out, "--set", "simulation.duration_days=0.1")
+    _one_line_error(res)
+    assert "--force" in res.stderr and (rundir / "timeseries.csv").read_bytes() == before
+    res = cli("run", c, "-o", out, "--set", "simulation.duration_days=0.1", "--force")
+    assert res.returncode == 0, res.stderr
+    assert not (rundir / "nodes.npz").exists()
+    assert json.loads((rundir / "summary.json").read_text())["simulated_days"] == pytest.approx(0.1)
+
+
+def test_output_path_checked_before_the_run(tmp_path):
+    c = _case(tmp_path, days=50.0)
+    (tmp_path / "afile").write_text("")
+    t0 = time.monotonic()
+    for where, needle in ((tmp_path / "afile", "not a directory"), (tmp_path / "afile" / "sub", "-o")):
+        res = cli("run", c, "-o", where)
+        _one_line_error(res)
+        assert needle in res.stderr
+    assert time.monotonic() - t0 < 30.0      # refused at once, not after 50 simulated days
+
+
+# ---- signals ------------------------------------------------------------------------------------
+def _long_case(tmp_path):
+    text = KEPLER.format(inc=51.6, gravity="harmonics", days=3000.0, step=21600.0)
+    text = text.replace('gravity = "harmonics"', 'gravity = "harmonics"\ngravity_degree = 8\ngravity_order = 8')
+    p = tmp_path / "long.toml"
+    p.write_text(text)
+    return p
+
+
+def _rows_consistent(rundir):
+    s = json.loads((rundir / "summary.json").read_text())
+    ts = edt.outputs.read_timeseries(rundir / "timeseries.csv")
+    assert ts["t_s"][-1] / 86400.0 == pytest.approx(s["simulated_days"])
+    assert np.all(np.diff(ts["t_s"]) > 0) and np.all(np.isfinite(ts["x_m"]))
+    return s, ts
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signal_keeps_rows_and_acts_within_a_second(tmp_path, sig):
+    c = _long_case(tmp_path)
+    p = popen("run", c, "-o", tmp_path / "o")
+    _wait_for(tmp_path / "o" / "long" / "checkpoint.npz")    # the integration is under way
+    t0 = time.monotonic()
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=60)
+    reaction = time.monotonic() - t0
+    assert p.returncode == 128 + sig, err
+    assert reaction < 3.0, reaction       # within a second of the chunk plus the write and exit
+    s, ts = _rows_consistent(tmp_path / "o" / "long")
+    assert s["stop_reason"].startswith("interrupted") and ts["t_s"].size > 1
+    assert (tmp_path / "o" / "long" / "checkpoint.npz").exists()
+
+
+def test_repeated_sigint_during_the_write_loses_nothing(tmp_path):
+    c = _long_case(tmp_path)
+    p = popen("run", c, "-o", tmp_path / "o")
+    _wait_for(tmp_path / "o" / "long" / "checkpoint.npz")
+    for _ in range(8):                 # the first stops the run, the rest land in the final write
+        p.send_signal(signal.SIGINT)
+        time.sleep(0.02)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "nothing was computed" not in err
+    s, ts = _rows_consistent(tmp_path / "o" / "long")
+    assert s["stop_reason"].startswith("interrupted")
+
+
+# ---- sweep files --------------------------------------------------------------------------------
+SHORT = ["simulation.duration_days=0.02", "simulation.output_step_s=300"]
+
+
+def test_sweep_torn_row_empty_file_and_fingerprint(tmp_path):
+    c = _case(tmp_path)
+    vary = [parse_vary("orbit.inclination_deg=10,20,30")]
+    path = run_sweep(c, vary, outdir=tmp_path, base_overrides=SHORT, jobs=1, progress=False)
+    rows = read_sweep(path)
+    assert [r["status"] for r in rows] == ["ok"] * 3
+    # a kill during the last write leaves a torn row: dropped and run again, never glued to the next
+    raw = path.read_bytes()
+    path.write_bytes(raw[:-25])
+    run_sweep(c, vary, outdir=tmp_path, base_overrides=SHORT, jobs=1, progress=False)
+    again = read_sweep(path)
+    assert again[:2] == rows[:2] and [r["orbit.inclination_deg"] for r in again] == ["10", "20", "30"]
+    physics = ("status", "final_alt_m", "simulated_days", "stop_reason")
+    assert [again[2][k] for k in physics] == [rows[2][k] for k in physics]
+    # an empty file gets its header back
+    path.write_bytes(b"")
+    run_sweep(c, [parse_vary("orbit.inclination_deg=10")], outdir=tmp_path, base_overrides=SHORT, jobs=1,
+              progress=False)
+    assert path.read_text().splitlines()[0].startswith("orbit.inclination_deg,status")
+    # another --set, another --vary, another case file: refused, nothing mixed
+    with pytest.raises(CaseError, match="--set"):
+        run_sweep(c, vary, outdir=tmp_path, base_overrides=SHORT + ["simulation.rtol=1e-8"], jobs=1, progress=False)
+    with pytest.raises(CaseError, match="--vary"):
+        run_sweep(c, [parse_vary("orbit.raan_deg=0,1")], outdir=tmp_path, base_overrides=SHORT, jobs=1,
+                  progress=False)
+    c.write_text(c.read_text().replace("0.2", "0.3"))
+    with pytest.raises(CaseError, match="CASE"):
+        run_sweep(c, vary, outdir=tmp_path, base_overrides=SHORT, jobs=1, progress=False)
+
+
+def test_sweep_labels_keep_full_precision(tmp_path):
+    c = _case(tmp_path)
+    vary = [parse_vary("orbit.inclination_deg=45.0,45.00000000000001")]
+    rows = read_sweep(run_sweep(c, vary, outdir=tmp_path, base_overrides=SHORT, jobs=1, progress=False))
+    assert sorted(r["orbit.inclination_deg"] for r in rows) == ["45.0", "45.00000000000001"]
+    assert parse_vary("orbit.inclination_deg=0:0.3:0.1")[1] == [0.0, 0.1, 0.2, 0.3]
+
+
+def _children(pid):
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+def _alive(pid):
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_killed_sweep_parent_leaves_no_worker(tmp_path, sig):
+    c = _long_case(tmp_path)
+    p = popen("sweep", c, "--vary", "orbit.inclination_deg=10,20,30,40", "--jobs", "2", "-o", tmp_path)
+    t0 = time.monotonic()
+    workers = []
+    while len(workers) < 2 and time.monotonic() - t0 < 120:
+        time.sleep(0.2)
+        workers = [w for w in _children(p.pid) if "spawn_main" in Path(f"/proc/{w}/cmdline").read_text()]
+    assert len(workers) == 2
+    time.sleep(1.0)
+    p.send_signal(sig)
+    p.communicate(timeout=60)
+    deadline = time.monotonic() + 5.0
+    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers)
+    if sig == signal.SIGTERM:
+        assert p.returncode == 143
