@@ -473,6 +473,11 @@ def _check_current_law(path, values: dict):
     if law == "libration_suppression" and t["attitude"] in ("alv", "spinning"):
         raise CaseError(path, "electric.control", f"'libration_suppression' needs a libration state "
                         f"(tether.attitude = rigid_bar | lumped_mass | ancf), got {t['attitude']!r}")
+    if t["type"] == "lwt" and t["attitude"] not in ("alv", "spinning"):
+        # the straight LWT has a closed form; segment-wise shooting cannot resolve the far tip's
+        # short-circuit plateau of a long, strongly emitting tether (docs/electrical.md)
+        raise CaseError(path, "tether.type", "'lwt' runs with a straight tether (tether.attitude = alv | spinning), "
+                        f"got {t['attitude']!r}")
     if t["type"] == "lwt" and law != "standard":
         raise CaseError(path, "electric.control", "a low-work-function tether has no emitter to control: "
                         f"only 'standard', got {law!r}")

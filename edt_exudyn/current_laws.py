@@ -163,8 +163,8 @@ def electrical_block(case):
     hw_law, header = law.configure(case, hw)
     header = {K.H_LAW: float(law.kind), **tether_type_header(case), **header}
     if case.tether.type == "lwt":
-        # no emitter and no tables: the emitting tether is solved by the compiled solver
-        return _with_header(hardware_block(hw_law, geom), header)
+        # no emitter: tables of the emitting floating tether, the compiled solver off them
+        return _with_header(lwt_block(hw_law, geom), header)
     if case.tether.type == "bpt":
         sunlit = fast_block(replace(hw_law, W_e_W=case.tether.pv_power_W), geom)
         umbra = fast_block(hw_law, geom)
@@ -174,3 +174,36 @@ def electrical_block(case):
         return blk
     return _with_header(fast_block(hw_law, geom), header)
 
+
+
+@lru_cache(maxsize=8)
+def lwt_block(hardware, geometry, *, xi_range=(1e-3, 1e3), em_range=(1e-4, 1e3), points_per_decade=10,
+              cert_tol=5e-4, table_rtol=1e-9):
+    """Hardware header plus the LWT tables (read-only use, as electrical.fast_block): ln |i_av|
+    on X = ln xi_b and Y = ln em, em = p j L* / (sigma A |E_m|) the normalised emission, for
+    E_m > 0 (H_T_POS) and E_m < 0 (H_T_NEG), C1 bicubic and certified at the cell centres
+    like the bare tether's tables (electrical.build_block); off them, in flagged cells and
+    without emission the compiled solver runs. Without ion collection no tables: the straight
+    LWT has a closed form (kernels/oml_closed.lwt_floating)."""
+    from .electrical import _pack, hardware_block
+    from .kernels.oml_laws import tabulate_lwt
+    blk = hardware_block(hardware, geometry)
+    if not hardware.ion_collection:
+        return blk            # without ions the straight LWT is solved in closed form
+    nx = int(round(math.log10(xi_range[1] / xi_range[0]) * points_per_decade)) + 1
+    ny = int(round(math.log10(em_range[1] / em_range[0]) * points_per_decade)) + 1
+    xs = np.linspace(math.log(xi_range[0]), math.log(xi_range[1]), nx)
+    ys = np.linspace(math.log(em_range[0]), math.log(em_range[1]), ny)
+    xc, yc = 0.5 * (xs[1:] + xs[:-1]), 0.5 * (ys[1:] + ys[:-1])
+    parts = [blk]
+    offset = blk.size
+    for slot, s in ((K.H_T_POS, 1.0), (K.H_T_NEG, -1.0)):
+        vals = np.empty((nx, ny, K.T_NQ))
+        exact = np.empty((nx - 1, ny - 1, K.T_NQ))
+        tabulate_lwt(blk, xs, ys, s, table_rtol, vals)
+        tabulate_lwt(blk, xc, yc, s, table_rtol, exact)
+        table = _pack(xs, ys, vals, K.Y_LOG_EMISSION, exact, slice(0, 1), cert_tol)
+        blk[slot] = offset
+        parts.append(table)
+        offset += table.size
+    return np.concatenate(parts)

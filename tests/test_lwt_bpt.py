@@ -82,16 +82,45 @@ def test_lwt_against_reference():
     j_th = 1.20173e6 * 400.0 ** 2 * math.exp(-C.ELEMENTARY_CHARGE_C / (K_B * 400.0))
     j_ph = C.ELEMENTARY_CHARGE_C * 1e-4 * CL.solar_photon_flux_above_m2_s(1.0) / math.pi
     sA = TAPE.sigma_S_m * TAPE.area_m2
-    for Em, N0, sunlit in ((0.12, 5e11, 1.0), (0.2, 2e12, 0.0), (0.08, 1e11, 0.4)):
-        sol = oml.oml_law_fast(Em, N0, blk, sunlit, math.nan)
+    solver = blk.copy()
+    solver[[oml.H_T_POS, oml.H_T_NEG]] = -1.0        # the compiled solver, no tables
+    for Em, N0, sunlit in ((0.12, 5e11, 1.0), (0.2, 2e12, 0.0), (0.08, 1e11, 0.4), (-0.1, 8e11, 1.0)):
+        sol = oml.oml_law_fast(Em, N0, solver, sunlit, math.nan)
         Lstar = el.characteristic_length_m(Em, N0, TAPE)
-        em = TAPE.perimeter_m * (j_th + sunlit * j_ph) * Lstar / (sA * Em)
+        em = TAPE.perimeter_m * (j_th + sunlit * j_ph) * Lstar / (sA * abs(Em))
         assert sol[3] == pytest.approx(TAPE.L_b_m / Lstar, rel=1e-12)
-        assert sol[0] == pytest.approx(ref_lwt(sol[3], 1.0, em, 0.0), rel=1e-6)
-        assert sol[0] > 0 and sol[1] == 0.0
+        ref = ref_lwt(sol[3], math.copysign(1.0, Em), em, 0.0)
+        assert sol[0] == pytest.approx(ref, rel=1e-6)
+        assert sol[0] * Em > 0 and sol[1] == 0.0
+        # the fast path's tables, within their certified 5e-4 (contract 2e-3)
+        assert oml.oml_law_fast(Em, N0, blk, sunlit, math.nan)[0] == pytest.approx(ref, rel=2e-3)
     # more emission, more current (the cathodic part is the bottleneck)
     cur = [oml.oml_law_fast(0.12, 5e11, lwt_block(temperature_K=T), 1.0, math.nan)[0] for T in (300.0, 400.0, 500.0)]
     assert np.all(np.diff(cur) > 0)
+
+
+def test_lwt_closed_form():
+    # the straight LWT without ions in closed form (kernels/oml_closed.lwt_floating) against:
+    # the slow shooting solver where the far tip stays below the short-circuit plateau, and the
+    # plateau member by hand, i_av = (xi_b - 1 - 1/(2 em)) / xi_b for xi_b >= 4 + 1/em
+    # (i = 1 - (1 - x/4)^3 to x = 4, 1 to xi_b - 1/em, then falling linearly to 0)
+    for xi, em in ((3.0, 0.5), (4.745, 0.32), (12.0, 0.05), (6.0, 0.3), (0.2, 3.0)):
+        q, phi0, phiE = oml.lwt_floating(xi, 0.0, em)
+        assert phi0 < 1.0 - 1e-6
+        assert q / xi == pytest.approx(ref_lwt(xi, 1.0, em, 0.0), rel=1e-8)
+        # the shooting solver agrees here too, and E_m < 0 is the mirror image
+        pieces = oml.straight_pieces(xi, 0.0, -1.0, em)
+        assert oml.solve_floating(pieces, 0.0, 1e-10, math.nan)[2] == pytest.approx(-q, rel=1e-8)
+    for xi, em in ((10.0, 1.0), (8.0, 2.0), (40.0, 0.05)):
+        q, phi0, phiE = oml.lwt_floating(xi, 0.0, em)
+        assert phi0 == 1.0
+        assert q / xi == pytest.approx((xi - 1.0 - 0.5 / em) / xi, rel=1e-12)
+        assert phiE == pytest.approx(-0.5 / em, rel=1e-12)      # -(1/em) + em (1/em)^2 / 2 below 0
+    # continuity across the plateau's edge xi_b = 4 + 1/em
+    em = 0.5
+    below = oml.lwt_floating(6.0 - 1e-9, 0.0, em)[0]
+    above = oml.lwt_floating(6.0 + 1e-9, 0.0, em)[0]
+    assert below == pytest.approx(above, rel=1e-6)
 
 
 def test_lwt_segment_wise_equals_straight():

@@ -58,7 +58,8 @@ import numpy as np
 
 from .jit import njit
 from .oml_closed import (_K_H, _K_J, SPECIAL_BOUNCE, SPECIAL_CROSSING, SPECIAL_NONE, SPECIAL_PLATEAU,  # noqa: F401
-                         crossing_current_set, oml_solve, oml_straight_profile, record_uniform, segments_solve,
+                         crossing_current_set, lwt_floating, oml_solve, oml_straight_profile, record_uniform,
+                         segments_solve,
                          solve_uniform)
 from .oml_laws import (apply_law, bench_law, energy_semi_major_axis, law_context,  # noqa: F401
                        libration_current_fraction, oml_law_fast, station_keeping_throttle)

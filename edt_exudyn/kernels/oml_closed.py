@@ -11,8 +11,8 @@ import numpy as np
 
 from .jit import njit
 from .oml_layout import (E_KIND, E_PHI_C, E_R, E_W, EMIT_FIXED, PIECE_BARE, PIECE_DENSITY, PIECE_EMF, PIECE_EMISSION,
-                         PIECE_LEN, STATUS_EMITTING, STATUS_UNIFORM_EQUIVALENT, STATUS_ZERO)
-from .oml_shooting import _integrate, oml_profile, solve_pieces, straight_pieces
+                         PIECE_LEN, STATUS_EMITTING, STATUS_FLOATING, STATUS_UNIFORM_EQUIVALENT, STATUS_ZERO)
+from .oml_shooting import _integrate, oml_profile, record_floating, solve_pieces, straight_pieces
 
 
 # ---- closed-form solutions near the short-circuit equilibrium (passive, uniform) -------------
@@ -430,7 +430,10 @@ def oml_straight_profile(xi_b, xi_ins, s, phi_C, r, w, mu, wrong_floating, rtol,
         prof = oml_profile(phi0, pieces, mu, rtol, nsub, True)
     else:
         prof = np.empty((pieces.shape[0] * nsub + 1, 3))
-        record_uniform(phi0, kind, p1, p2, xi_b, s, pieces, mu, rtol, np.empty((0, 2)), nsub, prof)
+        if status == STATUS_FLOATING:
+            record_floating(phi0, phiE, pieces, mu, rtol, np.empty((0, 2)), nsub, prof)
+        else:
+            record_uniform(phi0, kind, p1, p2, xi_b, s, pieces, mu, rtol, np.empty((0, 2)), nsub, prof)
     return prof, q0 / (xi_b + xi_ins), iC, phi0, phiE, status
 
 
@@ -527,10 +530,49 @@ def segments_solve(pieces, emitter, mu, rtol, guess, s, rec, nsub, prof, seed_wi
         if met or not fixed or emission:
             if status == STATUS_ZERO:
                 return phi0, iC, phiE, q0, status
-            _integrate(phi0, pieces, mu, rtol, rec, nsub, prof)
+            if status == STATUS_FLOATING:
+                record_floating(phi0, phiE, pieces, mu, rtol, rec, nsub, prof)
+            else:
+                _integrate(phi0, pieces, mu, rtol, rec, nsub, prof)
             return phi0, iC, phiE, q0, status
     phi0, iC, phiE, q0, st, kind, p1, p2 = solve_uniform(xi_b, xi_ins, s, phi_C, r, w, mu, rtol, guess)
     if st == STATUS_ZERO:
         return phi0, iC, phiE, q0, st
     record_uniform(phi0, kind, p1, p2, xi_b, s, pieces, mu, rtol, rec, nsub, prof)
     return phi0, iC, phiE, q0, st if uniform else STATUS_UNIFORM_EQUIVALENT
+
+
+@njit
+def lwt_floating(xi_b, xi_ins, em):
+    """Floating bare tether without ions whose cathodic part emits em per unit length (an LWT),
+    uniform, E_m > 0, in closed form. The anodic part from the far tip is the crossing family
+    of the passive tether: phi0 = (1 - n^6)^(2/3), phi = 0 at X_B = n J(phi0/n^4) with
+    i_B = 1 - n^3; beyond it i falls as i_B - em (xi - X_B) and must vanish at the bare end, so
+    n solves 1 - n^3 = em (xi_b - X_B(n)) (bisection). When xi_b >= 4 + 1/em the solution is
+    the plateau member (n = 0: phi0 = 1, i = 1 on [4, xi_b - 1/em]). The insulated part carries
+    no current. Returns (integral of i over the bare part, phi0, phi_E)."""
+    g0 = 1.0 - em * (xi_b - 4.0)
+    if g0 <= 0.0:
+        n = 0.0
+        XB = xi_b - 1.0 / em
+        phi0 = 1.0
+    else:
+        lo = 0.0
+        hi = 1.0
+        for _ in range(64):
+            n = 0.5 * (lo + hi)
+            phi0 = (1.0 - n ** 6) ** (2.0 / 3.0)
+            XB = n * _J_fast(phi0 ** 0.25 / n) if n > 0.0 else 4.0
+            if 1.0 - n ** 3 - em * (xi_b - XB) > 0.0:
+                lo = n
+            else:
+                hi = n
+            if hi - lo <= 1e-15:
+                break
+        n = 0.5 * (lo + hi)
+        phi0 = (1.0 - n ** 6) ** (2.0 / 3.0)
+        XB = n * _J_fast(phi0 ** 0.25 / n)
+    iB = 1.0 - n ** 3
+    Lc = xi_b - XB
+    phib = (iB - 1.0) * Lc - 0.5 * em * Lc * Lc
+    return XB - phi0 + 0.5 * iB * iB / em, phi0, phib - xi_ins

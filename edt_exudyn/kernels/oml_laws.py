@@ -25,16 +25,16 @@ import numpy as np
 
 from ..constants import SECONDS_PER_DAY
 from .jit import njit
-from .oml_closed import crossing_current_set, oml_solve, segments_solve
+from .oml_closed import crossing_current_set, lwt_floating, oml_solve, segments_solve
 from .oml_layout import (EMIT_CURRENT, EMIT_FIXED, EMIT_FLOATING, H_C_NEG, H_CTRL_FRACTION, H_ECLIPSE_BLOCK,
                          H_GM, H_HARVEST_MAX, H_I_LIMIT, H_I_SET, H_J_PHOTO, H_J_THERMIONIC, H_JD0, H_KSTAR,
                          H_LAW, H_LB, H_LINS, H_MU, H_PERIMETER, H_PV_POWER, H_R, H_R_HARDWARE, H_RTOL,
-                         H_S_NEG, H_SHADOW, H_SIGMA_A, H_SK_BAND, H_SK_J2, H_SK_TARGET, H_TYPE, H_VC, H_W_MAX, T_DY, T_NY, T_X0, T_Y0,
+                         H_S_NEG, H_SHADOW, H_SIGMA_A, H_T_NEG, H_T_POS, H_SK_BAND, H_SK_J2, H_SK_TARGET, H_TYPE, H_VC, H_W_MAX, T_DY, T_NY, T_X0, T_Y0,
                          H_WE, H_WRONG, LAW_CONSTANT_CURRENT, LAW_CONSTANT_POWER, LAW_CURRENT_LIMIT, LAW_HARVEST,
                          LAW_HARVEST_OPTIMAL,
                          LAW_LIBRATION_SUPPRESSION, LAW_STANDARD, LAW_STATION_KEEPING, STATUS_EMITTING,
                          STATUS_FLOATING, STATUS_ZERO, TYPE_BARE, TYPE_BPT, TYPE_LWT)
-from .oml_shooting import solve_pieces, straight_pieces
+from .oml_shooting import solve_floating, solve_pieces, straight_pieces
 from .oml_tables import _active_anodic, _active_cathodic, _table_eval, oml_fast
 from .shadow import EARTH_RADIUS_M, SHADOW_NONE, sunlit_fraction_at
 
@@ -278,7 +278,19 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
         emitter = (EMIT_FLOATING, phi_C, 0.0, 0.0, 0.0)
         if path == PATH_PIECES:
             return emitter, math.nan, 0.0, math.nan, STATUS_FLOATING, R0, 0.0, 1.0
-        pc = straight_pieces(xi_b, xi_ins, s, emission_normalised(blk, sunlit, Lstar, absE))
+        em = emission_normalised(blk, sunlit, Lstar, absE)
+        if mu == 0.0 and em > 0.0:
+            # closed form (the far tip reaches the short-circuit plateau, where shooting cannot
+            # resolve it); E_m < 0 is its mirror image (x -> L - x, i -> -i)
+            q, phi0, phiE = lwt_floating(xi_b, xi_ins, em)
+            return emitter, s * q / (xi_b + xi_ins), 0.0, phi0 if s > 0.0 else phiE, STATUS_FLOATING, R0, 0.0, 1.0
+        o = int(blk[H_T_POS]) if s > 0.0 else int(blk[H_T_NEG])
+        if o >= 0 and em > 0.0:
+            # the LWT table: ln |i_av| on (ln xi_b, ln emission), certified like the others
+            v0, v1, v2, ok, flagged = _table_eval(blk, o, math.log(xi_b), math.log(em))
+            if ok and not flagged and v0 == v0:
+                return emitter, s * math.exp(v0), 0.0, v2, STATUS_FLOATING, R0, 0.0, 1.0
+        pc = straight_pieces(xi_b, xi_ins, s, em)
         phi0, iC, phiE, q0, status = solve_pieces(pc, emitter, mu, rtol, guess)
         return emitter, q0 / (xi_b + xi_ins), 0.0, phi0, status, R0, 0.0, 1.0
     fixed = (EMIT_FIXED, phi_C, r0, w, 0.0)
@@ -389,6 +401,23 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
         w_need = max(0.0, i_t * (phiE + r0 * i_t - phi_C))
         return (EMIT_CURRENT, phi_C, r0, w_need, i_t), q, i_t, phi0, STATUS_EMITTING, R0, w_need * Punit, 1.0
     return natural
+
+
+@njit
+def tabulate_lwt(blk, xs, ys, s, rtol, out):
+    """LWT table values into out (nx, ny, 3): (ln |i_av|, ln |phi_E|, phi0) of the floating
+    tether with emission exp(ys) at bare length exp(xs) (the block's insulated fraction)."""
+    ratio_ins = blk[H_LINS] / blk[H_LB]
+    for ix in range(xs.shape[0]):
+        xi_b = math.exp(xs[ix])
+        xi_ins = ratio_ins * xi_b
+        for iy in range(ys.shape[0]):
+            pc = straight_pieces(xi_b, xi_ins, s, math.exp(ys[iy]))
+            phi0, phiE, q0 = solve_floating(pc, blk[H_MU], rtol, math.nan)
+            i_av = q0 / (xi_b + xi_ins)
+            out[ix, iy, 0] = math.log(abs(i_av)) if i_av != 0.0 else math.nan
+            out[ix, iy, 1] = math.log(abs(phiE)) if phiE != 0.0 else math.nan
+            out[ix, iy, 2] = phi0
 
 
 @njit

@@ -89,6 +89,8 @@ Y_LOG_E = 2         # Y = ln |E_m| (E_m in V/m; W_e > 0, no threshold)
 # (i, phi) = (0, 0), at bare length l: q0 = ln i, q1 = ln phi, q2 = ln integral_0^l i
 Y_SQRT_TIP = 3      # shooting-map table: X = ln xi_b, Y = P = sqrt(phi0/xi_b) (active, anodic tip);
 
+Y_LOG_EMISSION = 4  # LWT table: X = ln xi_b, Y = ln em (normalised emission); q0 = ln |i_av|, q1 = ln |phi_E|, q2 = phi0
+
 # ---- tether types and current laws (current_laws.py is the registry) -------------------------
 TYPE_BARE = 0
 TYPE_LWT = 1

@@ -345,11 +345,70 @@ def _emits(pieces):
 
 
 @njit
+def mirrored(pieces):
+    """The tether seen from its other end: rows reversed, EMF negated. x -> L - x, i -> -i,
+    phi -> phi maps the equations onto themselves, so with i = 0 at both ends (floating) the
+    mirrored problem is the same problem."""
+    m = pieces.shape[0]
+    out = np.empty_like(pieces)
+    for k in range(m):
+        for c in range(PIECE_SIZE):
+            out[k, c] = pieces[m - 1 - k, c]
+        out[k, PIECE_EMF] = -pieces[m - 1 - k, PIECE_EMF]
+    return out
+
+
+@njit
+def net_emf(pieces):
+    emf = 0.0
+    for k in range(pieces.shape[0]):
+        emf += pieces[k, PIECE_EMF] * pieces[k, PIECE_LEN]
+    return emf
+
+
+@njit
+def record_floating(phi0, phiE, pieces, mu, rtol, rec, nsub, prof):
+    """_integrate's records (rec, prof) of a solved floating tether, integrated from its anodic
+    end: from the far tip when the net EMF is positive, else on the mirrored pieces from the
+    emitter end (the direction in which the shooting is well conditioned) and mapped back."""
+    if net_emf(pieces) >= 0.0:
+        _integrate(phi0, pieces, mu, rtol, rec, nsub, prof)
+        return
+    m = pieces.shape[0]
+    recm = np.zeros((m, 2)) if rec.shape[0] == m else np.empty((0, 2))
+    profm = np.empty_like(prof)
+    _integrate(phiE, mirrored(pieces), mu, rtol, recm, nsub, profm)
+    if rec.shape[0] == m:
+        for k in range(m):
+            j = m - 1 - k
+            ln = pieces[k, PIECE_LEN]
+            rec[k, 0] = -recm[j, 0]
+            rec[k, 1] = recm[j, 1] - ln * recm[j, 0]     # x_local = len - x_local', i = -i'
+    n = prof.shape[0]
+    if n > 0:
+        total = profm[n - 1, 0]
+        for r in range(n):
+            prof[r, 0] = total - profm[n - 1 - r, 0]
+            prof[r, 1] = -profm[n - 1 - r, 1]
+            prof[r, 2] = profm[n - 1 - r, 2]
+
+
+@njit
 def solve_floating(pieces, mu, rtol, lo):
     """Floating tether (ions or emission on): tip bias with i = 0 at the emitter end as well.
     lo: a tip bias with i_C <= 0 (NaN: none). Returns (phi0, phi_E, integral of i dxi).
-    Without ions and emission there is nothing to close the circuit: the answer is the
-    zero-current tether (phi0 such that no part is anodic, phi0 = 0 on the bare far end)."""
+    A tether of negative net EMF is shot from its emitter end (``mirrored``): from the far tip
+    the solution runs into the short-circuit plateau backwards, where the tip bias cannot
+    resolve it. Without ions and emission there is nothing to close the circuit: the answer is
+    the zero-current tether (phi0 such that no part is anodic)."""
+    if net_emf(pieces) < 0.0:
+        phi0m, phiEm, q0m = _solve_floating(mirrored(pieces), mu, rtol, math.nan)
+        return phiEm, phi0m, -q0m
+    return _solve_floating(pieces, mu, rtol, lo)
+
+
+@njit
+def _solve_floating(pieces, mu, rtol, lo):
     e2 = np.empty((0, 2))
     e3 = np.empty((0, 3))
     scale = 0.0
