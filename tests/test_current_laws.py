@@ -308,3 +308,20 @@ def test_station_keeping(days):
         w_d = simpson(p_drag[settled], x=t[settled])
         assert w_t == pytest.approx(-w_d, rel=0.05)
     assert np.all(res["W_e_W"] <= case.electric.supply_power_W + 1e-9)
+
+
+@pytest.mark.parametrize("over,key", [
+    ({"electric.control": "current_limit"}, "electric.current_limit_A"),
+    ({"electric.control": "constant_current"}, "electric.current_set_A"),
+    ({"electric.control": "station_keeping", "electric.supply_power_W": 50.0}, "electric.sk_target_km"),
+    ({"electric.control": "libration_suppression", "electric.libration_limit_deg": 20.0}, "electric.control"),
+    ({"electric.control": "pid"}, "electric.control"),
+    ({"tether.type": "bpt"}, "tether.pv_power_W"),
+    ({"tether.type": "lwt", "electric.control": "harvest", "electric.load_resistance_ohm": 10.0}, "electric.control"),
+    ({"tether.type": "lwt", "tether.attitude": "lumped_mass"}, "tether.type")])
+def test_law_case_errors(over, key):
+    # bad input names the file, the key and the reason (CaseError, exit code 2 from the CLI)
+    from edt_exudyn.errors import CaseError
+    with pytest.raises(CaseError) as err:
+        load_case("EM1-tape", over)
+    assert key in str(err.value)
