@@ -1,0 +1,115 @@
+"""Checkpoints: a run killed with SIGKILL mid-run and continued with ``--resume`` writes the same
+files as the run never interrupted (the reference: that uninterrupted run, same case, same
+machine). The compiled loops' step sequence does not depend on where a run is cut, so the
+equality is exact, well inside the integration tolerance."""
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from edt_exudyn.errors import CaseError
+from edt_exudyn.outputs import read_timeseries
+
+CASE = """description = "resume: 8x8 harmonics, long enough to be killed mid-run"
+[orbit]
+altitude_km = 600.0
+inclination_deg = 51.6
+[perturbations]
+gravity = "harmonics"
+gravity_degree = 8
+gravity_order = 8
+[simulation]
+duration_days = {days}
+output_step_s = 1800.0
+checkpoint_every_s = 0.2
+"""
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "edt_exudyn", *map(str, args)]
+
+
+def _kill_mid_run(case, outdir, rows_before_kill=200):
+    """Start the run, SIGKILL it once a checkpoint and some rows are on disk; returns the run dir."""
+    rundir = Path(outdir) / case.stem
+    p = subprocess.Popen(_cli("run", case, "-o", outdir), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 300:
+        ts = rundir / "timeseries.csv"
+        if (rundir / "checkpoint.npz").exists() and ts.exists() and ts.stat().st_size > rows_before_kill * 300:
+            break
+        if p.poll() is not None:
+            break
+        time.sleep(0.02)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    return rundir
+
+
+def test_sigkill_then_resume_equals_uninterrupted_run(tmp_path):
+    case = tmp_path / "resume.toml"
+    case.write_text(CASE.format(days=400.0))
+    rundir = _kill_mid_run(case, tmp_path / "killed")
+    assert not (rundir / "summary.json").exists(), "the run finished before the kill: make it longer"
+    # what a kill leaves is a valid file of the rows so far (a torn last line at most)
+    lines = (rundir / "timeseries.csv").read_bytes().split(b"\n")
+    assert len(lines) > 3 and lines[0].startswith(b"t_s,")
+    res = subprocess.run(_cli("run", case, "-o", tmp_path / "killed", "--resume"), capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert not (rundir / "checkpoint.npz").exists()          # a finished run keeps no checkpoint
+    res = subprocess.run(_cli("run", case, "-o", tmp_path / "ref"), capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    ref = tmp_path / "ref" / case.stem
+    assert (rundir / "timeseries.csv").read_bytes() == (ref / "timeseries.csv").read_bytes()
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (rundir, ref))
+    assert a["resumed"] and not b["resumed"]
+    assert a["final_state"] == b["final_state"] and a["stop_reason"] == b["stop_reason"]
+
+
+def test_interrupted_run_resumes_from_where_it_stopped(tmp_path):
+    case = tmp_path / "resume.toml"
+    case.write_text(CASE.format(days=250.0))
+    rundir = tmp_path / "o" / case.stem
+    p = subprocess.Popen(_cli("run", case, "-o", tmp_path / "o"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    while not (rundir / "checkpoint.npz").exists():
+        time.sleep(0.02)
+    p.send_signal(signal.SIGTERM)
+    p.wait(timeout=60)
+    assert p.returncode == 143
+    first = read_timeseries(rundir / "timeseries.csv")
+    assert json.loads((rundir / "summary.json").read_text())["stop_reason"].startswith("interrupted")
+    # a plain rerun would replace the interrupted run: refused, --resume continues it
+    res = subprocess.run(_cli("run", case, "-o", tmp_path / "o"), capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "--resume" in res.stderr
+    res = subprocess.run(_cli("run", case, "-o", tmp_path / "o", "--resume"), capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    full = read_timeseries(rundir / "timeseries.csv")
+    n = first["t_s"].size
+    assert np.array_equal(full["t_s"][:n], first["t_s"]) and np.all(np.diff(full["t_s"]) > 0)
+    assert full["t_s"][-1] == pytest.approx(250.0 * 86400.0)
+
+
+def test_resume_refuses_other_inputs(tmp_path):
+    from edt_exudyn.case import load_case
+    from edt_exudyn.checkpoint import RunStream, prepare_run_dir
+
+    case_path = tmp_path / "resume.toml"
+    case_path.write_text(CASE.format(days=1.0))
+    case = load_case(case_path)
+    d = prepare_run_dir(tmp_path / "o", case.name)
+    stream = RunStream(d, case, 0.0)
+    stream.rows({"t_s": np.array([0.0]), "x_m": np.array([1.0])})
+    stream.checkpoint({"t": 0.0, "y": np.zeros(6), "h": 1.0, "nfev": 0, "i_out": 1}, now=True)
+    stream.fh.close()
+    other = load_case(case_path, ["simulation.rtol=1e-8"])
+    with pytest.raises(CaseError, match="other inputs"):
+        RunStream(d, other, 0.0, resume=True)
+    with pytest.raises(CaseError, match="holds a run"):
+        prepare_run_dir(tmp_path / "o", case.name)
