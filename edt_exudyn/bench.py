@@ -303,6 +303,45 @@ def bench_deorbit(repeat, quick):
     ]
 
 
+def bench_rigid_bar(repeat, quick):
+    """The rigid bar (issue 13 targets: PER1 at 60 deg >= 20 sim days/s; the whole rigid-bar PER1 map
+    under 2 minutes on 2 cores), with ALV measured in the same run as the baseline."""
+    import os
+    import tempfile
+
+    from .sweep import parse_vary, read_sweep, run_sweep
+
+    alv, _ = _run_speed("PER1", {}, repeat)
+    bar, res = _run_speed("PER1", {"tether.attitude": "rigid_bar"}, repeat)
+    control = {"tether.attitude": "rigid_bar", "electric.control": "libration_suppression",
+               "electric.libration_limit_deg": 20.0}
+    held, res_held = _run_speed("PER1", control, repeat)
+    step = "15" if quick else "5"
+    rows_out = [
+        (f"rigid bar PER1 at 60 deg, free ({res.summary['stop_reason'].split(':')[0]} after "
+         f"{res.summary['simulated_days']:.1f} days)", f"{bar:,.1f} sim days/s"),
+        (f"rigid bar PER1 at 60 deg, libration_suppression at 20 deg (deorbit {res_held.summary['deorbit_days']:.1f} "
+         f"days, current duty {res_held.summary['current_duty']:.2f})",
+         f"{held:,.1f} sim days/s"),
+        ("  ALV PER1 at 60 deg in the same run", f"{alv:,.1f} sim days/s"),
+    ]
+    for label, sets in (("free", ["tether.attitude=rigid_bar"]),
+                        ("libration_suppression 20 deg", ["tether.attitude=rigid_bar",
+                                                          "electric.control=libration_suppression",
+                                                          "electric.libration_limit_deg=20"])):
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            path = run_sweep("PER1", [parse_vary(f"orbit.inclination_deg=0:90:{step}")], outdir=d, base_overrides=sets,
+                             jobs=os.cpu_count(), progress=False)
+            wall = time.perf_counter() - t0
+            rows = read_sweep(path)
+        days = sum(float(r["simulated_days"] or 0) for r in rows)
+        tumbled = sum(r.get("tumbled") == "True" for r in rows)
+        rows_out.append((f"rigid-bar PER1 map 0:90:{step}, {label} ({days:,.0f} sim days, {tumbled}/{len(rows)} "
+                         f"tumbled) on {os.cpu_count()} processes", f"{wall:.1f} s wall"))
+    return rows_out
+
+
 def _bench_flexible(repeat, quick):
     from .tether.bench import bench_flexible
     return bench_flexible(repeat, quick)
@@ -430,6 +469,7 @@ def main(args):
                 ("electrical", lambda: bench_electrical(repeat, args.quick)),
                 ("current laws", lambda: bench_current_laws(repeat, args.quick)),
                 ("deorbit", lambda: bench_deorbit(repeat, args.quick)),
+                ("rigid bar", lambda: bench_rigid_bar(repeat, args.quick)),
                 ("flexible tether", lambda: _bench_flexible(repeat, args.quick)),
                 ("start-up", lambda: bench_startup(repeat)),
                 ("cold start and output (issue 9)", lambda: bench_cold_start(repeat, args.quick))]

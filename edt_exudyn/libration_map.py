@@ -47,7 +47,7 @@ def sweep_label(sweep_dir) -> tuple[str, str]:
     if attitude in LIBRATING:
         label += f", libration control at {limit:g} deg" if limit > 0 else ", no libration control"
         if attitude == "rigid_bar" and s.get("simulation.stop_on_tumble", "true") != "false":
-            label += " (stops when it tumbles)"
+            label += ", run ends if it tumbles"
     return attitude, label
 
 
@@ -56,6 +56,7 @@ def is_libration_map(sweep_dirs) -> bool:
 
 
 def _rows(sweep_dir):
+    """(inclination, deorbit days or None, tumbled, simulated days) of the sweep's finished runs."""
     from .sweep import read_sweep
     rows = read_sweep(Path(sweep_dir) / "sweep.csv")
     key = next((k for k in (rows[0] if rows else {}) if k.endswith("inclination_deg")), "orbit.inclination_deg")
@@ -65,45 +66,46 @@ def _rows(sweep_dir):
             continue
         days = float(r["deorbit_days"]) if r.get("deorbit_days") else None
         tumbled = str(r.get("tumbled", "")).lower() == "true"
-        out.append((float(r[key]), days, tumbled))
+        out.append((float(r[key]), days, tumbled, float(r["simulated_days"])))
     return sorted(out)
 
 
 def plot_libration_map(sweep_dirs, out_path=None) -> Path:
-    """Deorbit days versus inclination, one curve per sweep (open markers: the bar tumbled), and
+    """Deorbit days versus inclination, one curve per sweep (crosses: the days until the bar tumbled), and
     below, the fraction of each sweep's runs that tumbled. Written next to the first sweep as
     libration_map.png (and .svg)."""
     from .plotting import pyplot, save
 
     plt = pyplot()
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 7), sharex=False, gridspec_kw={"height_ratios": [3, 1.2]})
-    names, fractions = [], []
+    names, fractions, colors = [], [], []
     for i, d in enumerate(sweep_dirs):
         attitude, label = sweep_label(d)
         rows = _rows(d)
-        pts = [(inc, days) for inc, days, _ in rows if days is not None]
         color = f"C{i}"
-        n_tumbled = sum(t for _, _, t in rows)
+        n_tumbled = sum(t for _, _, t, _ in rows)
         tag = f" (tumbled in {n_tumbled} of {len(rows)})" if attitude in LIBRATING else ""
+        pts = [(inc, days) for inc, days, _, _ in rows if days is not None]
         if pts:
-            ax.plot(*zip(*pts), "-", color=color, lw=1.2, label=label + tag)
-        for tumbled, style in ((False, {}), (True, {"mfc": "none", "ms": 7})):
-            sel = [(inc, days) for inc, days, t in rows if days is not None and t == tumbled]
-            if sel:
-                ax.plot(*zip(*sel), "o", color=color, **dict({"ms": 5}, **style))
-        for inc, days, _ in rows:
-            if days is None:
+            ax.plot(*zip(*pts), "o-", color=color, lw=1.2, ms=5, label=label + tag)
+        # runs that ended on the tumble: the time it took, as crosses
+        ended = [(inc, sim) for inc, days, t, sim in rows if days is None and t]
+        if ended:
+            ax.plot(*zip(*ended), "x", color=color, ms=7, mew=1.5,
+                    label=(label + tag + ": days until it tumbled") if not pts else "days until it tumbled")
+        for inc, days, t, _ in rows:
+            if days is None and not t:
                 ax.axvline(inc, color=color, lw=0.6, ls=":")
         if attitude in LIBRATING:
             names.append(label.replace(", ", "\n", 1))
             fractions.append(n_tumbled / len(rows) if rows else 0.0)
+            colors.append(color)
     ax.set_yscale("log")
     ax.set_xlabel("inclination (deg)")
     ax.set_ylabel("deorbit time (days)")
-    ax.set_title("deorbit time: open markers, the bar tumbled; dotted: no deorbit within the duration")
-    ax.legend(loc="upper left", fontsize=8)
-    bx.barh(range(len(names)), fractions, color=[f"C{i}" for i, d in enumerate(sweep_dirs)
-                                                  if sweep_label(d)[0] in LIBRATING])
+    ax.set_title("deorbit time (crosses: time until the bar tumbled; dotted: no deorbit within the duration)")
+    ax.legend(loc="lower right", fontsize=7)
+    bx.barh(range(len(names)), fractions, color=colors)
     bx.set_yticks(range(len(names)))
     bx.set_yticklabels(names, fontsize=8)
     bx.set_xlim(0.0, 1.0)

@@ -24,6 +24,7 @@ CENTROID_RTOL = 1e-8       # OML solver tolerance of the centroid table
 CENTROID_LN_EM = (math.log(1e-4), math.log(1.0), 41)      # |E_m| from 0.1 V/km to 1 V/m
 CENTROID_LN_N0 = (math.log(1e8), math.log(1e13), 51)      # N0 from 1e8 to 1e13 m^-3
 SPIN_AVERAGE_POINTS = 36   # spin average: every 10 deg of the turn
+TUMBLE_TOLERANCE = 1e-6    # d . e_r below this at a row: the bar reached the horizontal
 
 
 def mass_properties(case) -> tuple[float, float, float]:
@@ -148,7 +149,8 @@ def rigid_bar_summary(columns) -> dict:
     vertical = columns.get("bar_vertical")
     if amp is None or vertical is None or not len(amp):
         return {}
-    return {"tumbled": bool(np.nanmin(vertical) < 0.0), "libration_max_deg": float(np.nanmax(amp)),
+    # the tumble stop's last row sits on the event itself, d . e_r = 0 to the bisection's precision
+    return {"tumbled": bool(np.nanmin(vertical) < TUMBLE_TOLERANCE), "libration_max_deg": float(np.nanmax(amp)),
             "current_duty": float(np.nanmean(columns["current_on"]))}
 
 
