@@ -166,3 +166,33 @@ def test_ctrl_c_during_a_table_build_in_the_run_keeps_the_rows(fresh_cache):
     assert "interrupted (SIGINT): the files hold what was computed" in err
     ts = edt.outputs.read_timeseries(fresh_cache / "out" / "OPE9")
     assert ts["t_s"].size > 1 and np.all(np.diff(ts["t_s"]) == 3600.0) and np.all(np.isfinite(ts["ne_m3"]))
+
+
+def test_integrator_reads_the_grown_tables():
+    # Reference: the same run with one block holding every anchor of the span at once
+    # (TabulatedField.build, the eager table: the same anchors, so the same values). Drag
+    # at 400 km over 40 days crosses 8 neutral-density anchors; had the integrator kept its
+    # first window, the last anchor of it would be held from day 5 on and the orbit would
+    # decay at the wrong rate (7 km apart in a by the end). The two step sequences differ
+    # (the grown tables end chunks at anchor times): 0.8 m in a at rtol 1e-9, 2 cm at 1e-11.
+    from edt_exudyn.forces import compose
+    from edt_exudyn.kernels.layout import BLK_ATMOSPHERE, BLK_FORCE, BLK_IONOSPHERE, FORCE_GMST0
+    from edt_exudyn.propagator import propagate
+    from edt_exudyn.recorder import orbit_columns
+    from edt_exudyn.simulation import initial_state
+
+    overrides = {"perturbations.drag": True, "orbit.altitude_km": 400.0, "simulation.duration_days": 40.0,
+                 "simulation.rtol": 1e-9, "simulation.output_step_s": 86400.0}
+    lazy = edt.run_case("OPE9", overrides)
+    case = edt.load_case("OPE9", overrides)
+    blocks = list(compose(case))
+    jd0 = case.epoch_jd
+    blocks[BLK_IONOSPHERE] = ionosphere.ElectronDensityTable.build(jd0, jd0 + 40.0, spw.BENCHMARK_2000).block
+    blocks[BLK_ATMOSPHERE] = atmosphere.NeutralDensityTable.build(jd0, jd0 + 40.0, spw.BENCHMARK_2000).block
+    assert blocks[BLK_ATMOSPHERE][2] >= 9                        # H_N_ANCHOR: the whole span in one block
+    eager = propagate(initial_state(case), tuple(blocks), case.values["simulation"])
+    eager_a = orbit_columns(eager.t_s, eager.y, blocks[BLK_FORCE][FORCE_GMST0])["a_m"]
+    decay_m = lazy["a_m"][0] - lazy["a_m"][-1]
+    assert decay_m > 3e4                                          # drag matters here
+    gap_m = np.abs(eager_a - lazy["a_m"]).max()
+    assert gap_m < 5.0, (gap_m, decay_m)
