@@ -138,6 +138,24 @@ def _collocation(t, y, h, Z, scale, tol, M_real, M_complex, blocks):
 
 
 @njit
+def _initial_guess(t, h, have_prev, t_prev, h_prev, Q_prev, Z):
+    """Stage increments Z (3, n) from the previous step's collocation polynomial, extrapolated to
+    t + C h (y_prev_old + poly(x) - y, with y = y_prev_old + poly(1)); zero on the first step."""
+    n = Z.shape[1]
+    for i in range(3):
+        if not have_prev:
+            for j in range(n):
+                Z[i, j] = 0.0
+            continue
+        xq = (t + C[i] * h - t_prev) / h_prev
+        for j in range(n):
+            acc = 0.0
+            for c in range(2, -1, -1):
+                acc = (acc + Q_prev[j, c]) * xq
+            Z[i, j] = acc - (Q_prev[j, 0] + Q_prev[j, 1] + Q_prev[j, 2])
+
+
+@njit
 def _predict_factor(h, h_old, err, err_old):
     if err_old < 0.0 or h_old <= 0.0 or err == 0.0:
         multiplier = 1.0
@@ -192,19 +210,7 @@ def radau(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_step
         while not accepted:
             if h < MIN_STEP_S or t + h == t:
                 return STATUS_STEP_TOO_SMALL, t, y, h, i_out, nfev
-            # initial guess: the previous step's collocation polynomial, extrapolated
-            for i in range(3):
-                if have_prev:
-                    xq = (t + C[i] * h - t_prev) / h_prev
-                    for j in range(n):
-                        acc = 0.0
-                        for c in range(2, -1, -1):
-                            acc = (acc + Q_prev[j, c]) * xq
-                        # y_prev_old + poly - y, with y = y_prev_old + poly(1)
-                        Z[i, j] = acc - (Q_prev[j, 0] + Q_prev[j, 1] + Q_prev[j, 2])
-                else:
-                    for j in range(n):
-                        Z[i, j] = 0.0
+            _initial_guess(t, h, have_prev, t_prev, h_prev, Q_prev, Z)
             for j in range(n):
                 scale[j] = atol + rtol * abs(y[j])
             converged = False
@@ -225,17 +231,8 @@ def radau(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_step
                     nfev += _jacobian(t, y, f, blocks, atol, rtol, J)
                     current_jac = True
                     lu_h = -1.0
-                    if have_prev:
-                        # restart the iteration from the same guess with the new Jacobian
-                        for i in range(3):
-                            xq = (t + C[i] * h - t_prev) / h_prev
-                            for j in range(n):
-                                acc = 0.0
-                                for c in range(2, -1, -1):
-                                    acc = (acc + Q_prev[j, c]) * xq
-                                Z[i, j] = acc - (Q_prev[j, 0] + Q_prev[j, 1] + Q_prev[j, 2])
-                    else:
-                        Z[:, :] = 0.0
+                    # restart the iteration from the same guess with the new Jacobian
+                    _initial_guess(t, h, have_prev, t_prev, h_prev, Q_prev, Z)
             if not converged:
                 h *= 0.5
                 continue

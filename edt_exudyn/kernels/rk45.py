@@ -94,6 +94,29 @@ def step_outputs(t_old, h, y_old, y_new, Q, out_t, out_y, i_out, stop_alt_m, blo
 
 
 @njit
+def explicit_stages(t, y, h, A, C, stages, K, blocks, ytmp):
+    """K[1:stages] of an explicit Runge-Kutta tableau (A, C), K[0] given (FSAL)."""
+    n = y.size
+    for s in range(1, stages):
+        for j in range(n):
+            acc = 0.0
+            for k in range(s):
+                acc += A[s, k] * K[k, j]
+            ytmp[j] = y[j] + h * acc
+        derivative(t + C[s] * h, ytmp, blocks, K[s])
+
+
+@njit
+def weighted_step(y, h, B, K, out):
+    """out = y + h sum_k B[k] K[k]."""
+    for j in range(y.size):
+        acc = 0.0
+        for k in range(B.size):
+            acc += B[k] * K[k, j]
+        out[j] = y[j] + h * acc
+
+
+@njit
 def rk45(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_steps, blocks, fixed_step):
     """Advance with Dormand-Prince 5(4) from ``t`` to ``t_end``; see the module docstring."""
     n = y0.size
@@ -123,18 +146,8 @@ def rk45(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_steps
                 if rejected_not_finite:
                     return STATUS_NOT_FINITE_FORCE, t, y, h, i_out, nfev
                 return STATUS_STEP_TOO_SMALL, t, y, h, i_out, nfev
-            for s in range(1, 6):
-                for j in range(n):
-                    acc = 0.0
-                    for k in range(s):
-                        acc += A[s, k] * K[k, j]
-                    ytmp[j] = y[j] + h * acc
-                derivative(t + C[s] * h, ytmp, blocks, K[s])
-            for j in range(n):
-                acc = 0.0
-                for k in range(6):
-                    acc += B[k] * K[k, j]
-                y_new[j] = y[j] + h * acc
+            explicit_stages(t, y, h, A, C, 6, K, blocks, ytmp)
+            weighted_step(y, h, B, K, y_new)
             derivative(t + h, y_new, blocks, K[6])
             nfev += 6
             err = 0.0
