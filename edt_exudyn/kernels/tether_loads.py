@@ -4,7 +4,7 @@
 coordinates -> load points (a sparse interpolation) -> non-central gravity (J2 or harmonics),
 segment-wise Lorentz force, satellite and tether drag, lateral damping -> generalized forces
 (the transpose of the interpolation, virtual work). The per-step kernels of the solver side
-(libration measure and current switch, gravity-gradient torque on the
+(tension-only set, libration measure and current switch, gravity-gradient torque on the
 end bodies) are here too, so that no per-segment or per-point work runs in Python.
 
 Arrays named ``x, v`` are load-point positions and velocities (n_points, 3), inertial, SI;
@@ -437,7 +437,36 @@ def generalized_loads(t_s, q, q_t, ptr, cols, vals, reference, mass, theta_rad, 
     return generalized.reshape(-1)
 
 
-# ---- per-step kernels: libration measure and switch, gravity-gradient torque -------------------
+# ---- per-step kernels: tension-only set, libration measure and switch, gravity-gradient torque --
+@njit
+def chain_axial_forces(q, q_t, inner_index, inner_reference, ends, rest_length, stiffness, damping, out):
+    """Axial force k (l - l0) + c dl/dt (N) of each element of the lumped chain, into out (N,).
+
+    The inner points from the system's coordinates q, q_t at inner_index (3 per point, plus
+    inner_reference); the end attachment points in ends (4, 3): mother and end position, mother
+    and end velocity (tether/tension.py ActiveSet)."""
+    n = rest_length.shape[0]
+    P = np.empty((n + 1, 3))
+    V = np.empty((n + 1, 3))
+    for j in range(3):
+        P[0, j] = ends[0, j]
+        P[n, j] = ends[1, j]
+        V[0, j] = ends[2, j]
+        V[n, j] = ends[3, j]
+    for i in range(n - 1):
+        for j in range(3):
+            c = inner_index[3 * i + j]
+            P[i + 1, j] = inner_reference[3 * i + j] + q[c]
+            V[i + 1, j] = q_t[c]
+    for k in range(n):
+        d0 = P[k + 1, 0] - P[k, 0]
+        d1 = P[k + 1, 1] - P[k, 1]
+        d2 = P[k + 1, 2] - P[k, 2]
+        length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        rate = (d0 * (V[k + 1, 0] - V[k, 0]) + d1 * (V[k + 1, 1] - V[k, 1]) + d2 * (V[k + 1, 2] - V[k, 2])) / length
+        out[k] = stiffness * (length - rest_length[k]) + damping * rate
+
+
 @njit
 def libration_measure(x, v, mass, out):
     """Libration of the rigid mode of the load points x, v (mother first, far tip last), in out (L_*).

@@ -32,6 +32,13 @@ class BodyTorques:
         self.blocks = ((0, 1), (last, last + 1))     # (position, rotation vector) blocks of each body
         self.torques = np.zeros((2, 3))
 
+    @staticmethod
+    def needed(handles):
+        """False when both inertias are isotropic: r x (I r) = 0, no torque at any attitude."""
+        model = handles.model
+        return any(not np.allclose(t, t[0, 0] * np.eye(3)) for t in
+                   (inertia_tensor(model.mother_inertia_kg_m2), inertia_tensor(model.end_inertia_kg_m2)))
+
     def __call__(self, mbs, t, q, q_t):
         blocks = self.reference + q.reshape(-1, 3)
         for k, (pos, rot) in enumerate(self.blocks):

@@ -86,6 +86,11 @@ class LibrationSwitch:
         self.sums += (1.0, self.factor)
         self.loads.state[TL.S_CURRENT_ON] = self.factor
 
+    @property
+    def enabled(self):
+        """The switch runs at every step only when it controls (a limit is set)."""
+        return self.params[TL.C_ENABLED] != 0.0
+
     def measure_points(self, x, v):
         """Libration measure (L_*) of load points x, v (outputs)."""
         out = np.zeros(TL.L_SIZE)

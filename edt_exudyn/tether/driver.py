@@ -98,7 +98,8 @@ def run_flexible(case, blocks, y0, progress=None, *, exact_fields=False, solver=
         loads.blocks = tables.update(0.0, loads.blocks, output_step_s)[0]
     wall0 = time.perf_counter()
     run = simulate(mbs, handles, duration_s, output_step_s, solver=solver, step_s=step_s, callback=at_output,
-                   progress=progress, stop_on_error=True, step_hooks=(switch,), **solver_options)
+                   progress=progress, stop_on_error=True, step_hooks=(switch,) if switch.enabled else (),
+                   **solver_options)
     wall = time.perf_counter() - wall0
     if run.stop_reason == "interrupted":
         status, message = STATUS_INTERRUPTED, status_message(STATUS_INTERRUPTED)

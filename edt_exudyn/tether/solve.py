@@ -294,7 +294,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
         settings.timeIntegration.discontinuous.iterationTolerance = 0.5
         settings.timeIntegration.discontinuous.ignoreMaxIterations = True
     hooks = list(step_hooks)
-    if handles.torque_loads:
+    if handles.torque_loads and BodyTorques.needed(handles):
         hooks.append(BodyTorques(handles))
     index = handles.ode2_index
     print_to_console = exu.config.printToConsole

@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kernels.tether_loads import chain_axial_forces
+
 MAX_SWITCH_ITERATIONS = 6
 GAUSS_XI = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
 
@@ -40,10 +42,11 @@ class ActiveSet:
         self.stiffness = model.axial_stiffness_N / model.element_length_m
         self.damping = model.axial_damping_N_s / model.element_length_m
         self.active = np.ones(len(self.elements), dtype=bool)
-        self.sensors = handles.sensors
+        s = handles.sensors
+        self.end_sensors = (s.point_position[0], s.point_position[-1], s.point_velocity[0], s.point_velocity[-1])
         inner = handles.nodes[1:-1]
-        self.inner_index = np.concatenate([int(mbs.GetNodeODE2Index(n)) + np.arange(3) for n in inner]) \
-            if inner else np.zeros(0, dtype=np.int64)
+        self.inner_index = np.concatenate([int(mbs.GetNodeODE2Index(n)) + np.arange(3, dtype=np.int64)
+                                           for n in inner]) if inner else np.zeros(0, dtype=np.int64)
         self.inner_reference = np.concatenate([np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float)
                                                for n in inner]) if inner else np.zeros(0)
         self.solves = 0
@@ -67,28 +70,19 @@ class ActiveSet:
     def new_step(self):
         self.solves = 0
 
-    def polyline(self):
+    def axial_forces(self):
+        """Every element's k (l - l0) + c dl/dt (N) in the current state (linear law)."""
         mbs = self.mbs
-        q = mbs.systemData.GetODE2Coordinates()
-        q_t = mbs.systemData.GetODE2Coordinates_t()
-        s = self.sensors
-        ends = [np.asarray(mbs.GetSensorValues(n), float) for n in (s.point_position[0], s.point_position[-1],
-                                                                      s.point_velocity[0], s.point_velocity[-1])]
-        inner = (self.inner_reference + q[self.inner_index]).reshape(-1, 3)
-        inner_v = q_t[self.inner_index].reshape(-1, 3)
-        P = np.ascontiguousarray(np.vstack([ends[0], inner, ends[1]]))
-        V = np.ascontiguousarray(np.vstack([ends[2], inner_v, ends[3]]))
-        return P, V
+        ends = np.array([mbs.GetSensorValues(n) for n in self.end_sensors], dtype=float)
+        chain_axial_forces(mbs.systemData.GetODE2Coordinates(), mbs.systemData.GetODE2Coordinates_t(),
+                           self.inner_index, self.inner_reference, ends, self.rest_length, self.stiffness,
+                           self.damping, self.forces)
+        return self.forces
 
     def post_newton(self, mbs, t):
         """exudyn's post-Newton hook: [number of switches, no step-size request]."""
         self.solves += 1
-        P, V = self.polyline()
-        d, dv = np.diff(P, axis=0), np.diff(V, axis=0)
-        length = np.sqrt(np.einsum("ij,ij->i", d, d))
-        self.forces = (self.stiffness * (length - self.rest_length)
-                       + self.damping * np.einsum("ij,ij->i", d, dv) / length)
-        want = self.forces > 0.0
+        want = self.axial_forces() > 0.0
         if self.solves >= 3:
             want &= self.active          # settle: only switches to slack
         changed = np.nonzero(want != self.active)[0]
