@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from . import constants as C
-from .errors import CaseError
+from .errors import CaseError, Interrupted
 
 FORMAT_VERSION = 1
 OPE = [f"OPE{k}" for k in range(1, 11)]
@@ -168,10 +168,18 @@ def _execute(tasks, jobs=None, scheduler=None):
     from multiprocessing import get_context
 
     from .sweep import _worker_init
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init,
-                             initargs=(os.getpid(),)) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init,
+                               initargs=(os.getpid(),))
+    try:
         for fut in as_completed([pool.submit(_call, t) for t in tasks]):
             yield fut.result()
+    except BaseException:
+        # interrupted: end the running workers now (their jobs run again next time)
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.kill()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _compile_kernels():
@@ -234,6 +242,28 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
     if tasks and not scheduler:
         _compile_kernels()
     failures = {}
+    try:
+        _run_tasks(tasks, jobs, scheduler, runs, cc_dir, cc_file, cc_options, failures, log)
+    except KeyboardInterrupt as exc:
+        name = exc.args[0] if exc.args and str(exc.args[0]).startswith("SIG") else "SIGINT"
+        raise Interrupted(name, f"the finished runs are in {work}; the same command continues") from None
+    map_files = {}
+    for name in MAPS:
+        map_files[name] = run_sweep(name, [parse_vary(f"orbit.inclination_deg={map_inclinations}")],
+                                    outdir=work / "maps", base_overrides=list(map_overrides), jobs=jobs,
+                                    scheduler=scheduler, progress=False)
+        log(f"  {name} map: {map_files[name]}")
+    campaign = evaluate(work, job_list, map_files, mode=mode, failures=failures)
+    campaign["wall_time_s"] = time.perf_counter() - wall0
+    comparison = compare(old, campaign) if old is not None else None
+    from .report import write_report
+    report = write_report(outdir / "report.html", campaign, work, overlays=overlay_runs, comparison=comparison)
+    (outdir / "campaign.json").write_text(json.dumps(_jsonable(campaign), indent=2) + "\n")
+    return campaign, report, comparison
+
+
+def _run_tasks(tasks, jobs, scheduler, runs, cc_dir, cc_file, cc_options, failures, log):
+    """Run the tasks, writing each result as it arrives (so an interrupted campaign keeps them)."""
     for kind, payload, result, error in _execute(tasks, jobs, scheduler):
         name = "curved-tether check" if kind == "crosscheck" else payload.name
         if error:
@@ -250,19 +280,6 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
         else:
             _write_job(runs, payload, result)
             log(f"  {name}: {result['summary']['stop_reason']} ({result['summary']['wall_time_s']:.1f} s)")
-    map_files = {}
-    for name in MAPS:
-        map_files[name] = run_sweep(name, [parse_vary(f"orbit.inclination_deg={map_inclinations}")],
-                                    outdir=work / "maps", base_overrides=list(map_overrides), jobs=jobs,
-                                    scheduler=scheduler, progress=False)
-        log(f"  {name} map: {map_files[name]}")
-    campaign = evaluate(work, job_list, map_files, mode=mode, failures=failures)
-    campaign["wall_time_s"] = time.perf_counter() - wall0
-    comparison = compare(old, campaign) if old is not None else None
-    from .report import write_report
-    report = write_report(outdir / "report.html", campaign, work, overlays=overlay_runs, comparison=comparison)
-    (outdir / "campaign.json").write_text(json.dumps(_jsonable(campaign), indent=2) + "\n")
-    return campaign, report, comparison
 
 
 def _overlays(spec: dict) -> dict:
