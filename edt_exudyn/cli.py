@@ -73,8 +73,10 @@ def cmd_run(args):
         print(f"deorbit time: {s['deorbit_days']:.3f} days (to {case.simulation.stop_altitude_m / 1e3:g} km)")
     print(f"wrote {timeseries} and {rundir / 'summary.json'}")
     if interrupted or stop:
+        resumable = (rundir / "checkpoint.npz").exists()
         print(f"interrupted ({stop.signal_name}): the files hold what was computed"
-              + ("; `--resume` continues the run" if interrupted else " (the run had finished)"), file=sys.stderr)
+              + (" (the run had finished)" if not interrupted else "; `--resume` continues the run" if resumable
+                 else "; --force starts it again"), file=sys.stderr)
         return stop.exit_code
     if case.tether.enabled or case.simulation.stop_altitude_m > 0:
         from .plotting import plot_run

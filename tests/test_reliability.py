@@ -348,3 +348,32 @@ def test_killed_sweep_parent_leaves_no_worker(tmp_path, sig):
     assert not any(_alive(w) for w in workers)
     if sig == signal.SIGTERM:
         assert p.returncode == 143
+
+
+# ---- flexible tether ----------------------------------------------------------------------------
+def test_flexible_run_out_of_physical_bounds_is_not_success():
+    # the example: generalized-alpha at 60 s reported success with 550 N against 0.3 N of
+    # gravity-gradient tension; the strain and stretch bounds stop it with a reason
+    res = edt.run_case("EM1-tape", {"tether.attitude": "lumped_mass", "simulation.flex_step_s": 60.0,
+                                    "simulation.duration_days": 0.1, "simulation.output_step_s": 600.0})
+    s = res.summary
+    assert s["status"] == S.STATUS_UNPHYSICAL and not s["success"]
+    assert "physical bounds" in s["stop_reason"] or "destroyed" in s["stop_reason"]
+    assert np.all(res["tension_max_N"] < 0.005 * 7e10 * 0.02 * 50e-6)      # the rows kept are within bounds
+    assert s["simulated_days"] < 0.1
+
+
+@pytest.mark.slow
+def test_flexible_sigterm_within_an_output_step(tmp_path):
+    # 100 elements under Verlet: one 600 s output step takes far longer than a second of wall
+    p = popen("run", "EM1-tape", "-o", tmp_path, "--set", "tether.attitude=lumped_mass", "--set",
+              "tether.elements=100", "--set", 'simulation.flex_solver="verlet"', "--set",
+              "simulation.duration_days=0.05", "--set", "simulation.output_step_s=600")
+    time.sleep(25.0)
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 143, err
+    assert time.monotonic() - t0 < 3.0
+    s = json.loads((tmp_path / "EM1-tape" / "summary.json").read_text())
+    assert s["stop_reason"].startswith("interrupted")
