@@ -20,6 +20,11 @@ from .kernels import layout as L
 from .kernels.oml import oml_fast
 
 GG_STEP_M = 100.0          # central-difference step of the gravity gradient (relative error (step/r)^2 ~ 2e-10)
+# the rigid bar's attitude state is (theta, phi, p, q) times this length, so atol bounds the
+# libration's local error at atol / STATE_SCALE_M (1e-5 rad at PER1's 1e-3). Against the tether's
+# 2 km (atol at the far tip) PER1 at 60 deg needs 40 % fewer steps and its deorbit time moves by
+# 1e-5 relative (measured with atol 1e-2 and 1e-1 as well: 42.2504, 42.2509, 42.2509 days).
+STATE_SCALE_M = 100.0
 CENTROID_RTOL = 1e-8       # OML solver tolerance of the centroid table
 CENTROID_LN_EM = (math.log(1e-4), math.log(1.0), 41)      # |E_m| from 0.1 V/km to 1 V/m
 CENTROID_LN_N0 = (math.log(1e8), math.log(1e13), 51)      # N0 from 1e8 to 1e13 m^-3
@@ -76,6 +81,7 @@ def attitude_block(case, blocks) -> np.ndarray:
     if case.electric.control == "libration_suppression":
         header[L.ATT_LIMIT_RAD] = case.electric.libration_limit_rad
     header[L.ATT_STOP_ON_TUMBLE] = float(case.simulation.stop_on_tumble)
+    header[L.ATT_STATE_SCALE] = STATE_SCALE_M
     parts = [header]
     eb = blocks[L.BLK_ELECTRICAL]
     if case.tether.enabled and eb.size > 1:
@@ -93,15 +99,14 @@ def attitude_block(case, blocks) -> np.ndarray:
 
 
 def rigid_bar_initial_state(case) -> np.ndarray:
-    """[r, v, L theta0, L phi0, L p0, L q0]: the bar at the case's libration angles, turning
-    with the orbital frame (theta' = phi' = 0: p0 = 0, q0 = n cos phi0, n = |h|/r^2)."""
+    """[r, v, S theta0, S phi0, S p0, S q0] (S = STATE_SCALE_M): the bar at the case's libration
+    angles, turning with the orbital frame (theta' = phi' = 0: p0 = 0, q0 = n cos phi0, n = |h|/r^2)."""
     from .attitude import orbit_state
     y = orbit_state(case)
     r, v = y[0:3], y[3:6]
     n = np.linalg.norm(np.cross(r, v)) / np.dot(r, r)
     theta0, phi0 = case.tether.libration_inplane_rad, case.tether.libration_outplane_rad
-    length = case.tether_total_length_m
-    return np.concatenate([y, length * np.array([theta0, phi0, 0.0, n * math.cos(phi0)])])
+    return np.concatenate([y, STATE_SCALE_M * np.array([theta0, phi0, 0.0, n * math.cos(phi0)])])
 
 
 def _rows(traj, blocks):
@@ -123,7 +128,7 @@ def _wrap_deg(rad):
 def rigid_bar_directions(traj, case) -> np.ndarray:
     y = np.ascontiguousarray(traj.y, dtype=np.float64)
     out = np.empty((y.shape[0], 3))
-    KB.bar_directions(y, case.tether_total_length_m, _sign(case), out)
+    KB.bar_directions(y, STATE_SCALE_M, _sign(case), out)
     return out
 
 
@@ -178,8 +183,7 @@ def run_rigid_bar(case, blocks, y0, progress, **hooks):
     from .attitude import _run_compiled
     traj = _run_compiled(case, blocks, y0, progress, **hooks)
     if traj.status in (S.STATUS_ALTITUDE, S.STATUS_IMPACT) and case.simulation.stop_on_tumble:
-        length = case.tether_total_length_m
-        theta, phi = traj.y[-1, 6] / length, traj.y[-1, 7] / length
+        theta, phi = traj.y[-1, 6] / STATE_SCALE_M, traj.y[-1, 7] / STATE_SCALE_M
         if math.cos(theta) * math.cos(phi) < 0.0:
             traj.status, traj.message = S.STATUS_TUMBLED, S.message(S.STATUS_TUMBLED)
     return traj

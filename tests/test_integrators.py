@@ -63,7 +63,7 @@ def _fixed(method, blocks, y0, h):
 
 
 def _error(y, ref):
-    # position (m) and the far tip's arc (m): the state's own units
+    # position (m) and the libration angles times STATE_SCALE_M: the state's own units
     return float(np.linalg.norm(np.r_[y[0:3] - ref[0:3], y[6:8] - ref[6:8]]))
 
 

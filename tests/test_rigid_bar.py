@@ -18,7 +18,7 @@ from edt_exudyn.forces import compose
 from edt_exudyn.kernels import layout as L
 from edt_exudyn.kernels.rhs import derivative
 from edt_exudyn.propagator import propagate
-from edt_exudyn.rigid_bar import mass_properties
+from edt_exudyn.rigid_bar import STATE_SCALE_M, mass_properties
 from edt_exudyn.simulation import initial_state
 
 KEPLER = {"tether.attitude": "rigid_bar", "perturbations.gravity": "kepler", "perturbations.lorentz": False,
@@ -62,11 +62,10 @@ def test_jacobi_integral_conserved_in_circular_kepler_orbit():
                           "simulation.duration_days": 0.25, "simulation.output_step_s": 300.0})
     blocks = compose(case)
     y0 = initial_state(case)
-    y0[8] += 0.3     # and a kick of the far tip's speed (m/s) out of the rest in the orbiting frame
+    y0[8] += 1.5e-4 * STATE_SCALE_M     # and a kick of 1.5e-4 rad/s out of the rest in the orbiting frame
     traj = propagate(y0, blocks, case.values["simulation"])
     assert traj.success
     inertia = mass_properties(case)[2]
-    length = case.tether_total_length_m
     J = []
     for y in traj.y:
         r, v = y[0:3], y[3:6]
@@ -75,7 +74,7 @@ def test_jacobi_integral_conserved_in_circular_kepler_orbit():
         h = np.cross(r, v)
         e_n = h / np.linalg.norm(h)
         e_t = np.cross(e_n, e_r)
-        theta, phi, p, q = y[6:10] / length
+        theta, phi, p, q = y[6:10] / STATE_SCALE_M
         d = math.cos(phi) * (math.cos(theta) * e_r + math.sin(theta) * e_t) + math.sin(phi) * e_n
         b_theta = np.cross(e_n, d) / math.cos(phi)
         b_phi = np.cross(d, b_theta)
@@ -88,7 +87,7 @@ def test_jacobi_integral_conserved_in_circular_kepler_orbit():
     J = np.array(J)
     assert np.max(np.abs(J / J[0] - 1.0)) < 1e-9, np.max(np.abs(J / J[0] - 1.0))
     # the libration really moved: the test is not of a bar at rest
-    assert np.ptp(traj.y[:, 6]) / length > 0.5
+    assert np.ptp(traj.y[:, 6]) / STATE_SCALE_M > 0.5
 
 
 def _em1(attitude, **over):

@@ -1,11 +1,11 @@
 """The rigid-bar (dumbbell) attitude: the mother satellite, a straight tether of uniform mass and
 the end mass as one rigid slender body, librating in and out of the orbital plane.
 
-State (10,): the centre of mass's inertial [r, v] (m, m/s), then the attitude scaled by the
-tether length L (blocks[BLK_ATTITUDE][ATT_LENGTH]) so that the integrator's one atol (m, m/s)
-means the same at the far tip as on the orbit:
+State (10,): the centre of mass's inertial [r, v] (m, m/s), then the attitude scaled by a
+length S (blocks[BLK_ATTITUDE][ATT_STATE_SCALE], edt_exudyn/rigid_bar.STATE_SCALE_M), so that
+the integrator's one atol (m, m/s) bounds the libration's local error at atol / S (rad, rad/s):
 
-    y[6] = L theta, y[7] = L phi, y[8] = L p, y[9] = L q.
+    y[6] = S theta, y[7] = S phi, y[8] = S p, y[9] = S q.
 
 theta (in-plane, towards the flight direction) and phi (out of the plane, towards the orbit
 normal) place the bar's upward axis d in the orbital frame (e_r = r/|r|, e_n = h/|h|,
@@ -70,7 +70,7 @@ from .forces import relative_velocity, tether_state_at
 from .gravity_sh import gravity_accel_eci
 from .jit import njit
 from .layout import (ATT_CM_FROM_EMITTER, ATT_GG_STEP, ATT_INERTIA, ATT_LENGTH, ATT_LIMIT_RAD, ATT_LOCKED,
-                     ATT_STOP_ON_TUMBLE,
+                     ATT_STATE_SCALE, ATT_STOP_ON_TUMBLE,
                      ATT_Q_DX, ATT_Q_DY, ATT_Q_NEG, ATT_Q_NX, ATT_Q_NY, ATT_Q_POS, ATT_Q_X0, ATT_Q_Y0, BLK_ATMOSPHERE,
                      BLK_ATTITUDE, BLK_ELECTRICAL, BLK_FORCE, BLK_GRAVITY, BLK_TERMS, CTX_HEIGHT, CTX_LAT, CTX_LON,
                      CTX_THETA, FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_OMEGA, FORCE_SYSTEM_MASS,
@@ -290,8 +290,8 @@ def suppression_fraction(theta, theta_dot, phi, phi_dot, n, torque_in, torque_ou
 @njit
 def bar_state(y, ab):
     """(theta, phi, p, q) from the scaled state."""
-    L = ab[ATT_LENGTH]
-    return y[6] / L, y[7] / L, y[8] / L, y[9] / L
+    S = ab[ATT_STATE_SCALE]
+    return y[6] / S, y[7] / S, y[8] / S, y[9] / S
 
 
 @njit
@@ -349,10 +349,11 @@ def evaluate(t, y, blocks, dy):
         for j in range(6, 10):
             dy[j] = 0.0
         return factor, 0.0, 0.0
-    dy[6] = length * theta_dot
-    dy[7] = length * phi_dot
-    dy[8] = length * (-_dot(Q, bp) / inertia + q * kappa)
-    dy[9] = length * (_dot(Q, bt) / inertia - p * kappa)
+    S = ab[ATT_STATE_SCALE]
+    dy[6] = S * theta_dot
+    dy[7] = S * phi_dot
+    dy[8] = S * (-_dot(Q, bp) / inertia + q * kappa)
+    dy[9] = S * (_dot(Q, bt) / inertia - p * kappa)
     return factor, theta_dot, phi_dot
 
 
@@ -369,15 +370,15 @@ def tumbled(y, blocks):
     ab = blocks[BLK_ATTITUDE]
     if ab[ATT_STOP_ON_TUMBLE] == 0.0:
         return False
-    return math.cos(y[6] / ab[ATT_LENGTH]) * math.cos(y[7] / ab[ATT_LENGTH]) < 0.0
+    return math.cos(y[6] / ab[ATT_STATE_SCALE]) * math.cos(y[7] / ab[ATT_STATE_SCALE]) < 0.0
 
 
 @njit
-def bar_directions(y, length, sign, out):
-    """u_t (n, 3) of the rigid bar at the rows y (n, 10) (attitude scaled by ``length``)."""
+def bar_directions(y, scale, sign, out):
+    """u_t (n, 3) of the rigid bar at the rows y (n, 10) (attitude scaled by ``scale``)."""
     for k in range(y.shape[0]):
         er, et, en, rn, hn = orbital_frame(y[k, 0:3], y[k, 3:6])
-        d, bt, bp = bar_axes(y[k, 6] / length, y[k, 7] / length, er, et, en)
+        d, bt, bp = bar_axes(y[k, 6] / scale, y[k, 7] / scale, er, et, en)
         for j in range(3):
             out[k, j] = sign * d[j]
 

@@ -57,7 +57,7 @@ CTX_U = 4                 # u_t, 3 entries: unit vector from the emitter to the 
 CTX_SIZE = 7
 
 # entries of blocks[BLK_ATTITUDE] (kernels/attitude_rigid_bar.py, kernels/attitude_spinning.py)
-ATT_LENGTH = 0            # whole tether length L (m); also the scale of the rigid bar's attitude state
+ATT_LENGTH = 0            # whole tether length L (m)
 ATT_INERTIA = 1           # rigid bar: transverse moment of inertia about the centre of mass (kg m^2)
 ATT_CM_FROM_EMITTER = 2   # rigid bar: distance of the centre of mass from the emitter end along u_t (m)
 ATT_GG_STEP = 3           # rigid bar: central-difference step of the gravity gradient (m)
@@ -75,7 +75,8 @@ ATT_Q_DY = 14
 ATT_Q_POS = 15            # offset of the E_m > 0 table (nx * ny values, row-major; -1: none)
 ATT_Q_NEG = 16            # offset of the E_m < 0 table
 ATT_STOP_ON_TUMBLE = 17   # rigid bar: 1.0 ends the run when the bar passes the horizontal
-ATT_SIZE = 18             # header size; the tables follow
+ATT_STATE_SCALE = 18      # rigid bar: the attitude state's length scale (m; rigid_bar.STATE_SCALE_M)
+ATT_SIZE = 19             # header size; the tables follow
 
 # header of the gravity block (gravity.gravity_block; the tables follow, kernels/gravity_sh.py)
 GRAVITY_KIND = 0          # 0 kepler, 1 j2, 2 harmonics
