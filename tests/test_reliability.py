@@ -359,7 +359,7 @@ def test_flexible_run_out_of_physical_bounds_is_not_success():
     s = res.summary
     assert s["status"] == S.STATUS_UNPHYSICAL and not s["success"]
     assert "physical bounds" in s["stop_reason"] or "destroyed" in s["stop_reason"]
-    assert np.all(res["tension_max_N"] < 0.005 * 7e10 * 0.02 * 50e-6)      # the rows kept are within bounds
+    assert np.all(res["tension_max_N"] < 0.05 * 7e10 * 0.02 * 50e-6)      # the rows kept are within bounds
     assert s["simulated_days"] < 0.1
 
 

@@ -104,7 +104,8 @@ def run_flexible(case, blocks, y0, progress=None, *, exact_fields=False, solver=
     if run.stop_reason == "interrupted":
         status, message = STATUS_INTERRUPTED, status_message(STATUS_INTERRUPTED)
     elif run.stop_reason.startswith("error"):
-        status = STATUS_UNPHYSICAL if "destroyed" in run.stop_reason else STATUS_ERROR
+        status = (STATUS_UNPHYSICAL if "destroyed" in run.stop_reason or "physical bounds" in run.stop_reason
+                  else STATUS_ERROR)
         message = run.stop_reason
     elif log["impact"]:
         status = STATUS_IMPACT

@@ -28,14 +28,14 @@ Per-step work (the libration switch, the bodies' gravity-gradient torques) runs 
 pre-step hook with the state at the start of the step (``step_hooks``).
 """
 import contextlib
-import signal
-import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 import exudyn as exu
+
+from ..interrupt import stop_requests
 
 from .bodies import BodyTorques
 from .tension import MAX_SWITCH_ITERATIONS, ActiveSet, gauss_tensions, slack_statistics
@@ -52,6 +52,11 @@ STEP_SAFETY = 0.8
 IMPLICIT_STEP_S = 0.5
 SPECTRAL_RADIUS = 0.6    # generalized-alpha's numerical damping at infinity (exudyn's default: 0.9)
 DESTROYED_LENGTH_RATIO = 1.5
+# no tether material survives a strain of 5 %: metals yield near 0.4 % (aluminium: 300 MPa at
+# E = 70 GPa), high-strength fibres (Kevlar, Dyneema) break at 3-4 % (manufacturers' data sheets)
+MAX_STRAIN = 0.05
+MAX_STRETCH = 0.05
+CHUNK_WALL_S = 0.2       # wall time per exudyn SolveSteps call: signals are acted on within about this
 
 
 class TetherDestroyedError(RuntimeError):
@@ -187,22 +192,6 @@ def _read(mbs, sensors):
             get(sensors.body_velocity)[:, :3], get(sensors.tension).reshape(-1), rotations)
 
 
-@contextlib.contextmanager
-def _sigint_as_flag():
-    """While integrating, Ctrl-C sets a flag instead of raising KeyboardInterrupt: raised inside
-    exudyn's user functions or a compiled kernel it would surface as a ModelError or SystemError.
-    simulate() checks the flag after every output step. Outside the main thread: no handler."""
-    flag = []
-    if threading.current_thread() is not threading.main_thread():
-        yield flag
-        return
-    old = signal.signal(signal.SIGINT, lambda *_: flag.append(True))
-    try:
-        yield flag
-    finally:
-        signal.signal(signal.SIGINT, old)
-
-
 def _sample(handles, t_s, sample):
     points, rates, body_positions, body_velocities, tension, _ = sample
     slopes = slope_rates = None
@@ -301,7 +290,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     exu.config.printToConsole = False  # exudyn warns on the console ("VelocityVerlet: still under development")
     start = time.perf_counter()
     sigint = contextlib.ExitStack()
-    interrupted = sigint.enter_context(_sigint_as_flag())
+    interrupted = sigint.enter_context(stop_requests())    # SIGINT and SIGTERM alike (interrupt.py)
     try:
         if active_set is not None:
             active_set.start()
@@ -329,19 +318,37 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
         try:
             if callback is not None and callback(_sample(handles, 0.0, samples[0])):
                 stop_reason = "callback"
+            steps_per_call = 1       # grown to about CHUNK_WALL_S of wall time per SolveSteps call
             for k in range(1, n_out + 1):
                 if stop_reason != "duration":
                     break
-                iteration = integrator.it         # a copy: set its end time and write it back
-                iteration.endTime = k * output_step_s
-                integrator.it = iteration
                 try:
-                    if not integrator.SolveSteps(mbs, settings):
-                        raise TetherDestroyedError(
-                            f"exudyn's {solver} solver failed before t = {k * output_step_s:.6g} s "
-                            f"(step {step_s:.4g} s): {integrator.GetErrorString()}")
+                    done = 0
+                    # the output step in calls of a few steps each, so that a signal is acted on
+                    # within about CHUNK_WALL_S even when one output step takes minutes
+                    while done < per_output:
+                        if interrupted or load_state.interrupted:
+                            break
+                        n = min(per_output - done, steps_per_call)
+                        done += n
+                        iteration = integrator.it         # a copy: set its end time and write it back
+                        iteration.endTime = (k * output_step_s if done == per_output
+                                             else (k - 1) * output_step_s + done * step_s)
+                        integrator.it = iteration
+                        c0 = time.perf_counter()
+                        if not integrator.SolveSteps(mbs, settings):
+                            raise TetherDestroyedError(
+                                f"exudyn's {solver} solver failed before t = {k * output_step_s:.6g} s "
+                                f"(step {step_s:.4g} s): {integrator.GetErrorString()}")
+                        wall = time.perf_counter() - c0
+                        steps_per_call = int(max(1, min(steps_per_call * 4, per_output,
+                                                        steps_per_call * CHUNK_WALL_S / max(wall, 1e-6))))
+                    if done < per_output:
+                        stop_reason = "interrupted"      # within an output step: the rows so far stand
+                        break
                     sample = _read(mbs, sensors)
                     _check_intact(k * output_step_s, sample[0][:, :3], sample[1], model.length_m)
+                    _check_physical(k * output_step_s, sample[0][:, :3], sample[4], model)
                 except TetherDestroyedError as exc:
                     if not stop_on_error:
                         raise
@@ -415,6 +422,25 @@ def _arc_length(positions, slopes, le):
         derivative = (6 * x - 6 * x**2) * chord + (1 - 4 * x + 3 * x**2) * d0 + (3 * x**2 - 2 * x) * d1
         total = total + w * le * np.linalg.norm(derivative, axis=-1).sum(axis=-1)
     return total
+
+
+class TetherUnphysicalError(TetherDestroyedError):
+    """The tether left its physical bounds (strain beyond any metal's elastic range)."""
+
+
+def _check_physical(t_s, positions, tension_N, model):
+    # a run past these bounds is numerically garbage however converged its steps were (a
+    # generalized-alpha step of 60 s gave 550 N against the 0.3 N of gravity gradient)
+    strain = float(np.max(tension_N)) / model.axial_stiffness_N if tension_N.size else 0.0
+    stretch = _length(positions) / model.length_m - 1.0
+    if strain > MAX_STRAIN:
+        what = f"tension {np.max(tension_N):.4g} N is a strain of {strain:.3g}, above {MAX_STRAIN:g}"
+    elif stretch > MAX_STRETCH:
+        what = f"the tether is {100 * stretch:.3g} % longer than its length, above {100 * MAX_STRETCH:g} %"
+    else:
+        return
+    raise TetherUnphysicalError(f"the tether left its physical bounds at t = {t_s:.6g} s ({what}): the step "
+                                "is probably too large for the dynamics (simulation.flex_step_s)")
 
 
 def _check_intact(t_s, positions, velocities, nominal_length_m):
