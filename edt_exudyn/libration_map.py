@@ -104,7 +104,9 @@ def plot_libration_map(sweep_dirs, out_path=None) -> Path:
     ax.set_xlabel("inclination (deg)")
     ax.set_ylabel("deorbit time (days)")
     ax.set_title("deorbit time (crosses: time until the bar tumbled; dotted: no deorbit within the duration)")
-    ax.legend(loc="lower right", fontsize=7)
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi * 10.0)      # room for the legend above the curves
+    ax.legend(loc="upper left", fontsize=7)
     bx.barh(range(len(names)), fractions, color=colors)
     bx.set_yticks(range(len(names)))
     bx.set_yticklabels(names, fontsize=8)
