@@ -50,6 +50,15 @@ def _vector(*sizes):
     return check
 
 
+def _registry_choice(module, registry):
+    """A choice among the names of a registry (read when checked: the registry is the list)."""
+    def check(x):
+        import importlib
+        names = getattr(importlib.import_module(f"edt_exudyn.{module}"), registry)
+        return _choice(*names)(x)
+    return check
+
+
 @dataclass(frozen=True)
 class Key:
     type: type | tuple
@@ -116,10 +125,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "density_kg_m3": Key(float, 2700.0, _num(0.0, lo_open=True), ""),
         "youngs_modulus_Pa": Key(float, 7.0e10, _num(0.0, lo_open=True), ""),
         "deployment": Key(str, "up", _choice("up", "down"), "far tip above or below the emitter"),
-        "attitude": Key(str, "alv", _choice("alv", "lumped_mass", "ancf"),
+        "attitude": Key(str, "alv", _registry_choice("attitude", "ATTITUDES"),
                         "alv: point mass, tether along the local vertical; lumped_mass | ancf: flexible on exudyn"),
         "elements": Key(int, 10, _num(1, 400), "elements of a flexible tether"),
-        "end_mass_kg": Key(float, 15.0, _num(0.0, lo_open=True), "flexible tether: mass at the far tip"),
+        "end_mass_kg": Key(float, 15.0, _num(0.0, lo_open=True), "flexible tether and rigid bar: mass at the far tip"),
         "damping_ratio": Key(float, 0.01, _num(0.0, 1.0), "flexible tether: material damping of the first axial mode"),
         "lateral_damping_ratio": Key(float, 0.0, _num(0.0, 1.0),
                                      "flexible tether: damping ratio of the first string mode (falls as 1/omega above)"),
@@ -127,8 +136,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                  "flexible tether: end mass's inertia, principal moments (3) or row-major tensor (9)"),
         "end_attachment_m": Key(list, [0.0, 0.0, 0.0], _vector(3),
                                 "flexible tether: attachment point from the end mass's centre of mass, body frame"),
-        "libration_inplane_deg": Key(float, 0.0, _num(-90.0, 90.0), "flexible tether: initial in-plane libration"),
-        "libration_outplane_deg": Key(float, 0.0, _num(-90.0, 90.0), "flexible tether: initial out-of-plane libration"),
+        "libration_inplane_deg": Key(float, 0.0, _num(-90.0, 90.0),
+                                     "flexible tether, rigid bar: initial in-plane libration; spinning: angle at t = 0"),
+        "libration_outplane_deg": Key(float, 0.0, _num(-90.0, 90.0),
+                                      "flexible tether, rigid bar: initial out-of-plane libration"),
+        "spin_rate_deg_s": Key(float, 0.0, _num(-10.0, 10.0), "spinning: rate in the orbital plane, relative to the local vertical"),
+        "spin_averaged": Key(bool, False, None, "spinning: the direction-dependent forces averaged over one turn"),
         # tether types (current_laws.py; docs/electrical.md)
         "type": Key(str, "bare", _choice(*TETHER_TYPES), "bare | lwt (low work function) | bpt (bare photovoltaic)"),
         "work_function_eV": Key(float, 1.0, _num(0.0, lo_open=True), "lwt: work function of the coating"),
@@ -147,7 +160,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "insulated_length_m": Key(float, 0.0, _num(0.0), "L_ins, between the emitter and the bare part"),
         "wrong_polarity": Key(str, "zero", _choice("zero", "floating"), "current when E_m has the wrong sign"),
         "ion_collection": Key(bool, False, None, "OML ion collection on cathodic segments (off in the paper's eqs. 4-5)"),
-        "libration_limit_deg": Key(float, 0.0, _num(0.0), "flexible tether: current off above this libration (0: never)"),
+        "libration_limit_deg": Key(float, 0.0, _num(0.0),
+                                   "flexible tether: current off above this libration (with hysteresis); the limit of "
+                                   "electric.control = libration_suppression (flexible and rigid bar) (0: never)"),
         "libration_hysteresis_deg": Key(float, 2.0, _num(0.0),
                                         "flexible tether: the libration switch stops controlling this far below the limit"),
         "current_ramp_s": Key(float, 0.0, _num(0.0),
@@ -163,18 +178,22 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "sk_band_km": Key(float, 5.0, _num(0.0, lo_open=True), "station_keeping: half-width of the band"),
     },
     "simulation": {
-        "integrator": Key(str, "dop853", _choice("dop853", "rk4"), ""),
+        "integrator": Key(str, "dop853", _registry_choice("propagator", "INTEGRATORS"),
+                          "dop853 | rk45 | radau (adaptive: rtol, atol) | rk4 (step_s)"),
         "rtol": Key(float, 1e-10, _num(1e-14, 1e-2), "relative tolerance (dop853)"),
         "atol": Key(float, 1e-6, _num(0.0, lo_open=True), "absolute tolerance (m, m/s)"),
         "step_s": Key(float, 10.0, _num(0.0, lo_open=True), "fixed step (rk4)"),
         "duration_days": Key(float, 5.0, _num(0.0, lo_open=True), ""),
         "output_step_s": Key(float, 60.0, _num(0.0, lo_open=True), "time-series sampling"),
         "stop_altitude_km": Key(float, 0.0, None, "stop when the geodetic altitude falls below this"),
+        "stop_on_tumble": Key(bool, True, None, "rigid bar: end the run when the bar passes the horizontal "
+                              "(a real tether goes slack; false follows the turning bar)"),
         "flex_solver": Key(str, "generalized_alpha", _choice("verlet", "rk44", "generalized_alpha"),
                            "flexible tether: exudyn solver"),
         "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: 0.5 s implicit, the stable explicit step)"),
         "flex_spectral_radius": Key(float, 0.6, _num(0.0, 1.0), "flexible tether: generalized-alpha's rho_inf"),
-        "output_format": Key(str, "csv", _choice("csv", "parquet"),
+        "checkpoint_every_s": Key(float, 300.0, _num(0.0), "wall time between checkpoints of a CLI run (0: none)"),
+        "output_format": Key(str, "csv", _registry_choice("outputs", "WRITERS"),
                              "time series: csv (timeseries.csv) | parquet (timeseries.parquet)"),
     },
 }
@@ -183,27 +202,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
 MODEL_SECTIONS = ("satellite", "tether", "electric")
 
 
-def _project_dirs(sub):
-    """Directories searched for shipped cases or models: ./sub, then the installed copy."""
-    dirs = [Path.cwd() / sub]
-    pkg = Path(str(resources.files("edt_exudyn"))) / sub
-    dirs.append(pkg)
-    dirs.append(pkg.parent.parent / sub)  # editable install: the repository root
-    seen, out = set(), []
-    for d in dirs:
-        r = d.resolve()
-        if r not in seen and r.is_dir():
-            seen.add(r)
-            out.append(r)
-    return out
+def _shipped_dir(sub: str) -> Path:
+    """The installed cases/ or models/ (packages edt_exudyn.cases and edt_exudyn.models; see
+    pyproject.toml). A folder of the same name in the working directory is not read: a case
+    of one's own is given by its path."""
+    return Path(str(resources.files(f"edt_exudyn.{sub}")))
 
 
 def shipped_cases() -> dict[str, Path]:
-    """Name -> path of every case in cases/ (the working directory's first, then the package's)."""
-    found = {}
-    for d in reversed(_project_dirs("cases")):
-        for p in sorted(d.glob("*.toml")):
-            found[p.stem] = p
+    """Name -> path of every case shipped in cases/."""
+    found = {p.stem: p for p in _shipped_dir("cases").glob("*.toml")}
     return dict(sorted(found.items(), key=lambda kv: _natural_key(kv[0])))
 
 
@@ -213,10 +221,14 @@ def _natural_key(name):
 
 
 def resolve_case_path(case: str | Path) -> Path:
+    if not isinstance(case, (str, Path)):
+        raise CaseError(repr(case), "", "a case is a shipped case name or the path of a TOML file")
     p = Path(case)
     if p.suffix == ".toml" or p.exists():
         if not p.exists():
             raise CaseError(p, "", "case file does not exist")
+        if not p.is_file():
+            raise CaseError(p, "", "is a directory, not a case file")
         return p
     cases = shipped_cases()
     if str(case) not in cases:
@@ -231,6 +243,12 @@ def _read_toml(path: Path) -> dict:
             return tomllib.load(fh)
     except FileNotFoundError:
         raise CaseError(path, "", "file does not exist") from None
+    except IsADirectoryError:
+        raise CaseError(path, "", "is a directory, not a TOML file") from None
+    except PermissionError:
+        raise CaseError(path, "", "cannot be read (permission denied)") from None
+    except UnicodeDecodeError as exc:
+        raise CaseError(path, "", f"not valid TOML: not UTF-8 text (byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(path, "", f"not valid TOML: {exc}") from None
 
@@ -241,8 +259,7 @@ def _find_model(name: str, case_path: Path, key: str) -> Path:
     if p.suffix != ".toml":
         p = p.with_suffix(".toml")
     candidates.append(case_path.parent / p)
-    for d in _project_dirs("models"):
-        candidates.append(d / p)
+    candidates.append(_shipped_dir("models") / p)
     for c in candidates:
         if c.is_file():
             return c
@@ -448,6 +465,54 @@ def _check_orbit(path, orbit: dict):
         raise CaseError(path, f"orbit.{given[0]}", f"perigee is below the Earth's surface ({perigee_alt_km:.1f} km altitude)")
 
 
+MOON_DISTANCE_M = 384_400e3     # mean Earth-Moon distance: no geocentric orbit of this model reaches it
+MAX_RK4_STEPS = 1e10            # fixed steps in one run: beyond this a run would take days
+
+
+def _override_item(o):
+    if isinstance(o, str):
+        return parse_override(o)
+    if not isinstance(o, (tuple, list)) or len(o) != 2 or not isinstance(o[0], str):
+        raise CaseError("overrides", repr(o), "an override is \"section.key=value\" or a (key, value) pair")
+    return tuple(o)
+
+
+def _check_bounds(path, values: dict):
+    """Upper bounds from the physics and the cross-key limits of a run that could not finish."""
+    o, sim, t = values["orbit"], values["simulation"], values["tether"]
+    a, e = orbit_shape_m(o)
+    size_key = next((f"orbit.{k}" for k in ("altitude_km", "semi_major_axis_km", "apogee_altitude_km")
+                     if o.get(k) is not None), "orbit")
+    if a * (1.0 + e) >= MOON_DISTANCE_M:
+        raise CaseError(path, size_key, f"apogee radius {a * (1 + e) / 1e3:.6g} km is beyond the Moon "
+                        f"({MOON_DISTANCE_M / 1e3:.0f} km): not an Earth orbit this model describes")
+    if t["enabled"]:
+        length = t["length_m"] + values["electric"]["insulated_length_m"]
+        perigee_alt = a * (1.0 - e) - C.R_EARTH_M
+        if length >= perigee_alt:
+            raise CaseError(path, "tether.length_m", f"the tether ({length:.6g} m with the insulated part) reaches "
+                            f"below the surface from the perigee altitude ({perigee_alt:.6g} m)")
+    duration_s = sim["duration_days"] * C.SECONDS_PER_DAY
+    if sim["output_step_s"] > duration_s:
+        raise CaseError(path, "simulation.output_step_s", f"must be <= the duration ({duration_s:g} s), "
+                        f"got {sim['output_step_s']:g}")
+    if sim["integrator"] == "rk4":
+        steps = duration_s / sim["step_s"]
+        if steps > MAX_RK4_STEPS or duration_s + sim["step_s"] == duration_s:
+            raise CaseError(path, "simulation.step_s", f"{steps:.3g} fixed steps over the duration (at most "
+                            f"{MAX_RK4_STEPS:.0e}; a step below the time's resolution never advances): use a larger step")
+    env = values["environment"]
+    p = values["perturbations"]
+    if (env["enabled"] or p["lorentz"] or p["drag"] or p["tether_drag"]) and env["magnetic"] in ("igrf", "dipole",
+                                                                                               "eccentric_dipole"):
+        from .magnetic import igrf_coefficients
+        times = igrf_coefficients()[0]
+        jd = julian_date(_parse_epoch(path, values["case"]["epoch"]))
+        if not times[0] <= jd <= times[-1]:
+            raise CaseError(path, "case.epoch", f"{values['case']['epoch']} is outside the IGRF coefficients "
+                            f"(JD {times[0]:.1f} to {times[-1]:.1f}, 1900 to 2030), which every magnetic model uses")
+
+
 def _check_flexible(path, values: dict):
     """Cross-key checks of the flexible tether's end bodies."""
     t = values["tether"]
@@ -513,6 +578,7 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     for section in MODEL_SECTIONS:
         name = raw.get(section, {}).get("model", "") if isinstance(raw.get(section), dict) else ""
         if name:
+            _coerce(path, f"{section}.model", SCHEMA[section]["model"], name)
             mpath = _find_model(name, path, f"{section}.model")
             mraw = _read_toml(mpath)
             for msec, mvals in mraw.items():
@@ -522,10 +588,12 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     for section, given in raw.items():
         _merge_section(path, section, given, values)
 
+    if isinstance(overrides, str):
+        overrides = [overrides]      # one "section.key=value", not a sequence of characters
     if isinstance(overrides, dict):
         items = list(overrides.items())
     else:
-        items = [parse_override(o) if isinstance(o, str) else tuple(o) for o in overrides]
+        items = [_override_item(o) for o in overrides]
     size_keys = ("altitude_km", "semi_major_axis_km", "perigee_altitude_km", "apogee_altitude_km")
     for dotted, value in items:
         if dotted.startswith("orbit.") and dotted[6:] in size_keys:
@@ -550,6 +618,25 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
         raise CaseError(path, "perturbations.gravity_order", "must be <= perturbations.gravity_degree")
     if values["simulation"]["stop_altitude_km"] < 0.0:
         raise CaseError(path, "simulation.stop_altitude_km", "must be >= 0")
+    if (p["lorentz"] or p["tether_drag"]) and not values["tether"]["enabled"]:
+        key = "perturbations.lorentz" if p["lorentz"] else "perturbations.tether_drag"
+        raise CaseError(path, key, "needs a tether (tether.enabled = true or tether.model)")
+    from .attitude import ATTITUDES
+    if ATTITUDES[values["tether"]["attitude"]].needs_tether and not values["tether"]["enabled"]:
+        raise CaseError(path, "tether.attitude", f"{values['tether']['attitude']!r} needs a tether (tether.model)")
+    if values["tether"]["attitude"] == "rigid_bar":
+        t = values["tether"]
+        area = t["width_m"] * t["thickness_m"] if t["cross_section"] == "tape" else math.pi * t["radius_m"] ** 2
+        m_tether = t["density_kg_m3"] * area * (t["length_m"] + values["electric"]["insulated_length_m"])
+        if not values["satellite"]["mass_kg"] > m_tether + t["end_mass_kg"]:
+            raise CaseError(path, "tether.end_mass_kg", f"satellite.mass_kg ({values['satellite']['mass_kg']:g} kg, the "
+                            f"whole system) must exceed the tether ({m_tether:.3g} kg) plus the end mass")
+        e = values["electric"]
+        if e["libration_limit_deg"] > 0.0 and e["control"] != "libration_suppression":
+            raise CaseError(path, "electric.libration_limit_deg", "on the rigid bar the libration law is "
+                            "electric.control = \"libration_suppression\" (the on/off law with hysteresis needs the "
+                            "flexible tether's controller state)")
     _check_current_law(path, values)
     _check_flexible(path, values)
+    _check_bounds(path, values)
     return Case(name=path.stem, path=path, values=values, overrides=tuple(f"{k}={v}" for k, v in items))

@@ -3,34 +3,31 @@
 ``INTEGRATORS`` maps a name to an :class:`Integrator`; each wraps one compiled loop
 (kernels/integrators.py) behind the same ``advance`` contract, so a new method is one
 kernel and one registry entry. The driver (:func:`propagate`), not the method, samples
-the output every ``output_step_s``, checks the stop conditions and turns Ctrl-C into a
-clean stop: it calls the compiled loop chunk by chunk and keeps what was computed.
+the output every ``output_step_s``, checks the stop conditions and turns SIGINT and SIGTERM
+into a clean stop: it calls the compiled loop chunk by chunk and keeps what was computed.
 """
 from __future__ import annotations
 
-import signal
-import threading
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
+from . import status as S
+from .interrupt import stop_requests
 from .kernels import integrators as K
 
-MESSAGES = {
-    K.STATUS_DONE: "duration: reached simulation.duration_days",
-    K.STATUS_ALTITUDE: "altitude: fell below simulation.stop_altitude_km",
-    K.STATUS_STEP_TOO_SMALL: "error: the step size fell below 1e-6 s",
-    K.STATUS_NOT_FINITE: "error: the state became non-finite",
-}
-STATUS_INTERRUPTED = 2
-MESSAGES[STATUS_INTERRUPTED] = "interrupted: stopped by the user (Ctrl-C); the output holds what was computed"
+STATUS_INTERRUPTED = S.STATUS_INTERRUPTED
+MESSAGES = dict(S.MESSAGES)
+CHUNK_WALL_S = 0.2       # wall time per compiled chunk: signals are acted on within about this
 
 
 def _dop853_tableau():
-    # the published Dormand-Prince 8(5,3) coefficients, as scipy ships them
-    from scipy.integrate._ivp import dop853_coefficients as d
-    return tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (d.A, d.B, d.C, d.E3, d.E5, d.D))
+    # the published Dormand-Prince 8(5,3) coefficients (Hairer, Norsett & Wanner), shipped in
+    # data/ (scipy keeps them in a private module that may move)
+    from importlib import resources
+    with resources.files("edt_exudyn.data").joinpath("dop853_tableau.npz").open("rb") as fh:
+        d = np.load(fh)
+        return tuple(np.ascontiguousarray(d[k], dtype=np.float64) for k in ("A", "B", "C", "E3", "E5", "D"))
 
 
 class Integrator:
@@ -44,12 +41,13 @@ class Integrator:
         self.nfev = 0
         self.h = 0.0
 
-    def advance(self, t_end, out_t, out_y, i_out, stop_alt_m):
-        status, self.t, self.y, self.h, i_out, nfev = self._advance_impl(t_end, out_t, out_y, i_out, stop_alt_m)
+    def advance(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
+        status, self.t, self.y, self.h, i_out, nfev = self._advance_impl(t_end, out_t, out_y, i_out, stop_alt_m,
+                                                                         max_steps)
         self.nfev += nfev
         return status, i_out
 
-    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m):
+    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
         raise NotImplementedError
 
 
@@ -61,50 +59,46 @@ class Dop853(Integrator):
         self.tableau = _dop853_tableau()
         self.h = min(60.0, self.sim["output_step_s"])
 
-    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m):
+    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
         return K.dop853(self.t, self.y, self.h, t_end, self.sim["rtol"], self.sim["atol"], out_t, out_y, i_out,
-                        stop_alt_m, self.blocks, *self.tableau)
+                        stop_alt_m, max_steps, self.blocks, *self.tableau)
 
 
 class RK4(Integrator):
     """Classic fixed-step Runge-Kutta of order 4 (step_s)."""
 
-    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m):
-        return K.rk4(self.t, self.y, self.sim["step_s"], t_end, out_t, out_y, i_out, stop_alt_m, self.blocks)
+    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
+        return K.rk4(self.t, self.y, self.sim["step_s"], t_end, out_t, out_y, i_out, stop_alt_m, max_steps,
+                     self.blocks)
 
 
-INTEGRATORS = {"dop853": Dop853, "rk4": RK4}
+class RK45(Integrator):
+    """Adaptive Dormand-Prince 5(4) with its quartic dense output (rtol, atol; kernels/rk45.py)."""
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.h = min(60.0, self.sim["output_step_s"])
+
+    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
+        from .kernels.rk45 import rk45
+        return rk45(self.t, self.y, self.h, t_end, self.sim["rtol"], self.sim["atol"], out_t, out_y, i_out,
+                    stop_alt_m, max_steps, self.blocks, False)
 
 
-@dataclass
-class Trajectory:
-    t_s: np.ndarray          # (n,) output times after the epoch
-    y: np.ndarray            # (n, 6) inertial states at those times
-    status: int
-    message: str
-    nfev: int
-    wall_s: float
+class Radau(Integrator):
+    """Implicit Radau IIA of order 5, adaptive (rtol, atol), for stiff cases (kernels/radau.py)."""
 
-    @property
-    def success(self):
-        return self.status in (K.STATUS_DONE, K.STATUS_ALTITUDE)
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.h = min(60.0, self.sim["output_step_s"])
+
+    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
+        from .kernels.radau import radau
+        return radau(self.t, self.y, self.h, t_end, self.sim["rtol"], self.sim["atol"], out_t, out_y, i_out,
+                     stop_alt_m, max_steps, self.blocks, False)
 
 
-class _sigint_as_flag:
-    """Turn Ctrl-C into a flag checked between chunks: a KeyboardInterrupt raised inside a
-    compiled kernel would surface as a SystemError and lose the run."""
-
-    def __enter__(self):
-        self.flag = []
-        self.old = None
-        if threading.current_thread() is threading.main_thread():
-            self.old = signal.signal(signal.SIGINT, lambda *_: self.flag.append(True))
-        return self.flag
-
-    def __exit__(self, *exc):
-        if self.old is not None:
-            signal.signal(signal.SIGINT, self.old)
-        return False
+INTEGRATORS = {"dop853": Dop853, "rk4": RK4, "rk45": RK45, "radau": Radau}
 
 
 def output_times(duration_s, output_step_s):
@@ -115,34 +109,70 @@ def output_times(duration_s, output_step_s):
     return t
 
 
-def propagate(y0, blocks, sim: dict, *, progress=None, chunks=200) -> Trajectory:
+def propagate(y0, blocks, sim: dict, *, progress=None, floor_m=0.0, on_rows=None, checkpoint=None,
+              resume=None, tables=None) -> S.Trajectory:
     """Integrate from ``y0`` at t = 0 over ``sim['duration_days']`` with ``sim['integrator']``.
 
-    ``progress`` is called with the simulated seconds done after every chunk. A
-    KeyboardInterrupt ends the run cleanly with status ``STATUS_INTERRUPTED``.
+    The compiled loop runs in chunks of about ``CHUNK_WALL_S`` of wall time (a number of
+    steps, adapted as the run goes: the result does not depend on it, kernels/integrators.py).
+    Between chunks: ``progress(t_s)``; ``on_rows(t_rows, y_rows)`` with the output rows finished
+    since the last call; ``checkpoint(state)`` with the integrator state (a dict: ``t, y, h, nfev,
+    i_out``), which a later call continues from as ``resume``. A SIGINT or SIGTERM ends the run
+    with ``STATUS_INTERRUPTED`` and the rows so far (interrupt.py). ``tables(t_s, blocks) ->
+    (blocks, t_valid_s)`` (environment.DensityTables.update): before each chunk, the blocks with
+    the environment tables that hold from t_s until t_valid_s, where the chunk then ends.
+
+    The run stops on the way down at ``max(simulation.stop_altitude_km, floor_m)``: above the
+    floor it is the deorbit event (``STATUS_ALTITUDE``), at the floor (the surface, or the lowest
+    altitude of the environment models the run uses) an impact (``STATUS_IMPACT``).
     """
     duration_s = sim["duration_days"] * 86400.0
     out_t = output_times(duration_s, sim["output_step_s"])
     out_y = np.full((out_t.size, y0.size), np.nan)
     out_y[0] = y0
     method = INTEGRATORS[sim["integrator"]](0.0, y0, blocks, sim)
-    stop_alt_m = sim["stop_altitude_km"] * 1e3 if sim["stop_altitude_km"] > 0 else -np.inf
     i_out = 1
-    status = K.STATUS_DONE
+    if resume is not None:
+        method.t, method.y, method.h = float(resume["t"]), np.array(resume["y"], dtype=np.float64), float(resume["h"])
+        method.nfev = int(resume["nfev"])
+        i_out = int(resume["i_out"])
+    stop_alt_m = sim["stop_altitude_km"] * 1e3 if sim["stop_altitude_km"] > 0 else -np.inf
+    impact = floor_m > stop_alt_m
+    threshold_m = max(stop_alt_m, floor_m)
+    i_sent = i_out if resume is not None else 0
+    status = K.STATUS_PAUSED
     t_cross = None
+    max_steps = 64
     wall0 = time.perf_counter()
-    edges = np.linspace(0.0, duration_s, chunks + 1)[1:]
-    with _sigint_as_flag() as interrupted:
-        for t_end in edges:
-            status, i_out = method.advance(t_end, out_t, out_y, i_out, stop_alt_m)
+    with stop_requests() as stop:
+        while True:
+            t_end = duration_s
+            if tables is not None:
+                method.blocks, t_valid = tables(method.t, method.blocks)
+                t_end = min(duration_s, t_valid)
+            c0 = time.perf_counter()
+            status, i_out = method.advance(t_end, out_t, out_y, i_out, threshold_m, max_steps)
+            if status == K.STATUS_DONE and method.t < duration_s:
+                status = K.STATUS_PAUSED        # at the end of the tables' window, not of the run
+            dt = time.perf_counter() - c0
+            # the next chunk's steps from this one's speed, within a factor of 4 per chunk
+            max_steps = int(min(max(max_steps * min(4.0, max(0.25, CHUNK_WALL_S / max(dt, 1e-6))), 16), 10**7))
+            if status == K.STATUS_ALTITUDE:
+                t_cross = method.t
+                if impact:
+                    status = S.STATUS_IMPACT
+            elif status == K.STATUS_PAUSED and stop:
+                status = STATUS_INTERRUPTED
+            if on_rows is not None and i_out > i_sent:
+                on_rows(out_t[i_sent:i_out], out_y[i_sent:i_out])
+                i_sent = i_out
             if progress is not None:
                 progress(method.t)
-            if status != K.STATUS_DONE:
-                if status == K.STATUS_ALTITUDE:
-                    t_cross = method.t
-                break
-            if interrupted:
-                status = STATUS_INTERRUPTED
+            if checkpoint is not None and status in (K.STATUS_PAUSED, STATUS_INTERRUPTED):
+                # an interrupted run saves where it stopped, so that --resume continues from there
+                checkpoint({"t": method.t, "y": method.y.copy(), "h": method.h, "nfev": method.nfev, "i_out": i_out},
+                           status == STATUS_INTERRUPTED)
+            if status != K.STATUS_PAUSED:
                 break
     wall = time.perf_counter() - wall0
     t_rec = out_t[:i_out]
@@ -151,4 +181,13 @@ def propagate(y0, blocks, sim: dict, *, progress=None, chunks=200) -> Trajectory
         # the crossing itself is the last row: deorbit time is read off the output
         t_rec = np.append(t_rec, t_cross)
         y_rec = np.vstack([y_rec, method.y[None, :]])
-    return Trajectory(t_rec, y_rec, status, MESSAGES[status], method.nfev, wall)
+        if on_rows is not None:
+            on_rows(t_rec[-1:], y_rec[-1:])
+    message = MESSAGES[status]
+    if status == S.STATUS_IMPACT:
+        message = (f"impact: the orbit reached the Earth's surface at t = {t_rec[-1]:.6g} s" if floor_m <= 0.0 else
+                   f"impact: the orbit fell to {floor_m / 1e3:g} km, the lowest altitude of the environment models, "
+                   f"at t = {t_rec[-1]:.6g} s")
+    elif status in (S.STATUS_STEP_TOO_SMALL, S.STATUS_NOT_FINITE, S.STATUS_NOT_FINITE_FORCE):
+        message += f" at t = {method.t:.6g} s"
+    return S.Trajectory(t_rec, y_rec, status, message, method.nfev, wall)

@@ -2,7 +2,6 @@
 integrator -> recorder -> :class:`Result` (files only when asked)."""
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,15 +9,13 @@ from pathlib import Path
 import numpy as np
 
 from . import constants as C
-from . import outputs
+from . import environment, outputs
 from .case import Case, load_case
-from .forces import compose
-from .kernels.frames import state_from_elements
-from .kernels.layout import BLK_FORCE, FORCE_GMST0
-from .propagator import propagate
-from .environment import needs_environment
 from .errors import CaseError
-from .recorder import environment_columns, orbit_columns
+from .attitude import ATTITUDES
+from .forces import compose
+from .recorder import record
+from .status import STATUS_ALTITUDE
 
 
 @dataclass
@@ -33,10 +30,14 @@ class Result:
     def __getitem__(self, name):
         return self.columns[name]
 
-    def write(self, outdir="results") -> Path:
-        """Write ``outdir/NAME/timeseries.csv`` and ``summary.json``; returns the run directory."""
+    def write(self, outdir="results", *, timeseries=True) -> Path:
+        """Write ``outdir/NAME/timeseries.csv`` (or ``.parquet``: ``simulation.output_format``; unless
+        already streamed: ``timeseries=False``) and
+        ``summary.json``; returns the run directory."""
         d = Path(outdir) / self.case.name
-        outputs.write_timeseries(d / "timeseries.csv", self.columns)
+        if timeseries:
+            fmt = self.case.simulation.output_format
+            outputs.write_timeseries(d / outputs.timeseries_name(fmt), self.columns, fmt)
         outputs.write_summary(d / "summary.json", self.summary)
         if self.arrays:
             np.savez_compressed(d / "nodes.npz", **self.arrays)
@@ -44,37 +45,89 @@ class Result:
 
 
 def initial_state(case: Case) -> np.ndarray:
-    o = case.values["orbit"]
-    a, e = case.semi_major_axis_m(), case.eccentricity()
-    r, v = state_from_elements(a, e, math.radians(o["inclination_deg"]), math.radians(o["raan_deg"]),
-                               math.radians(o["argp_deg"]), math.radians(o["ta_deg"]), C.MU_EARTH_M3_S2)
-    return np.concatenate([r, v])
+    """The initial state of the case's attitude model (its first six entries: [r, v])."""
+    return ATTITUDES[case.tether.attitude].initial_state(case)
 
 
-def run_case(case, overrides=(), *, progress=None) -> Result:
-    """Run a case (a :class:`Case`, a shipped case name or a path) and return its :class:`Result`."""
+def model_floor_m(case) -> float:
+    """The lowest altitude a run may reach: the surface, or with the environment models in the
+    run (drag, the Lorentz force, the environment columns) the floor of their tables."""
+    from .atmosphere import ALT_MIN_KM
+    return ALT_MIN_KM * 1e3 if case.needs_environment else 0.0
+
+
+MEMORY_FRACTION = 0.5    # of the machine's memory that a run's output arrays may take
+BYTES_PER_VALUE = 8 * 3  # each output value: the state array, its column and the concatenated copy
+
+
+def preflight(case):
+    """Refuse up front (CaseError on simulation.output_step_s) a run whose output rows would not
+    fit in memory: a 1e-9 s output step over days would otherwise fail after allocating."""
+    import os
+    sim = case.simulation
+    rows = sim.duration_s / sim.output_step_s + 2.0
+    t = case.tether
+    per_row = 64 + (0 if t.attitude == "alv" else 8 * 3 * (t.elements + 1) + t.elements)
+    need = rows * per_row * BYTES_PER_VALUE
+    try:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        memory = 8 * 2**30
+    if need > MEMORY_FRACTION * memory:
+        raise CaseError(case.path, "simulation.output_step_s",
+                        f"{rows:.3g} output rows (duration / output step) need about {need / 2**30:.3g} GiB, more "
+                        f"than {MEMORY_FRACTION:g} of this machine's {memory / 2**30:.3g} GiB: use a larger step")
+
+
+def _overrides_list(overrides):
+    if isinstance(overrides, str):
+        return [overrides]
+    if isinstance(overrides, dict):
+        return list(overrides.items())
+    return list(overrides)
+
+
+def run_case(case, overrides=(), *, progress=None, stream=None) -> Result:
+    """Run a case (a :class:`Case`, a shipped case name or a path) and return its :class:`Result`.
+
+    ``overrides`` (a mapping, a ``"section.key=value"`` string or a list of them) apply to a
+    :class:`Case` too. ``stream`` (checkpoint.RunStream): the rows are handed to it as they are
+    computed, with checkpoints, and the run continues from its ``resume_state`` if it has one.
+    """
+    from .interrupt import abandonable
+    from .status import Trajectory
+
+    overrides = _overrides_list(overrides)
     if not isinstance(case, Case):
         case = load_case(case, overrides)
+    elif overrides:
+        case = load_case(case.path, list(case.overrides) + overrides)
+    preflight(case)
     wall0 = time.perf_counter()
-    blocks = compose(case)
-    y0 = initial_state(case)
-    arrays = {}
-    if case["tether.attitude"] == "alv":
-        traj = propagate(y0, blocks, case.values["simulation"], progress=progress)
-        flexible_columns = {}
+    model = ATTITUDES[case.tether.attitude]
+    with abandonable():      # a signal here drops the tables being built: nothing was computed yet
+        blocks = compose(case)
+    hooks = {"floor_m": model_floor_m(case)}
+    tables = environment.tables_of(blocks)
+    if tables is not None and model.compiled:   # tables grow with the run (environment.DensityTables)
+        hooks["tables"] = tables.update
+    chunks = []
+    if stream is not None and model.compiled:
+        def on_rows(t_rows, y_rows):
+            cols = record(case, model, Trajectory(t_rows, y_rows, 0, "", 0, 0.0), blocks)
+            chunks.append(cols)
+            stream.rows(cols)
+        hooks.update(on_rows=on_rows, checkpoint=stream.checkpoint, resume=stream.resume_state)
+    traj = model.run(case, blocks, model.initial_state(case), progress, **hooks)
+    if chunks or (stream is not None and stream.prior_columns is not None):
+        parts = ([stream.prior_columns] if stream.prior_columns is not None else []) + chunks
+        cols = {k: np.concatenate([c[k] for c in parts]) for k in parts[0]}
     else:
-        from .tether.run import run_flexible
-        if not case["tether.enabled"]:
-            raise CaseError(case.path, "tether.attitude", "a flexible attitude needs a tether (tether.model)")
-        traj = run_flexible(case, blocks, y0, progress=progress)
-        flexible_columns, arrays = traj.columns, traj.arrays
-    cols = orbit_columns(traj.t_s, traj.y, blocks[BLK_FORCE][FORCE_GMST0])
-    if needs_environment(case):
-        cols.update(environment_columns(traj.t_s, traj.y, blocks, case["tether.enabled"]))
-    cols.update(flexible_columns)
+        cols = record(case, model, traj, blocks)
+        if stream is not None:
+            stream.rows(cols)
     wall = time.perf_counter() - wall0
-    stop_alt = case["simulation.stop_altitude_km"]
-    deorbit_days = traj.t_s[-1] / 86400.0 if traj.status == 1 else None
+    deorbit_days = traj.t_s[-1] / C.SECONDS_PER_DAY if traj.status == STATUS_ALTITUDE else None
     summary = {
         "case": case.name,
         "case_file": str(case.path),
@@ -84,11 +137,15 @@ def run_case(case, overrides=(), *, progress=None) -> Result:
         "wall_time_s": wall,
         "integration_wall_time_s": traj.wall_s,
         "function_evaluations": traj.nfev,
-        "simulated_days": float(traj.t_s[-1] / 86400.0),
+        "simulated_days": float(traj.t_s[-1] / C.SECONDS_PER_DAY),
+        "status": int(traj.status),
         "stop_reason": traj.message,
         "success": traj.success,
         "deorbit_days": deorbit_days,
-        "stop_altitude_km": stop_alt,
+        "stop_altitude_km": case.simulation.stop_altitude_m / 1e3,
         "final_state": {k: float(v[-1]) for k, v in cols.items()},
+        "resumed": stream is not None and stream.resume_state is not None,
     }
-    return Result(case, cols, summary, arrays)
+    if model.summary is not None:
+        summary.update(model.summary(cols))
+    return Result(case, cols, summary, traj.arrays)

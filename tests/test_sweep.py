@@ -34,7 +34,7 @@ def test_local_and_dask_rows_identical_and_restart_skips(tmp_path):
     run_sweep("OPE7", vary2, outdir=tmp_path / "local", base_overrides=SHORT, jobs=1, progress=False)
     rows = read_sweep(local)
     assert [r["orbit.inclination_deg"] for r in rows][:3] == [r["orbit.inclination_deg"] for r in rows_local]
-    assert sorted(r["orbit.inclination_deg"] for r in rows) == ["0", "30", "60", "90"]
+    assert sorted(r["orbit.inclination_deg"] for r in rows) == ["0.0", "30.0", "60.0", "90.0"]   # full precision (repr)
     assert rows[:3] == rows_local
 
 

@@ -4,7 +4,14 @@ Both share one contract, the compiled form of an init/step pair: they advance th
 from ``t`` towards ``t_end``, write the state at every output time they pass, stop early
 when the geodetic altitude falls below ``stop_alt_m`` (the crossing located on the dense
 output), and return ``(status, t, y, h, i_out, nfev)`` so that the Python driver can call
-them chunk by chunk (progress bar, Ctrl-C) without losing the step size.
+them chunk by chunk (progress bar, signals, checkpoints) without losing the step size.
+A chunk ends after ``max_steps`` accepted steps (``STATUS_PAUSED``), never at a time the
+driver picks: the step sequence, and so the result, does not depend on how the run was cut
+into chunks, which is what makes a resumed run equal an uninterrupted one.
+
+A run never goes on with garbage: a non-finite derivative at an accepted state
+(``STATUS_NOT_FINITE_FORCE``), a non-finite state (``STATUS_NOT_FINITE``), or a step that
+no longer moves time (below ``MIN_STEP_S`` or ``t + h == t``: ``STATUS_STEP_TOO_SMALL``) ends it.
 
 DOP853 follows scipy.integrate's implementation: the same tableau (passed in, from
 scipy's coefficient module), the same mixed 3rd/5th-order error norm and step control,
@@ -14,15 +21,15 @@ import math
 
 import numpy as np
 
-from .forces import derivative
+from .rhs import derivative, stop_event
 from .frames import geodetic_from_ecef
 from .jit import njit
 from .layout import BLK_FORCE, FORCE_WGS84_A, FORCE_WGS84_F
+from .status import (STATUS_ALTITUDE, STATUS_DONE, STATUS_NOT_FINITE, STATUS_NOT_FINITE_FORCE,  # noqa: F401
+                     STATUS_STEP_TOO_SMALL)
 
-STATUS_DONE = 0          # reached t_end
-STATUS_ALTITUDE = 1      # altitude fell below the stop altitude
-STATUS_STEP_TOO_SMALL = -1
-STATUS_NOT_FINITE = -2
+STATUS_PAUSED = 100      # not a run's end: max_steps taken before t_end, call again
+MIN_STEP_S = 1e-6        # DOP853: an adaptive step below this has collapsed
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
@@ -32,6 +39,9 @@ MAX_FACTOR = 10.0
 @njit
 def _altitude(y, blocks):
     # geodetic height does not depend on the Earth's rotation angle (a rotation about z)
+    # the attitude model's stop event reads as an altitude of -inf (status.py tells them apart)
+    if stop_event(y, blocks):
+        return -math.inf
     f = blocks[BLK_FORCE]
     return geodetic_from_ecef(y[0], y[1], y[2], f[FORCE_WGS84_A], f[FORCE_WGS84_F])[2]
 
@@ -75,7 +85,7 @@ def _dense_eval(x, y_old, F, out):
 
 
 @njit
-def dop853(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, blocks, A, B, C, E3, E5, D):
+def dop853(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_steps, blocks, A, B, C, E3, E5, D):
     """Advance with DOP853 from ``t`` to ``t_end``; see the module docstring for the contract."""
     n = y0.size
     y = y0.copy()
@@ -86,14 +96,23 @@ def dop853(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, blocks,
     nfev = 0
     derivative(t, y, blocks, K[0])
     nfev += 1
+    for j in range(n):
+        if not math.isfinite(K[0, j]):
+            return STATUS_NOT_FINITE_FORCE, t, y, h, i_out, nfev
     if h <= 0.0:
         h = 10.0
-    min_step = 1e-6
+    steps = 0
     while t < t_end:
+        if steps >= max_steps:
+            return STATUS_PAUSED, t, y, h, i_out, nfev
+        steps += 1
         h = min(h, t_end - t)
         accepted = False
+        rejected_not_finite = False
         while not accepted:
-            if h < min_step:
+            if h < MIN_STEP_S or t + h == t:
+                if rejected_not_finite:
+                    return STATUS_NOT_FINITE_FORCE, t, y, h, i_out, nfev
                 return STATUS_STEP_TOO_SMALL, t, y, h, i_out, nfev
             for s in range(1, 12):
                 for j in range(n):
@@ -125,8 +144,10 @@ def dop853(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, blocks,
             else:
                 err = h * err5 / math.sqrt((err5 + 0.01 * err3) * n)
             if not math.isfinite(err):
+                rejected_not_finite = True
                 h *= MIN_FACTOR
                 continue
+            rejected_not_finite = False
             if err < 1.0:
                 accepted = True
                 if err == 0.0:
@@ -177,7 +198,7 @@ def dop853(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, blocks,
 
 
 @njit
-def rk4(t, y0, h_fixed, t_end, out_t, out_y, i_out, stop_alt_m, blocks):
+def rk4(t, y0, h_fixed, t_end, out_t, out_y, i_out, stop_alt_m, max_steps, blocks):
     """Classic fixed-step RK4; steps are shortened to land on output times exactly."""
     n = y0.size
     y = y0.copy()
@@ -189,10 +210,16 @@ def rk4(t, y0, h_fixed, t_end, out_t, out_y, i_out, stop_alt_m, blocks):
     y_new = np.empty(n)
     nfev = 0
     eps = 1e-9 * max(1.0, abs(t_end))
+    steps = 0
     while t < t_end - eps:
+        if steps >= max_steps:
+            return STATUS_PAUSED, t, y, h_fixed, i_out, nfev
+        steps += 1
         h = min(h_fixed, t_end - t)
         if i_out < out_t.size and out_t[i_out] - t < h + eps:
             h = max(out_t[i_out] - t, eps)
+        if t + h == t:
+            return STATUS_STEP_TOO_SMALL, t, y, h_fixed, i_out, nfev
         derivative(t, y, blocks, k1)
         for j in range(n):
             ytmp[j] = y[j] + 0.5 * h * k1[j]
@@ -204,6 +231,9 @@ def rk4(t, y0, h_fixed, t_end, out_t, out_y, i_out, stop_alt_m, blocks):
             ytmp[j] = y[j] + h * k3[j]
         derivative(t + h, ytmp, blocks, k4)
         nfev += 4
+        for j in range(n):
+            if not math.isfinite(k1[j]):
+                return STATUS_NOT_FINITE_FORCE, t, y, h_fixed, i_out, nfev
         for j in range(n):
             y_new[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
             if not math.isfinite(y_new[j]):
