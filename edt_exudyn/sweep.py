@@ -113,16 +113,21 @@ def _worker_init(parent_pid):
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
 
 
-def _watch_dask_task(done: threading.Event):
-    """In a Dask task: stop the run when the scheduler has released the task (its client is gone)."""
+def _dask_task():
+    """(worker, key) of the Dask task running in this thread, or None outside Dask."""
     try:
         from distributed import get_worker
         from distributed.worker import thread_state
-        worker, key = get_worker(), thread_state.key
+        return get_worker(), thread_state.key
     except (ImportError, ValueError, AttributeError):
-        return
+        return None
+
+
+def _watch_dask_task(task, done: threading.Event):
+    """Stop the run when the scheduler has released the task (its client, the sweep, is gone)."""
     import signal
     from . import interrupt
+    worker, key = task
     while not done.wait(WATCH_PERIOD_S):
         ts = worker.state.tasks.get(key)
         if ts is None or ts.state in ("cancelled", "released", "forgotten"):
@@ -138,7 +143,9 @@ def run_point(case_path: str, base_overrides: list, point: dict) -> dict:
     t0 = time.perf_counter()
     row = dict(point)
     done = threading.Event()
-    threading.Thread(target=_watch_dask_task, args=(done,), daemon=True).start()
+    task = _dask_task()      # read in the task's own thread (thread-local)
+    if task is not None:
+        threading.Thread(target=_watch_dask_task, args=(task, done), daemon=True).start()
     try:
         case = load_case(case_path, list(base_overrides) + list(point.items()))
         s = run_case(case).summary

@@ -377,3 +377,28 @@ def test_flexible_sigterm_within_an_output_step(tmp_path):
     assert time.monotonic() - t0 < 3.0
     s = json.loads((tmp_path / "EM1-tape" / "summary.json").read_text())
     assert s["stop_reason"].startswith("interrupted")
+
+
+def test_killed_sweep_parent_ends_its_dask_tasks(tmp_path):
+    # the cluster outlives the sweep; the sweep's running task must stop once its client is gone
+    import dask.distributed as distributed
+    c = _long_case(tmp_path)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
+            distributed.Client(cl) as client:
+        p = popen("sweep", c, "--vary", "orbit.inclination_deg=10,20", "--scheduler", cl.scheduler_address,
+                  "-o", tmp_path)
+
+        def executing():
+            return sum(client.run(lambda dask_worker: len(dask_worker.state.executing)).values())
+
+        t0 = time.monotonic()
+        while executing() == 0 and time.monotonic() - t0 < 120:
+            time.sleep(0.2)
+        assert executing() == 1
+        time.sleep(1.0)
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+        t0 = time.monotonic()
+        while executing() and time.monotonic() - t0 < 10.0:
+            time.sleep(0.1)
+        assert executing() == 0
