@@ -44,8 +44,8 @@ D_SIZE = 11
 GRAVITY_NONE, GRAVITY_EXACT, GRAVITY_LINEAR = 0, 1, 2
 # libration measure (libration_measure's output)
 (L_THETA, L_PHI, L_ENERGY, L_UX, L_UY, L_UZ, L_RATE_X, L_RATE_Y, L_RATE_Z, L_MEAN_MOTION, L_CX, L_CY,
- L_CZ) = range(13)
-L_SIZE = 13
+ L_CZ, L_VCX, L_VCY, L_VCZ) = range(16)
+L_SIZE = 16
 # libration switch: parameters and state
 C_ENERGY_OFF, C_ENERGY_ON, C_ENABLED = range(3)
 C_PARAM_SIZE = 3
@@ -477,7 +477,7 @@ def libration_measure(x, v, mass, out):
     vibrations, which carry little angular momentum, hardly enter it. Angles (rad) in the
     orbital frame of the centre of mass (e_r, e_t = e_n x e_r, e_n = h/|h|): in-plane
     theta = atan2(u.e_t, u.e_r), out-of-plane phi = asin(u.e_n). Rate u' relative to the orbital
-    frame (L_RATE_*), n = |h|/r^2, and the libration energy of a rigid dumbbell on a circular
+    frame (L_RATE_*), n = |h|/r^2, the centre of mass and its velocity (L_C*, L_VC*), and the libration energy of a rigid dumbbell on a circular
     orbit (Jacobi integral, time in units of 1/n, zero at rest on the local vertical):
     E = |u'|^2/(2 n^2) + (1 - cos^2 phi)/2 + 3 (1 - cos^2 theta cos^2 phi)/2,
     so a pure in-plane swing of amplitude A has E = 3/2 sin^2 A, a pure out-of-plane one 2 sin^2 A.
@@ -519,6 +519,7 @@ def libration_measure(x, v, mass, out):
         out[L_UX + j] = u[j]
         out[L_RATE_X + j] = rate[j]
         out[L_CX + j] = c[j]
+        out[L_VCX + j] = vc[j]
     out[L_MEAN_MOTION] = n
 
 
@@ -549,21 +550,11 @@ def libration_switch(t_s, x, v, mass, blocks, cparams, cstate, measure):
         fb = blocks[BLK_FORCE]
         omega = fb[FORCE_OMEGA]
         theta = fb[FORCE_GMST0] + omega * t_s
-        c = np.empty(3)
-        u = np.empty(3)
-        rate = np.empty(3)
-        for j in range(3):
-            c[j] = measure[L_CX + j]
-            u[j] = measure[L_UX + j]
-            rate[j] = measure[L_RATE_X + j]
+        c = measure[L_CX:L_CX + 3].copy()
+        u = measure[L_UX:L_UX + 3].copy()
+        rate = measure[L_RATE_X:L_RATE_X + 3].copy()
         B = field_eci_T(t_s, c, theta, blocks[BLK_MAGNETIC])
-        vc = np.zeros(3)
-        total = 0.0
-        for i in range(x.shape[0]):
-            total += mass[i]
-            for j in range(3):
-                vc[j] += mass[i] * v[i, j]
-        vr = relative_velocity(c, vc / total, omega)
+        vr = relative_velocity(c, measure[L_VCX:L_VCX + 3].copy(), omega)
         em = ((vr[1] * B[2] - vr[2] * B[1]) * u[0] + (vr[2] * B[0] - vr[0] * B[2]) * u[1]
               + (vr[0] * B[1] - vr[1] * B[0]) * u[2])
         ur = np.cross(u, rate)
