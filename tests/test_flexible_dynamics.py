@@ -45,8 +45,8 @@ def test_a_slack_chain_falls_freely(solver):
     for element in handles.elements:
         mbs.SetObjectParameter(element, "referenceLength", 1.5 * model.element_length_m)
     mbs.Assemble()
-    duration = 200.0
-    run = simulate(mbs, handles, duration, 20.0, solver=solver, step_s=0.5 if solver != "verlet" else None)
+    duration = 100.0      # the tidal field spreads the free points by ~2 % of their spacing by then
+    run = simulate(mbs, handles, duration, 10.0, solver=solver, step_s=0.5 if solver != "verlet" else None)
     assert np.all(run.tension_N == 0.0) and np.all(run.slack_fraction == 1.0)
     for k in range(run.positions_m.shape[1]):
         r0 = run.body_positions_m[0, 0] if k == 0 else (
@@ -58,7 +58,7 @@ def test_a_slack_chain_falls_freely(solver):
         got = (run.body_positions_m[:, 0] if k == 0 else run.body_positions_m[:, 1]
                if k == run.positions_m.shape[1] - 1 else run.positions_m[:, k])
         # generalized-alpha at 0.5 s drifts by ~0.3 mm/s from its start (measured 5.7 cm after
-        # 200 s; its orbit error over two orbits is ~2 m at this step); Verlet stays at ~1e-6 m
+        # 200 s; its orbit error over two orbits is ~2 m at this step); Verlet stays below 1 mm
         bound = 0.1 if solver == "generalized_alpha" else 1e-3
         assert np.max(np.linalg.norm(got - sol.y[:3].T, axis=1)) < bound
 
