@@ -54,7 +54,7 @@ def _model_columns(traj, case, blocks) -> dict:
 def _run_compiled(case, blocks, y0, progress, **hooks):
     # hooks (simulation.run_case): floor_m, on_rows, checkpoint, resume (propagator.propagate)
     from .propagator import propagate
-    return propagate(y0, blocks, case.values["simulation"], progress=progress, **hooks)
+    return propagate(y0, blocks, case.simulation, progress=progress, **hooks)
 
 
 def _run_flexible(case, blocks, y0, progress, floor_m=0.0, **_hooks):

@@ -68,7 +68,7 @@ def _scipy_baseline(case, duration_s):
     from .kernels.frames import gmst_rad
     from .simulation import initial_state
 
-    nmax = case["perturbations.gravity_degree"]
+    nmax = case.perturbations.gravity_degree
     Cn, Sn = egm2008_coefficients()
     Cu = np.zeros((nmax + 1, nmax + 1))
     Su = np.zeros_like(Cu)
@@ -86,10 +86,10 @@ def _scipy_baseline(case, duration_s):
         ae = _numpy_harmonics_accel(re, Cu, Su, nmax, mu, R)
         return np.array([y[3], y[4], y[5], c * ae[0] - s * ae[1], s * ae[0] + c * ae[1], ae[2]])
 
-    sim = case.values["simulation"]
-    t_eval = np.arange(0.0, duration_s + 1e-9, sim["output_step_s"])
-    sol = solve_ivp(rhs, (0.0, duration_s), initial_state(case), method="DOP853", rtol=sim["rtol"],
-                    atol=sim["atol"], t_eval=t_eval)
+    sim = case.simulation
+    t_eval = np.arange(0.0, duration_s + 1e-9, sim.output_step_s)
+    sol = solve_ivp(rhs, (0.0, duration_s), initial_state(case), method="DOP853", rtol=sim.rtol,
+                    atol=sim.atol, t_eval=t_eval)
     return sol
 
 
@@ -106,9 +106,9 @@ def bench_ope9(repeat, quick):
         integ.append(r.summary["integration_wall_time_s"])
     t_ours = statistics.median(integ)
     base_days = 0.05 if quick else 0.2
-    t_base = _median_time(lambda: _scipy_baseline(case, base_days * 86400.0), max(1, repeat // 2))
+    t_base = _median_time(lambda: _scipy_baseline(case, base_days * C.SECONDS_PER_DAY), max(1, repeat // 2))
     # accuracy of the baseline against ours over its span (same physics, same tolerances)
-    sol = _scipy_baseline(case, base_days * 86400.0)
+    sol = _scipy_baseline(case, base_days * C.SECONDS_PER_DAY)
     ours = run_case(load_case("OPE9", {"simulation.duration_days": base_days}))
     n = min(sol.t.size, ours["t_s"].size)
     diff = np.max(np.hypot(sol.y[0, :n] - ours["x_m"][:n], sol.y[1, :n] - ours["y_m"][:n]))

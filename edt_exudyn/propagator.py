@@ -57,10 +57,10 @@ class Dop853(Integrator):
     def __init__(self, *args):
         super().__init__(*args)
         self.tableau = _dop853_tableau()
-        self.h = min(60.0, self.sim["output_step_s"])
+        self.h = min(60.0, self.sim.output_step_s)
 
     def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
-        return K.dop853(self.t, self.y, self.h, t_end, self.sim["rtol"], self.sim["atol"], out_t, out_y, i_out,
+        return K.dop853(self.t, self.y, self.h, t_end, self.sim.rtol, self.sim.atol, out_t, out_y, i_out,
                         stop_alt_m, max_steps, self.blocks, *self.tableau)
 
 
@@ -68,7 +68,7 @@ class RK4(Integrator):
     """Classic fixed-step Runge-Kutta of order 4 (step_s)."""
 
     def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
-        return K.rk4(self.t, self.y, self.sim["step_s"], t_end, out_t, out_y, i_out, stop_alt_m, max_steps,
+        return K.rk4(self.t, self.y, self.sim.step_s, t_end, out_t, out_y, i_out, stop_alt_m, max_steps,
                      self.blocks)
 
 
@@ -77,11 +77,11 @@ class RK45(Integrator):
 
     def __init__(self, *args):
         super().__init__(*args)
-        self.h = min(60.0, self.sim["output_step_s"])
+        self.h = min(60.0, self.sim.output_step_s)
 
     def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
         from .kernels.rk45 import rk45
-        return rk45(self.t, self.y, self.h, t_end, self.sim["rtol"], self.sim["atol"], out_t, out_y, i_out,
+        return rk45(self.t, self.y, self.h, t_end, self.sim.rtol, self.sim.atol, out_t, out_y, i_out,
                     stop_alt_m, max_steps, self.blocks, False)
 
 
@@ -90,11 +90,11 @@ class Radau(Integrator):
 
     def __init__(self, *args):
         super().__init__(*args)
-        self.h = min(60.0, self.sim["output_step_s"])
+        self.h = min(60.0, self.sim.output_step_s)
 
     def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
         from .kernels.radau import radau
-        return radau(self.t, self.y, self.h, t_end, self.sim["rtol"], self.sim["atol"], out_t, out_y, i_out,
+        return radau(self.t, self.y, self.h, t_end, self.sim.rtol, self.sim.atol, out_t, out_y, i_out,
                      stop_alt_m, max_steps, self.blocks, False)
 
 
@@ -109,9 +109,10 @@ def output_times(duration_s, output_step_s):
     return t
 
 
-def propagate(y0, blocks, sim: dict, *, progress=None, floor_m=0.0, on_rows=None, checkpoint=None,
+def propagate(y0, blocks, sim, *, progress=None, floor_m=0.0, on_rows=None, checkpoint=None,
               resume=None, tables=None) -> S.Trajectory:
-    """Integrate from ``y0`` at t = 0 over ``sim['duration_days']`` with ``sim['integrator']``.
+    """Integrate from ``y0`` at t = 0 over ``sim.duration_s`` with ``sim.integrator`` (``sim``: a
+    case's typed simulation section, ``case.simulation``).
 
     The compiled loop runs in chunks of about ``CHUNK_WALL_S`` of wall time (a number of
     steps, adapted as the run goes: the result does not depend on it, kernels/integrators.py).
@@ -126,17 +127,17 @@ def propagate(y0, blocks, sim: dict, *, progress=None, floor_m=0.0, on_rows=None
     floor it is the deorbit event (``STATUS_ALTITUDE``), at the floor (the surface, or the lowest
     altitude of the environment models the run uses) an impact (``STATUS_IMPACT``).
     """
-    duration_s = sim["duration_days"] * 86400.0
-    out_t = output_times(duration_s, sim["output_step_s"])
+    duration_s = sim.duration_s
+    out_t = output_times(duration_s, sim.output_step_s)
     out_y = np.full((out_t.size, y0.size), np.nan)
     out_y[0] = y0
-    method = INTEGRATORS[sim["integrator"]](0.0, y0, blocks, sim)
+    method = INTEGRATORS[sim.integrator](0.0, y0, blocks, sim)
     i_out = 1
     if resume is not None:
         method.t, method.y, method.h = float(resume["t"]), np.array(resume["y"], dtype=np.float64), float(resume["h"])
         method.nfev = int(resume["nfev"])
         i_out = int(resume["i_out"])
-    stop_alt_m = sim["stop_altitude_km"] * 1e3 if sim["stop_altitude_km"] > 0 else -np.inf
+    stop_alt_m = sim.stop_altitude_m if sim.stop_altitude_m > 0 else -np.inf
     impact = floor_m > stop_alt_m
     threshold_m = max(stop_alt_m, floor_m)
     i_sent = i_out if resume is not None else 0

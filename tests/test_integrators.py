@@ -6,6 +6,7 @@ The test system is the rigid bar (10 states: the orbit and a nonlinear libration
 10 deg) in a Keplerian orbit of e = 0.05, one orbit long.
 """
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -82,8 +83,8 @@ def test_order_from_error_ratios_at_halved_steps(system, method, order, h):
 @pytest.mark.parametrize("method", ["rk45", "radau", "dop853"])
 def test_adaptive_methods_meet_their_tolerance(system, method):
     blocks, y0, ref = system
-    sim = {"integrator": method, "rtol": 1e-10, "atol": 1e-6, "step_s": 10.0, "duration_days": ORBIT_S / 86400.0,
-           "output_step_s": ORBIT_S / 4, "stop_altitude_km": 0.0}
+    sim = replace(load_case("OPE1").simulation, integrator=method, rtol=1e-10, atol=1e-6, step_s=10.0,
+                  duration_s=ORBIT_S, output_step_s=ORBIT_S / 4, stop_altitude_m=0.0)
     traj = propagate(y0, blocks, sim)
     assert traj.success, traj.message
     assert np.isclose(traj.t_s[-1], ORBIT_S)
@@ -99,9 +100,9 @@ def test_altitude_stop_on_the_dense_output(method):
                               "simulation.stop_altitude_km": 240.0, "simulation.duration_days": 3.0})
     blocks = compose(case)
     y0 = initial_state(case)
-    base = dict(case.values["simulation"], rtol=1e-11, atol=1e-6)
-    ref = propagate(y0, blocks, dict(base, integrator="dop853"))
-    got = propagate(y0, blocks, dict(base, integrator=method))
+    base = replace(case.simulation, rtol=1e-11, atol=1e-6)
+    ref = propagate(y0, blocks, replace(base, integrator="dop853"))
+    got = propagate(y0, blocks, replace(base, integrator=method))
     assert ref.status == got.status == KI.STATUS_ALTITUDE
     assert abs(got.t_s[-1] - ref.t_s[-1]) < 1.0, (got.t_s[-1], ref.t_s[-1])
 

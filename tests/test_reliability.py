@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -83,7 +84,7 @@ def test_surface_impact_at_keplers_time(tmp_path):
     a, e = 0.5 * (rp + ra), (ra - rp) / (ra + rp)
     v_apo = math.sqrt(C.MU_EARTH_M3_S2 * (1 - e) / (a * (1 + e)))
     y0 = np.array([-ra, 0.0, 0.0, 0.0, -v_apo, 0.0])
-    traj = propagate(y0, compose(case), case.values["simulation"], floor_m=0.0)
+    traj = propagate(y0, compose(case), case.simulation, floor_m=0.0)
     assert traj.status == S.STATUS_IMPACT and "surface" in traj.message
     assert not traj.success
     t_ref = _time_to_radius(a, e, C.WGS84_A_M)
@@ -119,7 +120,7 @@ def test_non_finite_force_stops_with_reason(tmp_path):
     case = edt.load_case(_case(tmp_path))
     y0 = np.array([0.0, 0.0, 0.0, 7000.0, 0.0, 0.0])
     for integrator in ("dop853", "rk4"):
-        sim = dict(case.values["simulation"], integrator=integrator)
+        sim = replace(case.simulation, integrator=integrator)
         traj = propagate(y0, compose(case), sim, floor_m=-np.inf)
         assert traj.status == S.STATUS_NOT_FINITE_FORCE and "force" in traj.message
         assert traj.t_s[-1] == 0.0 and not traj.success
@@ -130,7 +131,7 @@ def test_step_collapse_stops_instead_of_hanging(tmp_path, integrator, step):
     # t + h == t: before, RK4 looped for ever; now both stop with the step-collapse reason
     case = edt.load_case(_case(tmp_path))
     y0 = np.array(edt.simulation.initial_state(case))
-    sim = dict(case.values["simulation"], integrator=integrator, duration_days=2e7, output_step_s=1e11,
+    sim = replace(case.simulation, integrator=integrator, duration_s=2e7 * 86400.0, output_step_s=1e11,
                step_s=step or 10.0)
     resume = {"t": 1e12, "y": y0, "h": 1e-6, "nfev": 0, "i_out": 1}
     t0 = time.perf_counter()
@@ -147,7 +148,7 @@ def test_result_does_not_depend_on_chunking(tmp_path, monkeypatch):
     runs = []
     for wall in (1e-9, 10.0):      # one-step chunks, then one chunk
         monkeypatch.setattr(P, "CHUNK_WALL_S", wall)
-        runs.append(propagate(y0, compose(case), case.values["simulation"]))
+        runs.append(propagate(y0, compose(case), case.simulation))
     assert np.array_equal(runs[0].y, runs[1].y)    # bit for bit (each chunk re-evaluates f at its start)
 
 

@@ -63,7 +63,7 @@ def test_jacobi_integral_conserved_in_circular_kepler_orbit():
     blocks = compose(case)
     y0 = initial_state(case)
     y0[8] += 1.5e-4 * STATE_SCALE_M     # and a kick of 1.5e-4 rad/s out of the rest in the orbiting frame
-    traj = propagate(y0, blocks, case.values["simulation"])
+    traj = propagate(y0, blocks, case.simulation)
     assert traj.success
     inertia = mass_properties(case)[2]
     J = []
@@ -115,8 +115,8 @@ def test_rigid_bar_locked_at_zero_reproduces_alv_exactly():
     bb = list(compose(bar))
     bb[L.BLK_ATTITUDE] = bb[L.BLK_ATTITUDE].copy()
     bb[L.BLK_ATTITUDE][L.ATT_LOCKED] = 1.0
-    t_bar = propagate(initial_state(bar), tuple(bb), bar.values["simulation"])
-    t_alv = propagate(initial_state(alv), compose(alv), alv.values["simulation"])
+    t_bar = propagate(initial_state(bar), tuple(bb), bar.simulation)
+    t_alv = propagate(initial_state(alv), compose(alv), alv.simulation)
     assert t_bar.success and t_alv.success
     assert np.array_equal(t_bar.y[:, 0:6], t_alv.y)
     assert np.all(t_bar.y[:, 6:8] == 0.0)

@@ -190,7 +190,7 @@ def test_integrator_reads_the_grown_tables():
     blocks[BLK_IONOSPHERE] = ionosphere.ElectronDensityTable.build(jd0, jd0 + 40.0, spw.BENCHMARK_2000).block
     blocks[BLK_ATMOSPHERE] = atmosphere.NeutralDensityTable.build(jd0, jd0 + 40.0, spw.BENCHMARK_2000).block
     assert blocks[BLK_ATMOSPHERE][2] >= 9                        # H_N_ANCHOR: the whole span in one block
-    eager = propagate(initial_state(case), tuple(blocks), case.values["simulation"])
+    eager = propagate(initial_state(case), tuple(blocks), case.simulation)
     eager_a = orbit_columns(eager.t_s, eager.y, blocks[BLK_FORCE][FORCE_GMST0])["a_m"]
     decay_m = lazy["a_m"][0] - lazy["a_m"][-1]
     assert decay_m > 3e4                                          # drag matters here
