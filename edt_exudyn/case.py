@@ -74,7 +74,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "epoch": Key(str, "2000-01-01T00:00:00Z", None, "UTC start time, ISO 8601"),
     },
     "orbit": {
-        "altitude_km": Key(float, None, _num(-C.R_EARTH_M / 1e3, lo_open=True), "H0: a = R_e + H0 (physics.md)"),
+        "altitude_km": Key(float, None, _num(-C.R_EARTH_M / 1e3, lo_open=True), "H0: a = R_e + H0 (docs/physics.md)"),
         "semi_major_axis_km": Key(float, None, _num(0.0, lo_open=True), "alternative to altitude_km"),
         "perigee_altitude_km": Key(float, None, None, "with apogee_altitude_km, alternative to altitude_km + eccentricity"),
         "apogee_altitude_km": Key(float, None, None, ""),

@@ -2,7 +2,7 @@
 
 Source: the cross-verification paper's Table 1 (R_e, mu_e, omega_E, beta_s, C_D, masses,
 tether geometry and material) and CODATA 2018 for the electron; WGS-84 for the geodetic
-ellipsoid. ../shared/physics.md is the contract these values follow.
+ellipsoid. docs/physics.md is the contract these values follow.
 """
 
 R_EARTH_M = 6378136.303            # equatorial radius, Table 1 (also the gravity reference radius)

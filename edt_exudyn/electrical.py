@@ -1,6 +1,6 @@
 """Bare electrodynamic tether electrical model (OML): shells around kernels/oml.py.
 
-physics.md, "Bare-tether electrical model (OML)"; the paper's Section 4 (eqs. 1-6). SI
+docs/physics.md, "Bare-tether electrical model (OML)"; the paper's Section 4 (eqs. 1-6). SI
 throughout. Conventions:
 
 - u_t points from the electron emitter (EE) to the far tip; E_m = (v_rel x B) . u_t.
@@ -10,7 +10,7 @@ throughout. Conventions:
   (s = 0 at the EE, s = L at the far tip). In passive mode electrons collected near the far
   tip flow to the emitter, so the conventional current flows from the emitter towards the
   tip: I > 0. The force is F = integral I u x B ds and F . v_rel = -E_m integral I ds.
-- Normalised results follow physics.md: i = I/(sigma |E_m| A), phi = DeltaV/(|E_m| L*),
+- Normalised results follow docs/physics.md: i = I/(sigma |E_m| A), phi = DeltaV/(|E_m| L*),
   xi_t = L_b/L*, and i_av = integral I ds / (sigma |E_m| A L) over the whole length
   L = L_b + L_ins (paper eq. 1 with |E_m|).
 
@@ -96,7 +96,7 @@ class TetherGeometry:
 
     @property
     def lstar_coefficient(self):
-        """K in L* = K (|E_m| / N0^2)^(1/3) (SI), physics.md eq. for L* (paper eq. 3)."""
+        """K in L* = K (|E_m| / N0^2)^(1/3) (SI), docs/physics.md eq. for L* (paper eq. 3)."""
         k = 9.0 * math.pi ** 2 * c.ELECTRON_MASS_KG * self.sigma_S_m ** 2 / (128.0 * c.ELEMENTARY_CHARGE_C ** 3)
         return (2.0 * self.area_m2 / self.perimeter_m) ** (2.0 / 3.0) * k ** (1.0 / 3.0)
 
@@ -133,7 +133,7 @@ class ElectricalHardware:
 
 
 def characteristic_length_m(Em_V_m, N0_m3, geometry):
-    """L* (m), physics.md / paper eq. 3; broadcasts over arrays."""
+    """L* (m), docs/physics.md / paper eq. 3; broadcasts over arrays."""
     return geometry.lstar_coefficient * (np.abs(Em_V_m) / np.square(N0_m3)) ** (1.0 / 3.0)
 
 

@@ -8,7 +8,7 @@ Table 1 (``constants.MU_EARTH_M3_S2``, ``constants.R_EARTH_M``). The harmonics t
 EGM2008 fully normalised C_nm, S_nm (tide-free, Pavlis et al. 2012, NGA) unchanged, although
 EGM2008 itself was fitted with GM = 3.986004415e14 m^3/s^2 and R = 6378136.3 m: the benchmark
 prescribes Table 1's constants for all peers, and the mismatch (1e-6 in mu, 5e-10 in R) is far
-below the other model differences. "j2" uses J2 = ``constants.J2_EGM96`` (physics.md, Gravity).
+below the other model differences. "j2" uses J2 = ``constants.J2_EGM96`` (docs/physics.md, Gravity).
 """
 import functools
 import importlib.resources

@@ -5,7 +5,7 @@ Solar driver: IRI's coefficients describe *smoothed* solar activity (its classic
 is a 12-month running mean), so PyIRI is driven by the 81-day centred mean F10.7
 (``SpaceWeather.f107_81day_sfu``, 166.2 sfu for the benchmark epoch), not by the daily
 value. The EDT current grows about linearly with N_0 in the short-tether regime, so this
-choice moves deorbit times by tens of percent (physics.md, Environment).
+choice moves deorbit times by tens of percent (docs/physics.md, Environment).
 
 Two paths:
 

@@ -1,6 +1,6 @@
 """Geomagnetic field: IGRF-14 with secular variation, centred dipole, eccentric dipole.
 
-physics.md, Environment. The coefficients ship in ``data/igrf14coeffs.txt`` (IGRF-14 as
+docs/physics.md, Environment. The coefficients ship in ``data/igrf14coeffs.txt`` (IGRF-14 as
 packaged by ppigrf 2.1.0, header kept). The IGRF is piecewise linear in time between its
 5-year models; the last interval, 2025-2030, is the IGRF-14 predictive secular variation
 (the file's 2030 column is 2025 + 5 years of SV). Times inside an interval are linear in

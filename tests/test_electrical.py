@@ -1,6 +1,6 @@
-"""Tests of edt_exudyn/electrical.py and kernels/oml.py (bare-tether OML model, physics.md).
+"""Tests of edt_exudyn/electrical.py and kernels/oml.py (bare-tether OML model, docs/physics.md).
 
-Each test names its independent reference: the analytic laws of physics.md (paper eqs. 4-5),
+Each test names its independent reference: the analytic laws of docs/physics.md (paper eqs. 4-5),
 an independent slow solver written here (scipy solve_ivp + brentq, in normalised and in SI
 variables), the energy balance derived from the ODEs, or the accurate solver where the test
 is about the fast path (the accurate solver is itself checked against the slow solver).
@@ -76,7 +76,7 @@ def solve_n(xi_b, xi_ins, s, phi_C, r, w, mu=0.0, wrong_floating=1.0, rtol=1e-10
 
 # ---- analytic laws ----------------------------------------------------------------------
 def test_short_tether_law():
-    # physics.md / paper eq. (4): i_av -> 0.3 xi_t^(3/2) for xi_t << 1 (phi_C = r = w = 0);
+    # docs/physics.md / paper eq. (4): i_av -> 0.3 xi_t^(3/2) for xi_t << 1 (phi_C = r = w = 0);
     # the relative correction is itself O(xi_t^(3/2)), so bound it by 0.25 xi_t^(3/2)
     for xi in (1e-3, 3e-3, 1e-2):
         i_av = solve_n(xi, 0, 1, 0, 0, 0)[0]
@@ -84,7 +84,7 @@ def test_short_tether_law():
 
 
 def test_long_tether_law_and_plateau():
-    # physics.md / paper eq. (5): i_av = 1 - 1/xi_t exactly for xi_t >= 4 (phi_C = r = w = 0),
+    # docs/physics.md / paper eq. (5): i_av = 1 - 1/xi_t exactly for xi_t >= 4 (phi_C = r = w = 0),
     # the tether carrying the short-circuit current i = 1 beyond xi = 4 from the tip
     for xi in (4.0, 4.5, 10.0, 37.0, 100.0):
         i_av, i_C, phi0, phiE, status = solve_n(xi, 0, 1, 0, 0, 0)
@@ -500,7 +500,7 @@ def test_lorentz_force_kernel():
 
 
 def test_characteristic_length():
-    # reference: physics.md L* formula evaluated by hand for the tape (2A/p ~ 49.9 um)
+    # reference: docs/physics.md L* formula evaluated by hand for the tape (2A/p ~ 49.9 um)
     Em, N0 = 0.1, 1e11
     k = 9 * math.pi ** 2 * c.ELECTRON_MASS_KG * TAPE.sigma_S_m ** 2 * Em / (128 * c.ELEMENTARY_CHARGE_C ** 3 * N0 ** 2)
     ref = (2 * 0.02 * 50e-6 / (2 * (0.02 + 50e-6))) ** (2 / 3) * k ** (1 / 3)

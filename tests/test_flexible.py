@@ -1,7 +1,7 @@
 """Tests of the flexible tether as a run mode (edt_exudyn/tether/run.py, plots.py).
 
-Each test names its independent reference: the interface contract (shared/checks/contract.py),
-physics.md's passive-mode power law F . v_rel = -E_m integral I ds, the straight-tether ALV kernel
+Each test names its independent reference: the interface contract (the interface contract check),
+docs/physics.md's passive-mode power law F . v_rel = -E_m integral I ds, the straight-tether ALV kernel
 (kernels/forces.alv_tether_state), the accurate segment-wise shell (electrical.solve_segments) fed
 with fields evaluated here, the straight-tether law (kernels/oml.oml_accurate), the solver's own step
 count, or linear libration theory.
@@ -57,7 +57,7 @@ def initial_points(mbs, handles):
 
 @pytest.mark.parametrize("attitude", ["lumped_mass", "ancf"])
 def test_cli_run_writes_the_flexible_columns_and_nodes(attitude, tmp_path):
-    # Reference: the interface contract (shared/checks/contract.py runs exactly this command and
+    # Reference: the interface contract (the interface contract check runs exactly this command and
     # checks these column names), plus the nodes.npz layout the plots read.
     code = cli.main(["run", "EM1-tape", "-o", str(tmp_path), "--set", f"tether.attitude={attitude}",
                      "--set", "tether.elements=5", "--set", "simulation.duration_days=0.002"])
@@ -78,7 +78,7 @@ def test_cli_run_writes_the_flexible_columns_and_nodes(attitude, tmp_path):
 
 
 def test_lorentz_power_on_the_tether_is_negative_in_passive_mode(em1):
-    # Reference: physics.md, F . v_rel = -E_m integral I ds < 0 in passive mode; per segment,
+    # Reference: docs/physics.md, F . v_rel = -E_m integral I ds < 0 in passive mode; per segment,
     # sum_k E_k J0_k. Checked on the built straight tether and on a shape bowed by 100 m, with the
     # power of the point loads the hook returns (what the dynamics receives).
     case, blocks, y0, (model, mbs, handles, loads) = em1_system(em1, elements=10)
@@ -260,7 +260,7 @@ def test_plot_flexible_writes_the_figures_and_the_gif(tmp_path):
 
 
 def test_model_from_the_case_keeps_the_total_mass():
-    # Reference: physics.md, M_s = 500 kg is the whole system; tether mass rho A L by hand.
+    # Reference: docs/physics.md, M_s = 500 kg is the whole system; tether mass rho A L by hand.
     case = load_case("EM1-tape", ["tether.attitude=ancf"])
     model = R.tether_model(case)
     tether = 2700.0 * 0.02 * 50e-6 * 2000.0

@@ -31,7 +31,7 @@ def sw_file(tmp_path):
 
 
 def test_benchmark_values():
-    # Reference: the benchmark definition (physics.md, Environment) and, independently,
+    # Reference: the benchmark definition (docs/physics.md, Environment) and, independently,
     # CelesTrak's record of 2000-01-01 in the shipped sample file.
     b = spw.BENCHMARK_2000
     assert (b.f107_daily_sfu, b.f107_81day_sfu, b.ap_daily) == (130.1, 166.2, 30.0)

@@ -254,7 +254,7 @@ def test_solvers_agree_and_runs_are_repeatable():
     # (0.5 s, linear springs) agree on the libration and the centre of mass; a Verlet run after
     # them reproduces the first one, so simulate restored the initial state and the
     # tension-only springs. Measured over 1000 s: RK44 1e-8 deg and 9 mm, generalized-alpha
-    # 0.003 deg and 0.19 m (its O(h^2) orbit error, shared/exudyn-notes.md).
+    # 0.003 deg and 0.19 m (its O(h^2) orbit error, docs/exudyn-notes.md).
     model = FlexibleTetherModel(**SOFT)
     mbs, handles = build(model, *circular_state(), libration_deg=(5.0, 2.0))
     verlet = simulate(mbs, handles, 1000.0, 20.0)

@@ -55,7 +55,7 @@ def tether_direction(r, fb):
 
 @njit
 def motional_field(v_rel, B, u):
-    """E_m = (v_rel x B) . u_t (V/m), physics.md."""
+    """E_m = (v_rel x B) . u_t (V/m), docs/physics.md."""
     return ((v_rel[1] * B[2] - v_rel[2] * B[1]) * u[0] + (v_rel[2] * B[0] - v_rel[0] * B[2]) * u[1]
             + (v_rel[0] * B[1] - v_rel[1] * B[0]) * u[2])
 

@@ -158,7 +158,7 @@ def gravity_accel_eci(r_eci, theta, block):
 
     r_eci (3,) position (m); theta Earth rotation angle (rad), used only by the harmonics, which
     are evaluated in ECEF and rotated back. Kepler and J2 are symmetric about the rotation axis,
-    so they skip both rotations. Equations: physics.md, Gravity; Montenbruck & Gill 3.2.
+    so they skip both rotations. Equations: docs/physics.md, Gravity; Montenbruck & Gill 3.2.
     """
     out = np.empty(3)
     if int(block[GRAVITY_KIND]) != KIND_HARMONICS:

@@ -1,9 +1,9 @@
 """Bare-tether OML electrical kernels: normalised shooting solver, fast table path,
 segment-wise (curved tether) solver and the straight-tether Lorentz force.
 
-physics.md, "Bare-tether electrical model (OML)" is the contract; Sanmartin et al. (1993),
+docs/physics.md, "Bare-tether electrical model (OML)" is the contract; Sanmartin et al. (1993),
 Ahedo & Sanmartin (2002) for the equations. Every kernel works in SI or in the normalised
-variables of physics.md:
+variables of docs/physics.md:
 
     xi = x/L*,  i = I/(sigma |E_m| A),  phi = DeltaV/(|E_m| L*),
 
@@ -18,7 +18,7 @@ covers every mode, written with s = sign(E_m) (s = +1 passive, s = -1 active):
 
 a = N0_k/N0_ref and e = E_k/|E_ref| are 1 and s on a straight tether; they carry the local
 plasma density and motional field of segment k on a curved one. For s = -1 this is exactly
-physics.md's active mode (dphi/dxi = i + 1, then the insulated segment, phi_E = phi_C + w/i_B,
+docs/physics.md's active mode (dphi/dxi = i + 1, then the insulated segment, phi_E = phi_C + w/i_B,
 plus an optional series resistor).
 
 Current sign convention (all kernels): I(s) > 0 flows along +u_t, i.e. from the emitter end
