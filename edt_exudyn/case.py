@@ -153,7 +153,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "electric": {
         "model": Key(str, "", None, "models/<name>.toml filling this section"),
-        "mode": Key(str, "passive", _choice("passive", "active"), ""),
+        "mode": Key(str, "passive", _choice("passive", "active"),
+                    "passive: drag from the motional EMF; active: a supply drives the current against it (thrust)"),
         "emitter_drop_V": Key(float, 0.0, _num(hi=0.0), "V_C <= 0"),
         "resistance_ohm": Key(float, 0.0, _num(0.0), "series resistor R"),
         "supply_power_W": Key(float, 0.0, _num(0.0), "power supply W_e"),
@@ -535,6 +536,14 @@ def _check_current_law(path, values: dict):
         raise CaseError(path, f"electric.{needs[law]}", f"must be > 0 with electric.control = {law!r}")
     if law == "station_keeping" and e["sk_target_km"] is None:
         raise CaseError(path, "electric.sk_target_km", "must be set with electric.control = 'station_keeping'")
+    # electric.mode is what the hardware does: active drives the current against the motional
+    # EMF with a power supply (thrust), which a passive system cannot
+    supplied = e["supply_power_W"] > 0.0 or law == "constant_power" or t["type"] == "bpt"
+    if e["mode"] == "active" and not supplied:
+        raise CaseError(path, "electric.mode", "'active' needs a power supply (electric.supply_power_W > 0, "
+                        "electric.control = 'constant_power', or tether.type = 'bpt')")
+    if e["mode"] == "passive" and law == "station_keeping":
+        raise CaseError(path, "electric.mode", "'station_keeping' thrusts: it needs electric.mode = 'active'")
     if law == "libration_suppression" and t["attitude"] in ("alv", "spinning"):
         raise CaseError(path, "electric.control", f"'libration_suppression' needs a libration state "
                         f"(tether.attitude = rigid_bar | lumped_mass | ancf), got {t['attitude']!r}")

@@ -158,3 +158,12 @@ def test_no_symlinks_and_one_version():
     assert "version =" not in (root / "pyproject.toml").read_text().split("[tool.setuptools.dynamic]")[0]
     from importlib import metadata
     assert metadata.version("edt_exudyn") == edt.__version__
+
+
+def test_electric_mode_is_checked_against_the_hardware():
+    # an active system needs a supply to drive the current against the EMF; station keeping thrusts
+    with pytest.raises(edt.CaseError, match="electric.mode"):
+        edt.load_case("EM1-tape", {"electric.mode": "active"})
+    assert edt.load_case("EM4-round").electric.mode == "active"
+    with pytest.raises(edt.CaseError, match="electric.mode"):
+        edt.load_case("SK-600km", {"electric.mode": "passive"})
