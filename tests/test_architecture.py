@@ -42,10 +42,12 @@ def test_force_registry_drives_the_compiled_sum():
     blocks = forces.compose(case)
     y0 = ATTITUDES["alv"].initial_state(case)
     r, v = y0[:3], y0[3:]
-    ctx = force_context(0.0, r, tether_direction(r, blocks[L.BLK_FORCE]), blocks)
+    u = tether_direction(r, blocks[L.BLK_FORCE])
+    ctx = force_context(0.0, r, u[0], u[1], u[2], blocks)
     # Reference: each registered kernel called on its own
     parts = {name: term.kernel(0.0, r, v, ctx, blocks) for name, term in forces.FORCES.items()}
     np.testing.assert_allclose(total_accel(0.0, r, v, ctx, blocks), sum(parts.values()), rtol=1e-15, atol=0)
+    assert ctx[L.CTX_HEIGHT] == pytest.approx(np.linalg.norm(r) - 6378137.0, abs=30e3)
     # a switch in blocks[BLK_TERMS] removes exactly its term
     off = list(blocks)
     off[L.BLK_TERMS] = blocks[L.BLK_TERMS].copy()

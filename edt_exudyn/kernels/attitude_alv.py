@@ -1,9 +1,10 @@
 """The point-mass system with its tether aligned with the local vertical (ALV): the state
 is the centre of mass's inertial position and velocity, y = [r, v] (kernels/layout.py)."""
+import math
+
 from .force_sum import force_context, total_accel
-from .forces import tether_direction
 from .jit import njit
-from .layout import BLK_FORCE
+from .layout import BLK_FORCE, FORCE_TETHER_SIGN
 
 
 @njit
@@ -11,11 +12,13 @@ def derivative(t, y, blocks, dy):
     """dy/dt of [r, v], written into ``dy`` (6,)."""
     r = y[0:3]
     v = y[3:6]
-    ctx = force_context(t, r, tether_direction(r, blocks[BLK_FORCE]), blocks)
-    a = total_accel(t, r, v, ctx, blocks)
+    # u_t = +r/|r| deployed up, -r/|r| down (kernels/forces.tether_direction)
+    k = blocks[BLK_FORCE][FORCE_TETHER_SIGN] / math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+    ctx = force_context(t, r, k * y[0], k * y[1], k * y[2], blocks)
+    ax, ay, az = total_accel(t, r, v, ctx, blocks)
     dy[0] = y[3]
     dy[1] = y[4]
     dy[2] = y[5]
-    dy[3] = a[0]
-    dy[4] = a[1]
-    dy[5] = a[2]
+    dy[3] = ax
+    dy[4] = ay
+    dy[5] = az

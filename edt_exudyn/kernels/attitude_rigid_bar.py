@@ -306,7 +306,7 @@ def evaluate(t, y, blocks, dy):
     d, bt, bp = bar_axes(theta, phi, er, et, en)
     sign = fb[FORCE_TETHER_SIGN]
     u = np.array([sign * d[0], sign * d[1], sign * d[2]])
-    ctx = force_context(t, r, u, blocks)
+    ctx = force_context(t, r, u[0], u[1], u[2], blocks)
     inertia = ab[ATT_INERTIA]
     length = ab[ATT_LENGTH]
     s_cm = ab[ATT_CM_FROM_EMITTER]

@@ -21,7 +21,8 @@ from ..forces import FORCES
 from .attitude_rigid_bar import orbital_frame
 from .force_sum import TERM_KERNELS, force_context
 from .jit import njit
-from .layout import ATT_SPIN_ANGLE0, ATT_SPIN_POINTS, ATT_SPIN_RATE, BLK_ATTITUDE, BLK_FORCE, BLK_TERMS, CTX_U, \
+from .layout import ATT_SPIN_ANGLE0, ATT_SPIN_POINTS, ATT_SPIN_RATE, BLK_ATTITUDE, BLK_FORCE, BLK_TERMS, CTX_HEIGHT, \
+    CTX_LAT, CTX_LON, CTX_THETA, CTX_U, \
     FORCE_TETHER_SIGN
 
 GRAVITY_TERM = list(FORCES).index("gravity")
@@ -49,7 +50,8 @@ def spinning_accel(t, r, v, blocks):
     ab = blocks[BLK_ATTITUDE]
     sign = blocks[BLK_FORCE][FORCE_TETHER_SIGN]
     psi = spin_angle(t, ab)
-    ctx = force_context(t, r, spin_direction(psi, r, v, sign), blocks)
+    u0 = spin_direction(psi, r, v, sign)
+    ctx = force_context(t, r, u0[0], u0[1], u0[2], blocks)
     m = int(ab[ATT_SPIN_POINTS])
     on = blocks[BLK_TERMS]
     a = np.zeros(3)
@@ -62,9 +64,8 @@ def spinning_accel(t, r, v, blocks):
                 acc = np.zeros(3)
                 for k in range(m):
                     u = spin_direction(psi + 2.0 * math.pi * k / m, r, v, sign)
-                    for j in range(3):
-                        ctx[CTX_U + j] = u[j]
-                    acc += term(t, r, v, ctx, blocks)
+                    ctx_k = (ctx[CTX_THETA], ctx[CTX_LAT], ctx[CTX_LON], ctx[CTX_HEIGHT], u[0], u[1], u[2])
+                    acc += term(t, r, v, ctx_k, blocks)
                 a += acc / m
         i += 1
     return a

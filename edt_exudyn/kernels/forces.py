@@ -95,7 +95,7 @@ def tether_state_at(t_s, r, v, theta, lat, lon, h, u, blocks):
 def accel_lorentz(t_s, r, v, ctx, blocks):
     """Lorentz force of the straight tether's OML current (along ctx's u_t) over the system mass."""
     F = tether_state_at(t_s, r, v, ctx[CTX_THETA], ctx[CTX_LAT], ctx[CTX_LON], ctx[CTX_HEIGHT],
-                        ctx[CTX_U:CTX_U + 3], blocks)[4]
+                        (ctx[CTX_U], ctx[CTX_U + 1], ctx[CTX_U + 2]), blocks)[4]
     return F / blocks[BLK_FORCE][FORCE_SYSTEM_MASS]
 
 
@@ -110,7 +110,7 @@ def accel_drag(t_s, r, v, ctx, blocks):
     speed = math.sqrt(vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2])
     coef = fb[FORCE_DRAG_COEF] * fb[FORCE_DRAG_ON]
     if fb[FORCE_TETHER_DRAG_ON] != 0.0 and speed > 0.0:
-        u = ctx[CTX_U:CTX_U + 3]
+        u = (ctx[CTX_U], ctx[CTX_U + 1], ctx[CTX_U + 2])
         cos_a = (u[0] * vr[0] + u[1] * vr[1] + u[2] * vr[2]) / speed
         coef += fb[FORCE_TETHER_DRAG_AREA] * math.sqrt(max(0.0, 1.0 - cos_a * cos_a))
     k = -0.5 * rho * coef * speed
