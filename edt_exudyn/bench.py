@@ -473,7 +473,10 @@ def main(args):
                 ("flexible tether", lambda: _bench_flexible(repeat, args.quick)),
                 ("start-up", lambda: bench_startup(repeat)),
                 ("cold start and output (issue 9)", lambda: bench_cold_start(repeat, args.quick))]
+    only = [o.lower() for o in (getattr(args, "only", None) or [])]
     for title, fn in sections:
+        if only and not any(o in title.lower() for o in only):
+            continue
         print(f"[{title}]")
         for label, value in fn():
             print(f"  {label:62s} {value}")

@@ -231,6 +231,8 @@ def build_parser():
     b = sub.add_parser("bench", help="measure speeds side by side with baselines")
     b.add_argument("--repeat", type=int, default=3, help="repetitions; medians are reported")
     b.add_argument("--quick", action="store_true", help="shorter spans")
+    b.add_argument("--only", action="append", metavar="SECTION",
+                   help="run only the sections whose title holds SECTION (e.g. deorbit, 'cold start'); repeatable")
     b.set_defaults(func=cmd_bench)
     pl = sub.add_parser("plot", help="draw the figures of a run directory")
     pl.add_argument("rundir", nargs="+", help="OUTDIR/NAME of a run, or of sweeps (one map panel each)")
