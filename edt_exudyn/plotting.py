@@ -62,6 +62,11 @@ def save(fig, png_path) -> Path:
     png_path = Path(png_path)
     png_path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png_path, dpi=DPI)
+    try:
+        # the SVG keeps the layout the PNG computed: the constrained layout is most of a save
+        fig.set_layout_engine("none")
+    except RuntimeError:
+        pass
     fig.savefig(png_path.with_suffix(".svg"))
     plt.close(fig)
     return png_path
