@@ -196,11 +196,6 @@ def density_blocks(case):
     return iono, atmo
 
 
-def tether_geometry(case):
-    """The case's tether geometry (one construction: ``Case.tether_geometry``)."""
-    return case.tether_geometry
-
-
 def electrical_hardware(case):
     from .electrical import ElectricalHardware
     e = case.electric

@@ -17,7 +17,7 @@ from edt_exudyn import cli
 from edt_exudyn.case import load_case
 from edt_exudyn.crosscheck import curved_tether_crosscheck
 from edt_exudyn.electrical import solve_segments
-from edt_exudyn.environment import electrical_hardware, tether_geometry
+from edt_exudyn.environment import electrical_hardware
 from edt_exudyn.forces import compose
 from edt_exudyn.kernels import layout as L
 from edt_exudyn.kernels.env_tables import electron_density_table_m3
@@ -126,7 +126,7 @@ def test_distributed_force_on_a_straight_tether_matches_the_alv_force(em1):
         N0 = np.array([electron_density_table_m3(0.0, *geodetic_position(m, theta, fb), blocks[L.BLK_IONOSPHERE])
                        for m in mids])
         v_rel = np.array([relative_velocity(m, vm, fb[L.FORCE_OMEGA]) for m, vm in zip(mids, vmids)])
-        ref = solve_segments(P, v_rel, B, N0, electrical_hardware(case), tether_geometry(case))
+        ref = solve_segments(P, v_rel, B, N0, electrical_hardware(case), case.tether_geometry)
         np.testing.assert_allclose(total, ref.force_N, rtol=1e-6, atol=1e-12)
 
 
