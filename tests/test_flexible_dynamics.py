@@ -167,10 +167,10 @@ def test_libration_switch_keeps_the_current_off_while_it_would_pump():
     np.testing.assert_array_equal(on, runs["switch"]["current_on"] == 1.0)
 
 
-def _explicit_comparison(attitude, elements, days):
+def _explicit_comparison(attitude, elements, days, *extra):
     """Default settings against explicit RK44 at its stable step: (cm, shape, tension) errors."""
     case, blocks, y0 = em1(attitude, f"tether.elements={elements}", f"simulation.duration_days={days}",
-                           f"simulation.output_step_s={days * 86400 / 6}")
+                           f"simulation.output_step_s={days * 86400 / 6}", *extra)
     default = R.run_flexible(case, blocks, y0).run
     explicit = R.run_flexible(case, blocks, y0, solver="rk44").run
     assert default.solver == "generalized_alpha" and abs(default.step_s - 0.5) < 0.01
@@ -183,30 +183,31 @@ def _explicit_comparison(attitude, elements, days):
 
 @pytest.mark.parametrize("attitude, elements", [("lumped_mass", 10), ("ancf", 4)])
 def test_default_solver_follows_an_explicit_run_briefly(attitude, elements):
-    # Reference: RK44 at its stable step (5-20 ms) over 0.003 days (4 min) with the full loads.
-    # Measured: centre of mass 7.5 cm for both (generalized-alpha's start: a ~0.3 mm/s offset that
-    # the free-fall test sees too), shape 4 mm (chain) and 0.33 m (ANCF, 500 m elements), tension
-    # 7e-5 N (chain); the explicit ANCF run's tension rings by +-0.3 N in the cable's axial modes
-    # (damping ratio 0.01), which generalized-alpha damps numerically, so ANCF's bound is loose.
-    cm, shape, tension, scale = _explicit_comparison(attitude, elements, 0.003)
+    # Reference: RK44 at its stable step (5-20 ms) over 0.003 days (4 min) with the full loads, the
+    # current ramped over 300 s. Measured: centre of mass 7.5 cm for both (generalized-alpha's
+    # start: a ~0.3 mm/s offset that the free-fall test sees too), shape 0.5 mm (chain) and 5 mm
+    # (ANCF, 500 m elements), tension 2.3e-4 N (chain) and 0.025 N of 0.14 N (ANCF: the first axial
+    # mode, 4 s, which the bowing of 500 m elements excites through the interpolation's locking
+    # error in both runs and generalized-alpha damps at 0.5 s). Switched on at once, the current
+    # rings ANCF's tension between -0.09 and 0.44 N (tension.py).
+    cm, shape, tension, scale = _explicit_comparison(attitude, elements, 0.003, "electric.current_ramp_s=300")
     assert cm < 0.15
-    assert shape < (0.02 if attitude == "lumped_mass" else 0.6)
-    assert tension < (1e-3 if attitude == "lumped_mass" else 0.9 * scale)
+    assert shape < 0.02
+    assert tension < (1e-3 if attitude == "lumped_mass" else 0.25 * scale)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("attitude, elements", [("lumped_mass", 40), ("ancf", 10)])
 def test_default_solver_follows_an_explicit_run_over_005_days(attitude, elements):
     # Reference: RK44 at its stable step over 0.05 days, full EM1 loads (the Lorentz force bows the
-    # tether by ~100-250 m). Measured for ANCF (10 elements): centre of mass 0.32 m at 0.5 s,
-    # 0.077 m at 0.25 s, 0.015 m at 0.125 s (second order); the 35 m once reported by the bench was
-    # its reference at 0.125 s under generalized-alpha with rho_inf 0.9, not the model (solve.py).
-    # ANCF's tension is not compared here: its Gauss-point tensions alternate in sign by ~0.2 N
-    # from element to element after 0.05 days (open in issue 10); the chain's tension is.
+    # tether by ~100-250 m). Measured for ANCF (10 elements): centre of mass 0.36 m at 0.5 s
+    # (0.077 m at 0.25 s, 0.015 m at 0.125 s: second order), shape 0.83 m, tension 0.024 N of
+    # 0.32 N (the force the elements transmit to their nodes; the Gauss-point strains differed by
+    # up to 0.44 N, tension.py); the 35 m once reported by the bench was its reference at 0.125 s
+    # under generalized-alpha with rho_inf 0.9, not the model (solve.py).
     cm, shape, tension, scale = _explicit_comparison(attitude, elements, 0.05)
     assert cm < 1.0 and shape < 2.0
-    if attitude == "lumped_mass":
-        assert tension < 0.2 * scale
+    assert tension < (0.2 if attitude == "lumped_mass" else 0.15) * scale
 
 
 def _decay_m(t, y):

@@ -161,8 +161,8 @@ def test_prestretch_starts_at_static_length(discretisation):
 
 
 def test_chain_and_ancf_agree_on_tension_and_libration():
-    # Reference: the other discretisation (same tether, 4 elements each; ANCF tension at the
-    # element midpoints, where the chain's segment tension is the static one). Measured:
+    # Reference: the other discretisation (same tether, 4 elements each; ANCF tension recovered
+    # from the elements' nodal forces, tension.element_tensions). Measured:
     # libration within 4e-7 deg, mean tensions within 0.025 %.
     runs = {}
     for discretisation in ("lumped_mass", "ancf"):
@@ -174,6 +174,47 @@ def test_chain_and_ancf_agree_on_tension_and_libration():
     assert np.max(np.abs(chain.libration_outplane_deg - ancf.libration_outplane_deg)) < 0.02
     assert np.allclose(chain.tension_N.mean(axis=0), ancf.tension_N.mean(axis=0), rtol=5e-3)
     assert chain.tension_max_N == pytest.approx(ancf.tension_max_N, rel=0.05)
+
+
+def _elastic_energy_J(positions, slopes, model, order=8):
+    """int EA/2 (|r'| - 1)^2 ds over every element of the cubic Hermite cable (Gauss, ``order``)."""
+    le, total = model.element_length_m, 0.0
+    xg, wg = np.polynomial.legendre.leggauss(order)
+    for x, w in zip((xg + 1) / 2, wg / 2):
+        r_s = ((6 * x - 6 * x**2) / le * (positions[1:] - positions[:-1]) + (1 - 4 * x + 3 * x**2) * slopes[:-1]
+               + (3 * x**2 - 2 * x) * slopes[1:])
+        total += w * le * 0.5 * model.axial_stiffness_N * np.sum((np.linalg.norm(r_s, axis=1) - 1.0) ** 2)
+    return total
+
+
+def test_ancf_tension_is_the_force_the_elements_put_on_their_nodes():
+    # Reference: central finite differences of the cable's elastic energy. The force element k
+    # puts on node k+1 is -dU_k/dr_{k+1}; along the node's tangent it is the element's tension.
+    # A bowed 4-element tape (radius 1.5 km) at orbital coordinates, a stretch of 1e-6 and random
+    # slope lengths of +-3e-6 (the size of the interpolation's locking error, tension.py): the
+    # recovered forces match the derivative to 1e-4 N.
+    from edt_exudyn.tether.tension import element_tensions
+    model = FlexibleTetherModel(**TAPE)
+    rng = np.random.default_rng(7)
+    radius, centre = 1500.0, np.array([A_600, 0.0, 0.0])
+    angle = np.linspace(0.0, model.length_m / radius, model.elements + 1)
+    stretch = 1.0 + 1e-6
+    positions = centre + radius * stretch * np.c_[np.sin(angle), 1.0 - np.cos(angle), np.zeros_like(angle)]
+    slopes = (stretch + rng.uniform(-3e-6, 3e-6, angle.size))[:, None] * np.c_[np.cos(angle), np.sin(angle),
+                                                                                np.zeros_like(angle)]
+    still = np.zeros_like(positions)
+    recovered = element_tensions(positions, slopes, still, still, model)
+    tangent = slopes / np.linalg.norm(slopes, axis=1)[:, None]
+    h = 1e-4    # m: the energy's round-off at 7e6 m coordinates stays below 1e-9 of the difference
+    for k in range(model.elements):
+        ends = []
+        for node, sign in ((k, -1.0), (k + 1, 1.0)):
+            def element_energy(shift):
+                p = positions[k:k + 2].copy()
+                p[node - k] += shift * tangent[node]
+                return _elastic_energy_J(p, slopes[k:k + 2], model)
+            ends.append(sign * (element_energy(h) - element_energy(-h)) / (2 * h))
+        assert recovered[k] == pytest.approx(np.mean(ends), abs=1e-4)
 
 
 def j2_potential(r):

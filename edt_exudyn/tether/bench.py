@@ -18,7 +18,7 @@ CPU time is less noisy than wall time, which is reported too), median of ``repea
 at its stable step (solve.stable_step_s: 0.8 of the stability limit of the highest axial mode,
 2.7 ms for the chain, 5.4 ms for ANCF) over ``accuracy_days`` (0.05; 0.005 with ``quick``);
 accuracy: centre of mass, end mass, shape (largest point offset from the centre of mass) and
-tension (largest element difference; ANCF: the Gauss-point means) at the end and at worst.
+tension (largest element difference; ANCF: the force the elements transmit to their nodes) at the end and at worst.
 
 Published (the paper, Section 6): EDTSim, 41 mass points, 2.4 days per day (3.40 GHz CPU); DYNAT,
 10 continuous elements, 1.2 days per day (4.2 GHz CPU).

@@ -168,7 +168,8 @@ class TetherSensors:
     point_velocity: tuple[int, ...]    # N+1 (ANCF: Coordinates_t, slopes rates included)
     body_position: tuple[int, int]     # centres of mass of mother and end body
     body_velocity: tuple[int, int]
-    tension: tuple[int, ...]           # N axial forces (ANCF: at the element midpoints)
+    tension: tuple[int, ...]           # N axial forces (ANCF: at the element midpoints, read only by the
+                                       # strain guard; outputs use tension.element_tensions)
     body_rotation: tuple = ()          # rigid ends: rotation matrices (body to inertial) of mother and end
 
 

@@ -44,7 +44,7 @@ import exudyn as exu
 from ..interrupt import stop_requests
 
 from .bodies import BodyTorques
-from .tension import MAX_SWITCH_ITERATIONS, ActiveSet, gauss_tensions, slack_statistics
+from .tension import MAX_SWITCH_ITERATIONS, ActiveSet, element_tensions, gauss_tensions, slack_statistics
 
 SOLVERS = {
     "verlet": exu.DynamicSolverType.VelocityVerlet,
@@ -77,8 +77,9 @@ class TetherRun:
     for deployment "up") in the orbital frame of the centre of mass (e_r radial, e_n orbit
     normal, e_t = e_n x e_r): in-plane = atan2(u.e_t, u.e_r), out-of-plane = asin(u.e_n).
     Tension is the axial force (N) per element: the chain's springs (tension-only: never
-    negative, under every solver), or for ANCF the mean of the element's two Gauss-point
-    tensions (``tension_gauss_N``; negative = compression, tension.py).
+    negative, under every solver), or for ANCF the force the element transmits to its nodes
+    (negative = compression; tension.element_tensions; the raw Gauss-point values, which carry
+    the interpolation's locking error, are ``tension_gauss_N``).
     """
     time_s: np.ndarray                   # (n_out,)
     positions_m: np.ndarray              # (n_out, N+1, 3) tether points (attachment points at the ends)
@@ -98,8 +99,8 @@ class TetherRun:
     stop_reason: str = "duration"        # "duration", "callback", "interrupted" or "error: ..."
     load_calls: int = 0                  # evaluations of the Python load object (0: none)
     solver_stats: dict = None            # exudyn's step and Newton counters of the run
-    slack_fraction: np.ndarray = None    # (n_out,) elements (ANCF: Gauss points) with tension <= 0
-    tension_min_N: np.ndarray = None     # (n_out,) smallest element (ANCF: Gauss-point) tension
+    slack_fraction: np.ndarray = None    # (n_out,) elements with tension <= 0
+    tension_min_N: np.ndarray = None     # (n_out,) smallest element tension
     tension_gauss_N: np.ndarray = None   # ANCF: (n_out, 2N) tension at the Gauss points
     body_rotations: np.ndarray = None    # lumped: (n_out, 2, 3, 3) body-to-inertial rotation matrices
 
@@ -204,6 +205,7 @@ def _sample(handles, t_s, sample):
     slopes = slope_rates = None
     if handles.model.discretisation == "ancf":
         slopes, slope_rates = points[:, 3:], rates[:, 3:]
+        tension = element_tensions(points[:, :3], slopes, rates[:, :3], slope_rates, handles.model)
     return Sample(t_s, points[:, :3], rates[:, :3], body_positions, body_velocities,
                   handles.center_of_mass(body_positions, points[:, :3], slopes),
                   handles.center_of_mass(body_velocities, rates[:, :3], slope_rates), tension)
@@ -486,8 +488,8 @@ def _tether_run(samples, handles, first, output_step_s, solver, step_s, wall_tim
     tension_gauss = None
     if slopes is not None:
         tension_gauss = gauss_tensions(positions, slopes, velocities, slope_rates, model)
-        tension = 0.5 * (tension_gauss[:, 0::2] + tension_gauss[:, 1::2])
-    slack, tension_min = slack_statistics(tension if tension_gauss is None else tension_gauss)
+        tension = element_tensions(positions, slopes, velocities, slope_rates, model)
+    slack, tension_min = slack_statistics(tension)
     return TetherRun(
         time_s=(first + np.arange(n_samples)) * output_step_s, positions_m=positions, velocities_m_s=velocities,
         body_positions_m=body_positions, body_velocities_m_s=body_velocities, cm_position_m=cm_position,

@@ -13,13 +13,23 @@ solve on only switches to slack are allowed, so the set settles and an element t
 active carries tension. So N = max(0, k dl + c dl/dt) at the end of every step, as the explicit
 solvers' symbolic law gives at every evaluation (builder.py).
 
-ANCF (``gauss_tensions``): the 3D cable carries compression (exudyn has no axial-force user
-function for it): a compressed element buckles against its small bending stiffness. Its tension
-is read from the axial strain eps = |r'| - 1 (and its rate, for the Kelvin-Voigt damping) at the
-two Gauss points of each element, where the strain of the cubic Hermite interpolation is
-superconvergent (the Barlow points); at the midpoint the strain carries the parasitic oscillation
-of the interpolation (membrane locking), which made the old midpoint values noise-dominated.
-Compression is reported as negative tension and counted as slack.
+ANCF: the 3D cable carries compression (exudyn has no axial-force user function for it): a
+compressed element buckles against its small bending stiffness. Compression is reported as
+negative tension and counted as slack.
+
+ANCF tension (``element_tensions``) is the axial force each element transmits to its end nodes,
+recovered from the element's own internal-force vector: the position rows of the virtual work of
+N = EA eps + c eps_t (eps = |r'| - 1) give f_1 = -f_0 = int_0^1 6 xi (1 - xi) N(xi) t(xi) d xi,
+projected on the end tangents and averaged over the two ends (5-point Gauss, the order exudyn
+integrates the axial virtual work with). This is the 1D finite-element reaction recovery: nodal
+forces balance the nodes' (small) loads, so the force is continuous from element to element and
+converges faster than the strain field. The strain itself is not usable pointwise: on a curved
+element the cubic Hermite interpolation cannot hold a uniform strain (the membrane-locking error,
+of order EA (Le/R)^4), and EM1's tape has EA = 7e4 N against a working tension of ~0.1 N (strain
+1.4e-6). Measured on EM1-tape after 0.05 days (10 elements of 200 m, bowed to R ~ 2.5 km): the
+strain at the Gauss points (``gauss_tensions``, kept in nodes.npz as ``tension_gauss_N``) swings
+between -0.34 and +0.45 N from point to point (+-0.02 N with 20 elements: the fourth power), while
+the recovered force falls smoothly from 0.147 N at the mother to 0.128 N at the end mass.
 """
 from __future__ import annotations
 
@@ -115,24 +125,40 @@ class ActiveSet:
         return [float(changed.size), -1.0]
 
 
-def gauss_tensions(positions, slopes, velocities, slope_rates, model):
-    """ANCF tension (N) at the two Gauss points of every element, (..., 2N), from the axial strain
-    eps = |r'| - 1 and its rate (EA eps + c eps_t), positions/slopes and rates (..., N+1, 3)."""
+def _axial_force(x, ends, model):
+    """Axial force N = EA eps + c eps_t (N) and unit tangent at xi = x of every element; ``ends`` are
+    the node positions, slopes and their rates (..., N+1, 3)."""
+    positions, slopes, velocities, slope_rates = ends
     le = model.element_length_m
-    r0, r1 = positions[..., :-1, :], positions[..., 1:, :]
-    d0, d1 = slopes[..., :-1, :], slopes[..., 1:, :]
-    w0, w1 = velocities[..., :-1, :], velocities[..., 1:, :]
-    e0, e1 = slope_rates[..., :-1, :], slope_rates[..., 1:, :]
-    out = []
-    for x in GAUSS_XI:
-        a, b, c = (6 * x - 6 * x ** 2) / le, 1 - 4 * x + 3 * x ** 2, 3 * x ** 2 - 2 * x
-        r_s = a * (r1 - r0) + b * d0 + c * d1
-        r_st = a * (w1 - w0) + b * e0 + c * e1
-        stretch = np.linalg.norm(r_s, axis=-1)
-        rate = np.einsum("...i,...i->...", r_s, r_st) / stretch
-        out.append(model.axial_stiffness_N * (stretch - 1.0) + model.axial_damping_N_s * rate)
+    a, b, c = (6 * x - 6 * x ** 2) / le, 1 - 4 * x + 3 * x ** 2, 3 * x ** 2 - 2 * x
+    r_s = a * (positions[..., 1:, :] - positions[..., :-1, :]) + b * slopes[..., :-1, :] + c * slopes[..., 1:, :]
+    r_st = (a * (velocities[..., 1:, :] - velocities[..., :-1, :]) + b * slope_rates[..., :-1, :]
+            + c * slope_rates[..., 1:, :])
+    stretch = np.linalg.norm(r_s, axis=-1)
+    rate = np.einsum("...i,...i->...", r_s, r_st) / stretch
+    return model.axial_stiffness_N * (stretch - 1.0) + model.axial_damping_N_s * rate, r_s / stretch[..., None]
+
+
+def gauss_tensions(positions, slopes, velocities, slope_rates, model):
+    """ANCF axial force (N) at the two Gauss points of every element, (..., 2N), from the strain
+    and its rate; carries the interpolation's locking error (module docstring)."""
+    ends = (positions, slopes, velocities, slope_rates)
+    out = [_axial_force(x, ends, model)[0] for x in GAUSS_XI]
     # element k's two points next to each other: (..., N, 2) -> (..., 2N)
     return np.stack(out, axis=-1).reshape(*positions.shape[:-2], -1)
+
+
+def element_tensions(positions, slopes, velocities, slope_rates, model):
+    """ANCF tension (N) of every element, (..., N): the axial force it transmits to its end nodes,
+    from the position rows of its internal-force vector (module docstring)."""
+    ends = (positions, slopes, velocities, slope_rates)
+    xg, wg = np.polynomial.legendre.leggauss(5)
+    force = 0.0
+    for x, w in zip((xg + 1) / 2, wg / 2):
+        n, tangent = _axial_force(x, ends, model)
+        force = force + (w * 6 * x * (1 - x)) * n[..., None] * tangent
+    unit = slopes / np.linalg.norm(slopes, axis=-1)[..., None]
+    return 0.5 * np.einsum("...i,...i->...", force, unit[..., :-1, :] + unit[..., 1:, :])
 
 
 def slack_statistics(tension):
