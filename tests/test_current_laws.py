@@ -111,6 +111,22 @@ def test_current_limit_flexible(limit):
         assert np.all(res["R_ohm"] == 0.0) and np.all(res["law_feasible"] == 1.0)
 
 
+def test_current_limit_under_the_libration_switch():
+    # the cap and the flexible libration switch together (cases/PER1-flexible.toml): the switch
+    # turns the capped current off and on, and the current never exceeds the cap
+    from edt_exudyn import run_case
+    res = run_case(load_case("EM1-tape", {
+        "tether.attitude": "lumped_mass", "tether.elements": 4, "simulation.duration_days": 0.02,
+        "simulation.output_step_s": 60.0, "tether.libration_inplane_deg": 4.0,
+        "electric.libration_limit_deg": 3.0, "electric.control": "current_limit",
+        "electric.current_limit_A": 0.2}))     # the natural current is ~0.32 A
+    off = res["current_on"] == 0.0
+    assert off.any() and (~off).any()
+    assert np.all(res["I_C_A"][off] == 0.0)
+    assert np.all(res["I_C_A"] <= 0.2 * (1 + 1e-8))
+    assert np.all(np.isclose(res["I_C_A"][~off], 0.2, rtol=1e-8))
+
+
 def test_lorentz_power_curved_tether():
     # reference: the power integral of I(s) (u_k x B_k) . v(s) ds by Simpson's rule on the solved
     # current profile (oml_segments_profile, 200 points per segment) of a curved tether in
