@@ -168,8 +168,7 @@ class TetherSensors:
     point_velocity: tuple[int, ...]    # N+1 (ANCF: Coordinates_t, slopes rates included)
     body_position: tuple[int, int]     # centres of mass of mother and end body
     body_velocity: tuple[int, int]
-    tension: tuple[int, ...]           # N axial forces (ANCF: at the element midpoints, read only by the
-                                       # strain guard; outputs use tension.element_tensions)
+    tension: tuple[int, ...]           # N axial forces (chain; ANCF: none, solve._read recovers them)
     body_rotation: tuple = ()          # rigid ends: rotation matrices (body to inertial) of mother and end
 
 
@@ -483,8 +482,7 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
             point_position=point_position, point_velocity=point_velocity,
             body_position=body_sensors(ov.Position) if rigid else (point_position[0], point_position[-1]),
             body_velocity=body_sensors(ov.Velocity) if rigid else (point_velocity[0], point_velocity[-1]),
-            tension=tuple(sensor(bodyNumber=e, localPosition=[le / 2, 0, 0], outputVariableType=ov.ForceLocal)
-                          for e in elements),
+            tension=(),           # recovered from the nodes at each sample (tension.element_tensions)
             body_rotation=body_sensors(ov.RotationMatrix) if rigid else ())
 
     node_reference = [np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float) for n in nodes]

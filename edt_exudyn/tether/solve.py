@@ -44,7 +44,8 @@ import exudyn as exu
 from ..interrupt import stop_requests
 
 from .bodies import BodyTorques
-from .tension import MAX_SWITCH_ITERATIONS, ActiveSet, element_tensions, gauss_tensions, slack_statistics
+from .tension import (GAUSS5_W, GAUSS5_XI, MAX_SWITCH_ITERATIONS, ActiveSet, cable_derivative, element_tensions,
+                      gauss_tensions, slack_statistics)
 
 SOLVERS = {
     "verlet": exu.DynamicSolverType.VelocityVerlet,
@@ -190,14 +191,19 @@ def _settings(solver, n_steps, end_time_s, spectral_radius=None, modified_newton
     return settings
 
 
-def _read(mbs, sensors):
+def _read(mbs, sensors, model):
     """One sample of the current state: point values (N+1, d) and rates, bodies (2, 3) x 2,
-    tensions (N,), body rotations (2, 3, 3) or (0,)."""
+    tensions (N,) (the chain's spring forces; ANCF's recovered from the nodes, tension.py), body
+    rotations (2, 3, 3) or (0,)."""
     def get(numbers):
         return np.array([mbs.GetSensorValues(n) for n in numbers], dtype=float)
     rotations = get(sensors.body_rotation).reshape(-1, 3, 3) if sensors.body_rotation else np.zeros((0, 3, 3))
-    return (get(sensors.point_position), get(sensors.point_velocity), get(sensors.body_position)[:, :3],
-            get(sensors.body_velocity)[:, :3], get(sensors.tension).reshape(-1), rotations)
+    points, rates = get(sensors.point_position), get(sensors.point_velocity)
+    if model.discretisation == "ancf":
+        tension = element_tensions(points[:, :3], points[:, 3:], rates[:, :3], rates[:, 3:], model)
+    else:
+        tension = get(sensors.tension).reshape(-1)
+    return (points, rates, get(sensors.body_position)[:, :3], get(sensors.body_velocity)[:, :3], tension, rotations)
 
 
 def _sample(handles, t_s, sample):
@@ -205,7 +211,6 @@ def _sample(handles, t_s, sample):
     slopes = slope_rates = None
     if handles.model.discretisation == "ancf":
         slopes, slope_rates = points[:, 3:], rates[:, 3:]
-        tension = element_tensions(points[:, :3], slopes, rates[:, :3], slope_rates, handles.model)
     return Sample(t_s, points[:, :3], rates[:, :3], body_positions, body_velocities,
                   handles.center_of_mass(body_positions, points[:, :3], slopes),
                   handles.center_of_mass(body_velocities, rates[:, :3], slope_rates), tension)
@@ -344,7 +349,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
         integrator.InitializeSolver(mbs, settings)
         if resume is not None:
             _restore_steps(mbs, integrator, resume)
-        samples = [_read(mbs, sensors)]
+        samples = [_read(mbs, sensors, model)]
 
         def rows(i, j):
             return _tether_run(samples[i:j], handles, k0 + i, output_step_s, solver, step_s,
@@ -383,7 +388,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
                     if done < per_output:
                         stop_reason = "interrupted"      # within an output step: the rows so far stand
                         break
-                    sample = _read(mbs, sensors)
+                    sample = _read(mbs, sensors, model)
                     _check_intact(k * output_step_s, sample[0][:, :3], sample[1], model.length_m)
                     _check_physical(k * output_step_s, sample[0][:, :3], sample[4], model)
                 except TetherDestroyedError as exc:
@@ -488,7 +493,6 @@ def _tether_run(samples, handles, first, output_step_s, solver, step_s, wall_tim
     tension_gauss = None
     if slopes is not None:
         tension_gauss = gauss_tensions(positions, slopes, velocities, slope_rates, model)
-        tension = element_tensions(positions, slopes, velocities, slope_rates, model)
     slack, tension_min = slack_statistics(tension)
     return TetherRun(
         time_s=(first + np.arange(n_samples)) * output_step_s, positions_m=positions, velocities_m_s=velocities,
@@ -511,14 +515,9 @@ def _length(positions):
 def _arc_length(positions, slopes, le):
     """Arc length (m) of the cubic Hermite cable through node positions and slopes (..., N+1, 3):
     5-point Gauss quadrature of |r'| on every element (the chords miss a bowed element's length)."""
-    xg, wg = np.polynomial.legendre.leggauss(5)
     total = 0.0
-    r0, r1 = positions[..., :-1, :], positions[..., 1:, :]
-    d0, d1 = slopes[..., :-1, :], slopes[..., 1:, :]
-    chord = (r1 - r0) / le
-    for x, w in zip((xg + 1) / 2, wg / 2):
-        derivative = (6 * x - 6 * x**2) * chord + (1 - 4 * x + 3 * x**2) * d0 + (3 * x**2 - 2 * x) * d1
-        total = total + w * le * np.linalg.norm(derivative, axis=-1).sum(axis=-1)
+    for x, w in zip(GAUSS5_XI, GAUSS5_W):
+        total = total + w * le * np.linalg.norm(cable_derivative(x, positions, slopes, le), axis=-1).sum(axis=-1)
     return total
 
 

@@ -125,15 +125,23 @@ class ActiveSet:
         return [float(changed.size), -1.0]
 
 
+_GL5_X, _GL5_W = np.polynomial.legendre.leggauss(5)
+GAUSS5_XI, GAUSS5_W = (_GL5_X + 1) / 2, _GL5_W / 2       # on [0, 1]: exact for degree 9, exudyn's axial order
+
+
+def cable_derivative(x, positions, slopes, le):
+    """r' at xi = x in [0, 1] of every element of the cubic Hermite cable through the node
+    positions and slopes (..., N+1, 3) (or their rates, for r'_t), (..., N, 3)."""
+    a, b, c = (6 * x - 6 * x ** 2) / le, 1 - 4 * x + 3 * x ** 2, 3 * x ** 2 - 2 * x
+    return a * (positions[..., 1:, :] - positions[..., :-1, :]) + b * slopes[..., :-1, :] + c * slopes[..., 1:, :]
+
+
 def _axial_force(x, ends, model):
     """Axial force N = EA eps + c eps_t (N) and unit tangent at xi = x of every element; ``ends`` are
     the node positions, slopes and their rates (..., N+1, 3)."""
     positions, slopes, velocities, slope_rates = ends
-    le = model.element_length_m
-    a, b, c = (6 * x - 6 * x ** 2) / le, 1 - 4 * x + 3 * x ** 2, 3 * x ** 2 - 2 * x
-    r_s = a * (positions[..., 1:, :] - positions[..., :-1, :]) + b * slopes[..., :-1, :] + c * slopes[..., 1:, :]
-    r_st = (a * (velocities[..., 1:, :] - velocities[..., :-1, :]) + b * slope_rates[..., :-1, :]
-            + c * slope_rates[..., 1:, :])
+    r_s = cable_derivative(x, positions, slopes, model.element_length_m)
+    r_st = cable_derivative(x, velocities, slope_rates, model.element_length_m)
     stretch = np.linalg.norm(r_s, axis=-1)
     rate = np.einsum("...i,...i->...", r_s, r_st) / stretch
     return model.axial_stiffness_N * (stretch - 1.0) + model.axial_damping_N_s * rate, r_s / stretch[..., None]
@@ -152,9 +160,8 @@ def element_tensions(positions, slopes, velocities, slope_rates, model):
     """ANCF tension (N) of every element, (..., N): the axial force it transmits to its end nodes,
     from the position rows of its internal-force vector (module docstring)."""
     ends = (positions, slopes, velocities, slope_rates)
-    xg, wg = np.polynomial.legendre.leggauss(5)
     force = 0.0
-    for x, w in zip((xg + 1) / 2, wg / 2):
+    for x, w in zip(GAUSS5_XI, GAUSS5_W):
         n, tangent = _axial_force(x, ends, model)
         force = force + (w * 6 * x * (1 - x)) * n[..., None] * tangent
     unit = slopes / np.linalg.norm(slopes, axis=-1)[..., None]
