@@ -13,7 +13,7 @@ $(BIN)/.installed: pyproject.toml
 	touch $@
 
 run: $(BIN)/.installed
-	$(BIN)/edt-exudyn run
+	$(BIN)/edt-exudyn run --force
 
 test: $(BIN)/.installed
 	$(BIN)/python -m pytest -m "not slow"

@@ -43,6 +43,15 @@ def local_vertical_directions(traj, case) -> np.ndarray:
     return np.ascontiguousarray(sign * r / np.linalg.norm(r, axis=1, keepdims=True))
 
 
+def _no_kernels() -> tuple:
+    return ()
+
+
+def _flexible_kernels() -> tuple:
+    from .kernels import tether_loads
+    return (("tether_loads.tether_loads", tether_loads.tether_loads),)
+
+
 def _no_columns(traj, case, blocks) -> dict:
     return {}
 
@@ -78,6 +87,9 @@ class AttitudeModel:
     parameters: Callable = None               # (case, blocks) -> blocks[BLK_ATTITUDE], or None (an empty block)
     summary: Callable = None                  # columns -> {key: value} added to summary.json, or None
     event: object = None                      # compiled stop event(y, blocks) -> bool (kernels/rhs.stop_event), or None
+    # () -> ((name, kernel), ...): the kernels a run calls from Python besides a compiled model's
+    # integration loop (compilation.py asks numba's cache whether they are compiled)
+    entry_kernels: Callable = _no_kernels
 
     @property
     def compiled(self) -> bool:
@@ -89,10 +101,10 @@ ATTITUDES: dict[str, AttitudeModel] = {
                          _no_columns, derivative=attitude_alv.derivative),
     "lumped_mass": AttitudeModel("flexible tether on exudyn: a chain of mass points", 6, orbit_state,
                                  local_vertical_directions, _model_columns, run=_run_flexible,
-                                 electrical_columns=True, needs_tether=True),
+                                 electrical_columns=True, needs_tether=True, entry_kernels=_flexible_kernels),
     "ancf": AttitudeModel("flexible tether on exudyn: ANCF cable elements", 6, orbit_state,
                           local_vertical_directions, _model_columns, run=_run_flexible,
-                          electrical_columns=True, needs_tether=True),
+                          electrical_columns=True, needs_tether=True, entry_kernels=_flexible_kernels),
     "spinning": AttitudeModel("point mass, tether spinning in the orbital plane at tether.spin_rate_deg_s", 6,
                               orbit_state, rigid_bar.spinning_directions, rigid_bar.spinning_columns,
                               derivative=attitude_spinning.derivative, parameters=rigid_bar.attitude_block),

@@ -532,7 +532,7 @@ def bench_cold_start(repeat, quick):
                f"{wall:.1f} s wall ({cpu:.1f} s CPU), {rss / 1e9:.2f} GB peak, {_table_bytes(d) / 1e6:.0f} MB cached")
     # time from the process start to the first finished chunk of a 3000-day run
     script = ("import os, sys, time; t0 = time.perf_counter(); import edt_exudyn as edt\n"
-              "def first(t):\n    print(f'{time.perf_counter() - t0:.2f}', flush=True); os._exit(0)\n"
+              "def first(t, y=None):\n    print(f'{time.perf_counter() - t0:.2f}', flush=True); os._exit(0)\n"
               f"edt.run_case('OPE9', {{'simulation.duration_days': 3000.0, 'case.epoch': '{epoch}'}}, progress=first)\n")
     with tempfile.TemporaryDirectory() as d:
         out = subprocess.run([sys.executable, "-c", script], env=_table_cache_env(d), capture_output=True, text=True)

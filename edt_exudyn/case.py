@@ -497,9 +497,7 @@ def _check_bounds(path, values: dict):
             raise CaseError(path, "tether.length_m", f"the tether ({length:.6g} m with the insulated part) reaches "
                             f"below the surface from the perigee altitude ({perigee_alt:.6g} m)")
     duration_s = sim["duration_days"] * C.SECONDS_PER_DAY
-    if sim["output_step_s"] > duration_s:
-        raise CaseError(path, "simulation.output_step_s", f"must be <= the duration ({duration_s:g} s), "
-                        f"got {sim['output_step_s']:g}")
+    # an output step longer than the run is fine: the series holds the start and the final row
     if sim["integrator"] == "rk4":
         steps = duration_s / sim["step_s"]
         if steps > MAX_RK4_STEPS or duration_s + sim["step_s"] == duration_s:

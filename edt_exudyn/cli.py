@@ -22,37 +22,30 @@ def _input_errors():
     return tuple(errs)
 
 
-def _progress_bar(total_s, label):
-    from tqdm import tqdm
-    # delay: no bar at all for runs that finish within a couple of seconds
-    bar = tqdm(total=round(total_s / 86400.0, 4), unit="day", desc=label, file=sys.stderr, delay=2.0,
-               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} sim days [{elapsed}<{remaining}]")
-
-    def update(t_s):
-        bar.update(round(t_s / 86400.0, 4) - bar.n)
-    return bar, update
-
-
 def cmd_run(args):
     from .case import load_case
     from .checkpoint import RunStream, prepare_run_dir
+    from .compilation import announce_compiles, compile_for_run
     from .interrupt import abandonable, stop_requests
+    from .progress import RunProgress
     from .simulation import preflight, run_case
 
     case = load_case(args.case or DEFAULT_CASE, args.set or [])
     preflight(case)
-    _compile_first(case, args.case or DEFAULT_CASE, args.set or [])
+    # before the run's signal handling: here Ctrl-C ends the compile at once (exit 130)
+    compile_for_run(case)
     # the output place is checked (and a finished run protected) before anything is computed
     rundir = prepare_run_dir(args.outdir, case.name, force=args.force, resume=args.resume)
     # from here to the last byte written a signal only sets a flag: the run stops at its next
     # chunk and what was computed is written whole, whatever further signals arrive
     with stop_requests() as stop:
         stream = RunStream(rundir, case, case.simulation.checkpoint_every_s, resume=args.resume)
-        bar, update = _progress_bar(case.simulation.duration_s, case.name)
+        bar = RunProgress(case)
         if stream.resume_state is not None:     # the bar starts where the resumed run does
-            update(float(stream.resume_state["t"]))
+            bar(float(stream.resume_state["t"]), stream.resume_state.get("y"))
         try:
-            result = run_case(case, progress=update, stream=stream)
+            with announce_compiles(bar.write):
+                result = run_case(case, progress=bar, stream=stream)
         except BaseException:
             stream.abandon()
             raise
@@ -90,37 +83,6 @@ def cmd_run(args):
             return _signal_exit_code(exc)
         print("wrote " + ", ".join(str(f) for f in figures))
     return 0 if s["success"] else 1
-
-
-def _kernels_compiled() -> bool:
-    """Whether the compiled kernels are in numba's cache (kernels/jit.py)."""
-    try:
-        import numba
-        from .kernels import jit
-    except ImportError:
-        return True
-    if jit.__dict__.get("numba") is None:            # EDT_EXUDYN_NOJIT=1: nothing to compile
-        return True
-    import glob
-    return bool(glob.glob(str(Path(numba.config.CACHE_DIR) / "**" / "integrators.*.nbi"), recursive=True))
-
-
-def _compile_first(case, name, overrides):
-    """The first run after an install or a kernel change compiles the kernels (about a
-    minute): say so on stderr, and compile them here, on a few steps of the case, before the
-    run's signal handling starts. Inside the run loop a Ctrl-C only sets a flag checked
-    between chunks, so it would wait for the compile to end; here it ends the command at
-    once (exit 130, nothing computed)."""
-    if _kernels_compiled():
-        return
-    print("compiling kernels, first run only (about a minute; Ctrl-C stops)", file=sys.stderr, flush=True)
-    from .attitude import ATTITUDES
-    if not ATTITUDES[case.tether.attitude].compiled:
-        return
-    from .case import load_case
-    from .simulation import run_case
-    days = min(case.simulation.duration_s / 86400.0, 1e-3)
-    run_case(load_case(name, list(overrides) + [f"simulation.duration_days={days!r}"]))
 
 
 def cmd_cache(args):

@@ -16,6 +16,7 @@ import numpy as np
 from . import status as S
 from .interrupt import stop_requests
 from .kernels import integrators as K
+from .kernels.loops import loop_kernel
 
 STATUS_INTERRUPTED = S.STATUS_INTERRUPTED
 MESSAGES = dict(S.MESSAGES)
@@ -33,10 +34,23 @@ def _dop853_tableau():
         return K.Dop853Tableau(*(np.ascontiguousarray(d[k], dtype=np.float64) for k in K.Dop853Tableau._fields))
 
 
-class Integrator:
-    """Base class: holds ``t, y, nfev`` and the step size between chunks."""
+def attitude_of(blocks) -> str:
+    """The name of the compiled attitude model that ``blocks`` describe (forces.compose)."""
+    from .attitude import ATTITUDES
+    from .kernels.layout import BLK_FORCE, FORCE_ATTITUDE
+    compiled = [name for name, model in ATTITUDES.items() if model.compiled]
+    return compiled[int(blocks[BLK_FORCE][FORCE_ATTITUDE])]
 
-    def __init__(self, t0, y0, blocks, sim):
+
+class Integrator:
+    """Base class: holds ``t, y, nfev`` and the step size between chunks. ``loop`` names the
+    compiled loop (``module.function`` of kernels/loops.py), compiled for the attitude model
+    of ``blocks`` alone when first called."""
+
+    loop = ""
+
+    def __init__(self, t0, y0, blocks, sim, attitude=None):
+        self.kernel = loop_kernel(attitude or attitude_of(blocks), self.loop)
         self.t = float(t0)
         self.y = np.array(y0, dtype=np.float64)
         self.blocks = blocks
@@ -45,68 +59,71 @@ class Integrator:
         self.h = 0.0
 
     def advance(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
-        status, self.t, self.y, self.h, i_out, nfev = self._advance_impl(t_end, out_t, out_y, i_out, stop_alt_m,
-                                                                         max_steps)
+        status, self.t, self.y, self.h, i_out, nfev = self.kernel(*self._args(t_end, out_t, out_y, i_out,
+                                                                              float(stop_alt_m), int(max_steps)))
         self.nfev += nfev
         return status, i_out
 
-    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
+    def _args(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps) -> tuple:
+        """The compiled loop's arguments for a chunk (its signature is theirs: compile_loop)."""
         raise NotImplementedError
+
+    def compile_loop(self, output_rows=2):
+        """Compile the loop (or load it from numba's cache) for the arguments ``advance`` passes,
+        without running it (compilation.py compiles it so in a process of its own)."""
+        import numba
+        out_t = np.zeros(output_rows)
+        out_y = np.zeros((output_rows, self.y.size))
+        args = self._args(self.t, out_t, out_y, 1, -np.inf, 16)
+        self.kernel.compile(tuple(numba.typeof(a) for a in args))
 
 
 class Dop853(Integrator):
     """Adaptive 8th-order Dormand-Prince with 7th-order dense output (rtol, atol)."""
 
-    def __init__(self, *args):
-        super().__init__(*args)
+    loop = "integrators.dop853"
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
         self.tableau = _dop853_tableau()
         self.h = min(60.0, self.sim.output_step_s)
 
-    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
-        return K.dop853(self.t, self.y, self.h, t_end, self.sim.rtol, self.sim.atol, out_t, out_y, i_out,
-                        stop_alt_m, max_steps, self.blocks, self.tableau)
+    def _args(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
+        return (self.t, self.y, self.h, t_end, self.sim.rtol, self.sim.atol, out_t, out_y, i_out, stop_alt_m,
+                max_steps, self.blocks, self.tableau)
 
 
 class RK4(Integrator):
     """Classic fixed-step Runge-Kutta of order 4 (step_s)."""
 
-    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
-        return K.rk4(self.t, self.y, self.sim.step_s, t_end, out_t, out_y, i_out, stop_alt_m, max_steps,
-                     self.blocks)
+    loop = "integrators.rk4"
+
+    def _args(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
+        return (self.t, self.y, self.sim.step_s, t_end, out_t, out_y, i_out, stop_alt_m, max_steps, self.blocks)
 
 
 class _Adaptive(Integrator):
     """An adaptive compiled loop ``kernel(t, y, h, t_end, rtol, atol, ..., blocks, fixed_step)``."""
 
-    def __init__(self, *args):
-        super().__init__(*args)
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
         self.h = min(60.0, self.sim.output_step_s)
 
-    @staticmethod
-    def kernel():
-        raise NotImplementedError
-
-    def _advance_impl(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
-        return self.kernel()(self.t, self.y, self.h, t_end, self.sim.rtol, self.sim.atol, out_t, out_y, i_out,
-                             stop_alt_m, max_steps, self.blocks, False)
+    def _args(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
+        return (self.t, self.y, self.h, t_end, self.sim.rtol, self.sim.atol, out_t, out_y, i_out, stop_alt_m,
+                max_steps, self.blocks, False)
 
 
 class RK45(_Adaptive):
     """Adaptive Dormand-Prince 5(4) with its quartic dense output (rtol, atol; kernels/rk45.py)."""
 
-    @staticmethod
-    def kernel():
-        from .kernels.rk45 import rk45
-        return rk45
+    loop = "rk45.rk45"
 
 
 class Radau(_Adaptive):
     """Implicit Radau IIA of order 5, adaptive (rtol, atol), for stiff cases (kernels/radau.py)."""
 
-    @staticmethod
-    def kernel():
-        from .kernels.radau import radau
-        return radau
+    loop = "radau.radau"
 
 
 INTEGRATORS = {"dop853": Dop853, "rk4": RK4, "rk45": RK45, "radau": Radau}
@@ -127,7 +144,7 @@ def propagate(y0, blocks, sim, *, progress=None, floor_m=0.0, on_rows=None, chec
 
     The compiled loop runs in chunks of about ``CHUNK_WALL_S`` of wall time (a number of
     steps, adapted as the run goes: the result does not depend on it, kernels/integrators.py).
-    Between chunks: ``progress(t_s)``; ``on_rows(t_rows, y_rows)`` with the output rows finished
+    Between chunks: ``progress(t_s, y)`` (the time and state reached); ``on_rows(t_rows, y_rows)`` with the output rows finished
     since the last call; ``checkpoint(state)`` with the integrator state (a dict: ``t, y, h, nfev,
     i_out``), which a later call continues from as ``resume``. A SIGINT or SIGTERM ends the run
     with ``STATUS_INTERRUPTED`` and the rows so far (interrupt.py). ``tables(t_s, blocks) ->
@@ -179,7 +196,7 @@ def propagate(y0, blocks, sim, *, progress=None, floor_m=0.0, on_rows=None, chec
                 on_rows(out_t[i_sent:i_out], out_y[i_sent:i_out])
                 i_sent = i_out
             if progress is not None:
-                progress(method.t)
+                progress(method.t, method.y)
             if checkpoint is not None and status in (K.STATUS_PAUSED, STATUS_INTERRUPTED):
                 # an interrupted run saves where it stopped, so that --resume continues from there
                 checkpoint({"t": method.t, "y": method.y.copy(), "h": method.h, "nfev": method.nfev, "i_out": i_out},

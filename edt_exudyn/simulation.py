@@ -98,7 +98,8 @@ def run_case(case, overrides=(), *, progress=None, stream=None) -> Result:
     """Run a case (a :class:`Case`, a shipped case name or a path) and return its :class:`Result`.
 
     ``overrides`` (a mapping, a ``"section.key=value"`` string or a list of them) apply to a
-    :class:`Case` too. ``stream`` (checkpoint.RunStream): the rows are handed to it as they are
+    :class:`Case` too. ``progress(t_s, y=None)`` is called as the run goes (y: the state reached,
+    when the model's driver has it; progress.RunProgress draws a bar from it). ``stream`` (checkpoint.RunStream): the rows are handed to it as they are
     computed, with checkpoints, and the run continues from its ``resume_state`` if it has one.
     """
     from .interrupt import abandonable

@@ -15,14 +15,14 @@ from scipy.integrate import solve_ivp
 from edt_exudyn import load_case
 from edt_exudyn.forces import compose
 from edt_exudyn.kernels import integrators as KI
-from edt_exudyn.kernels.radau import radau
+from edt_exudyn.kernels.loops import loops_for
 from edt_exudyn.kernels.rhs import derivative
-from edt_exudyn.kernels.rk45 import rk45
 from edt_exudyn.propagator import INTEGRATORS, _dop853_tableau, propagate
 from edt_exudyn.simulation import initial_state
 
 ORBIT_S = 5800.0
 NO_OUTPUT = np.zeros(1)
+LOOPS = loops_for("rigid_bar")      # the loops a rigid-bar run integrates with (kernels/loops.py)
 
 
 @pytest.fixture(scope="module")
@@ -47,17 +47,17 @@ def _fixed(method, blocks, y0, h):
     """Integrate over ORBIT_S with steps of exactly h (h divides ORBIT_S)."""
     out_y = np.empty((1, y0.size))
     if method == "rk4":
-        res = KI.rk4(0.0, y0, h, ORBIT_S, NO_OUTPUT, out_y, 1, -math.inf, 10**7, blocks)
+        res = LOOPS.integrators.rk4(0.0, y0, h, ORBIT_S, NO_OUTPUT, out_y, 1, -math.inf, 10**7, blocks)
         return res[2]
     if method == "dop853":
         # every step accepted (huge tolerances), each call one step of h
         tab = _dop853_tableau()
         t, y = 0.0, y0.copy()
         for k in range(int(round(ORBIT_S / h))):
-            res = KI.dop853(t, y, h, (k + 1) * h, 1e300, 1e300, NO_OUTPUT, out_y, 1, -math.inf, 10**7, blocks, tab)
+            res = LOOPS.integrators.dop853(t, y, h, (k + 1) * h, 1e300, 1e300, NO_OUTPUT, out_y, 1, -math.inf, 10**7, blocks, tab)
             t, y = res[1], res[2]
         return y
-    kernel = rk45 if method == "rk45" else radau
+    kernel = LOOPS.rk45.rk45 if method == "rk45" else LOOPS.radau.radau
     res = kernel(0.0, y0, h, ORBIT_S, 1e-13, 1e-10, NO_OUTPUT, out_y, 1, -math.inf, 10**7, blocks, True)
     assert res[0] == KI.STATUS_DONE
     return res[2]

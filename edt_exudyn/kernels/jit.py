@@ -11,6 +11,7 @@ Python when debugging.
 """
 import hashlib
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -26,6 +27,8 @@ def _cache_dir() -> str:
 
 
 if os.environ.get("EDT_EXUDYN_NOJIT") == "1":
+    numba = None
+
     def njit(*args, **kwargs):
         if len(args) == 1 and callable(args[0]) and not kwargs:
             return args[0]
@@ -42,3 +45,19 @@ else:
         if len(args) == 1 and callable(args[0]):
             return numba.njit(**kwargs)(args[0])
         return numba.njit(*args, **kwargs)
+
+
+@contextmanager
+def cache_subdir(name: str):
+    """Kernels decorated within the block keep their machine code in ``<cache>/<name>``
+    (numba reads its CACHE_DIR when a kernel is decorated): for a second instance of the
+    same source file (kernels/loops.py), whose cache entries would collide with the first's."""
+    if numba is None:
+        yield
+        return
+    base = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = str(Path(base) / name)
+    try:
+        yield
+    finally:
+        numba.config.CACHE_DIR = base
