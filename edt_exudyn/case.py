@@ -26,6 +26,27 @@ from .current_laws import LAW_NAMES, TETHER_TYPES
 ANY = object()
 
 
+class Check:
+    """A range check: ``check(x)`` returns the reason ``x`` fails or None; ``description`` says
+    in words what it accepts (``edt-exudyn keys``). The description may be a callable, read
+    when asked (a registry's names)."""
+
+    def __init__(self, test, description):
+        self._test = test
+        self._description = description
+
+    def __call__(self, x):
+        return self._test(x)
+
+    @property
+    def description(self) -> str:
+        d = self._description
+        return d() if callable(d) else d
+
+    def __repr__(self):
+        return f"<check: {self.description}>"
+
+
 def _num(lo=None, hi=None, lo_open=False, hi_open=False):
     """A range check for a number; returns the reason it fails or None."""
     def check(x):
@@ -34,29 +55,37 @@ def _num(lo=None, hi=None, lo_open=False, hi_open=False):
         if hi is not None and (x > hi or (hi_open and x == hi)):
             return f"must be {'<' if hi_open else '<='} {hi}, got {x}"
         return None
-    return check
+    if lo is not None and hi is not None:
+        text = f"{'(' if lo_open else '['}{lo:.12g}, {hi:.12g}{')' if hi_open else ']'}"
+    elif lo is not None:
+        text = f"{'>' if lo_open else '>='} {lo:.12g}"
+    else:
+        text = f"{'<' if hi_open else '<='} {hi:.12g}"
+    return Check(check, text)
 
 
 def _choice(*names):
     def check(x):
         return None if x in names else f"must be one of {', '.join(repr(n) for n in names)}, got {x!r}"
-    return check
+    return Check(check, " | ".join(names))
 
 
 def _vector(*sizes):
     """A list of numbers with one of the given lengths."""
     def check(x):
         return None if len(x) in sizes else f"must hold {' or '.join(map(str, sizes))} numbers, got {len(x)}"
-    return check
+    return Check(check, f"{' or '.join(map(str, sizes))} numbers")
 
 
 def _registry_choice(module, registry):
     """A choice among the names of a registry (read when checked: the registry is the list)."""
-    def check(x):
+    def names():
         import importlib
-        names = getattr(importlib.import_module(f"edt_exudyn.{module}"), registry)
-        return _choice(*names)(x)
-    return check
+        return tuple(getattr(importlib.import_module(f"edt_exudyn.{module}"), registry))
+
+    def check(x):
+        return _choice(*names())(x)
+    return Check(check, lambda: " | ".join(names()))
 
 
 @dataclass(frozen=True)
@@ -100,7 +129,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "f107_sfu": Key(float, 130.1, _num(0.0, lo_open=True), "F10.7 of the previous day"),
         "f107_81day_sfu": Key(float, 166.2, _num(0.0, lo_open=True), "centred 81-day mean F10.7"),
         "ap": Key(float, 30.0, _num(0.0), "daily Ap"),
-        "ap_3h": Key(list, [56.0, 39.0, 27.0, 18.0, 32.0, 15.0, 32.0, 22.0], None, "eight 3-hourly ap of the day"),
+        "ap_3h": Key(list, [56.0, 39.0, 27.0, 18.0, 32.0, 15.0, 32.0, 22.0], _vector(8), "eight 3-hourly ap of the day"),
         "space_weather_file": Key(str, "", None, "CelesTrak-format CSV; overrides the constant indices"),
     },
     "satellite": {
@@ -328,6 +357,23 @@ def si_name(key: str) -> tuple[str, float]:
         if key.endswith(suffix):
             return key[: -len(suffix)] + si_suffix, factor
     return key, 1.0
+
+
+# The unit of a key, by its name's suffix: the case's units (the outputs name their columns the
+# same way: unit tokens after the quantity, the first over the rest). Longest suffix first; a
+# moment of inertia is the one product of units.
+UNIT_SUFFIXES = (("inertia_kg_m2", "kg m^2"), ("_A_m2_K2", "A/(m^2 K^2)"), ("_kg_m2", "kg/m^2"),
+                 ("_kg_m3", "kg/m^3"), ("_S_m", "S/m"), ("_deg_s", "deg/s"), ("_days", "days"), ("_deg", "deg"),
+                 ("_km", "km"), ("_kg", "kg"), ("_Pa", "Pa"), ("_ohm", "ohm"), ("_eV", "eV"), ("_sfu", "sfu"),
+                 ("_m", "m"), ("_s", "s"), ("_V", "V"), ("_W", "W"), ("_A", "A"), ("_K", "K"))
+
+
+def unit_of(key: str) -> str:
+    """The unit of a schema key from its name's suffix ('' for a number without one)."""
+    for suffix, unit in UNIT_SUFFIXES:
+        if key.endswith(suffix):
+            return unit
+    return ""
 
 
 def _to_si(value, factor):
