@@ -515,6 +515,30 @@ def _check_orbit(path, orbit: dict):
         raise CaseError(path, f"orbit.{given[0]}", f"perigee is below the Earth's surface ({perigee_alt_km:.1f} km altitude)")
 
 
+def start_altitude_m(orbit: dict) -> float:
+    """The geodetic (WGS-84) altitude of the orbit's starting point, as the run's altitude stop
+    sees it at t = 0 (the ellipsoid is symmetric about the z axis, so the Earth's rotation angle
+    does not enter)."""
+    from .kernels.frames import geodetic_from_ecef
+    a, e = orbit_shape_m(orbit)
+    nu = math.radians(orbit["ta_deg"])
+    r = a * (1.0 - e * e) / (1.0 + e * math.cos(nu))
+    z = r * math.sin(math.radians(orbit["inclination_deg"])) * math.sin(math.radians(orbit["argp_deg"]) + nu)
+    height = getattr(geodetic_from_ecef, "py_func", geodetic_from_ecef)     # plain Python: nothing to compile
+    return height(math.sqrt(max(r * r - z * z, 0.0)), 0.0, z, C.WGS84_A_M, C.WGS84_F)[2]
+
+
+def _check_stop_altitude(path, values: dict):
+    """A stop altitude at or above the starting point would end the run at its first step (a
+    "deorbit" of 0 days)."""
+    stop_km = values["simulation"]["stop_altitude_km"]
+    if stop_km > 0.0:
+        start_km = start_altitude_m(values["orbit"]) / 1e3
+        if stop_km >= start_km:
+            raise CaseError(path, "simulation.stop_altitude_km", f"must be below the starting altitude "
+                            f"({start_km:.6g} km geodetic), got {stop_km:g}: the run would stop at once")
+
+
 MOON_DISTANCE_M = 384_400e3     # mean Earth-Moon distance: no geocentric orbit of this model reaches it
 MAX_RK4_STEPS = 1e10            # fixed steps in one run: beyond this a run would take days
 
@@ -679,6 +703,7 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
         raise CaseError(path, "perturbations.gravity_order", "must be <= perturbations.gravity_degree")
     if values["simulation"]["stop_altitude_km"] < 0.0:
         raise CaseError(path, "simulation.stop_altitude_km", "must be >= 0")
+    _check_stop_altitude(path, values)
     if (p["lorentz"] or p["tether_drag"]) and not values["tether"]["enabled"]:
         key = "perturbations.lorentz" if p["lorentz"] else "perturbations.tether_drag"
         raise CaseError(path, key, "needs a tether (tether.enabled = true or tether.model)")
