@@ -61,8 +61,23 @@ def _range_values(key, spec):
     return values
 
 
+def _schema_key(key):
+    """The schema entry of a varied key (CaseError naming --vary for a key that is not one)."""
+    from .case import SCHEMA
+    section, _, name = key.partition(".")
+    if section not in SCHEMA:
+        raise CaseError("--vary", key, f"unknown section (known: {', '.join(SCHEMA)}; `edt-exudyn keys` lists the keys)")
+    if name not in SCHEMA[section]:
+        raise CaseError("--vary", key, f"unknown key (known keys of [{section}]: {', '.join(SCHEMA[section])})")
+    return SCHEMA[section][name]
+
+
 def parse_vary(text: str) -> tuple[str, list]:
-    """``KEY=START:STOP:STEP`` (STOP included) or ``KEY=V1,V2,...`` -> (key, values)."""
+    """``KEY=START:STOP:STEP`` (STOP included) or ``KEY=V1,V2,...`` -> (key, values).
+
+    Every value is checked against the schema here, so that a bad one is reported as the
+    --vary value it is, with the real reason, before any run starts."""
+    from .case import _coerce
     if not isinstance(text, str) or "=" not in text:
         raise CaseError("--vary", str(text), "expected KEY=START:STOP:STEP or KEY=V1,V2,...")
     key, spec = text.split("=", 1)
@@ -70,11 +85,22 @@ def parse_vary(text: str) -> tuple[str, list]:
     spec = spec.strip()
     if not key:
         raise CaseError("--vary", text, "expected KEY=START:STOP:STEP or KEY=V1,V2,...")
-    if spec.count(":") == 2:
-        return key, _range_values(key, spec)
-    values = [parse_override(f"{key}={v}")[1] for v in spec.split(",") if v.strip()]
+    entry = _schema_key(key)
+    numeric = entry.type in (int, float)
+    if numeric and ":" in spec and "," not in spec:
+        if spec.count(":") != 2:
+            raise CaseError("--vary", key, f"a range is START:STOP:STEP (three numbers, STOP included), got {spec!r}")
+        values = _range_values(key, spec)
+        if entry.type is int:
+            if not all(v.is_integer() for v in values):
+                raise CaseError("--vary", key, f"takes integers: START and STEP of {spec!r} must be whole numbers")
+            values = [int(v) for v in values]
+    else:
+        values = [parse_override(f"{key}={v}")[1] for v in spec.split(",") if v.strip()]
     if not values:
         raise CaseError("--vary", key, "no values given")
+    for v in values:
+        _coerce("--vary", key, entry, v)
     labels = [_label(v) for v in values]
     if len(set(labels)) != len(labels):
         raise CaseError("--vary", key, f"a value is given twice in {spec!r}")
