@@ -147,6 +147,64 @@ def cmd_cases(args):
     return 0
 
 
+def cmd_show(args):
+    from . import __version__
+    from .case import load_case
+    from .case_toml import dumps
+
+    name = args.case or DEFAULT_CASE
+    case = load_case(name, args.set or [])
+    command = " ".join(["edt-exudyn show", name, *(f"--set {o}" for o in args.set or [])])
+    header = (f"{case.name}, resolved by edt-exudyn {__version__} from {case.path}\n`{command}`\n"
+              "every key, defaults included (the model files' values too): `edt-exudyn run FILE` runs it unchanged")
+    sys.stdout.write(dumps(case.values, header))
+    return 0
+
+
+def _key_rows(sections):
+    from .case import unit_of
+    from .case_toml import value
+    rows = []
+    for section, keys in sections:
+        for key, spec in keys.items():
+            kind = spec.type.__name__ if isinstance(spec.type, type) else "|".join(t.__name__ for t in spec.type)
+            default = "(unset)" if spec.default is None else value(spec.default)
+            accepts = getattr(spec.check, "description", "") if spec.check is not None else ""
+            rows.append((f"{section}.{key}", unit_of(key) or "-", kind, default, accepts or "-", spec.help))
+    return rows
+
+
+def cmd_keys(args):
+    from .case import SCHEMA
+
+    what = args.section
+    if what is None:
+        sections = list(SCHEMA.items())
+    elif what in SCHEMA:
+        sections = [(what, SCHEMA[what])]
+    elif "." in what and what.split(".", 1)[0] in SCHEMA and what.split(".", 1)[1] in SCHEMA[what.split(".", 1)[0]]:
+        section, key = what.split(".", 1)
+        sections = [(section, {key: SCHEMA[section][key]})]
+    else:
+        raise CaseError("keys", what, f"unknown section (known: {', '.join(SCHEMA)}; or SECTION.KEY)")
+    head = ("KEY", "UNIT", "TYPE", "DEFAULT", "RANGE", "HELP")
+    rows = _key_rows(sections)
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head) - 1)]
+
+    def line(r):
+        return "  ".join(c.ljust(w) for c, w in zip(r, widths)) + "  " + r[-1]
+    out = [line(head).rstrip()]
+    previous = None
+    for r in rows:
+        section = r[0].split(".", 1)[0]
+        if previous is not None and section != previous:
+            out.append("")
+        previous = section
+        out.append(line(r).rstrip())
+    print("\n".join(out))
+    return 0
+
+
 def cmd_sweep(args):
     from .sweep import parse_vary, run_sweep
 
@@ -235,6 +293,13 @@ def build_parser():
     ca.set_defaults(func=cmd_cache)
     c = sub.add_parser("cases", help="list the shipped cases")
     c.set_defaults(func=cmd_cases)
+    sh = sub.add_parser("show", help="print the resolved case as TOML, every key with defaults; `run FILE` takes it back")
+    sh.add_argument("case", nargs="?", help=f"case name or TOML path; default {DEFAULT_CASE}")
+    sh.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case key, as for `run`")
+    sh.set_defaults(func=cmd_show)
+    k = sub.add_parser("keys", help="list the case keys: unit, default, range and help")
+    k.add_argument("section", nargs="?", metavar="SECTION", help="only this section (e.g. orbit) or SECTION.KEY")
+    k.set_defaults(func=cmd_keys)
     b = sub.add_parser("bench", help="measure speeds side by side with baselines")
     b.add_argument("--repeat", type=int, default=3, help="repetitions; medians are reported")
     b.add_argument("--quick", action="store_true", help="shorter spans")
