@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -269,8 +270,10 @@ def cmd_campaign(args):
 
 
 def build_parser():
+    from . import __version__
     p = argparse.ArgumentParser(prog="edt-exudyn", description="Electrodynamic tether simulator")
-    sub = p.add_subparsers(dest="command", required=True)
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
     r = sub.add_parser("run", help="run a case and write OUTDIR/NAME/timeseries.csv and summary.json")
     r.add_argument("case", nargs="?", help=f"case name (see `edt-exudyn cases`) or TOML path; default {DEFAULT_CASE}")
     r.add_argument("-o", "--outdir", default="results", help="output directory (default results/)")
@@ -340,8 +343,40 @@ def _outside_runs(signum, _frame):
         raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
+def _stdout_gone() -> int:
+    """The reader of stdout went away (``edt-exudyn cases | head -1``): the rest of the output
+    goes nowhere, so that Python's flush at exit has no BrokenPipeError to print, and the
+    command ends as a SIGPIPE would end it (128 + 13)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+    return 128 + int(getattr(signal, "SIGPIPE", 13))
+
+
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    try:
+        code = _main(argv)
+        sys.stdout.flush()          # a reader that went away is met here, not at the interpreter's exit
+        return code
+    except BrokenPipeError:
+        return _stdout_gone()
+    except SystemExit:              # argparse: --help, --version and usage errors print, then exit
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError:
+            raise SystemExit(_stdout_gone()) from None
+        raise
+
+
+def _main(argv):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:        # a bare `edt-exudyn`: what it can do
+        parser.print_help()
+        return 0
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, _outside_runs)
