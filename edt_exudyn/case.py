@@ -218,7 +218,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "step_s": Key(float, 10.0, _num(0.0, lo_open=True), "fixed step (rk4)"),
         "duration_days": Key(float, 5.0, _num(0.0, lo_open=True), ""),
         "output_step_s": Key(float, 60.0, _num(0.0, lo_open=True), "time-series sampling"),
-        "stop_altitude_km": Key(float, 0.0, None, "stop when the geodetic altitude falls below this"),
+        "stop_altitude_km": Key(float, 0.0, _num(0.0), "stop when the geodetic altitude falls below this (0: no stop; "
+                                "must be below the starting altitude)"),
         "stop_on_tumble": Key(bool, True, None, "rigid bar: end the run when the bar passes the horizontal "
                               "(a real tether goes slack; false follows the turning bar)"),
         "flex_solver": Key(str, "generalized_alpha", _choice("verlet", "rk44", "generalized_alpha"),
