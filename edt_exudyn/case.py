@@ -26,6 +26,27 @@ from .current_laws import LAW_NAMES, TETHER_TYPES
 ANY = object()
 
 
+class Check:
+    """A range check: ``check(x)`` returns the reason ``x`` fails or None; ``description`` says
+    in words what it accepts (``edt-exudyn keys``). The description may be a callable, read
+    when asked (a registry's names)."""
+
+    def __init__(self, test, description):
+        self._test = test
+        self._description = description
+
+    def __call__(self, x):
+        return self._test(x)
+
+    @property
+    def description(self) -> str:
+        d = self._description
+        return d() if callable(d) else d
+
+    def __repr__(self):
+        return f"<check: {self.description}>"
+
+
 def _num(lo=None, hi=None, lo_open=False, hi_open=False):
     """A range check for a number; returns the reason it fails or None."""
     def check(x):
@@ -34,29 +55,37 @@ def _num(lo=None, hi=None, lo_open=False, hi_open=False):
         if hi is not None and (x > hi or (hi_open and x == hi)):
             return f"must be {'<' if hi_open else '<='} {hi}, got {x}"
         return None
-    return check
+    if lo is not None and hi is not None:
+        text = f"{'(' if lo_open else '['}{lo:.12g}, {hi:.12g}{')' if hi_open else ']'}"
+    elif lo is not None:
+        text = f"{'>' if lo_open else '>='} {lo:.12g}"
+    else:
+        text = f"{'<' if hi_open else '<='} {hi:.12g}"
+    return Check(check, text)
 
 
 def _choice(*names):
     def check(x):
         return None if x in names else f"must be one of {', '.join(repr(n) for n in names)}, got {x!r}"
-    return check
+    return Check(check, " | ".join(names))
 
 
 def _vector(*sizes):
     """A list of numbers with one of the given lengths."""
     def check(x):
         return None if len(x) in sizes else f"must hold {' or '.join(map(str, sizes))} numbers, got {len(x)}"
-    return check
+    return Check(check, f"{' or '.join(map(str, sizes))} numbers")
 
 
 def _registry_choice(module, registry):
     """A choice among the names of a registry (read when checked: the registry is the list)."""
-    def check(x):
+    def names():
         import importlib
-        names = getattr(importlib.import_module(f"edt_exudyn.{module}"), registry)
-        return _choice(*names)(x)
-    return check
+        return tuple(getattr(importlib.import_module(f"edt_exudyn.{module}"), registry))
+
+    def check(x):
+        return _choice(*names())(x)
+    return Check(check, lambda: " | ".join(names()))
 
 
 @dataclass(frozen=True)
@@ -100,7 +129,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "f107_sfu": Key(float, 130.1, _num(0.0, lo_open=True), "F10.7 of the previous day"),
         "f107_81day_sfu": Key(float, 166.2, _num(0.0, lo_open=True), "centred 81-day mean F10.7"),
         "ap": Key(float, 30.0, _num(0.0), "daily Ap"),
-        "ap_3h": Key(list, [56.0, 39.0, 27.0, 18.0, 32.0, 15.0, 32.0, 22.0], None, "eight 3-hourly ap of the day"),
+        "ap_3h": Key(list, [56.0, 39.0, 27.0, 18.0, 32.0, 15.0, 32.0, 22.0], _vector(8), "eight 3-hourly ap of the day"),
         "space_weather_file": Key(str, "", None, "CelesTrak-format CSV; overrides the constant indices"),
     },
     "satellite": {
@@ -189,7 +218,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "step_s": Key(float, 10.0, _num(0.0, lo_open=True), "fixed step (rk4)"),
         "duration_days": Key(float, 5.0, _num(0.0, lo_open=True), ""),
         "output_step_s": Key(float, 60.0, _num(0.0, lo_open=True), "time-series sampling"),
-        "stop_altitude_km": Key(float, 0.0, None, "stop when the geodetic altitude falls below this"),
+        "stop_altitude_km": Key(float, 0.0, _num(0.0), "stop when the geodetic altitude falls below this (0: no stop; "
+                                "must be below the starting altitude)"),
         "stop_on_tumble": Key(bool, True, None, "rigid bar: end the run when the bar passes the horizontal "
                               "(a real tether goes slack; false follows the turning bar)"),
         "flex_solver": Key(str, "generalized_alpha", _choice("verlet", "rk44", "generalized_alpha"),
@@ -330,6 +360,23 @@ def si_name(key: str) -> tuple[str, float]:
     return key, 1.0
 
 
+# The unit of a key, by its name's suffix: the case's units (the outputs name their columns the
+# same way: unit tokens after the quantity, the first over the rest). Longest suffix first; a
+# moment of inertia is the one product of units.
+UNIT_SUFFIXES = (("inertia_kg_m2", "kg m^2"), ("_A_m2_K2", "A/(m^2 K^2)"), ("_kg_m2", "kg/m^2"),
+                 ("_kg_m3", "kg/m^3"), ("_S_m", "S/m"), ("_deg_s", "deg/s"), ("_days", "days"), ("_deg", "deg"),
+                 ("_km", "km"), ("_kg", "kg"), ("_Pa", "Pa"), ("_ohm", "ohm"), ("_eV", "eV"), ("_sfu", "sfu"),
+                 ("_m", "m"), ("_s", "s"), ("_V", "V"), ("_W", "W"), ("_A", "A"), ("_K", "K"))
+
+
+def unit_of(key: str) -> str:
+    """The unit of a schema key from its name's suffix ('' for a number without one)."""
+    for suffix, unit in UNIT_SUFFIXES:
+        if key.endswith(suffix):
+            return unit
+    return ""
+
+
 def _to_si(value, factor):
     if value is None or factor == 1.0 or isinstance(value, bool):
         return value
@@ -467,6 +514,30 @@ def _check_orbit(path, orbit: dict):
     perigee_alt_km = (a * (1 - e) - C.R_EARTH_M) / 1e3
     if perigee_alt_km <= 0.0:
         raise CaseError(path, f"orbit.{given[0]}", f"perigee is below the Earth's surface ({perigee_alt_km:.1f} km altitude)")
+
+
+def start_altitude_m(orbit: dict) -> float:
+    """The geodetic (WGS-84) altitude of the orbit's starting point, as the run's altitude stop
+    sees it at t = 0 (the ellipsoid is symmetric about the z axis, so the Earth's rotation angle
+    does not enter)."""
+    from .kernels.frames import geodetic_from_ecef
+    a, e = orbit_shape_m(orbit)
+    nu = math.radians(orbit["ta_deg"])
+    r = a * (1.0 - e * e) / (1.0 + e * math.cos(nu))
+    z = r * math.sin(math.radians(orbit["inclination_deg"])) * math.sin(math.radians(orbit["argp_deg"]) + nu)
+    height = getattr(geodetic_from_ecef, "py_func", geodetic_from_ecef)     # plain Python: nothing to compile
+    return height(math.sqrt(max(r * r - z * z, 0.0)), 0.0, z, C.WGS84_A_M, C.WGS84_F)[2]
+
+
+def _check_stop_altitude(path, values: dict):
+    """A stop altitude at or above the starting point would end the run at its first step (a
+    "deorbit" of 0 days)."""
+    stop_km = values["simulation"]["stop_altitude_km"]
+    if stop_km > 0.0:
+        start_km = start_altitude_m(values["orbit"]) / 1e3
+        if stop_km >= start_km:
+            raise CaseError(path, "simulation.stop_altitude_km", f"must be below the starting altitude "
+                            f"({start_km:.6g} km geodetic), got {stop_km:g}: the run would stop at once")
 
 
 MOON_DISTANCE_M = 384_400e3     # mean Earth-Moon distance: no geocentric orbit of this model reaches it
@@ -631,6 +702,7 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
         raise CaseError(path, "perturbations.gravity_order", "must be <= perturbations.gravity_degree")
     if values["simulation"]["stop_altitude_km"] < 0.0:
         raise CaseError(path, "simulation.stop_altitude_km", "must be >= 0")
+    _check_stop_altitude(path, values)
     if (p["lorentz"] or p["tether_drag"]) and not values["tether"]["enabled"]:
         key = "perturbations.lorentz" if p["lorentz"] else "perturbations.tether_drag"
         raise CaseError(path, key, "needs a tether (tether.enabled = true or tether.model)")
