@@ -572,6 +572,71 @@ def bench_cold_start(repeat, quick):
         yield ("  write CSV / Parquet", f"{t_csv:.1f} s / {t_pq:.1f} s")
 
 
+def _compile_seconds(stderr: bytes) -> float:
+    """The compile time that `edt-exudyn run` reports on stderr (compilation.elapsed_line)."""
+    import re
+    found = re.findall(r"compiling: ([0-9.]+) s\s*$", stderr.decode(errors="replace"), flags=re.M)
+    return float(found[-1]) if found else math.nan
+
+
+def _cold_run(cmd, env):
+    """(wall s, compile s reported, exit code) of a child command."""
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True)
+    return time.perf_counter() - t0, _compile_seconds(proc.stderr), proc.returncode
+
+
+def bench_first_run(repeat, quick):
+    """Issue 20: the README's first command on empty kernel and table caches, each in a child
+    process with its own empty EDT_EXUDYN_CACHE: the compile of the default run's kernels
+    (the integration loop of its attitude model alone, in a helper process beside the
+    environment kernels) against the baseline of compiling the generic loop over every
+    compiled attitude model (as before kernels/loops.py), then the second run on the filled
+    cache and, unless quick, `make run` on a fresh clone (venv and pip included)."""
+    import os
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    cli = [sys.executable, "-m", "edt_exudyn", "run"]
+    with tempfile.TemporaryDirectory() as d:
+        env = dict(os.environ, EDT_EXUDYN_CACHE=os.path.join(d, "cache"))
+        wall, compile_s, rc = _cold_run(cli + ["-o", os.path.join(d, "out")], env)
+        yield ("default run (PER1), kernel and table caches empty (target: compile <= 60 s)",
+               f"{wall:.1f} s wall, of which compiling {compile_s:.1f} s (exit {rc})")
+        wall2, compile2, rc2 = _cold_run(cli + ["-o", os.path.join(d, "out"), "--force"], env)
+        yield ("  the second run, caches filled (target <= 10 s)",
+               f"{wall2:.1f} s wall" + (f", compiled again {compile2:.1f} s" if compile2 == compile2 else "")
+               + f" (exit {rc2})")
+    script = ("import time; t0 = time.perf_counter()\n"
+              "from edt_exudyn.case import load_case\nfrom edt_exudyn.forces import compose\n"
+              "from edt_exudyn.kernels import integrators as K\nfrom edt_exudyn.propagator import _dop853_tableau\n"
+              "import numba, numpy as np\n"
+              "b = compose(load_case('PER1'))\nt1 = time.perf_counter()\n"
+              "args = (0.0, np.zeros(6), 1.0, 0.0, 1e-8, 1e-3, np.zeros(2), np.zeros((2, 6)), 1, -np.inf, 16, b, "
+              "_dop853_tableau())\n"
+              "K.dop853.compile(tuple(numba.typeof(a) for a in args))\n"
+              "print(time.perf_counter() - t1)\n")
+    with tempfile.TemporaryDirectory() as d:
+        out = subprocess.run([sys.executable, "-c", script], env=dict(os.environ, EDT_EXUDYN_CACHE=d),
+                             capture_output=True, text=True)
+        generic = float(out.stdout.split()[-1]) if out.returncode == 0 and out.stdout.split() else math.nan
+    yield ("  baseline: the generic DOP853 loop over every attitude model, alone",
+           f"{generic:.1f} s (the default run's whole compile: {compile_s / generic:.2f}x)")
+    root = Path(__file__).resolve().parents[1]
+    if quick or not (root / ".git").exists() or shutil.which("make") is None:
+        return
+    with tempfile.TemporaryDirectory() as d:
+        clone = os.path.join(d, "clone")
+        subprocess.run(["git", "clone", "-q", str(root), clone], check=True)
+        env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH")}
+        env.update(EDT_EXUDYN_CACHE=os.path.join(d, "cache"), PATH=os.pathsep.join(
+            p for p in os.environ.get("PATH", "").split(os.pathsep) if not p.startswith(sys.prefix)))
+        wall, compile_s, rc = _cold_run(["make", "-C", clone, "run"], env)
+        yield ("`make run` on a fresh clone of HEAD, venv, pip and caches empty (target <= 150 s)",
+               f"{wall:.1f} s wall, of which compiling {compile_s:.1f} s (exit {rc})")
+
+
 def main(args):
     repeat = max(1, args.repeat)
     sections = [("propagator", lambda: bench_ope9(repeat, args.quick)),
@@ -583,7 +648,8 @@ def main(args):
                 ("rigid bar", lambda: bench_rigid_bar(repeat, args.quick)),
                 ("flexible tether", lambda: _bench_flexible(repeat, args.quick)),
                 ("start-up", lambda: bench_startup(repeat)),
-                ("cold start and output (issue 9)", lambda: bench_cold_start(repeat, args.quick))]
+                ("cold start and output (issue 9)", lambda: bench_cold_start(repeat, args.quick)),
+                ("first run: compile (issue 20)", lambda: bench_first_run(repeat, args.quick))]
     only = [o.lower() for o in (getattr(args, "only", None) or [])]
     for title, fn in sections:
         if only and not any(o in title.lower() for o in only):
