@@ -182,12 +182,34 @@ def _execute(tasks, jobs=None, scheduler=None):
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _compile_kernels():
-    """Compile (or load) the kernels here, on a minute of EM1, before the worker processes
-    start: after a kernel change each of them would otherwise compile them at the same time."""
-    from .case import load_case
-    from .simulation import run_case
-    run_case(load_case("EM1-tape", ["simulation.duration_days=0.001"]))
+def _compile_kernels(tasks, write):
+    """Compile (or find compiled) here the kernels of every kind of run among the tasks (attitude
+    model, integrator, environment), before the worker processes start: after a kernel change
+    each of them would otherwise compile the same kernels at the same time, silently."""
+    from .compilation import compile_for_run
+    seen = set()
+    for kind, payload in tasks:
+        if kind != "job":
+            continue
+        case = _job_case(payload)
+        sort = (case.tether.attitude, case.simulation.integrator, case.needs_environment)
+        if sort not in seen:
+            seen.add(sort)
+            compile_for_run(case, write=write)
+
+
+def _campaign_bar(total, done, mode):
+    import sys
+    from tqdm.auto import tqdm
+    return tqdm(total=total, initial=done, unit="run", desc=f"campaign ({mode})", file=sys.stderr,
+                bar_format="{desc}: {n}/{total} runs |{bar}| [{elapsed}<{remaining}]")
+
+
+def _through(bar, log):
+    """``log`` that keeps the bar below the lines when it prints to the terminal."""
+    if log is not print:
+        return log
+    return lambda text: bar.write(str(text))
 
 
 def _job_done(d: Path, job: Job) -> bool:
@@ -238,21 +260,27 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
     order = {"crosscheck": 0, "flexible": 1, "energy": 3, "EM": 2, "OPE": 4}
     tasks.sort(key=lambda t: order["crosscheck" if t[0] == "crosscheck" else t[1].group])
     skipped = len(job_list) + 1 - len(tasks)
+    map_vary = parse_vary(f"orbit.inclination_deg={map_inclinations}")
+    # one bar from the first second: every run and map point, those already done counted at once
+    bar = _campaign_bar(len(job_list) + 1 + len(MAPS) * len(map_vary[1]), skipped, mode)
+    log = _through(bar, log)
     log(f"campaign ({mode}): {len(tasks)} runs to do, {skipped} already done, in {outdir}")
-    if tasks and not scheduler:
-        _compile_kernels()
     failures = {}
     try:
-        _run_tasks(tasks, jobs, scheduler, runs, cc_dir, cc_file, cc_options, failures, log)
-    except KeyboardInterrupt as exc:
-        name = exc.args[0] if exc.args and str(exc.args[0]).startswith("SIG") else "SIGINT"
-        raise Interrupted(name, f"the finished runs are in {work}; the same command continues") from None
-    map_files = {}
-    for name in MAPS:
-        map_files[name] = run_sweep(name, [parse_vary(f"orbit.inclination_deg={map_inclinations}")],
-                                    outdir=work / "maps", base_overrides=list(map_overrides), jobs=jobs,
-                                    scheduler=scheduler, progress=False)
-        log(f"  {name} map: {map_files[name]}")
+        try:
+            if tasks and not scheduler:
+                _compile_kernels(tasks, bar.write)
+            _run_tasks(tasks, jobs, scheduler, runs, cc_dir, cc_file, cc_options, failures, log, bar)
+        except KeyboardInterrupt as exc:
+            name = exc.args[0] if exc.args and str(exc.args[0]).startswith("SIG") else "SIGINT"
+            raise Interrupted(name, f"the finished runs are in {work}; the same command continues") from None
+        map_files = {}
+        for name in MAPS:
+            map_files[name] = run_sweep(name, [map_vary], outdir=work / "maps", base_overrides=list(map_overrides),
+                                        jobs=jobs, scheduler=scheduler, progress=bar.update)
+            log(f"  {name} map: {map_files[name]}")
+    finally:
+        bar.close()
     campaign = evaluate(work, job_list, map_files, mode=mode, failures=failures)
     campaign["wall_time_s"] = time.perf_counter() - wall0
     comparison = compare(old, campaign) if old is not None else None
@@ -262,9 +290,10 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
     return campaign, report, comparison
 
 
-def _run_tasks(tasks, jobs, scheduler, runs, cc_dir, cc_file, cc_options, failures, log):
+def _run_tasks(tasks, jobs, scheduler, runs, cc_dir, cc_file, cc_options, failures, log, bar):
     """Run the tasks, writing each result as it arrives (so an interrupted campaign keeps them)."""
     for kind, payload, result, error in _execute(tasks, jobs, scheduler):
+        bar.update(1)
         name = "curved-tether check" if kind == "crosscheck" else payload.name
         if error:
             failures[name] = error

@@ -108,17 +108,21 @@ def _record(seconds: float) -> None:
 # ---------------------------------------------------------------- what the user sees
 
 @contextmanager
-def elapsed_line(label: str, estimate: float, stream=None):
-    """``label: 12 s of about 60 s`` on stderr, rewritten every second while the block runs
-    (one line per 15 s when stderr is not a terminal, e.g. in CI logs)."""
+def elapsed_line(label: str, estimate: float, stream=None, write=None):
+    """``label: 12 s (about 60 s on this machine)`` on stderr, rewritten every second while the
+    block runs; one line per 15 s through ``write`` (e.g. a progress bar's) or when stderr is
+    not a terminal (CI logs)."""
     stream = sys.stderr if stream is None else stream
-    tty = getattr(stream, "isatty", lambda: False)()
+    tty = write is None and getattr(stream, "isatty", lambda: False)()
     done = threading.Event()
     t0 = time.perf_counter()
 
     def show(final=False):
         s = time.perf_counter() - t0
         text = f"{label}: {s:.0f} s" + ("" if final else f" (about {estimate:.0f} s on this machine)")
+        if write is not None:
+            write(text)
+            return
         if tty:
             stream.write("\r" + text.ljust(72) + ("\n" if final else ""))
         else:
@@ -140,20 +144,25 @@ def elapsed_line(label: str, estimate: float, stream=None):
         show(final=True)
 
 
-def compile_for_run(case, stream=None) -> float:
+def compile_for_run(case, stream=None, write=None) -> float:
     """Compile (or find compiled) every kernel a run of ``case`` needs, before the run starts;
-    returns the seconds spent compiling (0 when all was in the cache). Raises
-    KeyboardInterrupt on Ctrl-C, with the helper process ended."""
+    returns the seconds spent compiling (0 when all was in the cache). Messages go to
+    ``stream`` (stderr), or through ``write`` (a progress bar's). Raises KeyboardInterrupt on
+    Ctrl-C, with the helper process ended."""
     missing = missing_kernels(case)
     if not missing:
         return 0.0
     stream = sys.stderr if stream is None else stream
     estimate = estimate_s()
-    print(f"compiling the kernels of this run ({case.tether.attitude} attitude, {case.simulation.integrator}): "
-          "the first run after an install or an update does this once; Ctrl-C stops", file=stream, flush=True)
+    text = (f"compiling the kernels of this run ({case.tether.attitude} attitude, {case.simulation.integrator}): "
+            "the first run after an install or an update does this once; Ctrl-C stops")
+    if write is not None:
+        write(text)
+    else:
+        print(text, file=stream, flush=True)
     t0 = time.perf_counter()
     helper = None
-    with elapsed_line("compiling", estimate, stream):
+    with elapsed_line("compiling", estimate, stream, write):
         try:
             loop_missing = [n for n in missing if " " in n]
             if loop_missing and (os.cpu_count() or 1) > 1:

@@ -264,7 +264,9 @@ def _interrupted_row(row) -> bool:
 
 
 def run_sweep(case, varies, *, outdir="results", base_overrides=(), jobs=None, scheduler=None, progress=True):
-    """Run the grid; returns the path of sweep.csv. See the module docstring.
+    """Run the grid; returns the path of sweep.csv. See the module docstring. ``progress``: True
+    draws a bar, False none, a callable is called with the number of runs finished (first
+    those found done).
 
     Raises :class:`~edt_exudyn.errors.Interrupted` on SIGINT or SIGTERM (the finished rows are
     on disk) and :class:`~edt_exudyn.errors.CaseError` on bad input, before anything runs.
@@ -289,10 +291,16 @@ def run_sweep(case, varies, *, outdir="results", base_overrides=(), jobs=None, s
     sheet = SweepFile(path, fields, keys, print_)
     todo = [p for p in points if tuple(_label(p[k]) for k in keys) not in sheet.done]
     bar = None
-    if progress:
+    if callable(progress):          # a caller's counter of finished runs (the campaign's bar)
+        progress(len(points) - len(todo))
+    elif progress:
         import sys
-        from tqdm import tqdm
+        from tqdm.auto import tqdm
         bar = tqdm(total=len(points), initial=len(points) - len(todo), unit="run", desc=base.name, file=sys.stderr)
+    if todo and not scheduler:
+        # here, once, where Ctrl-C ends it at once; the workers then load the kernels
+        from .compilation import compile_for_run
+        compile_for_run(base, write=bar.write if bar is not None else None)
 
     def record(row):
         if _interrupted_row(row):
@@ -300,6 +308,8 @@ def run_sweep(case, varies, *, outdir="results", base_overrides=(), jobs=None, s
         sheet.record(row)
         if bar is not None:
             bar.update(1)
+        elif callable(progress):
+            progress(1)
 
     args = [(str(base.path), list(base_overrides), p) for p in todo]
     try:
