@@ -60,17 +60,19 @@ def _model_columns(traj, case, blocks) -> dict:
     return dict(traj.columns)
 
 
-def _run_compiled(case, blocks, y0, progress, **hooks):
-    # hooks (simulation.run_case): floor_m, on_rows, checkpoint, resume (propagator.propagate)
+def _run_compiled(ctx, y0, progress, **hooks):
+    # ctx: the context.RunContext; hooks (simulation.run_case): on_rows, checkpoint, resume
+    # (propagator.propagate); the environment tables grow with the run (DensityTables.update)
     from .propagator import propagate
-    return propagate(y0, blocks, case.simulation, progress=progress, **hooks)
+    tables = ctx.tables.update if ctx.tables is not None else None
+    return propagate(y0, ctx.blocks, ctx.case.simulation, progress=progress, floor_m=ctx.floor_m, tables=tables,
+                     **hooks)
 
 
-def _run_flexible(case, blocks, y0, progress, floor_m=0.0, on_rows=None, checkpoint=None, resume=None, **_hooks):
+def _run_flexible(ctx, y0, progress, on_rows=None, checkpoint=None, resume=None, **_hooks):
     # hooks (simulation.run_case): streamed rows, checkpoints and resume (tether/driver.py)
-    from .tether.run import run_flexible
-    return run_flexible(case, blocks, y0[:6], progress=progress, floor_m=floor_m, on_rows=on_rows,
-                        checkpoint=checkpoint, resume=resume)
+    from .tether.driver import run_flexible
+    return run_flexible(ctx, y0[:6], progress=progress, on_rows=on_rows, checkpoint=checkpoint, resume=resume)
 
 
 @dataclass(frozen=True)
@@ -81,7 +83,7 @@ class AttitudeModel:
     tether_directions: Callable               # (trajectory, case) -> u_t (n, 3) at the output rows
     columns: Callable                         # (trajectory, case, blocks) -> {name: (n,)} the model's own columns
     derivative: object = None                 # compiled kernel derivative(t, y, blocks, dy), or None
-    run: Callable = _run_compiled             # (case, blocks, y0, progress) -> status.Trajectory
+    run: Callable = _run_compiled             # (context.RunContext, y0, progress, **hooks) -> status.Trajectory
     electrical_columns: bool = False          # True: the model computes E_m and the tether's electrical columns
     needs_tether: bool = False
     parameters: Callable = None               # (case, blocks) -> blocks[BLK_ATTITUDE], or None (an empty block)

@@ -187,14 +187,12 @@ def _record_start_row(case):
     """Compile what a run calls outside its integration loop: the blocks (environment tables,
     the OML fast path) and the recorder's columns of the start row."""
     import numpy as np
-    from .attitude import ATTITUDES
-    from .forces import compose
+    from .context import build_context
     from .recorder import record
     from .status import Trajectory
-    model = ATTITUDES[case.tether.attitude]
-    blocks = compose(case)
-    y0 = model.initial_state(case)
-    record(case, model, Trajectory(np.zeros(1), y0[None, :], 0, "", 0, 0.0, {}), blocks)
+    ctx = build_context(case)
+    y0 = ctx.model.initial_state(case)
+    record(ctx, Trajectory(np.zeros(1), y0[None, :], 0, "", 0, 0.0, {}))
 
 
 def _short_copy(case):

@@ -109,7 +109,7 @@ def curved_tether_crosscheck(case="EM1-tape", *, elements=(2, 5, 10, 20, 40), ru
     import time
 
     from .case import load_case
-    from .forces import compose
+    from .context import build_context
     from .simulation import initial_state
     from .tether.run import D_EREF, D_IAV, D_LSTAR, D_NREF, D_SIZE, run_flexible, segment_electrics
 
@@ -120,8 +120,9 @@ def curved_tether_crosscheck(case="EM1-tape", *, elements=(2, 5, 10, 20, 40), ru
                               f"perturbations.lorentz={'true' if lorentz_dynamics else 'false'}",
                               "environment.enabled=true"]
     case = load_case(case, sets)
-    blocks = compose(case)
-    traj = run_flexible(case, blocks, initial_state(case))
+    ctx = build_context(case)
+    blocks = ctx.blocks
+    traj = run_flexible(ctx, initial_state(case))
     run = traj.run
     eb = blocks[BLK_ELECTRICAL]
     rtol = 1e-9

@@ -86,7 +86,6 @@ class DensityTables:
         except spw.SpaceWeatherError as exc:
             raise CaseError(self.case_path, "environment.space_weather_file", str(exc)) from None
         valid = min(t.bracket(t0_s, t1_s)[1] for t in self.tables)
-        _register(iono, atmo, self)
         return iono, atmo, valid
 
     def update(self, t_s: float, blocks, t_end_s: float | None = None):
@@ -147,58 +146,6 @@ def _abandonable():
     except ImportError:
         return contextlib.nullcontext()
     return abandonable()
-
-
-# (electron block, neutral block) made by DensityTables -> the tables, by the identity of the pair
-# (weak references to the blocks). Windows are shared between runs with the same anchors
-# (space_weather.TabulatedField), so one block alone does not name its tables: a run with
-# drag and one without share the electron window, never the pair.
-_OWNERS: dict = {}
-
-
-def _register(iono, atmo, tables):
-    import weakref
-    key = (id(iono), id(atmo))
-    entry = _OWNERS.get(key)
-    if entry is not None and entry[2] is tables and entry[0]() is iono and entry[1]() is atmo:
-        return
-    # the latest run to reach a pair owns it: runs sharing a pair have the same anchors
-    for k in [k for k, (a, b, _) in _OWNERS.items() if a() is None or b() is None]:
-        del _OWNERS[k]
-    _OWNERS[key] = (weakref.ref(iono), weakref.ref(atmo), tables)
-
-
-def tables_of(blocks):
-    """The DensityTables whose windows are in ``blocks`` (a blocks tuple), or None."""
-    from .kernels.layout import BLK_ATMOSPHERE, BLK_IONOSPHERE
-    iono, atmo = blocks[BLK_IONOSPHERE], blocks[BLK_ATMOSPHERE]
-    entry = _OWNERS.get((id(iono), id(atmo)))
-    if entry is None or entry[0]() is not iono or entry[1]() is not atmo:
-        return None
-    return entry[2]
-
-
-def table_windows(t_s, blocks):
-    """(rows, blocks) pairs for output rows at the sorted times ``t_s``: the windows of the
-    tables that made ``blocks`` (DensityTables.windows), or all rows with ``blocks``."""
-    tables = tables_of(blocks)
-    if tables is None:
-        return [(slice(0, len(t_s)), blocks)]
-    return tables.windows(t_s, blocks)
-
-
-def direct_columns(t_s, y, blocks) -> dict:
-    """DensityTables.direct_columns of the tables that made ``blocks`` ({} for hand-made blocks)."""
-    tables = tables_of(blocks)
-    return {} if tables is None else tables.direct_columns(t_s, y, blocks)
-
-
-def density_blocks(case):
-    """(electron-density block, neutral-density block) of the run's first window; the
-    tables grow from there (``tables_of(blocks).update``, DensityTables)."""
-    tables = DensityTables(case)
-    iono, atmo, _ = tables.blocks_for(0.0, 0.0)
-    return iono, atmo
 
 
 def electrical_hardware(case):

@@ -73,7 +73,15 @@ def force_block(case) -> np.ndarray:
 
 
 def compose(case) -> tuple:
-    """The tuple of parameter blocks the right-hand side reads (kernels/layout.py)."""
+    """The tuple of parameter blocks the right-hand side reads (kernels/layout.py), their
+    environment tables at their first window (a run whose tables grow with it takes them
+    from :func:`compose_with_tables`, or context.build_context)."""
+    return compose_with_tables(case)[0]
+
+
+def compose_with_tables(case) -> tuple:
+    """(blocks as :func:`compose`, the environment.DensityTables that made their table windows,
+    or None when the case needs no environment)."""
     from .dispatch import check_current
     from .gravity import gravity_block
 
@@ -87,13 +95,15 @@ def compose(case) -> tuple:
         blocks[L.BLK_GRAVITY] = gravity_block("harmonics", p.gravity_degree, p.gravity_order)
     else:
         blocks[L.BLK_GRAVITY] = gravity_block(p.gravity)
+    tables = None
     if case.needs_environment:
         blocks[L.BLK_MAGNETIC] = environment.magnetic_block(case)
-        blocks[L.BLK_IONOSPHERE], blocks[L.BLK_ATMOSPHERE] = environment.density_blocks(case)
+        tables = environment.DensityTables(case)
+        blocks[L.BLK_IONOSPHERE], blocks[L.BLK_ATMOSPHERE], _ = tables.blocks_for(0.0, 0.0)
     if case.tether.enabled:
         blocks[L.BLK_ELECTRICAL] = environment.electrical_block(case)
     from .attitude import ATTITUDES
     model = ATTITUDES[case.tether.attitude]
     if model.parameters is not None:
         blocks[L.BLK_ATTITUDE] = model.parameters(case, blocks)
-    return tuple(np.ascontiguousarray(b, dtype=np.float64) for b in blocks)
+    return tuple(np.ascontiguousarray(b, dtype=np.float64) for b in blocks), tables

@@ -54,22 +54,24 @@ def orbit_columns(t_s, y, gmst0_rad) -> dict:
     return cols
 
 
-def environment_columns(t_s, y, u_rows, blocks, tether_on: bool) -> dict:
+def environment_columns(t_s, y, u_rows, blocks, tether_on: bool, tables=None) -> dict:
     """B (inertial), N0, rho, E_m along ``u_rows`` (n, 3) and, with a tether, its electrical state
-    and Lorentz force (a straight tether along u_t)."""
+    and Lorentz force (a straight tether along u_t). ``tables`` (environment.DensityTables, the
+    run context's): the windows of the tables that grow with the run, at each row; None: every
+    row from ``blocks`` as they are."""
     from .kernels.forces import sample_environment
 
     t_s = np.ascontiguousarray(t_s, dtype=np.float64)
     y = np.ascontiguousarray(y[:, 0:6], dtype=np.float64)
-    from .environment import direct_columns, table_windows
-
     out = np.full((t_s.size, len(ENVIRONMENT_COLUMNS) + len(TETHER_COLUMNS)), np.nan)
     u_rows = np.ascontiguousarray(u_rows, dtype=np.float64)
-    for rows, window in table_windows(t_s, blocks):     # tables that grow with the run
+    windows = [(slice(0, t_s.size), blocks)] if tables is None else tables.windows(t_s, blocks)
+    for rows, window in windows:
         sample_environment(t_s[rows], y[rows], u_rows[rows], window, tether_on, out[rows])
     names = ENVIRONMENT_COLUMNS + (TETHER_COLUMNS if tether_on else ())
     cols = {n: out[:, j].copy() for j, n in enumerate(names)}
-    cols.update(direct_columns(t_s, y, blocks))
+    if tables is not None:
+        cols.update(tables.direct_columns(t_s, y, blocks))
     return cols
 
 
@@ -80,17 +82,18 @@ def _merge(into: dict, new: dict, source: str):
     into.update(new)
 
 
-def record(case, model, traj, blocks) -> dict:
-    """Every time-series column of a run, each from one producer: the orbit (all runs), the
-    environment along the attitude model's tether direction (when the case needs it; the
-    straight-tether electrical columns unless the model computes its own), then the model's
-    own columns."""
+def record(ctx, traj) -> dict:
+    """Every time-series column of a run (``ctx``: its context.RunContext), each from one
+    producer: the orbit (all runs), the environment along the attitude model's tether direction
+    (when the case needs it; the straight-tether electrical columns unless the model computes its
+    own), then the model's own columns."""
     from .kernels.layout import BLK_FORCE, FORCE_GMST0
 
+    case, model, blocks = ctx.case, ctx.model, ctx.blocks
     cols = orbit_columns(traj.t_s, traj.y[:, 0:6], blocks[BLK_FORCE][FORCE_GMST0])
     if case.needs_environment:
         env = environment_columns(traj.t_s, traj.y, model.tether_directions(traj, case), blocks,
-                                  case.tether.enabled and not model.electrical_columns)
+                                  case.tether.enabled and not model.electrical_columns, ctx.tables)
         if model.electrical_columns:
             env = {k: env[k] for k in ENVIRONMENT_COLUMNS if k != "Em_V_m"}
         _merge(cols, env, "environment")

@@ -176,12 +176,13 @@ def spinning_columns(traj, case, blocks) -> dict:
     return {"spin_angle_deg": np.degrees(_spin_angle_rad(traj, case)) % 360.0}
 
 
-def run_rigid_bar(case, blocks, y0, progress, **hooks):
+def run_rigid_bar(ctx, y0, progress, **hooks):
     """The compiled run (attitude._run_compiled); a stop on the bar's tumble event, which the
     integrators locate like the altitude stop, is reported as STATUS_TUMBLED."""
     from . import status as S
     from .attitude import _run_compiled
-    traj = _run_compiled(case, blocks, y0, progress, **hooks)
+    case = ctx.case
+    traj = _run_compiled(ctx, y0, progress, **hooks)
     if traj.status in (S.STATUS_ALTITUDE, S.STATUS_IMPACT) and case.simulation.stop_on_tumble:
         theta, phi = traj.y[-1, 6] / STATE_SCALE_M, traj.y[-1, 7] / STATE_SCALE_M
         if math.cos(theta) * math.cos(phi) < 0.0:

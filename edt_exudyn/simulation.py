@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from . import constants as C
-from . import environment, outputs
+from . import outputs
 from .case import Case, load_case
 from .errors import CaseError
 from .attitude import ATTITUDES
-from .forces import compose
+from .context import build_context, model_floor_m  # noqa: F401  (model_floor_m: the engine's API)
 from .recorder import record
 from .status import STATUS_ALTITUDE, STATUS_NOT_FINITE_FORCE, STATUS_OML_FAILED, message as status_message
 
@@ -47,13 +47,6 @@ class Result:
 def initial_state(case: Case) -> np.ndarray:
     """The initial state of the case's attitude model (its first six entries: [r, v])."""
     return ATTITUDES[case.tether.attitude].initial_state(case)
-
-
-def model_floor_m(case) -> float:
-    """The lowest altitude a run may reach: the surface, or with the environment models in the
-    run (drag, the Lorentz force, the environment columns) the floor of their tables."""
-    from .atmosphere import ALT_MIN_KM
-    return ALT_MIN_KM * 1e3 if case.needs_environment else 0.0
 
 
 MEMORY_FRACTION = 0.5    # of the machine's memory that a run's output arrays may take
@@ -114,21 +107,18 @@ def run_case(case, overrides=(), *, progress=None, stream=None) -> Result:
     wall0 = time.perf_counter()
     model = ATTITUDES[case.tether.attitude]
     with abandonable():      # a signal here drops the tables being built: nothing was computed yet
-        blocks = compose(case)
-    hooks = {"floor_m": model_floor_m(case)}
-    tables = environment.tables_of(blocks)
-    if tables is not None and model.compiled:   # tables grow with the run (environment.DensityTables)
-        hooks["tables"] = tables.update
+        ctx = build_context(case)
+    hooks = {}
     chunks = []
     if stream is not None:
         def on_rows(t_rows, y_rows, columns=None):
             # columns: an exudyn model's own columns of these rows (tether/driver.py)
-            cols = record(case, model, Trajectory(t_rows, y_rows, 0, "", 0, 0.0, columns or {}), blocks)
+            cols = record(ctx, Trajectory(t_rows, y_rows, 0, "", 0, 0.0, columns or {}))
             chunks.append(cols)
             stream.rows(cols)
         hooks.update(on_rows=on_rows, checkpoint=stream.checkpoint, resume=stream.resume_state)
-    traj = model.run(case, blocks, model.initial_state(case), progress, **hooks)
-    if traj.status == STATUS_NOT_FINITE_FORCE and oml_failed(blocks):
+    traj = model.run(ctx, model.initial_state(case), progress, **hooks)
+    if traj.status == STATUS_NOT_FINITE_FORCE and oml_failed(ctx.blocks):
         traj.status = STATUS_OML_FAILED
         traj.message = (f"{status_message(STATUS_OML_FAILED)} (a non-finite current) after t = {traj.t_s[-1]:.6g} s; "
                         "the rows up to there are kept")
@@ -136,7 +126,7 @@ def run_case(case, overrides=(), *, progress=None, stream=None) -> Result:
         parts = ([stream.prior_columns] if stream.prior_columns is not None else []) + chunks
         cols = {k: np.concatenate([c[k] for c in parts]) for k in parts[0]}
     else:
-        cols = record(case, model, traj, blocks)
+        cols = record(ctx, traj)
         if stream is not None:
             stream.rows(cols)
     wall = time.perf_counter() - wall0

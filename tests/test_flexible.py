@@ -18,7 +18,9 @@ from edt_exudyn.case import load_case
 from edt_exudyn.crosscheck import curved_tether_crosscheck
 from edt_exudyn.electrical import solve_segments
 from edt_exudyn.environment import electrical_hardware
-from edt_exudyn.forces import compose
+from dataclasses import replace
+
+from edt_exudyn.context import build_context
 from edt_exudyn.kernels import layout as L
 from edt_exudyn.kernels.env_tables import electron_density_table_m3
 from edt_exudyn.kernels.forces import alv_tether_state, geodetic_position, relative_velocity
@@ -35,15 +37,16 @@ TETHER = "Em_V_m Lstar_m xi_t phi_c i_av I_C_A Fx_N Fy_N Fz_N".split()
 
 @pytest.fixture(scope="module")
 def em1():
-    """EM1-tape's blocks and initial state (the environment tables are built once)."""
+    """EM1-tape's run context and initial state (the environment tables are built once)."""
     case = load_case("EM1-tape")
-    return case, compose(case), initial_state(case)
+    return case, build_context(case), initial_state(case)
 
 
 def em1_system(em1, attitude="lumped_mass", elements=10, exact_fields=True, extra=()):
     case = load_case("EM1-tape", [f"tether.attitude={attitude}", f"tether.elements={elements}", *extra])
-    _, blocks, y0 = em1
-    return case, blocks, y0, R.build_case_system(case, blocks, y0, exact_fields=exact_fields)
+    _, ctx, y0 = em1
+    blocks = ctx.blocks
+    return case, blocks, y0, R.build_case_system(case, blocks, y0, exact_fields=exact_fields, tables=ctx.tables)
 
 
 def initial_points(mbs, handles):
@@ -195,7 +198,8 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
     # sent to this process from inside the load hook, i.e. while exudyn's solver runs.
     case = load_case("EM1-tape", ["tether.attitude=lumped_mass", "tether.elements=5",
                                   "simulation.duration_days=0.01", "simulation.flex_solver=generalized_alpha"])
-    _, blocks, y0 = em1
+    _, ctx, y0 = em1
+    ctx = replace(ctx, case=case)
     calls = [0]
     original = R.FlexibleLoads.generalized
 
@@ -205,7 +209,7 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
             os.kill(os.getpid(), signal.SIGINT)
         return original(self, t, q, q_t, theta, same_step)
     monkeypatch.setattr(R.FlexibleLoads, "generalized", call)
-    traj = R.run_flexible(case, blocks, y0)
+    traj = R.run_flexible(ctx, y0)
     assert traj.status == 2 and traj.message.startswith("interrupted")
     assert not traj.success
     assert 0.0 < traj.t_s[-1] < 0.01 * 86400.0
@@ -214,7 +218,7 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
     # and Ctrl-C from Python code (progress) ends it the same way
     def progress(t):
         raise KeyboardInterrupt
-    traj = R.run_flexible(case, blocks, y0, progress=progress)
+    traj = R.run_flexible(ctx, y0, progress=progress)
     assert traj.status == 2 and traj.t_s.size == 2
 
 
@@ -228,7 +232,7 @@ def test_current_law_switches_the_current_off_above_the_libration_limit(em1):
         case = load_case("EM1-tape", ["tether.attitude=lumped_mass", "tether.elements=5",
                                       "simulation.duration_days=0.01", "simulation.flex_solver=generalized_alpha",
                                       "tether.libration_inplane_deg=4", *extra])
-        return R.run_flexible(case, em1[1], em1[2])
+        return R.run_flexible(replace(em1[1], case=case), em1[2])
     off, free, on = run("electric.libration_limit_deg=3"), run("perturbations.lorentz=false"), \
         run("electric.libration_limit_deg=6")
     c = off.columns
@@ -281,7 +285,7 @@ def test_chain_and_ancf_agree_under_the_lorentz_force(em1):
     for attitude in ("lumped_mass", "ancf"):
         case = load_case("EM1-tape", [f"tether.attitude={attitude}", "tether.elements=10",
                                       "simulation.duration_days=0.02", "simulation.flex_solver=generalized_alpha"])
-        runs[attitude] = R.run_flexible(case, em1[1], em1[2])
+        runs[attitude] = R.run_flexible(replace(em1[1], case=case), em1[2])
     a, b = runs["lumped_mass"], runs["ancf"]
     for name in ("libration_inplane_deg", "libration_outplane_deg"):
         assert np.max(np.abs(a.columns[name] - b.columns[name])) < 0.1
@@ -299,8 +303,7 @@ def test_a_steps_later_newton_iterations_reuse_its_oml_solution(em1):
     # sized correction (1 mm) it agrees with the fresh one to 1e-7 of the Lorentz load; for a 50 m
     # bow it must not (the reuse is real), and a new time always solves afresh.
     case, blocks, y0, (model, mbs, handles, loads) = em1_system(em1, exact_fields=False)
-    from edt_exudyn.environment import tables_of
-    tables = tables_of(blocks)
+    tables = loads.tables
     if tables is not None:
         loads.blocks = tables.update(0.0, loads.blocks, 60.0)[0]
     n = handles.load_points.reference_blocks_m.size

@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 from edt_exudyn import constants
 from edt_exudyn.attitude import orbit_state
 from edt_exudyn.case import load_case
-from edt_exudyn.forces import compose
+from edt_exudyn.context import build_context
 from edt_exudyn.kernels.tether_loads import gravity_gradient_torque, rotation_matrix
 from edt_exudyn.tether import run as R
 from edt_exudyn.tether.builder import FlexibleTetherModel, build
@@ -32,7 +32,7 @@ def circular_state():
 
 def em1(attitude, *extra):
     case = load_case("EM1-tape", [f"tether.attitude={attitude}", *extra])
-    return case, compose(case), orbit_state(case)
+    return case, build_context(case), orbit_state(case)
 
 
 @pytest.mark.parametrize("solver", ["generalized_alpha", "verlet"])
@@ -69,10 +69,10 @@ def test_chain_with_a_light_end_mass_never_pushes():
     # tether tumbles within 20 min and the chain goes slack in places (with 1 kg it stayed taut
     # over 0.05 days: no element ever switched); no reported tension may be below zero, and the
     # slack elements are exactly those reported at zero.
-    case, blocks, y0 = em1("lumped_mass", "tether.elements=10", "tether.end_mass_kg=0.2",
+    case, ctx, y0 = em1("lumped_mass", "tether.elements=10", "tether.end_mass_kg=0.2",
                            "tether.libration_inplane_deg=30", "simulation.duration_days=0.02",
                            "simulation.output_step_s=60")
-    traj = R.run_flexible(case, blocks, y0)
+    traj = R.run_flexible(ctx, y0)
     run = traj.run
     assert traj.success
     assert run.solver == "generalized_alpha"
@@ -151,8 +151,8 @@ def test_libration_switch_keeps_the_current_off_while_it_would_pump():
     runs = {}
     for name, extra in (("switch", ["electric.libration_limit_deg=3"]), ("free", ["perturbations.lorentz=false"]),
                         ("on", [])):
-        case, blocks, y0 = em1("lumped_mass", *base, *extra)
-        runs[name] = R.run_flexible(case, blocks, y0).columns
+        case, ctx, y0 = em1("lumped_mass", *base, *extra)
+        runs[name] = R.run_flexible(ctx, y0).columns
     e0 = runs["free"]["libration_energy"][0]
     assert e0 == pytest.approx(1.5 * np.sin(np.radians(4.0)) ** 2, rel=0.02)
     # the orbit's eccentricity (0.005) forces an in-plane swing of ~2e = 0.6 deg: E of the 4 deg
@@ -169,10 +169,10 @@ def test_libration_switch_keeps_the_current_off_while_it_would_pump():
 
 def _explicit_comparison(attitude, elements, days, *extra):
     """Default settings against explicit RK44 at its stable step: (cm, shape, tension) errors."""
-    case, blocks, y0 = em1(attitude, f"tether.elements={elements}", f"simulation.duration_days={days}",
+    case, ctx, y0 = em1(attitude, f"tether.elements={elements}", f"simulation.duration_days={days}",
                            f"simulation.output_step_s={days * 86400 / 6}", *extra)
-    default = R.run_flexible(case, blocks, y0).run
-    explicit = R.run_flexible(case, blocks, y0, solver="rk44").run
+    default = R.run_flexible(ctx, y0).run
+    explicit = R.run_flexible(ctx, y0, solver="rk44").run
     assert default.solver == "generalized_alpha" and abs(default.step_s - 0.5) < 0.01
     cm = np.linalg.norm(default.cm_position_m - explicit.cm_position_m, axis=1).max()
     shape = np.linalg.norm((default.positions_m - default.cm_position_m[:, None])
@@ -228,9 +228,9 @@ def test_stiff_limit_matches_the_point_mass_decay():
     reference = _decay_m(alv["t_s"], y)
     assert reference < -100.0          # measured -299 m
     for attitude in ("lumped_mass", "ancf"):
-        case, blocks, y0 = em1(attitude, "tether.elements=10", "tether.end_mass_kg=250",
+        case, ctx, y0 = em1(attitude, "tether.elements=10", "tether.end_mass_kg=250",
                                "simulation.duration_days=0.2", "simulation.output_step_s=60")
-        traj = R.run_flexible(case, blocks, y0)
+        traj = R.run_flexible(ctx, y0)
         assert traj.success
         assert _decay_m(traj.t_s, traj.y) == pytest.approx(reference, rel=0.05)
 
@@ -245,11 +245,11 @@ def test_libration_switch_controls_a_two_day_run():
     from edt_exudyn.simulation import run_case
     alv = run_case("EM1-tape", ["simulation.duration_days=2", "simulation.output_step_s=60"])
     y = np.column_stack([alv[k] for k in ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s")])
-    case, blocks, y0 = em1("lumped_mass", "tether.elements=10", "simulation.duration_days=2",
+    case, ctx, y0 = em1("lumped_mass", "tether.elements=10", "simulation.duration_days=2",
                            "simulation.output_step_s=60", "electric.libration_limit_deg=20",
                            "electric.current_ramp_s=300", "tether.lateral_damping_ratio=0.2",
                            "tether.damping_ratio=0.02")
-    traj = R.run_flexible(case, blocks, y0)
+    traj = R.run_flexible(ctx, y0)
     assert traj.success
     c = traj.columns
     after = traj.t_s > 2 * np.pi * np.sqrt(A_600 ** 3 / MU)
@@ -317,8 +317,8 @@ def test_equilibrium_start_leaves_the_string_modes_nearly_at_rest():
     # 0.33 / 0.076 m/s on average (straight / equilibrium); over the first 200 s 0.46 / 0.02 m/s.
     lateral = {}
     for shape in ("straight", "equilibrium"):
-        case, blocks, y0 = em1("lumped_mass", "tether.elements=10", f"tether.initial_shape={shape}")
-        traj = R.run_flexible(case, blocks, y0, duration_s=5800.0, output_step_s=20.0)
+        case, ctx, y0 = em1("lumped_mass", "tether.elements=10", f"tether.initial_shape={shape}")
+        traj = R.run_flexible(ctx, y0, duration_s=5800.0, output_step_s=20.0)
         assert traj.success
         lateral[shape] = _lateral_rms_velocity(traj.run)
     straight, equilibrium = lateral["straight"], lateral["equilibrium"]
@@ -332,7 +332,7 @@ def test_equilibrium_start_refuses_a_load_the_tether_cannot_hold():
     # Lorentz load: no taut equilibrium exists, and the case says so in one line.
     from edt_exudyn.errors import CaseError
     from edt_exudyn.tether.model import build_case_system
-    case, blocks, y0 = em1("lumped_mass", "tether.elements=10", "tether.end_mass_kg=0.2",
+    case, ctx, y0 = em1("lumped_mass", "tether.elements=10", "tether.end_mass_kg=0.2",
                            "tether.initial_shape=equilibrium")
     with pytest.raises(CaseError, match="tether.initial_shape"):
-        build_case_system(case, blocks, y0)
+        build_case_system(case, ctx.blocks, y0, tables=ctx.tables)

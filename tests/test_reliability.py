@@ -496,15 +496,17 @@ def test_failed_oml_solve_stops_with_its_status(monkeypatch, attitude):
     import edt_exudyn.simulation as sim
     from edt_exudyn.kernels.layout import BLK_ELECTRICAL
     from edt_exudyn.kernels.oml import H_KSTAR
-    compose_case = sim.compose
+    from dataclasses import replace
+    context_of = sim.build_context
 
     def broken(case):
-        blocks = list(compose_case(case))
+        ctx = context_of(case)
+        blocks = list(ctx.blocks)
         eb = blocks[BLK_ELECTRICAL].copy()
         eb[H_KSTAR] = math.nan
         blocks[BLK_ELECTRICAL] = eb
-        return tuple(blocks)
-    monkeypatch.setattr(sim, "compose", broken)
+        return replace(ctx, blocks=tuple(blocks))
+    monkeypatch.setattr(sim, "build_context", broken)
     res = edt.run_case("EM1-tape", {"tether.attitude": attitude, "simulation.duration_days": 0.01,
                                     "simulation.output_step_s": 60.0})
     s = res.summary

@@ -203,8 +203,9 @@ def test_shared_windows_keep_each_run_its_own_tables():
     # process with the same anchors (space_weather._WINDOWS): a run without drag shares the
     # electron window of one with drag but must not get its neutral table, and running the
     # drag run again after it must repeat it bit for bit.
-    from edt_exudyn.environment import DensityTables, tables_of
-    from edt_exudyn.kernels.layout import BLK_ATMOSPHERE, BLK_IONOSPHERE
+    from edt_exudyn.context import build_context
+    from edt_exudyn.environment import DensityTables
+    from edt_exudyn.kernels.layout import BLK_IONOSPHERE
     short = ["simulation.duration_days=0.3", "simulation.output_step_s=600"]
     no_drag = edt.run_case(edt.load_case("PER1", short + ["perturbations.drag=false"]))
     drag = edt.run_case(edt.load_case("PER1", short))
@@ -218,8 +219,9 @@ def test_shared_windows_keep_each_run_its_own_tables():
     assert drag.columns["a_m"][-1] < no_drag.columns["a_m"][-1] - 1.0
     with_drag, without = DensityTables(edt.load_case("PER1", short)), \
         DensityTables(edt.load_case("PER1", short + ["perturbations.drag=false"]))
-    blocks = [None] * (max(BLK_IONOSPHERE, BLK_ATMOSPHERE) + 1)
-    for tables in (with_drag, without):
-        blocks[BLK_IONOSPHERE], blocks[BLK_ATMOSPHERE], _ = tables.blocks_for(0.0, 0.0)
-        assert tables_of(tuple(blocks)) is tables
+    # each run's context carries its own tables, never another run's that shares a window
+    with_ctx = build_context(edt.load_case("PER1", short))
+    without_ctx = build_context(edt.load_case("PER1", short + ["perturbations.drag=false"]))
+    assert with_ctx.tables is not without_ctx.tables and without_ctx.tables.atmo is None
+    assert with_ctx.blocks[BLK_IONOSPHERE] is without_ctx.blocks[BLK_IONOSPHERE]
     assert with_drag.blocks_for(0.0, 0.0)[0] is without.blocks_for(0.0, 0.0)[0]     # the shared window

@@ -41,10 +41,10 @@ def _case(attitude, elements):
     return load_case("EM1-tape", [f"tether.attitude={attitude}", f"tether.elements={elements}"])
 
 
-def _run(case, blocks, y0, duration_s, step_s=None, solver=None, output_step_s=600.0):
+def _run(ctx, y0, duration_s, step_s=None, solver=None, output_step_s=600.0):
     from .driver import run_flexible
     cpu0, wall0 = time.process_time(), time.perf_counter()
-    traj = run_flexible(case, blocks, y0, solver=solver, step_s=step_s, duration_s=duration_s,
+    traj = run_flexible(ctx, y0, solver=solver, step_s=step_s, duration_s=duration_s,
                         output_step_s=min(output_step_s, duration_s))
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     if not traj.success:
@@ -56,22 +56,22 @@ def measure(attitude, elements, *, repeat=3, speed_days=0.05, accuracy_days=0.05
     """Speed (sim days per CPU day) and accuracy (m, N) of one model at each step (None: the
     default); a dict per step, with the explicit reference's own speed."""
     from ..attitude import orbit_state
-    from ..forces import compose
+    from ..context import build_context
     case = _case(attitude, elements)
-    blocks = compose(case)
+    ctx = build_context(case)
     y0 = orbit_state(case)
-    _run(case, blocks, y0, 120.0)        # warm-up: compiled kernels, tables
+    _run(ctx, y0, 120.0)        # warm-up: compiled kernels, tables
     output = accuracy_days * 86400.0 / 10
-    reference, ref_cpu, _ = _run(case, blocks, y0, accuracy_days * 86400.0, solver=REFERENCE_SOLVER,
+    reference, ref_cpu, _ = _run(ctx, y0, accuracy_days * 86400.0, solver=REFERENCE_SOLVER,
                                  output_step_s=output)
     out = []
     for step in steps:
         cpus, walls = [], []
         for _ in range(repeat):
-            traj, cpu, wall = _run(case, blocks, y0, speed_days * 86400.0, step)
+            traj, cpu, wall = _run(ctx, y0, speed_days * 86400.0, step)
             cpus.append(cpu)
             walls.append(wall)
-        acc, _, _ = _run(case, blocks, y0, accuracy_days * 86400.0, step, output_step_s=output)
+        acc, _, _ = _run(ctx, y0, accuracy_days * 86400.0, step, output_step_s=output)
         run, ref = acc.run, reference.run
         cm_err = np.linalg.norm(run.cm_position_m - ref.cm_position_m, axis=1)
         end_err = np.linalg.norm(run.body_positions_m[:, 1] - ref.body_positions_m[:, 1], axis=1)

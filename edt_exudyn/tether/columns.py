@@ -62,8 +62,7 @@ def flexible_columns(run, loads, current_on, duty, energy, amplitude):
     if loads.has_environment:
         eb = loads.blocks[BLK_ELECTRICAL]
         saved, saved_blocks = loads.state.copy(), loads.blocks     # the run may go on (streamed rows)
-        from ..environment import tables_of
-        tables = tables_of(loads.blocks)
+        tables = loads.tables
         for k in range(n_out):
             loads.state[S_CURRENT_ON], loads.state[S_PHI0] = current_on[k], np.nan
             if tables is not None:       # the environment tables' window at this row

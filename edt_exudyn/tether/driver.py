@@ -1,10 +1,10 @@
 """The flexible tether as a run mode: ``tether.attitude = "lumped_mass" | "ancf"``.
 
-``run_flexible(case, blocks, y0)`` builds the exudyn system from the case (model.py), runs it with
-solve.py, the libration switch (control.py) and the bodies' torques (bodies.py) evaluated at every
-step, and returns a :class:`~edt_exudyn.status.Trajectory` (``t_s``, ``y`` the centre-of-mass
-state, ``status``, ``message``, ``nfev``, ``wall_s``, ``columns``, ``arrays`` saved as nodes.npz,
-``details`` the solve.TetherRun).
+``run_flexible(ctx, y0)`` (ctx: the run's context.RunContext) builds the exudyn system from the
+case (model.py), runs it with solve.py, the libration switch (control.py) and the bodies'
+torques (bodies.py) evaluated at every step, and returns a :class:`~edt_exudyn.status.Trajectory`
+(``t_s``, ``y`` the centre-of-mass state, ``status``, ``message``, ``nfev``, ``wall_s``,
+``columns``, ``arrays`` saved as nodes.npz, ``details`` the solve.TetherRun).
 
 Solver (``simulation.flex_solver``, default ``generalized_alpha``): implicit at
 ``simulation.flex_step_s`` (0: 0.5 s; explicit solvers: 0 is the stable step) with spectral radius
@@ -94,21 +94,24 @@ def _concatenate(parts):
     return {k: (np.concatenate([p[k] for p in parts]) if np.ndim(v) else v) for k, v in parts[0].items()}
 
 
-def run_flexible(case, blocks, y0, progress=None, *, exact_fields=False, solver=None, step_s=None,
-                 duration_s=None, output_step_s=None, floor_m=0.0, on_rows=None, checkpoint=None, resume=None,
+def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, step_s=None,
+                 duration_s=None, output_step_s=None, on_rows=None, checkpoint=None, resume=None,
                  **solver_options):
     """Run a case with the flexible tether; returns a ``FlexibleTrajectory``.
 
-    ``blocks`` from forces.compose(case), ``y0`` (6,) the centre of mass's initial inertial state,
-    ``progress(t_s)`` after every output step. solver, step_s, duration_s, output_step_s override
-    the case's simulation.flex_solver, flex_step_s, duration_days and output_step_s (benchmarks);
-    solver_options go to solve.simulate (spectral_radius, modified_newton). Below ``floor_m`` (the
-    surface or the environment tables' floor) the run stops as an impact.
+    ``ctx`` the run's context.RunContext (context.build_context(case): the case, its blocks, the
+    environment tables that grow with the run, the floor), ``y0`` (6,) the centre of mass's initial
+    inertial state, ``progress(t_s)`` after every output step. solver, step_s, duration_s,
+    output_step_s override the case's simulation.flex_solver, flex_step_s, duration_days and
+    output_step_s (benchmarks); solver_options go to solve.simulate (spectral_radius,
+    modified_newton). Below ``ctx.floor_m`` (the surface or the environment tables' floor) the run
+    stops as an impact.
 
     ``on_rows(t_rows, y_rows, columns)`` takes the rows in chunks as they are computed (the
     returned trajectory then holds only this call's rows), ``checkpoint(state, now)`` a state
     that ``resume`` continues from (module docstring).
     """
+    case, blocks, tables, floor_m = ctx.case, ctx.blocks, ctx.tables, ctx.floor_m
     sim = case.simulation
     solver = sim.flex_solver if solver is None else solver
     if step_s is None:
@@ -119,7 +122,7 @@ def run_flexible(case, blocks, y0, progress=None, *, exact_fields=False, solver=
     # uniform samples that end at the duration: the step shrinks to duration / ceil(duration / step)
     output_step_s = duration_s / math.ceil(duration_s / output_step_s - 1e-9)
     model, mbs, handles, loads = build_case_system(case, blocks, np.asarray(y0, dtype=float)[:6],
-                                                   exact_fields=exact_fields)
+                                                   exact_fields=exact_fields, tables=tables)
     fb = blocks[BLK_FORCE]
     switch = LibrationSwitch(loads, case.electric.libration_limit_rad, case.electric.libration_hysteresis_rad,
                              case.electric.current_ramp_s)
@@ -134,9 +137,7 @@ def run_flexible(case, blocks, y0, progress=None, *, exact_fields=False, solver=
     stop_alt_m = sim.stop_altitude_m if sim.stop_altitude_m > 0 else -math.inf
     log = {"current_on": [], "duty": [], "energy": [], "altitude_stop": False, "impact": False,
            "unphysical": None, "oml_failed": None}
-    index = handles.ode2_index
-    from ..environment import tables_of
-    tables = tables_of(blocks)      # environment tables grow with the run: cover each output step
+    index = handles.ode2_index      # the environment tables grow with the run: cover each output step
 
     def at_output(sample):
         if tables is not None:

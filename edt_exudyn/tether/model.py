@@ -117,9 +117,10 @@ class FlexibleLoads:
     is ~3/4 of a load call (measured: 50 of 70 us).
     """
 
-    def __init__(self, case, blocks, *, exact_fields=False, rtol=OML_RTOL, lateral_rate=0.0):
+    def __init__(self, case, blocks, *, exact_fields=False, rtol=OML_RTOL, lateral_rate=0.0, tables=None):
         p, sat = case.perturbations, case.satellite
         self.blocks = blocks
+        self.tables = tables        # environment.DensityTables whose windows ``blocks`` hold, or None
         self.params = np.zeros(TL.P_SIZE)
         self.params[TL.P_LORENTZ] = float(p.lorentz)
         self.params[TL.P_DRAG] = float(p.drag)
@@ -207,10 +208,8 @@ def _static_loads(loads, blocks):
     """(point_loads, perturbing_gravity) of statics.equilibrium_shape at t = 0: the case's loads
     (tether_loads, without the lateral damping, which the rigid motion does not feel) on the
     statics' chain, and its non-central gravity."""
-    from ..environment import tables_of
-    tables = tables_of(blocks)
-    if tables is not None:           # the environment tables' window at the start
-        blocks = tables.update(0.0, blocks, 1.0)[0]
+    if loads.tables is not None:           # the environment tables' window at the start
+        blocks = loads.tables.update(0.0, blocks, 1.0)[0]
     params = loads.params.copy()
     params[TL.P_LATERAL_RATE] = 0.0
     state = loads.state.copy()
@@ -232,14 +231,16 @@ def _static_loads(loads, blocks):
     return point_loads, perturbing_gravity if non_central else None
 
 
-def build_case_system(case, blocks, y0, *, exact_fields=False, gravity_expansion="linear", rtol=OML_RTOL):
-    """(model, mbs, handles, loads) of a case at the centre-of-mass state y0 (6,)."""
+def build_case_system(case, blocks, y0, *, exact_fields=False, gravity_expansion="linear", rtol=OML_RTOL,
+                      tables=None):
+    """(model, mbs, handles, loads) of a case at the centre-of-mass state y0 (6,); ``tables`` the
+    environment.DensityTables whose windows ``blocks`` hold (the run context's), or None."""
     model = tether_model(case)
     gravity = blocks[BLK_GRAVITY]
     mu = float(gravity[1])
     zeta = case.tether.lateral_damping_ratio
     rate = 2.0 * zeta * first_string_mode_rad_s(model, mu, float(np.linalg.norm(y0[:3]))) if zeta > 0.0 else 0.0
-    loads = FlexibleLoads(case, blocks, exact_fields=exact_fields, rtol=rtol, lateral_rate=rate)
+    loads = FlexibleLoads(case, blocks, exact_fields=exact_fields, rtol=rtol, lateral_rate=rate, tables=tables)
     t = case.tether
     libration = (math.degrees(t.libration_inplane_rad), math.degrees(t.libration_outplane_rad))
     shape = None
