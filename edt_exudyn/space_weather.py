@@ -480,7 +480,7 @@ class TabulatedField:
             else:
                 missing.append(i)
         if missing:
-            from tqdm import tqdm
+            from tqdm.auto import tqdm
             span = f"day {days[missing[0]] - self.epoch_day} to {days[missing[-1]] - self.epoch_day}"
             with tqdm(total=len(missing), desc=f"{self.label}, {span}", unit="anchor", file=sys.stderr,
                       delay=1.0, leave=False) as bar:

@@ -80,8 +80,12 @@ def test_restart_runs_nothing_and_planted_regression_is_flagged(campaign_dir, tm
     path.write_text(json.dumps(planted))
     capsys.readouterr()
     assert cli.main(["campaign", "--quick", "-o", str(campaign_dir), "--against", str(path)]) == 1
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out
     assert "0 runs to do" in out
+    # the campaign's bar counts runs and map points, those found done at once: all of them here
+    total = len(plan(True)[0]) + 1 + len(MAPS) * 4
+    assert f"campaign (quick): {total}/{total} runs" in captured.err
     assert "CHANGED PER1 deorbit_i60_days" in out and "OPE4 final_a_m" not in out
     assert re.search(r"1 changes beyond tolerance", out)
     # nothing was run again
