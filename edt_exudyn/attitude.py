@@ -114,7 +114,7 @@ ATTITUDES: dict[str, AttitudeModel] = {
                                rigid_bar.rigid_bar_initial_state, rigid_bar.rigid_bar_directions,
                                rigid_bar.rigid_bar_columns, derivative=attitude_rigid_bar.derivative,
                                parameters=rigid_bar.attitude_block, summary=rigid_bar.rigid_bar_summary,
-                               event=attitude_rigid_bar.tumbled, run=rigid_bar.run_rigid_bar, needs_tether=True),
+                               event=attitude_rigid_bar.tumbled, needs_tether=True),
 }
 
 

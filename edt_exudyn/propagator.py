@@ -153,7 +153,9 @@ def propagate(y0, blocks, sim, *, progress=None, floor_m=0.0, on_rows=None, chec
 
     The run stops on the way down at ``max(simulation.stop_altitude_km, floor_m)``: above the
     floor it is the deorbit event (``STATUS_ALTITUDE``), at the floor (the surface, or the lowest
-    altitude of the environment models the run uses) an impact (``STATUS_IMPACT``).
+    altitude of the environment models the run uses) an impact (``STATUS_IMPACT``); the compiled
+    loop reports a stop on the attitude model's event (the rigid bar's tumble) as
+    ``STATUS_TUMBLED``.
     """
     duration_s = sim.duration_s
     out_t = output_times(duration_s, sim.output_step_s)
@@ -186,9 +188,9 @@ def propagate(y0, blocks, sim, *, progress=None, floor_m=0.0, on_rows=None, chec
             dt = time.perf_counter() - c0
             # the next chunk's steps from this one's speed, within a factor of 4 per chunk
             max_steps = int(min(max(max_steps * min(4.0, max(0.25, CHUNK_WALL_S / max(dt, 1e-6))), 16), 10**7))
-            if status == K.STATUS_ALTITUDE:
+            if status in (K.STATUS_ALTITUDE, S.STATUS_TUMBLED):     # a located stop (stop_status)
                 t_cross = method.t
-                if impact:
+                if impact and status == K.STATUS_ALTITUDE:
                     status = S.STATUS_IMPACT
             elif status == K.STATUS_PAUSED and stop:
                 status = STATUS_INTERRUPTED

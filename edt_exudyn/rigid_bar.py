@@ -174,17 +174,3 @@ def spinning_directions(traj, case) -> np.ndarray:
 def spinning_columns(traj, case, blocks) -> dict:
     """spin_angle_deg: the tether's angle from the local vertical in the orbital plane, [0, 360)."""
     return {"spin_angle_deg": np.degrees(_spin_angle_rad(traj, case)) % 360.0}
-
-
-def run_rigid_bar(ctx, y0, progress, **hooks):
-    """The compiled run (attitude._run_compiled); a stop on the bar's tumble event, which the
-    integrators locate like the altitude stop, is reported as STATUS_TUMBLED."""
-    from . import status as S
-    from .attitude import _run_compiled
-    case = ctx.case
-    traj = _run_compiled(ctx, y0, progress, **hooks)
-    if traj.status in (S.STATUS_ALTITUDE, S.STATUS_IMPACT) and case.simulation.stop_on_tumble:
-        theta, phi = traj.y[-1, 6] / STATE_SCALE_M, traj.y[-1, 7] / STATE_SCALE_M
-        if math.cos(theta) * math.cos(phi) < 0.0:
-            traj.status, traj.message = S.STATUS_TUMBLED, S.message(S.STATUS_TUMBLED)
-    return traj

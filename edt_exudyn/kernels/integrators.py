@@ -29,7 +29,7 @@ from .frames import geodetic_from_ecef
 from .jit import njit
 from .layout import BLK_FORCE, FORCE_WGS84_A, FORCE_WGS84_F
 from .status import (STATUS_ALTITUDE, STATUS_DONE, STATUS_NOT_FINITE, STATUS_NOT_FINITE_FORCE,  # noqa: F401
-                     STATUS_STEP_TOO_SMALL)
+                     STATUS_STEP_TOO_SMALL, STATUS_TUMBLED)
 
 STATUS_PAUSED = 100      # not a run's end: max_steps taken before t_end, call again
 STEPPING = 101           # not a status: the step loop goes on (start, step_collapsed)
@@ -45,14 +45,22 @@ Dop853Tableau = namedtuple("Dop853Tableau", "A B C E3 E5 D")
 
 @njit(inline="always")
 def stop_reached(y, blocks, stop_alt_m):
-    """The run's stop at state y: the attitude model's own event (kernels/rhs.stop_event, e.g. a
-    rigid bar that tumbled; it counts as an altitude of -inf, status.py tells the two apart) or
-    the geodetic altitude below stop_alt_m (the height does not depend on the Earth's rotation
-    angle, a rotation about z)."""
+    """Whether the run stops at state y: the attitude model's own event (kernels/rhs.stop_event, a
+    rigid bar that tumbled; off when no stop altitude is set, stop_alt_m = -inf) or the geodetic
+    altitude below stop_alt_m (the height does not depend on the Earth's rotation angle, a
+    rotation about z). The loops locate the stop on it and report it with ``stop_status``."""
     if stop_event(y, blocks):
         return -math.inf < stop_alt_m
     f = blocks[BLK_FORCE]
     return geodetic_from_ecef(y[0], y[1], y[2], f[FORCE_WGS84_A], f[FORCE_WGS84_F])[2] < stop_alt_m
+
+
+@njit(inline="always")
+def stop_status(y, blocks):
+    """The status of a stop located at state y (``stop_reached``): STATUS_TUMBLED where the
+    attitude model's event holds, STATUS_ALTITUDE otherwise (the driver makes an altitude stop at
+    the models' floor an impact)."""
+    return STATUS_TUMBLED if stop_event(y, blocks) else STATUS_ALTITUDE
 
 
 @njit(inline="always")
@@ -229,7 +237,7 @@ def dop853(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_ste
                 _dense_eval((out_t[i_out] - t_old) / h_used, y, F, out_y[i_out])
                 i_out += 1
             _dense_eval(hi, y, F, ytmp)
-            return STATUS_ALTITUDE, t_cross, ytmp.copy(), h, i_out, nfev
+            return stop_status(ytmp, blocks), t_cross, ytmp.copy(), h, i_out, nfev
         while i_out < out_t.size and out_t[i_out] <= t:
             if not have_dense:
                 _dense_coefficients(t_old, h_used, y, y_new, K, A, C, D, blocks, F)
@@ -291,6 +299,6 @@ def rk4(t, y0, h_fixed, t_end, out_t, out_y, i_out, stop_alt_m, max_steps, block
                 out_y[i_out, j] = y[j]
             i_out += 1
         if stop_reached(y, blocks, stop_alt_m):
-            # a fixed-step method reports the first step end below the threshold
-            return STATUS_ALTITUDE, t, y, h_fixed, i_out, nfev
+            # a fixed-step method reports the first step end past the stop
+            return stop_status(y, blocks), t, y, h_fixed, i_out, nfev
     return STATUS_DONE, t, y, h_fixed, i_out, nfev

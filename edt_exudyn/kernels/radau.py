@@ -22,7 +22,7 @@ from .integrators import STATUS_PAUSED, STEPPING, start, step_collapsed, take_st
 from .jit import njit
 from .rhs import derivative
 from .rk45 import step_outputs
-from .status import STATUS_ALTITUDE, STATUS_DONE, STATUS_NOT_FINITE
+from .status import STATUS_DONE, STATUS_NOT_FINITE
 
 S6 = math.sqrt(6.0)
 C = np.array([(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0])
@@ -274,10 +274,10 @@ def radau(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_step
         for i in range(n):
             for c in range(3):
                 Q[i, c] = Z[0, i] * P[0, c] + Z[1, i] * P[1, c] + Z[2, i] * P[2, c]
-        stopped, t_new, i_out = step_outputs(t_step, h_used, y, y_new, Q, out_t, out_y, i_out, stop_alt_m, blocks,
-                                              ytmp)
-        if stopped:
-            return STATUS_ALTITUDE, t_new, ytmp.copy(), h, i_out, nfev
+        status, t_new, i_out = step_outputs(t_step, h_used, y, y_new, Q, out_t, out_y, i_out, stop_alt_m, blocks,
+                                             ytmp)
+        if status != STEPPING:
+            return status, t_new, ytmp.copy(), h, i_out, nfev
         if recompute_jac:
             nfev += _jacobian(t_new, y_new, f_new, blocks, atol, rtol, J)
             current_jac = True

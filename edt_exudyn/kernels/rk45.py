@@ -23,10 +23,10 @@ import math
 import numpy as np
 
 from .integrators import (STATUS_PAUSED, STEPPING, control_step, explicit_stages, start, step_collapsed,
-                          stop_reached, take_state, weighted_step)
+                          stop_reached, stop_status, take_state, weighted_step)
 from .jit import njit
 from .rhs import derivative
-from .status import STATUS_ALTITUDE, STATUS_DONE, STATUS_NOT_FINITE
+from .status import STATUS_DONE, STATUS_NOT_FINITE
 
 C = np.array([0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0])
 A = np.array([
@@ -64,10 +64,12 @@ def poly_eval(x, y_old, Q, out):
 
 @njit
 def step_outputs(t_old, h, y_old, y_new, Q, out_t, out_y, i_out, stop_alt_m, blocks, y_cross):
-    """After an accepted step from t_old to t_old + h: the altitude stop and the output rows.
+    """After an accepted step from t_old to t_old + h: the stop (integrators.stop_reached) and the
+    output rows.
 
-    Returns (stopped, t_cross, i_out); when stopped, y_cross holds the state at the crossing
-    (60 bisections on the dense polynomial) and only the rows before it are written."""
+    Returns (status, t_cross, i_out): STEPPING when the run goes on, else the stop's status
+    (integrators.stop_status) with y_cross the state at the crossing (60 bisections on the dense
+    polynomial), only the rows before it written."""
     if stop_reached(y_new, blocks, stop_alt_m):
         lo = 0.0
         hi = 1.0
@@ -83,12 +85,12 @@ def step_outputs(t_old, h, y_old, y_new, Q, out_t, out_y, i_out, stop_alt_m, blo
             poly_eval((out_t[i_out] - t_old) / h, y_old, Q, out_y[i_out])
             i_out += 1
         poly_eval(hi, y_old, Q, y_cross)
-        return True, t_cross, i_out
+        return stop_status(y_cross, blocks), t_cross, i_out
     t = t_old + h
     while i_out < out_t.size and out_t[i_out] <= t:
         poly_eval((out_t[i_out] - t_old) / h, y_old, Q, out_y[i_out])
         i_out += 1
-    return False, t, i_out
+    return STEPPING, t, i_out
 
 
 @njit
@@ -140,9 +142,9 @@ def rk45(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_steps
                 for k in range(7):
                     acc += K[k, i] * P[k, c]
                 Q[i, c] = h_used * acc
-        stopped, t_new, i_out = step_outputs(t, h_used, y, y_new, Q, out_t, out_y, i_out, stop_alt_m, blocks, ytmp)
-        if stopped:
-            return STATUS_ALTITUDE, t_new, ytmp.copy(), h, i_out, nfev
+        status, t_new, i_out = step_outputs(t, h_used, y, y_new, Q, out_t, out_y, i_out, stop_alt_m, blocks, ytmp)
+        if status != STEPPING:
+            return status, t_new, ytmp.copy(), h, i_out, nfev
         t = t_new
         if not take_state(y, y_new, K[0], K[6]):
             return STATUS_NOT_FINITE, t, y, h, i_out, nfev
