@@ -48,7 +48,7 @@ import numpy as np
 
 from ..kernels.forces import geodetic_position
 from ..kernels.layout import BLK_FORCE, FORCE_GMST0, FORCE_OMEGA
-from ..kernels.status import STATUS_ALTITUDE, STATUS_DONE, STATUS_ERROR, STATUS_IMPACT, STATUS_INTERRUPTED, \
+from ..kernels.status import STATUS_ALTITUDE, STATUS_DONE, STATUS_IMPACT, STATUS_INTERRUPTED, \
     STATUS_OML_FAILED, STATUS_UNPHYSICAL
 from ..kernels.tether_loads import D_IAV, D_LSTAR, L_ENERGY, L_MEAN_MOTION, S_CURRENT_ON
 from ..status import Trajectory, message as status_message
@@ -225,17 +225,15 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
                    progress=progress, stop_on_error=True, step_hooks=(switch,) if switch.enabled else (),
                    resume=solver_resume, on_sample=on_sample if on_rows is not None else None, **solver_options)
     wall = time.perf_counter() - wall0
-    if run.stop_reason == "interrupted":
+    if run.status == STATUS_INTERRUPTED:
         status, message = STATUS_INTERRUPTED, status_message(STATUS_INTERRUPTED)
-    elif run.stop_reason.startswith("error") and not math.isfinite(loads.diag[D_IAV]):
+    elif run.status < 0 and not math.isfinite(loads.diag[D_IAV]):
         # the last load evaluation's OML solve gave a non-finite current: the cause of the failure
         status = STATUS_OML_FAILED
         message = (f"{status_message(STATUS_OML_FAILED)} (a non-finite current) after t = {run.time_s[-1]:.6g} s; "
                    f"the rows up to there are kept ({run.stop_reason})")
-    elif run.stop_reason.startswith("error"):
-        status = (STATUS_UNPHYSICAL if "destroyed" in run.stop_reason or "physical bounds" in run.stop_reason
-                  else STATUS_ERROR)
-        message = run.stop_reason
+    elif run.status < 0:          # the solve's own failure (solve.TetherRun.status)
+        status, message = run.status, run.stop_reason
     elif log["unphysical"] is not None or log["oml_failed"] is not None:
         status, message = ((STATUS_UNPHYSICAL, log["unphysical"]) if log["oml_failed"] is None
                            else (STATUS_OML_FAILED, log["oml_failed"]))

@@ -42,6 +42,7 @@ import scipy.linalg
 import exudyn as exu
 
 from ..interrupt import stop_requests
+from ..kernels.status import STATUS_DONE, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_UNPHYSICAL
 
 from .bodies import BodyTorques
 from .tension import (GAUSS5_W, GAUSS5_XI, MAX_SWITCH_ITERATIONS, ActiveSet, cable_derivative, element_tensions,
@@ -67,7 +68,16 @@ CHUNK_WALL_S = 0.2       # wall time per exudyn SolveSteps call: signals are act
 
 
 class TetherDestroyedError(RuntimeError):
-    """The run ended with a non-finite state or a torn-apart tether (usually: step too large)."""
+    """The run ended with a non-finite state or a torn-apart tether (usually: step too large);
+    ``status`` its code (kernels/status.py), which a run stopped on it reports."""
+
+    status = STATUS_UNPHYSICAL
+
+
+class SolverFailedError(TetherDestroyedError):
+    """exudyn's solver reported a failure (its error string in the message)."""
+
+    status = STATUS_ERROR
 
 
 @dataclass(frozen=True)
@@ -98,6 +108,9 @@ class TetherRun:
     step_s: float
     wall_time_s: float
     stop_reason: str = "duration"        # "duration", "callback", "interrupted" or "error: ..."
+    # kernels/status.py code of the stop: STATUS_DONE ("duration", and "callback": the caller's own
+    # stop), STATUS_INTERRUPTED, or the error's (STATUS_UNPHYSICAL, STATUS_ERROR: exudyn failed)
+    status: int = STATUS_DONE
     load_calls: int = 0                  # evaluations of the Python load object (0: none)
     solver_stats: dict = None            # exudyn's step and Newton counters of the run
     slack_fraction: np.ndarray = None    # (n_out,) elements with tension <= 0
@@ -302,6 +315,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     load_state.interrupted = False
     calls0 = load_state.calls
     stop_reason = "duration"
+    status = STATUS_DONE
 
     # tension-only springs are a user function, which generalized-alpha cannot take: active set
     implicit = solver == "generalized_alpha"
@@ -353,7 +367,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
 
         def rows(i, j):
             return _tether_run(samples[i:j], handles, k0 + i, output_step_s, solver, step_s,
-                               time.perf_counter() - start, stop_reason, load_state.calls - calls0, None)
+                               time.perf_counter() - start, stop_reason, load_state.calls - calls0, None, status)
 
         def solver_state():
             return _solver_state(mbs, integrator, k0 + len(samples) - 1, active_set, load_state)
@@ -379,7 +393,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
                         integrator.it = iteration
                         c0 = time.perf_counter()
                         if not integrator.SolveSteps(mbs, settings):
-                            raise TetherDestroyedError(
+                            raise SolverFailedError(
                                 f"exudyn's {solver} solver failed before t = {k * output_step_s:.6g} s "
                                 f"(step {step_s:.4g} s): {integrator.GetErrorString()}")
                         wall = time.perf_counter() - c0
@@ -387,6 +401,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
                                                         steps_per_call * CHUNK_WALL_S / max(wall, 1e-6))))
                     if done < per_output:
                         stop_reason = "interrupted"      # within an output step: the rows so far stand
+                        status = STATUS_INTERRUPTED
                         break
                     sample = _read(mbs, sensors, model)
                     _check_intact(k * output_step_s, sample[0][:, :3], sample[1], model.length_m)
@@ -395,18 +410,21 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
                     if not stop_on_error:
                         raise
                     stop_reason = f"error: {exc}"
+                    status = exc.status
                     break
                 samples.append(sample)
                 if progress is not None:
                     progress(k * output_step_s)
                 if interrupted or load_state.interrupted:
                     stop_reason = "interrupted"
+                    status = STATUS_INTERRUPTED
                 elif callback is not None and callback(_sample(handles, k * output_step_s, sample)):
                     stop_reason = "callback"
                 if on_sample is not None and stop_reason == "duration":
                     on_sample(k, rows, solver_state)
         except KeyboardInterrupt:
             stop_reason = "interrupted"
+            status = STATUS_INTERRUPTED
         it = integrator.it
         solver_stats = {"steps": (len(samples) - 1) * per_output, "newton_iterations": int(it.newtonStepsCount),
                         "jacobian_updates": int(it.newtonJacobiCount),
@@ -423,7 +441,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
             active_set.finish(handles.keep_alive[0])
         mbs.Assemble()
     return _tether_run(samples, handles, k0, output_step_s, solver, step_s, wall_time_s,
-                       stop_reason, load_state.calls - calls0, solver_stats)
+                       stop_reason, load_state.calls - calls0, solver_stats, status)
 
 
 # what exudyn's solvers carry from one step to the next, beyond the system state
@@ -478,7 +496,7 @@ def _restore_steps(mbs, integrator, state):
 
 
 def _tether_run(samples, handles, first, output_step_s, solver, step_s, wall_time_s, stop_reason, load_calls,
-                solver_stats):
+                solver_stats, status=STATUS_DONE):
     """The TetherRun of ``samples``, the ``_read`` tuples of output samples first, first + 1, ..."""
     model = handles.model
     n_samples = len(samples)
@@ -502,7 +520,7 @@ def _tether_run(samples, handles, first, output_step_s, solver, step_s, wall_tim
                          else _arc_length(positions, slopes, model.element_length_m)),
         libration_inplane_deg=inplane, libration_outplane_deg=outplane,
         tension_max_N=float(tension.max()), solver=solver, step_s=step_s, wall_time_s=wall_time_s,
-        stop_reason=stop_reason, load_calls=load_calls, solver_stats=solver_stats,
+        stop_reason=stop_reason, status=status, load_calls=load_calls, solver_stats=solver_stats,
         slack_fraction=slack, tension_min_N=tension_min, tension_gauss_N=tension_gauss,
         body_rotations=rotations if rotations.shape[1:] == (2, 3, 3) else None)
 
