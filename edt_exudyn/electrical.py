@@ -132,6 +132,14 @@ class ElectricalHardware:
         return MU_ION if self.ion_collection else 0.0
 
 
+def hardware_of(case) -> ElectricalHardware:
+    """The electrical hardware of a case's ``electric`` section."""
+    e = case.electric
+    return ElectricalHardware(V_C_V=e.emitter_drop_V, R_ohm=e.resistance_ohm, W_e_W=e.supply_power_W,
+                              L_ins_m=e.insulated_length_m, wrong_polarity=e.wrong_polarity,
+                              ion_collection=e.ion_collection)
+
+
 def characteristic_length_m(Em_V_m, N0_m3, geometry):
     """L* (m), docs/physics.md / paper eq. 3; broadcasts over arrays."""
     return geometry.lstar_coefficient * (np.abs(Em_V_m) / np.square(N0_m3)) ** (1.0 / 3.0)

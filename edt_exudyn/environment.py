@@ -149,11 +149,9 @@ def _abandonable():
 
 
 def electrical_hardware(case):
-    from .electrical import ElectricalHardware
-    e = case.electric
-    return ElectricalHardware(V_C_V=e.emitter_drop_V, R_ohm=e.resistance_ohm, W_e_W=e.supply_power_W,
-                              L_ins_m=e.insulated_length_m, wrong_polarity=e.wrong_polarity,
-                              ion_collection=e.ion_collection)
+    """The case's electrical hardware (electrical.hardware_of)."""
+    from .electrical import hardware_of
+    return hardware_of(case)
 
 
 def electrical_block(case):
