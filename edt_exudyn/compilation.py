@@ -10,8 +10,8 @@ for a minute. So :func:`compile_for_run`, called before the run:
   numba's version, this CPU; a second clone or a wheel install has its own), and returns at
   once when they are;
 - otherwise says so on stderr with the elapsed time and an estimate (the last compile
-  measured on this machine, else :data:`DEFAULT_ESTIMATE_S`), compiles the integration loop
-  in a second process (the loop is most of the compile; kernels/loops.py) while this one
+  measured on this machine for that attitude model, else :data:`DEFAULT_ESTIMATE_S`),
+  compiles the integration loop in a second process (the loop is most of the compile; kernels/loops.py) while this one
   compiles the environment and electrical kernels on a short copy of the run, then finishes
   that copy with everything loaded from the cache. Ctrl-C ends it at once (exit 130).
 
@@ -89,18 +89,29 @@ def _timing_file() -> Path:
     return Path(jit.numba.config.CACHE_DIR).parent / "compile-seconds.json"   # beside every kernel version
 
 
-def estimate_s() -> float:
-    """The last compile measured on this machine (any model), else DEFAULT_ESTIMATE_S."""
+def _timings() -> dict:
     try:
-        return float(json.loads(_timing_file().read_text())["seconds"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return DEFAULT_ESTIMATE_S
+        data = json.loads(_timing_file().read_text())
+        return data if isinstance(data, dict) else {}
+    except (OSError, ValueError):
+        return {}
 
 
-def _record(seconds: float) -> None:
+def estimate_s(attitude: str) -> tuple:
+    """(seconds, where from): the last compile of this attitude model's run measured on this
+    machine, else DEFAULT_ESTIMATE_S, measured on an idle 2-core machine."""
+    seconds = _timings().get(attitude)
+    if isinstance(seconds, (int, float)) and seconds > 0:
+        return float(seconds), "the last compile on this machine"
+    return DEFAULT_ESTIMATE_S, "an idle 2-core machine"
+
+
+def _record(attitude: str, seconds: float) -> None:
+    data = _timings()
+    data[attitude] = round(seconds, 1)
     try:
         _timing_file().parent.mkdir(parents=True, exist_ok=True)
-        _timing_file().write_text(json.dumps({"seconds": round(seconds, 1), "cpus": os.cpu_count()}))
+        _timing_file().write_text(json.dumps(data))
     except OSError:
         pass
 
@@ -108,8 +119,9 @@ def _record(seconds: float) -> None:
 # ---------------------------------------------------------------- what the user sees
 
 @contextmanager
-def elapsed_line(label: str, estimate: float, stream=None, write=None):
-    """``label: 12 s (about 60 s on this machine)`` on stderr, rewritten every second while the
+def elapsed_line(label: str, estimate: tuple, stream=None, write=None):
+    """``label: 12 s (about 60 s: an idle 2-core machine)`` on stderr (``estimate``: (seconds,
+    where from)), rewritten every second while the
     block runs; one line per 15 s through ``write`` (e.g. a progress bar's) or when stderr is
     not a terminal (CI logs)."""
     stream = sys.stderr if stream is None else stream
@@ -119,7 +131,7 @@ def elapsed_line(label: str, estimate: float, stream=None, write=None):
 
     def show(final=False):
         s = time.perf_counter() - t0
-        text = f"{label}: {s:.0f} s" + ("" if final else f" (about {estimate:.0f} s on this machine)")
+        text = f"{label}: {s:.0f} s" + ("" if final else f" (about {estimate[0]:.0f} s: {estimate[1]})")
         if write is not None:
             write(text)
             return
@@ -153,8 +165,10 @@ def compile_for_run(case, stream=None, write=None) -> float:
     if not missing:
         return 0.0
     stream = sys.stderr if stream is None else stream
-    estimate = estimate_s()
-    text = (f"compiling the kernels of this run ({case.tether.attitude} attitude, {case.simulation.integrator}): "
+    estimate = estimate_s(case.tether.attitude)
+    from .attitude import ATTITUDES
+    solver = case.simulation.integrator if ATTITUDES[case.tether.attitude].compiled else case.simulation.flex_solver
+    text = (f"compiling the kernels of this run ({case.tether.attitude} attitude, {solver}): "
             "the first run after an install or an update does this once; Ctrl-C stops")
     if write is not None:
         write(text)
@@ -179,7 +193,7 @@ def compile_for_run(case, stream=None, write=None) -> float:
                 helper.kill()
                 helper.wait()
     seconds = time.perf_counter() - t0
-    _record(seconds)
+    _record(case.tether.attitude, seconds)
     return seconds
 
 

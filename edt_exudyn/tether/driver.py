@@ -94,6 +94,21 @@ def _concatenate(parts):
     return {k: (np.concatenate([p[k] for p in parts]) if np.ndim(v) else v) for k, v in parts[0].items()}
 
 
+def _check_explicit_step(case, tether, solver, step_s):
+    """An explicit solver beyond its stable step diverges within steps (RK44 at the implicit
+    0.5 s ended in a NaN LinAlgError): refuse the case's step, naming the stable one."""
+    if solver == "generalized_alpha" or step_s is None:
+        return
+    from ..errors import CaseError
+    from .solve import stable_step_s
+    stable = stable_step_s(tether, solver)
+    if step_s > stable:
+        raise CaseError(case.path, "simulation.flex_step_s",
+                        f"{step_s:g} s is above the stable step of the explicit solver {solver!r} for this tether "
+                        f"({stable:.3g} s, from its highest axial frequency): use 0 (the stable step), a smaller "
+                        "step, or simulation.flex_solver = \"generalized_alpha\"")
+
+
 def run_flexible(case, blocks, y0, progress=None, *, exact_fields=False, solver=None, step_s=None,
                  duration_s=None, output_step_s=None, floor_m=0.0, on_rows=None, checkpoint=None, resume=None,
                  **solver_options):
@@ -120,6 +135,7 @@ def run_flexible(case, blocks, y0, progress=None, *, exact_fields=False, solver=
     output_step_s = duration_s / math.ceil(duration_s / output_step_s - 1e-9)
     model, mbs, handles, loads = build_case_system(case, blocks, np.asarray(y0, dtype=float)[:6],
                                                    exact_fields=exact_fields)
+    _check_explicit_step(case, handles.model, solver, step_s)
     fb = blocks[BLK_FORCE]
     switch = LibrationSwitch(loads, case.electric.libration_limit_rad, case.electric.libration_hysteresis_rad,
                              case.electric.current_ramp_s)
