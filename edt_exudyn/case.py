@@ -287,7 +287,9 @@ def _read_toml(path: Path) -> dict:
         raise CaseError(path, "", f"not valid TOML: {exc}") from None
 
 
-def _find_model(name: str, case_path: Path, key: str) -> Path:
+def _find_model(name: str, case_path: Path, key: str, where=None) -> Path:
+    """The model file ``name`` beside the case file, else shipped; ``where`` names the input
+    that asked for it in the error (default: the case file)."""
     candidates = []
     p = Path(name)
     if p.suffix != ".toml":
@@ -297,7 +299,7 @@ def _find_model(name: str, case_path: Path, key: str) -> Path:
     for c in candidates:
         if c.is_file():
             return c
-    raise CaseError(case_path, key, f"model file {name!r} does not exist (looked in {', '.join(str(c.parent) for c in candidates)})")
+    raise CaseError(where or case_path, key, f"model file {name!r} does not exist (looked in {', '.join(str(c.parent) for c in candidates)})")
 
 
 def parse_override(text: str) -> tuple[str, object]:
@@ -658,12 +660,27 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
         elif top not in SCHEMA:
             raise CaseError(path, top, f"unknown section (known: {', '.join(SCHEMA)})")
 
+    if isinstance(overrides, str):
+        overrides = [overrides]      # one "section.key=value", not a sequence of characters
+    if isinstance(overrides, dict):
+        items = list(overrides.items())
+    else:
+        items = [_override_item(o) for o in overrides]
+    # a model named by an override takes the place of the case's model (its values, then the
+    # case's own keys, then the other overrides): recorded and never merged, it would describe
+    # hardware that never ran
+    chosen = {dotted.split(".", 1)[0]: value for dotted, value in items
+              if dotted.count(".") == 1 and dotted.endswith(".model") and dotted.split(".", 1)[0] in MODEL_SECTIONS}
+
     # model files first, so that the case's own keys override them
     for section in MODEL_SECTIONS:
         name = raw.get(section, {}).get("model", "") if isinstance(raw.get(section), dict) else ""
+        source = path
+        if section in chosen:
+            name, source = chosen[section], "--set"
         if name:
-            _coerce(path, f"{section}.model", SCHEMA[section]["model"], name)
-            mpath = _find_model(name, path, f"{section}.model")
+            _coerce(source, f"{section}.model", SCHEMA[section]["model"], name)
+            mpath = _find_model(name, path, f"{section}.model", source)
             mraw = _read_toml(mpath)
             for msec, mvals in mraw.items():
                 if msec not in MODEL_SECTIONS:
@@ -672,12 +689,6 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     for section, given in raw.items():
         _merge_section(path, section, given, values)
 
-    if isinstance(overrides, str):
-        overrides = [overrides]      # one "section.key=value", not a sequence of characters
-    if isinstance(overrides, dict):
-        items = list(overrides.items())
-    else:
-        items = [_override_item(o) for o in overrides]
     size_keys = ("altitude_km", "semi_major_axis_km", "perigee_altitude_km", "apogee_altitude_km")
     for dotted, value in items:
         if dotted.startswith("orbit.") and dotted[6:] in size_keys:
