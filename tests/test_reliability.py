@@ -401,8 +401,11 @@ def test_killed_sweep_parent_ends_its_dask_tasks(tmp_path):
         time.sleep(1.0)
         p.send_signal(signal.SIGKILL)
         p.wait()
+        # the scheduler drops the dead client, releases the task, the task's watcher sees it
+        # (every WATCH_PERIOD_S) and the run stops at its next chunk: on an idle machine about a
+        # second; the bound leaves room for a 2-core machine at load average 4 (10 s failed there)
         t0 = time.monotonic()
-        while executing() and time.monotonic() - t0 < 10.0:
+        while executing() and time.monotonic() - t0 < 45.0:
             time.sleep(0.1)
         assert executing() == 0
 
