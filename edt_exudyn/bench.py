@@ -637,6 +637,11 @@ def bench_first_run(repeat, quick):
                f"{wall:.1f} s wall, of which compiling {compile_s:.1f} s (exit {rc})")
 
 
+SECTION_TITLES = ("propagator", "right-hand side", "environment", "electrical", "current laws", "deorbit",
+                  "rigid bar", "flexible tether", "start-up", "cold start and output (issue 9)",
+                  "first run: compile (issue 20)")
+
+
 def main(args):
     repeat = max(1, args.repeat)
     sections = [("propagator", lambda: bench_ope9(repeat, args.quick)),
@@ -650,6 +655,7 @@ def main(args):
                 ("start-up", lambda: bench_startup(repeat)),
                 ("cold start and output (issue 9)", lambda: bench_cold_start(repeat, args.quick)),
                 ("first run: compile (issue 20)", lambda: bench_first_run(repeat, args.quick))]
+    assert tuple(t for t, _ in sections) == SECTION_TITLES
     only = [o.lower() for o in (getattr(args, "only", None) or [])]
     for title, fn in sections:
         if only and not any(o in title.lower() for o in only):

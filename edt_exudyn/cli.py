@@ -179,7 +179,12 @@ def cmd_sweep(args):
 
 
 def cmd_bench(args):
-    from .bench import main as bench_main
+    from .bench import SECTION_TITLES, main as bench_main
+    if args.repeat < 1:
+        raise CaseError("--repeat", str(args.repeat), "must be a whole number >= 1")
+    for only in args.only or []:
+        if not any(only.lower() in title.lower() for title in SECTION_TITLES):
+            raise CaseError("--only", only, f"matches no section (sections: {'; '.join(SECTION_TITLES)})")
     return bench_main(args)
 
 
@@ -208,6 +213,10 @@ def cmd_plot(args):
 
 def cmd_campaign(args):
     from .campaign import run_campaign
+    if args.jobs is not None and args.jobs < 1:
+        raise CaseError("--jobs", str(args.jobs), "must be a whole number >= 1")
+    if Path(args.outdir).exists() and not Path(args.outdir).is_dir():
+        raise CaseError(args.outdir, "-o", "is a file, not a directory")
 
     overlays = {}
     for spec in args.overlay or []:

@@ -176,3 +176,16 @@ def test_vary_errors_name_vary_and_the_reason(capsys, tmp_path):
         err = capsys.readouterr().err
         assert err.startswith("error: --vary: ") and reason in err and len(err.strip().splitlines()) == 1, err
     assert not any(tmp_path.iterdir())      # refused before any run
+
+
+@pytest.mark.parametrize("argv, key", [(["bench", "--only", "nosuchsection"], "--only"),
+                                       (["bench", "--repeat", "0"], "--repeat"),
+                                       (["campaign", "--quick", "--jobs", "0"], "--jobs")])
+def test_bad_arguments_are_refused_before_any_work(argv, key, capsys, tmp_path):
+    import time as _time
+    from edt_exudyn import cli as _cli
+    t0 = _time.perf_counter()
+    assert _cli.main(argv + (["-o", str(tmp_path / "c")] if argv[0] == "campaign" else [])) == 2
+    assert _time.perf_counter() - t0 < 5.0          # refused up front, not after runs
+    err = capsys.readouterr().err
+    assert key in err and err.count("\n") == 1
