@@ -315,13 +315,20 @@ def parse_override(text: str) -> tuple[str, object]:
     return key, value
 
 
+def _as_float(path, dotted, value) -> float:
+    try:
+        return float(value)
+    except OverflowError:            # an int beyond float's range, e.g. 10**400
+        raise CaseError(path, dotted, f"must be finite, got an integer of {len(str(abs(value)))} digits") from None
+
+
 def _coerce(path, dotted, spec: Key, value):
     if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
+        value = _as_float(path, dotted, value)
     if spec.type is list:
         if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
             raise CaseError(path, dotted, f"must be a list of numbers, got {value!r}")
-        value = [float(v) for v in value]
+        value = [_as_float(path, dotted, v) for v in value]
         reason = spec.check(value) if spec.check is not None else None
         if reason:
             raise CaseError(path, dotted, reason)
@@ -483,6 +490,10 @@ def _parse_epoch(path, text) -> _dt.datetime:
         raise CaseError(path, "case.epoch", f"not an ISO 8601 time: {text!r}") from None
     if t.tzinfo is None:
         t = t.replace(tzinfo=_dt.timezone.utc)
+    try:
+        t.astimezone(_dt.timezone.utc)
+    except OverflowError:            # year 1 or 9999 with an offset: outside datetime's range in UTC
+        raise CaseError(path, "case.epoch", f"{text!r} is outside the years 1-9999 in UTC") from None
     return t
 
 
@@ -663,9 +674,12 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     if isinstance(overrides, str):
         overrides = [overrides]      # one "section.key=value", not a sequence of characters
     if isinstance(overrides, dict):
-        items = list(overrides.items())
-    else:
+        items = [_override_item(o) for o in overrides.items()]
+    elif isinstance(overrides, (list, tuple)):
         items = [_override_item(o) for o in overrides]
+    else:
+        raise CaseError("overrides", repr(overrides)[:80], "must be a mapping, a \"section.key=value\" string "
+                        "or a list of them")
     # a model named by an override takes the place of the case's model (its values, then the
     # case's own keys, then the other overrides): recorded and never merged, it would describe
     # hardware that never ran

@@ -157,3 +157,16 @@ def test_space_weather_file_errors_exit_2(tmp_path):
     p = cli("run", "OPE9", "-o", str(tmp_path), "--set", "simulation.duration_days=0.01",
             "--set", "case.epoch='2010-06-01T00:00:00Z'", "--set", f"environment.space_weather_file='{SAMPLE_FILE}'")
     assert p.returncode == 2 and "environment.space_weather_file" in p.stderr and "cover" in p.stderr
+
+
+@pytest.mark.parametrize("overrides", [5, {5: 1}, {"simulation.duration_days": 10**400}, 3.5, None,
+                                       ["orbit.inclination_deg=5", 7]])
+def test_every_bad_override_through_the_api_is_a_case_error(overrides):
+    with pytest.raises(CaseError):
+        load_case("OPE1", overrides)
+
+
+@pytest.mark.parametrize("epoch", ["0001-01-01T00:00:00+05:00", "9999-12-31T23:59:59-05:00"])
+def test_an_epoch_beyond_datetime_in_utc_is_a_case_error(epoch):
+    with pytest.raises(CaseError, match="case.epoch"):
+        load_case("OPE1", {"case.epoch": epoch})
