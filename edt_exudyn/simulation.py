@@ -30,6 +30,16 @@ class Result:
     def __getitem__(self, name):
         return self.columns[name]
 
+    def to_pandas(self):
+        """The time series as a pandas DataFrame indexed by UTC time (dataframes.py)."""
+        from .dataframes import to_pandas
+        return to_pandas(self)
+
+    def to_xarray(self):
+        """The time series as an xarray Dataset with units and the case (dataframes.py)."""
+        from .dataframes import to_xarray
+        return to_xarray(self)
+
     def write(self, outdir="results", *, timeseries=True) -> Path:
         """Write ``outdir/NAME/timeseries.csv`` (or ``.parquet``: ``simulation.output_format``; unless
         already streamed: ``timeseries=False``) and

@@ -1,0 +1,112 @@
+"""Results as data frames: a run as a pandas DataFrame or an xarray Dataset, a run directory or
+a sweep read back typed.
+
+- :func:`to_pandas` (``Result.to_pandas()``): one row per output time, the columns of the
+  files (SI units in their names), indexed by the UTC time from the case's epoch
+  (``time_utc``), ``t_s`` kept as a column;
+- :func:`to_xarray` (``Result.to_xarray()``): the same columns as variables along ``time_utc``,
+  each with its ``units`` attribute, the resolved case and the summary as JSON attributes
+  (``case``, ``summary``: plain strings, so the Dataset writes to netCDF);
+- :func:`read_run` (``edt.read_run(DIR)``): the :class:`~edt_exudyn.simulation.Result` of a run
+  directory (CSV or Parquet time series, summary.json, nodes.npz), bit for bit the columns
+  the run wrote;
+- :func:`read_sweep` (``edt.read_sweep(DIR)``): sweep.csv as a typed DataFrame in grid order,
+  the varied keys as columns (or the index, ``index=True``), numbers as numbers.
+
+pandas is a base dependency; xarray is the ``[xarray]`` extra, imported only here.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+# a time-series column's unit from its name's suffix, longest first; names without one are
+# dimensionless (e, xi_t, i_av, law_feasible, ...)
+COLUMN_UNITS = (("_kg_m3", "kg m^-3"), ("_m_s", "m s^-1"), ("_V_m", "V m^-1"), ("_m3", "m^-3"), ("_deg", "deg"),
+                ("_ohm", "ohm"), ("_W", "W"), ("_N", "N"), ("_A", "A"), ("_T", "T"), ("_K", "K"), ("_m", "m"),
+                ("_s", "s"))
+
+
+def column_unit(name: str) -> str:
+    """The unit of a time-series column from its name ('1' for a dimensionless one)."""
+    for suffix, unit in COLUMN_UNITS:
+        if name.endswith(suffix):
+            return unit
+    return "1"
+
+
+def _times_utc(result):
+    import pandas as pd
+    epoch = pd.Timestamp(result.case.epoch).tz_convert("UTC")
+    return pd.DatetimeIndex(epoch + pd.to_timedelta(np.asarray(result.columns["t_s"]), unit="s"), name="time_utc")
+
+
+def to_pandas(result):
+    """The run's time series as a DataFrame indexed by UTC time (module docstring)."""
+    import pandas as pd
+    return pd.DataFrame({k: np.asarray(v) for k, v in result.columns.items()}, index=_times_utc(result))
+
+
+def to_xarray(result):
+    """The run's time series as an xarray Dataset with units and the case (module docstring)."""
+    try:
+        import xarray as xr
+    except ImportError:
+        raise ImportError("Result.to_xarray needs xarray: pip install 'edt_exudyn[xarray]'") from None
+    from .outputs import _jsonable
+    times = _times_utc(result).tz_localize(None)          # numpy datetime64 holds no zone: UTC, said in attrs
+    data = {k: ("time_utc", np.asarray(v), {"units": column_unit(k)}) for k, v in result.columns.items()}
+    return xr.Dataset(data, coords={"time_utc": ("time_utc", times.values, {"timezone": "UTC"})},
+                      attrs={"case_name": result.case.name, "case": json.dumps(result.case.to_dict()),
+                             "summary": json.dumps(_jsonable(result.summary))})
+
+
+def read_run(directory):
+    """The :class:`~edt_exudyn.simulation.Result` of a run directory (module docstring)."""
+    from .case import Case
+    from .errors import CaseError
+    from .outputs import find_timeseries, read_timeseries
+    from .simulation import Result
+    d = Path(directory)
+    summary_path = d / "summary.json"
+    if find_timeseries(d) is None or not summary_path.is_file():
+        raise CaseError(d, "", "holds no finished run (a time series and summary.json)")
+    try:
+        summary = json.loads(summary_path.read_text())
+        inputs = summary["inputs"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise CaseError(summary_path, "", f"not a run summary ({exc})") from None
+    case_file = Path(summary.get("case_file", d / f"{summary.get('case', d.name)}.toml"))
+    case = Case(name=summary.get("case", d.name), path=case_file, values=inputs,
+                overrides=tuple(summary.get("overrides", ())))
+    arrays = {}
+    if (d / "nodes.npz").is_file():
+        with np.load(d / "nodes.npz") as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    return Result(case, read_timeseries(d), summary, arrays)
+
+
+def read_sweep(directory, *, index=False):
+    """sweep.csv of a sweep directory as a typed DataFrame in grid order (module docstring)."""
+    import pandas as pd
+    from .errors import CaseError
+    d = Path(directory)
+    path = d / "sweep.csv" if d.is_dir() else d
+    meta_path = path.with_name("sweep.json")
+    if not path.is_file():
+        raise CaseError(path, "", "no sweep.csv here")
+    keys = []
+    if meta_path.is_file():
+        keys = list(json.loads(meta_path.read_text()).get("vary", []))
+    frame = pd.read_csv(path, dtype=str, keep_default_na=False)
+    keys = keys or [c for c in frame.columns[:list(frame.columns).index("status")]]
+    for column in frame.columns:
+        if column in ("status", "stop_reason", "message"):
+            continue
+        numbers = pd.to_numeric(frame[column].replace("", np.nan), errors="coerce")
+        if numbers.notna().sum() == (frame[column] != "").sum():     # every value given is a number
+            frame[column] = numbers
+    frame = frame.sort_values(keys, kind="stable").reset_index(drop=True) if keys else frame
+    return frame.set_index(keys) if index and keys else frame
