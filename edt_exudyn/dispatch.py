@@ -101,11 +101,13 @@ def attitudes_source() -> str:
             "EVENTS = (" + ", ".join(f"_{n}_event" if f"_{n}_event" in events else "None" for n in compiled) + ",)\n",
             "\n\n@njit(inline=\"always\")\n",
             "def derivative(t, y, blocks, dy):\n",
-            '    """dy/dt of the compiled attitude model blocks[BLK_FORCE][FORCE_ATTITUDE], written into dy."""\n',
+            '    """dy/dt of the compiled attitude model blocks[BLK_FORCE][FORCE_ATTITUDE], written into dy;\n'
+            '    returns the model\'s status (0, or a failure\'s negative code: kernels/force_sum.force_status)."""\n',
             "    kind = blocks[BLK_FORCE][FORCE_ATTITUDE]\n"]
     for i, alias in enumerate(derivatives):
-        out.append(f"    {'if' if i == 0 else 'elif'} kind == {float(i)!r}:\n        {alias}(t, y, blocks, dy)\n")
-    out += ["\n\n@njit(inline=\"always\")\n",
+        out.append(f"    {'if' if i == 0 else 'elif'} kind == {float(i)!r}:\n        return {alias}(t, y, blocks, dy)\n")
+    out += ["    return 0\n",
+            "\n\n@njit(inline=\"always\")\n",
             "def stop_event(y, blocks):\n",
             '    """The model\'s own stop (e.g. a rigid bar that tumbled): True ends the run."""\n']
     if events:

@@ -221,4 +221,6 @@ def propagate(y0, blocks, sim, *, progress=None, floor_m=0.0, on_rows=None, chec
                    f"at t = {t_rec[-1]:.6g} s")
     elif status in (S.STATUS_STEP_TOO_SMALL, S.STATUS_NOT_FINITE, S.STATUS_NOT_FINITE_FORCE):
         message += f" at t = {method.t:.6g} s"
+    elif status == S.STATUS_OML_FAILED:
+        message += f" (a non-finite current) at t = {method.t:.6g} s; the rows up to there are kept"
     return S.Trajectory(t_rec, y_rec, status, message, method.nfev, wall)

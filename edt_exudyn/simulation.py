@@ -15,7 +15,7 @@ from .errors import CaseError
 from .attitude import ATTITUDES
 from .context import build_context, model_floor_m  # noqa: F401  (model_floor_m: the engine's API)
 from .recorder import record
-from .status import STATUS_ALTITUDE, STATUS_NOT_FINITE_FORCE, STATUS_OML_FAILED, message as status_message
+from .status import STATUS_ALTITUDE
 
 
 @dataclass
@@ -82,13 +82,6 @@ def preflight(case):
                         f"than {MEMORY_FRACTION:g} of this machine's {memory / 2**30:.3g} GiB: use a larger step")
 
 
-def oml_failed(blocks) -> bool:
-    """Whether an OML solve of the run returned a non-finite current (kernels/forces.py sets the
-    flag; the NaN force it gave stops the run, and this names the cause)."""
-    from .kernels.layout import BLK_FORCE, FORCE_OML_FAILED
-    return bool(blocks[BLK_FORCE][FORCE_OML_FAILED] != 0.0)
-
-
 def _overrides_list(overrides):
     if isinstance(overrides, str):
         return [overrides]
@@ -128,10 +121,6 @@ def run_case(case, overrides=(), *, progress=None, stream=None) -> Result:
             stream.rows(cols)
         hooks.update(on_rows=on_rows, checkpoint=stream.checkpoint, resume=stream.resume_state)
     traj = model.run(ctx, model.initial_state(case), progress, **hooks)
-    if traj.status == STATUS_NOT_FINITE_FORCE and oml_failed(ctx.blocks):
-        traj.status = STATUS_OML_FAILED
-        traj.message = (f"{status_message(STATUS_OML_FAILED)} (a non-finite current) after t = {traj.t_s[-1]:.6g} s; "
-                        "the rows up to there are kept")
     if chunks or (stream is not None and stream.prior_columns is not None):
         parts = ([stream.prior_columns] if stream.prior_columns is not None else []) + chunks
         cols = {k: np.concatenate([c[k] for c in parts]) for k in parts[0]}

@@ -211,6 +211,7 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
     monkeypatch.setattr(R.FlexibleLoads, "generalized", call)
     traj = R.run_flexible(ctx, y0)
     assert traj.status == 2 and traj.message.startswith("interrupted")
+    assert traj.run.status == 2           # the exudyn solve's own status (solve.TetherRun.status)
     assert not traj.success
     assert 0.0 < traj.t_s[-1] < 0.01 * 86400.0
     assert traj.y.shape == (traj.t_s.size, 6) and np.all(np.isfinite(traj.y))

@@ -499,7 +499,6 @@ def test_failed_oml_solve_stops_with_its_status(monkeypatch, attitude):
     import edt_exudyn.simulation as sim
     from edt_exudyn.kernels.layout import BLK_ELECTRICAL
     from edt_exudyn.kernels.oml import H_KSTAR
-    from dataclasses import replace
     context_of = sim.build_context
 
     def broken(case):
@@ -516,3 +515,27 @@ def test_failed_oml_solve_stops_with_its_status(monkeypatch, attitude):
     assert s["status"] == S.STATUS_OML_FAILED and not s["success"], s["stop_reason"]
     assert s["stop_reason"].startswith(edt.status.MESSAGES[S.STATUS_OML_FAILED])
     assert res["t_s"].size >= 1 and np.all(np.isfinite(res["x_m"]))
+
+
+def test_failed_oml_solve_is_the_compiled_loops_status_and_writes_no_block():
+    # Reference: the status contract (kernels/status.py). The OML failure built as above is named
+    # by the compiled loop itself, under every integrator (no reclassification after the run), and
+    # the blocks the run was given come back as they went in (the kernels write no flag into them).
+    from edt_exudyn.kernels.layout import BLK_ELECTRICAL
+    from edt_exudyn.kernels.oml import H_KSTAR
+    from edt_exudyn.propagator import INTEGRATORS
+    from edt_exudyn.simulation import initial_state
+    short = {"simulation.duration_days": 0.01, "simulation.output_step_s": 60.0, "simulation.step_s": 10.0}
+    case = edt.load_case("EM1-tape", short)
+    blocks = list(compose(case))
+    blocks[BLK_ELECTRICAL] = blocks[BLK_ELECTRICAL].copy()
+    blocks[BLK_ELECTRICAL][H_KSTAR] = math.nan
+    blocks = tuple(blocks)
+    before = [b.copy() for b in blocks]
+    for integrator in INTEGRATORS:
+        sim = edt.load_case("EM1-tape", dict(short, **{"simulation.integrator": integrator})).simulation
+        traj = propagate(initial_state(case), blocks, sim)
+        assert traj.status == S.STATUS_OML_FAILED, (integrator, traj.message)
+        assert traj.message.startswith(edt.status.MESSAGES[S.STATUS_OML_FAILED])
+    for a, b in zip(before, blocks):
+        np.testing.assert_array_equal(a, b)

@@ -14,14 +14,16 @@ EVENTS = (None, None, _rigid_bar_event,)
 
 @njit(inline="always")
 def derivative(t, y, blocks, dy):
-    """dy/dt of the compiled attitude model blocks[BLK_FORCE][FORCE_ATTITUDE], written into dy."""
+    """dy/dt of the compiled attitude model blocks[BLK_FORCE][FORCE_ATTITUDE], written into dy;
+    returns the model's status (0, or a failure's negative code: kernels/force_sum.force_status)."""
     kind = blocks[BLK_FORCE][FORCE_ATTITUDE]
     if kind == 0.0:
-        _alv_derivative(t, y, blocks, dy)
+        return _alv_derivative(t, y, blocks, dy)
     elif kind == 1.0:
-        _spinning_derivative(t, y, blocks, dy)
+        return _spinning_derivative(t, y, blocks, dy)
     elif kind == 2.0:
-        _rigid_bar_derivative(t, y, blocks, dy)
+        return _rigid_bar_derivative(t, y, blocks, dy)
+    return 0
 
 
 @njit(inline="always")

@@ -2,14 +2,14 @@
 is the centre of mass's inertial position and velocity, y = [r, v] (kernels/layout.py)."""
 import math
 
-from .force_sum import force_context, orbit_derivative, total_accel
+from .force_sum import force_context, force_status, orbit_derivative, total_accel
 from .jit import njit
 from .layout import BLK_FORCE, FORCE_TETHER_SIGN
 
 
 @njit(inline="always")
 def derivative(t, y, blocks, dy):
-    """dy/dt of [r, v], written into ``dy`` (6,)."""
+    """dy/dt of [r, v], written into ``dy`` (6,); returns its status (force_sum.force_status)."""
     r = y[0:3]
     v = y[3:6]
     # u_t = +r/|r| deployed up, -r/|r| down (kernels/forces.tether_direction)
@@ -17,3 +17,4 @@ def derivative(t, y, blocks, dy):
     ctx = force_context(t, r, k * y[0], k * y[1], k * y[2], blocks)
     ax, ay, az = total_accel(t, r, v, ctx, blocks)
     orbit_derivative(y, ax, ay, az, dy)
+    return force_status(t, r, v, ctx, blocks, ax, ay, az)

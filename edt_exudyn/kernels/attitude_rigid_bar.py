@@ -64,7 +64,7 @@ import numpy as np
 
 from .env_tables import neutral_density_table_kg_m3
 from ._generated_terms import TERM_LORENTZ
-from .force_sum import N_TERMS, force_context, orbit_derivative, term_accel
+from .force_sum import FORCE_FINITE, N_TERMS, force_context, force_failure, orbit_derivative, term_accel
 from .forces import relative_velocity, tether_state_at
 from .gravity_sh import gravity_accel_eci
 from .jit import njit
@@ -350,8 +350,24 @@ def evaluate(t, y, blocks, dy):
 
 @njit(inline="always")
 def derivative(t, y, blocks, dy):
-    """dy/dt of the rigid bar's state (10,), written into ``dy`` (module docstring)."""
+    """dy/dt of the rigid bar's state (10,), written into ``dy`` (module docstring); returns its
+    status (force_sum.force_status)."""
     evaluate(t, y, blocks, dy)
+    if math.isfinite(dy[3]) and math.isfinite(dy[4]) and math.isfinite(dy[5]):
+        return FORCE_FINITE
+    return bar_failure(t, y, blocks)
+
+
+@njit
+def bar_failure(t, y, blocks):
+    """force_sum.force_failure along the bar's u_t (the failure path only)."""
+    r = y[0:3]
+    v = y[3:6]
+    theta, phi, p, q = bar_state(y, blocks[BLK_ATTITUDE])
+    er, et, en, rn, hn = orbital_frame(r, v)
+    d = bar_axes(theta, phi, er, et, en)[0]
+    sign = blocks[BLK_FORCE][FORCE_TETHER_SIGN]
+    return force_failure(t, r, v, force_context(t, r, sign * d[0], sign * d[1], sign * d[2], blocks), blocks)
 
 
 @njit

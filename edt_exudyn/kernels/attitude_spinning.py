@@ -18,7 +18,7 @@ import numpy as np
 
 from .attitude_rigid_bar import orbital_frame
 from ._generated_terms import TERM_GRAVITY
-from .force_sum import N_TERMS, force_context, orbit_derivative, term_accel
+from .force_sum import FORCE_FINITE, N_TERMS, force_context, force_failure, orbit_derivative, term_accel
 from .jit import njit
 from .layout import ATT_SPIN_ANGLE0, ATT_SPIN_POINTS, ATT_SPIN_RATE, BLK_ATTITUDE, BLK_FORCE, BLK_TERMS, CTX_HEIGHT, \
     CTX_LAT, CTX_LON, CTX_THETA, CTX_U, \
@@ -68,9 +68,19 @@ def spinning_accel(t, r, v, blocks):
 
 @njit(inline="always")
 def derivative(t, y, blocks, dy):
-    """dy/dt of [r, v], written into ``dy`` (6,)."""
+    """dy/dt of [r, v], written into ``dy`` (6,); returns its status (force_sum.force_status)."""
     a = spinning_accel(t, y[0:3], y[3:6], blocks)
     orbit_derivative(y, a[0], a[1], a[2], dy)
+    if math.isfinite(a[0]) and math.isfinite(a[1]) and math.isfinite(a[2]):
+        return FORCE_FINITE
+    return spinning_failure(t, y[0:3], y[3:6], blocks)
+
+
+@njit
+def spinning_failure(t, r, v, blocks):
+    """force_sum.force_failure along the spinning u_t (the failure path only)."""
+    u0 = spin_direction(spin_angle(t, blocks[BLK_ATTITUDE]), r, v, blocks[BLK_FORCE][FORCE_TETHER_SIGN])
+    return force_failure(t, r, v, force_context(t, r, u0[0], u0[1], u0[2], blocks), blocks)
 
 
 @njit

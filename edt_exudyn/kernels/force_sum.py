@@ -9,10 +9,36 @@ allocation costs about as much as a Kepler acceleration.
 """
 import math
 
-from ._generated_terms import N_TERMS, TERM_KERNELS, term_accel, total_accel  # noqa: F401
-from .forces import geodetic_position
+from ._generated_terms import N_TERMS, TERM_KERNELS, TERM_LORENTZ, term_accel, total_accel  # noqa: F401
+from .forces import geodetic_position, tether_state_at
 from .jit import njit
-from .layout import BLK_FORCE, FORCE_GMST0, FORCE_NEEDS_GEODETIC, FORCE_OMEGA
+from .layout import (BLK_FORCE, BLK_TERMS, CTX_HEIGHT, CTX_LAT, CTX_LON, CTX_THETA, CTX_U, FORCE_GMST0,
+                     FORCE_NEEDS_GEODETIC, FORCE_OMEGA)
+from .status import STATUS_NOT_FINITE_FORCE, STATUS_OML_FAILED
+
+FORCE_FINITE = 0         # a derivative's status: its acceleration is finite (failures are negative)
+
+
+@njit
+def force_failure(t, r, v, ctx, blocks):
+    """The cause of a non-finite acceleration at (t, r, v) with context ctx: STATUS_OML_FAILED when
+    the Lorentz term is on and its OML solve gives no finite current there, else
+    STATUS_NOT_FINITE_FORCE. Called only on a failure (the solve again, off the normal path)."""
+    if blocks[BLK_TERMS][TERM_LORENTZ] != 0.0:
+        sol = tether_state_at(t, r, v, ctx[CTX_THETA], ctx[CTX_LAT], ctx[CTX_LON], ctx[CTX_HEIGHT],
+                              (ctx[CTX_U], ctx[CTX_U + 1], ctx[CTX_U + 2]), blocks)[3]
+        if not math.isfinite(sol[0]):
+            return STATUS_OML_FAILED
+    return STATUS_NOT_FINITE_FORCE
+
+
+@njit(inline="always")
+def force_status(t, r, v, ctx, blocks, ax, ay, az):
+    """What an attitude model's derivative returns: FORCE_FINITE, or the cause of a non-finite
+    acceleration (ax, ay, az) (``force_failure``)."""
+    if math.isfinite(ax) and math.isfinite(ay) and math.isfinite(az):
+        return FORCE_FINITE
+    return force_failure(t, r, v, ctx, blocks)
 
 
 @njit(inline="always")

@@ -15,7 +15,7 @@ from .gravity_sh import gravity_accel_eci
 from .jit import njit
 from .layout import (BLK_ATMOSPHERE, BLK_ELECTRICAL, BLK_FORCE, BLK_GRAVITY, BLK_IONOSPHERE, BLK_MAGNETIC,
                      CTX_HEIGHT, CTX_LAT, CTX_LON, CTX_THETA, CTX_U, FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_GMST0,
-                     FORCE_OMEGA, FORCE_OML_FAILED, FORCE_SYSTEM_MASS, FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON,
+                     FORCE_OMEGA, FORCE_SYSTEM_MASS, FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON,
                      FORCE_TETHER_SIGN, FORCE_WGS84_A, FORCE_WGS84_F)
 from .frames import geodetic_from_ecef
 from .magnetic_sh import field_eci_T
@@ -81,11 +81,9 @@ def tether_state_at(t_s, r, v, theta, lat, lon, h, u, blocks):
     em = motional_field(relative_velocity(r, v, fb[FORCE_OMEGA]), B, u)
     eb = blocks[BLK_ELECTRICAL]
     sunlit, a_m = law_context(t_s, r, v, eb)
-    sol = oml_law_fast(em, n0, eb, sunlit, a_m)   # (i_av, i_C, phi_C, xi_t, L*, R, W_e, P_harvest, feasible)
-    if not math.isfinite(sol[0]):
-        # the solve failed (its root finders stop only on a NaN residual): the force is NaN, the run
-        # stops on it, and this flag names the cause (simulation.run_case)
-        fb[FORCE_OML_FAILED] = 1.0
+    # (i_av, i_C, phi_C, xi_t, L*, R, W_e, P_harvest, feasible); a failed solve (its root finders
+    # stop only on a NaN residual) gives a NaN current and force: force_sum.force_status names it
+    sol = oml_law_fast(em, n0, eb, sunlit, a_m)
     length = eb[H_LB] + eb[H_LINS]
     c = sol[0] * eb[H_SIGMA_A] * abs(em) * length
     F = np.empty(3)

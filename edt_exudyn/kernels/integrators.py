@@ -72,11 +72,19 @@ def all_finite(x):
 
 
 @njit(inline="always")
+def force_failure(status):
+    """The status a loop returns for a non-finite derivative whose evaluations reported ``status``
+    (the lowest: the attitude model's derivative returns 0 or a failure's negative code, e.g.
+    STATUS_OML_FAILED)."""
+    return status if status < 0 else STATUS_NOT_FINITE_FORCE
+
+
+@njit(inline="always")
 def start(t, y, h, blocks, f):
-    """The first derivative of a chunk into f: (STEPPING or STATUS_NOT_FINITE_FORCE, the first step
+    """The first derivative of a chunk into f: (STEPPING or the failure's status, the first step
     size: h, or 10 s when none is known yet)."""
-    derivative(t, y, blocks, f)
-    return (STEPPING if all_finite(f) else STATUS_NOT_FINITE_FORCE), (h if h > 0.0 else 10.0)
+    status = derivative(t, y, blocks, f)
+    return (STEPPING if all_finite(f) else force_failure(status)), (h if h > 0.0 else 10.0)
 
 
 @njit(inline="always")
@@ -116,15 +124,18 @@ def take_state(y, y_new, f, f_new):
 
 @njit(inline="always")
 def explicit_stages(t, y, h, A, C, first, last, K, blocks, ytmp):
-    """K[first:last] of an explicit Runge-Kutta tableau (A, C), the earlier rows given."""
+    """K[first:last] of an explicit Runge-Kutta tableau (A, C), the earlier rows given; returns the
+    lowest status of the stages' derivatives."""
     n = y.size
+    status = 0
     for s in range(first, last):
         for j in range(n):
             acc = 0.0
             for k in range(s):
                 acc += A[s, k] * K[k, j]
             ytmp[j] = y[j] + h * acc
-        derivative(t + C[s] * h, ytmp, blocks, K[s])
+        status = min(status, derivative(t + C[s] * h, ytmp, blocks, K[s]))
+    return status
 
 
 @njit
@@ -183,6 +194,7 @@ def dop853(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_ste
     if status != STEPPING:
         return status, t, y, h, i_out, nfev
     steps = 0
+    stages = 0           # the lowest status of the last trial step's derivatives
     while t < t_end:
         if steps >= max_steps:
             return STATUS_PAUSED, t, y, h, i_out, nfev
@@ -193,10 +205,10 @@ def dop853(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_ste
         while not accepted:
             status = step_collapsed(t, h, rejected_not_finite)
             if status != STEPPING:
-                return status, t, y, h, i_out, nfev
-            explicit_stages(t, y, h, A, C, 1, 12, K, blocks, ytmp)
+                return (force_failure(stages) if status == STATUS_NOT_FINITE_FORCE else status), t, y, h, i_out, nfev
+            stages = explicit_stages(t, y, h, A, C, 1, 12, K, blocks, ytmp)
             weighted_step(y, h, B, K, y_new)
-            derivative(t + h, y_new, blocks, K[12])
+            stages = min(stages, derivative(t + h, y_new, blocks, K[12]))
             nfev += 12
             err5 = 0.0
             err3 = 0.0
@@ -273,7 +285,7 @@ def rk4(t, y0, h_fixed, t_end, out_t, out_y, i_out, stop_alt_m, max_steps, block
             h = max(out_t[i_out] - t, eps)
         if t + h == t:
             return STATUS_STEP_TOO_SMALL, t, y, h_fixed, i_out, nfev
-        derivative(t, y, blocks, k1)
+        status = derivative(t, y, blocks, k1)
         for j in range(n):
             ytmp[j] = y[j] + 0.5 * h * k1[j]
         derivative(t + 0.5 * h, ytmp, blocks, k2)
@@ -286,7 +298,7 @@ def rk4(t, y0, h_fixed, t_end, out_t, out_y, i_out, stop_alt_m, max_steps, block
         nfev += 4
         for j in range(n):
             if not math.isfinite(k1[j]):
-                return STATUS_NOT_FINITE_FORCE, t, y, h_fixed, i_out, nfev
+                return force_failure(status), t, y, h_fixed, i_out, nfev
         for j in range(n):
             y_new[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
             if not math.isfinite(y_new[j]):

@@ -46,8 +46,7 @@ FORCE_TETHER_DRAG_AREA = 8  # tether projected-area width times length (m^2)
 FORCE_WGS84_A = 9
 FORCE_WGS84_F = 10
 FORCE_ATTITUDE = 11       # index of the compiled attitude model (edt_exudyn/attitude.py)
-FORCE_OML_FAILED = 12     # set to 1.0 by an OML solve that returned a non-finite current (simulation.py)
-FORCE_SIZE = 13
+FORCE_SIZE = 12
 
 # entries of the force-term context
 CTX_THETA = 0             # Earth rotation angle (rad)

@@ -22,11 +22,11 @@ import math
 
 import numpy as np
 
-from .integrators import (STATUS_PAUSED, STEPPING, control_step, explicit_stages, start, step_collapsed,
-                          stop_reached, stop_status, take_state, weighted_step)
+from .integrators import (STATUS_PAUSED, STEPPING, control_step, explicit_stages, force_failure, start,
+                          step_collapsed, stop_reached, stop_status, take_state, weighted_step)
 from .jit import njit
 from .rhs import derivative
-from .status import STATUS_DONE, STATUS_NOT_FINITE
+from .status import STATUS_DONE, STATUS_NOT_FINITE, STATUS_NOT_FINITE_FORCE
 
 C = np.array([0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0])
 A = np.array([
@@ -107,6 +107,7 @@ def rk45(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_steps
     if status != STEPPING:
         return status, t, y, h, i_out, nfev
     steps = 0
+    stages = 0           # the lowest status of the last trial step's derivatives
     while t < t_end:
         if steps >= max_steps:
             return STATUS_PAUSED, t, y, h, i_out, nfev
@@ -118,10 +119,10 @@ def rk45(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_steps
         while not accepted:
             status = step_collapsed(t, h, rejected_not_finite)
             if status != STEPPING:
-                return status, t, y, h, i_out, nfev
-            explicit_stages(t, y, h, A, C, 1, 6, K, blocks, ytmp)
+                return (force_failure(stages) if status == STATUS_NOT_FINITE_FORCE else status), t, y, h, i_out, nfev
+            stages = explicit_stages(t, y, h, A, C, 1, 6, K, blocks, ytmp)
             weighted_step(y, h, B, K, y_new)
-            derivative(t + h, y_new, blocks, K[6])
+            stages = min(stages, derivative(t + h, y_new, blocks, K[6]))
             nfev += 6
             err = 0.0
             for j in range(n):
