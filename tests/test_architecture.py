@@ -95,61 +95,151 @@ def test_recorder_refuses_a_column_with_two_producers():
         _merge(cols, {"t_s": np.ones(2)}, "test")
 
 
-def _module_imports(path: Path, package_root: Path):
-    """Package-internal modules imported at module level (not inside functions) by ``path``."""
-    tree = ast.parse(path.read_text())
-    rel = path.relative_to(package_root.parent).with_suffix("")
-    parts = list(rel.parts)
-    if parts[-1] == "__init__":
-        parts = parts[:-1]
-        pkg = parts
-    else:
-        pkg = parts[:-1]
+def _package_modules(package_root: Path) -> dict[str, Path]:
+    """Dotted module name -> file, for every module and package of ``package_root``."""
+    modules = {}
+    for f in package_root.rglob("*.py"):
+        rel = f.relative_to(package_root.parent).with_suffix("")
+        name = ".".join(rel.parts[:-1] if rel.parts[-1] == "__init__" else rel.parts)
+        modules[name] = f
+    return modules
+
+
+def _module_imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
+    """Package-internal modules imported anywhere in ``path``: at module level and inside
+    functions, methods, conditionals and ``try`` blocks alike (one ``ast.walk`` over the
+    whole tree), and ``importlib.import_module("...")`` with a constant name.
+
+    ``import a.b.c`` and ``from a.b import c`` both name the module they load: ``a.b.c``
+    when it is a module, else ``a.b`` (``c`` is then a name inside ``a.b``). Relative imports
+    are resolved against the importing module's package (``from . import y`` in
+    ``edt_exudyn.kernels.x`` is ``edt_exudyn.kernels.y``; ``from ..attitude import A`` is
+    ``edt_exudyn.attitude``). Parent packages that Python initialises on the way are not
+    counted: a package's ``__init__`` is a dependency only when names are taken from it."""
+    is_package = path.name == "__init__.py"
+    package = name.split(".") if is_package else name.split(".")[:-1]
     out = set()
-    for node in tree.body:
-        if isinstance(node, ast.ImportFrom):
+    for node in ast.walk(ast.parse(path.read_text())):
+        dynamic = (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)
+                   and isinstance(node.args[0].value, str)
+                   and getattr(node.func, "attr", getattr(node.func, "id", None)) == "import_module")
+        if isinstance(node, ast.Import) or dynamic:
+            for dotted in [node.args[0].value] if dynamic else [a.name for a in node.names]:
+                parts = dotted.split(".")
+                # the longest prefix that is one of our modules ("import a.b.c" loads a.b.c)
+                for k in range(len(parts), 0, -1):
+                    if ".".join(parts[:k]) in modules:
+                        out.add(".".join(parts[:k]))
+                        break
+        elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = pkg[: len(pkg) - node.level + 1]
-                mod = base + (node.module.split(".") if node.module else [])
+                if node.level - 1 > len(package) - 1:
+                    raise AssertionError(f"{path}: relative import beyond the top-level package")
+                base = package[: len(package) - (node.level - 1)]
+                target = base + (node.module.split(".") if node.module else [])
             else:
-                mod = node.module.split(".") if node.module else []
-            if mod and mod[0] == "edt_exudyn":
-                names = [".".join(mod + [a.name]) for a in node.names]
-                out.add(".".join(mod))
-                out.update(names)
-        elif isinstance(node, ast.Import):
-            out.update(a.name for a in node.names if a.name.startswith("edt_exudyn"))
+                target = node.module.split(".")
+            target = ".".join(target)
+            if target not in modules:
+                continue
+            for alias in node.names:
+                sub = f"{target}.{alias.name}"
+                out.add(sub if sub in modules else target)
+    out.discard(name)
     return out
 
 
-def test_no_import_circle_between_modules():
-    # Reference: a depth-first search for cycles in the module-level import graph
-    modules = {}
-    for f in PACKAGE.rglob("*.py"):
-        rel = f.relative_to(PACKAGE.parent).with_suffix("")
-        name = ".".join(rel.parts[:-1] if rel.parts[-1] == "__init__" else rel.parts)
-        modules[name] = f
-    graph = {m: {d for d in _module_imports(f, PACKAGE) if d in modules and d != m} for m, f in modules.items()}
-    # a package's __init__ importing its submodules is not a circle of two modules
-    for m in graph:
-        graph[m] = {d for d in graph[m] if not m.startswith(d + ".") or d == "edt_exudyn"}
-        graph[m].discard("edt_exudyn")
-    state, stack = {}, []
+def _import_graph(package_root: Path) -> dict[str, set[str]]:
+    modules = _package_modules(package_root)
+    return {m: _module_imports(m, f, modules) for m, f in modules.items()}
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), each sorted:
+    every import circle lies inside one of them."""
+    index, low, on_stack, stack, out = {}, {}, set(), [], []
 
     def visit(m):
-        state[m] = 1
+        index[m] = low[m] = len(index)
         stack.append(m)
-        for d in graph[m]:
-            if state.get(d) == 1:
-                raise AssertionError("import circle: " + " -> ".join(stack[stack.index(d):] + [d]))
-            if d not in state:
+        on_stack.add(m)
+        for d in sorted(graph[m]):
+            if d not in index:
                 visit(d)
-        stack.pop()
-        state[m] = 2
+                low[m] = min(low[m], low[d])
+            elif d in on_stack:
+                low[m] = min(low[m], index[d])
+        if low[m] == index[m]:
+            component = []
+            while True:
+                d = stack.pop()
+                on_stack.discard(d)
+                component.append(d)
+                if d == m:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
 
     for m in sorted(graph):
-        if m not in state:
+        if m not in index:
             visit(m)
+    return sorted(out)
+
+
+def _one_circle(graph: dict[str, set[str]], component: list[str]) -> list[str]:
+    """A shortest import circle through the first module of ``component`` (for the message)."""
+    inside, start = set(component), component[0]
+    paths, seen = [[start]], {start}
+    while paths:
+        path = paths.pop(0)
+        for d in sorted(graph[path[-1]] & inside):
+            if d == start:
+                return path + [start]
+            if d not in seen:
+                seen.add(d)
+                paths.append(path + [d])
+    raise AssertionError("not a strongly connected component")
+
+
+# Circles known and owned elsewhere. Nothing else may be listed here.
+KNOWN_CIRCLES = [
+    # issue 21 item 3: the run context replaces the tables found again through the recorder
+    # and environment (environment._OWNERS); that work is rebuilding these three modules.
+    ["edt_exudyn.current_laws", "edt_exudyn.environment", "edt_exudyn.recorder"],
+]
+
+
+def test_import_scan_reads_every_import(tmp_path):
+    # Reference: a hand-written package whose every import form names a known module
+    root = tmp_path / "pkg"
+    (root / "sub").mkdir(parents=True)
+    (root / "__init__.py").write_text("from .a import f\n")
+    (root / "a.py").write_text("def f():\n    from . import b\n    from .sub import c\n")
+    (root / "b.py").write_text("import pkg.sub.d as D\nclass K:\n    def m(self):\n        from .sub.c import g\n")
+    (root / "sub" / "__init__.py").write_text("X = 1\n")
+    (root / "sub" / "c.py").write_text("def g():\n    from ..a import f\n    from . import X\n")
+    (root / "sub" / "d.py").write_text("try:\n    from pkg import b\nexcept ImportError:\n    pass\n"
+                                       "import importlib\nimportlib.import_module('pkg.sub')\n")
+    graph = _import_graph(root)
+    assert graph == {
+        "pkg": {"pkg.a"},
+        "pkg.a": {"pkg.b", "pkg.sub.c"},
+        "pkg.b": {"pkg.sub.d", "pkg.sub.c"},
+        "pkg.sub": set(),
+        "pkg.sub.c": {"pkg.a", "pkg.sub"},
+        "pkg.sub.d": {"pkg.b", "pkg.sub"},
+    }
+    assert _circles(graph) == [["pkg.a", "pkg.b", "pkg.sub.c", "pkg.sub.d"]]
+
+
+def test_no_import_circle_between_modules():
+    # Reference: the strongly connected components of the graph of every import, module
+    # level and inside functions alike
+    graph = _import_graph(PACKAGE)
+    found = _circles(graph)
+    unknown = [c for c in found if c not in KNOWN_CIRCLES]
+    assert not unknown, "import circles:\n" + "\n".join(" -> ".join(_one_circle(graph, c)) + f"  (all of {c})"
+                                                       for c in unknown)
 
 
 def test_shipped_cases_come_from_the_package_not_the_working_directory(tmp_path):
