@@ -22,18 +22,9 @@ from typing import Callable
 
 import numpy as np
 
-from . import constants as C
 from . import rigid_bar
 from .kernels import attitude_alv, attitude_rigid_bar, attitude_spinning
-from .kernels.frames import state_from_elements
-
-
-def orbit_state(case) -> np.ndarray:
-    """The centre of mass's initial inertial [r, v] from the case's orbital elements."""
-    o = case.orbit
-    r, v = state_from_elements(o.semi_major_axis_m, o.eccentricity, o.inclination_rad, o.raan_rad, o.argp_rad,
-                               o.ta_rad, C.MU_EARTH_M3_S2)
-    return np.concatenate([r, v])
+from .orbit import orbit_state
 
 
 def local_vertical_directions(traj, case) -> np.ndarray:
@@ -61,9 +52,9 @@ def _model_columns(traj, case, blocks) -> dict:
 
 
 def _run_compiled(case, blocks, y0, progress, **hooks):
-    # hooks (simulation.run_case): floor_m, on_rows, checkpoint, resume (propagator.propagate)
-    from .propagator import propagate
-    return propagate(y0, blocks, case.simulation, progress=progress, **hooks)
+    # imported by a run, not by the registry: loading the registry does not load the integrators
+    from .propagator import run_compiled
+    return run_compiled(case, blocks, y0, progress, **hooks)
 
 
 def _run_flexible(case, blocks, y0, progress, floor_m=0.0, on_rows=None, checkpoint=None, resume=None, **_hooks):

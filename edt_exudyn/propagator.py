@@ -35,11 +35,11 @@ def _dop853_tableau():
 
 
 def attitude_of(blocks) -> str:
-    """The name of the compiled attitude model that ``blocks`` describe (forces.compose)."""
-    from .attitude import ATTITUDES
+    """The name of the compiled attitude model that ``blocks`` describe (forces.compose): the
+    index's name in the generated dispatch, which forces.compose checks against attitude.ATTITUDES."""
+    from .kernels._generated_attitudes import COMPILED_NAMES
     from .kernels.layout import BLK_FORCE, FORCE_ATTITUDE
-    compiled = [name for name, model in ATTITUDES.items() if model.compiled]
-    return compiled[int(blocks[BLK_FORCE][FORCE_ATTITUDE])]
+    return COMPILED_NAMES[int(blocks[BLK_FORCE][FORCE_ATTITUDE])]
 
 
 class Integrator:
@@ -135,6 +135,13 @@ def output_times(duration_s, output_step_s):
     if t[-1] < duration_s - 1e-9:
         t = np.append(t, duration_s)
     return t
+
+
+def run_compiled(case, blocks, y0, progress, **hooks) -> S.Trajectory:
+    """The run of a compiled attitude model (attitude.AttitudeModel.run): :func:`propagate` over
+    the case's simulation section. ``hooks`` (simulation.run_case): floor_m, on_rows, checkpoint,
+    resume, tables."""
+    return propagate(y0, blocks, case.simulation, progress=progress, **hooks)
 
 
 def propagate(y0, blocks, sim, *, progress=None, floor_m=0.0, on_rows=None, checkpoint=None,

@@ -18,6 +18,7 @@ from .kernels import attitude_rigid_bar as KB
 from .kernels import attitude_spinning as KS
 from .kernels import layout as L
 from .kernels.oml import oml_fast
+from .orbit import orbit_state
 
 GG_STEP_M = 100.0          # central-difference step of the gravity gradient (relative error (step/r)^2 ~ 2e-10)
 # the rigid bar's attitude state is (theta, phi, p, q) times this length, so atol bounds the
@@ -101,7 +102,6 @@ def attitude_block(case, blocks) -> np.ndarray:
 def rigid_bar_initial_state(case) -> np.ndarray:
     """[r, v, S theta0, S phi0, S p0, S q0] (S = STATE_SCALE_M): the bar at the case's libration
     angles, turning with the orbital frame (theta' = phi' = 0: p0 = 0, q0 = n cos phi0, n = |h|/r^2)."""
-    from .attitude import orbit_state
     y = orbit_state(case)
     r, v = y[0:3], y[3:6]
     n = np.linalg.norm(np.cross(r, v)) / np.dot(r, r)
@@ -177,11 +177,11 @@ def spinning_columns(traj, case, blocks) -> dict:
 
 
 def run_rigid_bar(case, blocks, y0, progress, **hooks):
-    """The compiled run (attitude._run_compiled); a stop on the bar's tumble event, which the
+    """The compiled run (propagator.run_compiled); a stop on the bar's tumble event, which the
     integrators locate like the altitude stop, is reported as STATUS_TUMBLED."""
     from . import status as S
-    from .attitude import _run_compiled
-    traj = _run_compiled(case, blocks, y0, progress, **hooks)
+    from .propagator import run_compiled
+    traj = run_compiled(case, blocks, y0, progress, **hooks)
     if traj.status in (S.STATUS_ALTITUDE, S.STATUS_IMPACT) and case.simulation.stop_on_tumble:
         theta, phi = traj.y[-1, 6] / STATE_SCALE_M, traj.y[-1, 7] / STATE_SCALE_M
         if math.cos(theta) * math.cos(phi) < 0.0:

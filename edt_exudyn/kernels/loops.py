@@ -41,19 +41,23 @@ def never_stops(y, blocks):
 @functools.lru_cache(maxsize=None)
 def loops_for(attitude: str) -> types.SimpleNamespace:
     """``integrators``, ``rk45`` and ``radau`` of the compiled attitude model ``attitude``
-    (a name in attitude.ATTITUDES), each a module whose loops integrate that model only."""
-    from ..attitude import ATTITUDES
+    (a name in attitude.ATTITUDES), each a module whose loops integrate that model only.
 
-    model = ATTITUDES[attitude]
-    if not model.compiled:
+    The model's kernels are read from the generated dispatch (kernels/_generated_attitudes.py,
+    which forces.compose checks against the registry), the compiled side's copy of the registry."""
+    from . import _generated_attitudes as GA
+
+    if attitude not in GA.COMPILED_NAMES:
         raise ValueError(f"attitude model {attitude!r} is not compiled: it has no integration loops")
+    index = GA.COMPILED_NAMES.index(attitude)
+    derivative, event = GA.DERIVATIVES[index], GA.EVENTS[index]
     package = f"{__package__}._loops_{attitude}"
     pkg = types.ModuleType(package, f"the integration loops of the {attitude!r} attitude model (kernels/loops.py)")
     pkg.__path__ = []
     sys.modules[package] = pkg
     rhs = types.ModuleType(f"{package}.rhs", f"the right-hand side of the {attitude!r} model alone")
-    rhs.derivative = model.derivative
-    rhs.stop_event = model.event if model.event is not None else never_stops
+    rhs.derivative = derivative
+    rhs.stop_event = event if event is not None else never_stops
     sys.modules[rhs.__name__] = rhs
     for source in sorted(_HERE.glob("*.py")):
         name = source.stem

@@ -55,7 +55,7 @@ def _run(case, blocks, y0, duration_s, step_s=None, solver=None, output_step_s=6
 def measure(attitude, elements, *, repeat=3, speed_days=0.05, accuracy_days=0.05, steps=(None,)):
     """Speed (sim days per CPU day) and accuracy (m, N) of one model at each step (None: the
     default); a dict per step, with the explicit reference's own speed."""
-    from ..attitude import orbit_state
+    from ..orbit import orbit_state
     from ..forces import compose
     case = _case(attitude, elements)
     blocks = compose(case)
