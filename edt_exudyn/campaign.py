@@ -43,7 +43,9 @@ from pathlib import Path
 import numpy as np
 
 from . import constants as C
+from .energy_balance import energy_and_work, positions_velocities, zonal_energy
 from .errors import CaseError, Interrupted
+from .outputs import read_run
 
 FORMAT_VERSION = 1
 OPE = [f"OPE{k}" for k in range(1, 11)]
@@ -285,7 +287,8 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
     campaign["wall_time_s"] = time.perf_counter() - wall0
     comparison = compare(old, campaign) if old is not None else None
     from .report import write_report
-    report = write_report(outdir / "report.html", campaign, work, overlays=overlay_runs, comparison=comparison)
+    report = write_report(outdir / "report.html", campaign, work, map_overrides=map_overrides, overlays=overlay_runs,
+                          comparison=comparison)
     (outdir / "campaign.json").write_text(json.dumps(_jsonable(campaign), indent=2) + "\n")
     return campaign, report, comparison
 
@@ -337,11 +340,6 @@ def _check(name, group, value, tolerance, *, kind="max", reference="", unit="", 
             "passed": passed, "reference": reference, "unit": unit, "samples": n}
 
 
-def _read(d: Path):
-    from .outputs import read_timeseries
-    return read_timeseries(d), json.loads((d / "summary.json").read_text())
-
-
 def mean_anomaly(ta_rad, e):
     E = 2.0 * np.arctan2(np.sqrt(1.0 - e) * np.sin(ta_rad / 2.0), np.sqrt(1.0 + e) * np.cos(ta_rad / 2.0))
     return np.unwrap(E - e * np.sin(E))
@@ -367,20 +365,6 @@ def j2_rates(ts, inc_rad):
     return -1.5 * k * math.cos(inc_rad), 0.75 * k * (5 * math.cos(inc_rad) ** 2 - 1), k
 
 
-def _state(ts):
-    r = np.column_stack([ts["x_m"], ts["y_m"], ts["z_m"]])
-    v = np.column_stack([ts["vx_m_s"], ts["vy_m_s"], ts["vz_m_s"]])
-    return r, v
-
-
-def zonal_energy(ts):
-    """v^2/2 - U with the J2 potential (J/kg): conserved by a zonal gravity field."""
-    r, v = _state(ts)
-    rn = np.linalg.norm(r, axis=1)
-    U = C.MU_EARTH_M3_S2 / rn * (1 - C.J2_EGM96 * (C.R_EARTH_M / rn) ** 2 * 0.5 * (3 * (r[:, 2] / rn) ** 2 - 1))
-    return 0.5 * np.sum(v * v, axis=1) - U
-
-
 def ope_checks(name, ts, summary, quick):
     """(checks, metrics) of an OPE run."""
     inputs = summary["inputs"]
@@ -404,7 +388,7 @@ def ope_checks(name, ts, summary, quick):
         slope = np.polyfit(ts["t_s"], M, 1)[0]
         checks.append(_check(f"{name}: mean motion, |dM/dt / sqrt(mu/a^3) - 1|", "OPE", abs(slope / n - 1), 1e-9,
                              reference="Kepler's third law"))
-        r, _ = _state(ts)
+        r, _ = positions_velocities(ts)
         E = M.copy()
         for _ in range(30):       # Kepler's equation M = E - e sin E, from M(0) = 0 at perigee
             E = E - (E - e0 * np.sin(E) - n * ts["t_s"]) / (1 - e0 * np.cos(E))
@@ -436,7 +420,7 @@ def ope_checks(name, ts, summary, quick):
                                  reference=law))
     if gravity == "j2":
         energy = zonal_energy(ts)
-        r, v = _state(ts)
+        r, v = positions_velocities(ts)
         hz = r[:, 0] * v[:, 1] - r[:, 1] * v[:, 0]
         h0 = np.linalg.norm(np.cross(r[0], v[0]))
         checks.append(_check(f"{name}: zonal energy, max |E/E0 - 1|", "OPE", float(np.max(np.abs(energy / energy[0] - 1))),
@@ -483,16 +467,6 @@ def em_checks(name, ts, summary, *, accurate_samples=24):
                          float(worst) if idx.size else None, 2e-3, n=int(idx.size),
                          reference="shooting solver (electrical.solve_straight) at the samples' E_m, N0"))
     return checks, metrics
-
-
-def energy_and_work(ts, mass_kg):
-    """(change of v^2/2 - U_J2, work of the Lorentz force per unit mass, F . v / M_s) along a run."""
-    _, v = _state(ts)
-    F = np.column_stack([ts["Fx_N"], ts["Fy_N"], ts["Fz_N"]])
-    energy = zonal_energy(ts)
-    power = np.sum(F * v, axis=1) / mass_kg
-    work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(ts["t_s"]))])
-    return energy - energy[0], work, power
 
 
 def energy_checks(name, ts, summary):
@@ -554,7 +528,7 @@ def evaluate(work: Path, job_list, map_files, *, mode, failures):
             cases[job.name] = {"group": job.group, "status": "missing", "metrics": {},
                                "message": failures.get(job.name, "not run")}
             continue
-        ts, summary = _read(d)
+        ts, summary = read_run(d)
         if job.group == "OPE":
             ch, metrics = ope_checks(job.name, ts, summary, quick)
         elif job.group == "EM":

@@ -89,9 +89,9 @@ def _metrics_table(campaign, group) -> str:
 
 
 def _ts(work, name):
-    from .campaign import _read
+    from .outputs import read_run
     d = Path(work) / "runs" / name
-    return _read(d) if (d / "summary.json").exists() else (None, None)
+    return read_run(d) if (d / "summary.json").exists() else (None, None)
 
 
 def _tempest_columns(tables, name, case=None):
@@ -107,9 +107,9 @@ def _tempest_columns(tables, name, case=None):
     return {f"TeMPEST-C ({path.name}; IGRF-95, IRI-90, MSIS-86, no J2)": cols}
 
 
-def _figures(campaign, work, overlays):
+def _figures(campaign, work, overlays, map_overrides):
     """Draw the report's figures; returns {section: [(png, caption)]}."""
-    from .campaign import energy_and_work
+    from .energy_balance import energy_and_work
     from .plotting import (active_mode_figure, current_law_figure, energy_balance_figure, model_label,
                            plot_sweep_map, run_case_of, time_panels, ELEMENT_PANELS, FIELD_PANELS, DENSITY_PANELS,
                            orbit_period_s, run_series)
@@ -170,19 +170,17 @@ def _figures(campaign, work, overlays):
         if tempest:
             from .tempest import map_points
             for name, paths in tempest.get("maps", {}).items():
-                stop = _ts_stop_altitude(campaign, name)
+                stop = _ts_stop_altitude(name, map_overrides)
                 over[name] = {"TeMPEST-C (IGRF-95, IRI-90, MSIS-86, no J2)": map_points(paths, stop)}
         png = plot_sweep_map(maps, fig_dir / "fig8_deorbit_map.png", overlays=over)
         out["per"].append((png, "Fig. 8 counterpart: deorbit time against inclination, PER1 (tape) and PER2 (round)"))
     return out
 
 
-def _ts_stop_altitude(campaign, name) -> float:
-    """Stop altitude (m) of a map: the quick mode's override, else the case file's."""
-    from .campaign import MODES
+def _ts_stop_altitude(name, map_overrides) -> float:
+    """Stop altitude (m) of a map: the mode's map override (campaign.MODES), else the case file's."""
     from .case import load_case
-    sets = MODES[campaign["mode"]]["map"]
-    return load_case(name, list(sets)).simulation.stop_altitude_m
+    return load_case(name, list(map_overrides)).simulation.stop_altitude_m
 
 
 def _deorbit_table(campaign) -> str:
@@ -219,10 +217,11 @@ figcaption{font-size:0.85em;color:#555}.pass{color:#176b1d;font-weight:bold}.fai
 .na{color:#888}nav a{margin-right:0.8em}section{border-top:2px solid #ccc;margin-top:1.5em}"""
 
 
-def write_report(path, campaign, work, *, overlays=None, comparison=None) -> Path:
-    """Draw the figures and write the page; returns its path."""
+def write_report(path, campaign, work, *, map_overrides=(), overlays=None, comparison=None) -> Path:
+    """Draw the figures and write the page; returns its path. ``map_overrides``: the overrides
+    the campaign's deorbit maps ran with (campaign.plan), for the overlays' stop altitude."""
     path = Path(path)
-    figs = _figures(campaign, work, overlays)
+    figs = _figures(campaign, work, overlays, map_overrides)
     checks = campaign["checks"]
     by_group = {}
     for c in checks:
