@@ -22,8 +22,8 @@ sources, so the kernel cache key (kernels/jit.py) covers them.
 
 After adding a registry entry: ``python -m edt_exudyn.dispatch`` rewrites the two files
 (to remove one: remove the entry, regenerate, then delete its kernel, which the old files
-still import). :func:`check_current` (called by ``forces.compose``, so by every run) refuses to run
-with files that no longer match the registries, and a test checks that regenerating them
+still import). :func:`check_current` (``forces.check_dispatch``, called by ``forces.compose``, so by every
+run) refuses to run with files that no longer match the registries, and a test checks that regenerating them
 gives the committed text byte for byte.
 """
 from __future__ import annotations
@@ -135,17 +135,9 @@ def write() -> list:
 
 def check_current():
     """Refuse to run with generated dispatch that does not match the registries (a registry entry
-    added or removed without regenerating): the kernels they call, in registry order."""
-    from .attitude import ATTITUDES, compiled_derivatives, compiled_events
-    from .forces import FORCES
-    from .kernels import _generated_attitudes as GA
-    from .kernels import _generated_terms as GT
-
-    if (GT.TERM_NAMES != tuple(FORCES) or GT.TERM_KERNELS != tuple(t.kernel for t in FORCES.values())
-            or GA.COMPILED_NAMES != tuple(n for n, m in ATTITUDES.items() if m.compiled)
-            or GA.DERIVATIVES != compiled_derivatives() or GA.EVENTS != compiled_events()):
-        raise RuntimeError("the generated kernel dispatch does not match forces.FORCES / attitude.ATTITUDES: "
-                           "run `python -m edt_exudyn.dispatch` (docs/extending.md)")
+    added or removed without regenerating): forces.check_dispatch, which every run calls."""
+    from .forces import check_dispatch
+    check_dispatch()
 
 
 if __name__ == "__main__":
