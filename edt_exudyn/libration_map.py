@@ -74,7 +74,7 @@ def plot_libration_map(sweep_dirs, out_path=None) -> Path:
     """Deorbit days versus inclination, one curve per sweep (crosses: the days until the bar tumbled), and
     below, the fraction of each sweep's runs that tumbled. Written next to the first sweep as
     libration_map.png (and .svg)."""
-    from .plotting import pyplot, save
+    from .figure_style import pyplot, save
 
     plt = pyplot()
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 7), sharex=False, gridspec_kw={"height_ratios": [3, 1.2]})

@@ -16,27 +16,12 @@ import math
 from pathlib import Path
 
 import numpy as np
-from cycler import cycler
 
 from . import constants as C
+from .figure_style import pyplot, save
 from .outputs import read_timeseries
 
 DENSE_ORBITS = 12          # more orbits than this on one axis: orbit mean and envelope
-DPI = 120
-STYLE = {
-    "figure.figsize": (8.0, 5.0),
-    "font.size": 9,
-    "axes.titlesize": 9,
-    "axes.labelsize": 9,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "legend.fontsize": 7,
-    "legend.framealpha": 0.85,
-    "lines.linewidth": 0.9,
-    "axes.prop_cycle": cycler(color=["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]),
-    "svg.fonttype": "none",
-    "savefig.bbox": "tight",
-}
 LAW_LABELS = {"short": r"$0.3\,\xi_t^{3/2}$ (eq. 4, $\xi_t \ll 1$)",
               "long": r"$1 - 1/\xi_t$ (eq. 5, exact for $\xi_t \geq 4$)"}
 # the paper's Fig. 5 filters EM2 on these phi_C values (+- 0.01)
@@ -45,31 +30,6 @@ PHI_C_WIDTH = 0.01
 # its Fig. 7: EM4 at 0.96 < L*/L_b < 1.04, EM5 at 0.197 < W_e/(sigma E_m^2 A L) < 0.203
 EM4_LSTAR_BAND = (0.96, 1.04)
 EM5_POWER_BAND = (0.197, 0.203)
-
-
-def pyplot():
-    """matplotlib.pyplot on the Agg backend with the package's figure style applied."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    plt.rcParams.update(STYLE)
-    return plt
-
-
-def save(fig, png_path) -> Path:
-    """Write ``png_path`` and the same figure as .svg next to it; close the figure."""
-    import matplotlib.pyplot as plt
-    png_path = Path(png_path)
-    png_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png_path, dpi=DPI)
-    try:
-        # the SVG keeps the layout the PNG computed: the constrained layout is most of a save
-        fig.set_layout_engine("none")
-    except RuntimeError:
-        pass
-    fig.savefig(png_path.with_suffix(".svg"))
-    plt.close(fig)
-    return png_path
 
 
 def run_case_of(summary: dict):

@@ -1,0 +1,48 @@
+"""The package's figure style and how a figure is written (PNG and SVG), shared by every
+module that draws (plotting.py, libration_map.py, crosscheck.py)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from cycler import cycler
+
+DPI = 120
+STYLE = {
+    "figure.figsize": (8.0, 5.0),
+    "font.size": 9,
+    "axes.titlesize": 9,
+    "axes.labelsize": 9,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "legend.fontsize": 7,
+    "legend.framealpha": 0.85,
+    "lines.linewidth": 0.9,
+    "axes.prop_cycle": cycler(color=["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]),
+    "svg.fonttype": "none",
+    "savefig.bbox": "tight",
+}
+
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend with the package's figure style applied."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    plt.rcParams.update(STYLE)
+    return plt
+
+
+def save(fig, png_path) -> Path:
+    """Write ``png_path`` and the same figure as .svg next to it; close the figure."""
+    import matplotlib.pyplot as plt
+    png_path = Path(png_path)
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png_path, dpi=DPI)
+    try:
+        # the SVG keeps the layout the PNG computed: the constrained layout is most of a save
+        fig.set_layout_engine("none")
+    except RuntimeError:
+        pass
+    fig.savefig(png_path.with_suffix(".svg"))
+    plt.close(fig)
+    return png_path
