@@ -217,7 +217,7 @@ figcaption{font-size:0.85em;color:#555}.pass{color:#176b1d;font-weight:bold}.fai
 .na{color:#888}nav a{margin-right:0.8em}section{border-top:2px solid #ccc;margin-top:1.5em}"""
 
 
-def write_report(path, campaign, work, *, map_overrides=(), overlays=None, comparison=None) -> Path:
+def write_report(path, campaign, work, *, map_overrides, overlays=None, comparison=None) -> Path:
     """Draw the figures and write the page; returns its path. ``map_overrides``: the overrides
     the campaign's deorbit maps ran with (campaign.plan), for the overlays' stop altitude."""
     path = Path(path)
