@@ -77,15 +77,31 @@ def _vector(*sizes):
     return Check(check, f"{' or '.join(map(str, sizes))} numbers")
 
 
-def _registry_choice(module, registry):
-    """A choice among the names of a registry (read when checked: the registry is the list)."""
+def _registry_choice(registry):
+    """A choice among the names of a registry, ``registry() -> dict`` (read when checked: the
+    registry is the list)."""
     def names():
-        import importlib
-        return tuple(getattr(importlib.import_module(f"edt_exudyn.{module}"), registry))
+        return tuple(registry())
 
     def check(x):
         return _choice(*names())(x)
     return Check(check, lambda: " | ".join(names()))
+
+
+# the registries the case's choices name, imported when a case is checked, not with this module
+def _attitudes():
+    from .attitude import ATTITUDES
+    return ATTITUDES
+
+
+def _integrators():
+    from .propagator import INTEGRATORS
+    return INTEGRATORS
+
+
+def _writers():
+    from .outputs import WRITERS
+    return WRITERS
 
 
 @dataclass(frozen=True)
@@ -154,7 +170,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "density_kg_m3": Key(float, 2700.0, _num(0.0, lo_open=True), ""),
         "youngs_modulus_Pa": Key(float, 7.0e10, _num(0.0, lo_open=True), ""),
         "deployment": Key(str, "up", _choice("up", "down"), "far tip above or below the emitter"),
-        "attitude": Key(str, "alv", _registry_choice("attitude", "ATTITUDES"),
+        "attitude": Key(str, "alv", _registry_choice(_attitudes),
                         "alv: point mass, tether along the local vertical; lumped_mass | ancf: flexible on exudyn"),
         "elements": Key(int, 10, _num(1, 400), "elements of a flexible tether"),
         "end_mass_kg": Key(float, 15.0, _num(0.0, lo_open=True), "flexible tether and rigid bar: mass at the far tip"),
@@ -211,7 +227,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "sk_band_km": Key(float, 5.0, _num(0.0, lo_open=True), "station_keeping: half-width of the band"),
     },
     "simulation": {
-        "integrator": Key(str, "dop853", _registry_choice("propagator", "INTEGRATORS"),
+        "integrator": Key(str, "dop853", _registry_choice(_integrators),
                           "dop853 | rk45 | radau (adaptive: rtol, atol) | rk4 (step_s)"),
         "rtol": Key(float, 1e-10, _num(1e-14, 1e-2), "relative tolerance (dop853)"),
         "atol": Key(float, 1e-6, _num(0.0, lo_open=True), "absolute tolerance (m, m/s)"),
@@ -227,7 +243,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: 0.5 s implicit, the stable explicit step)"),
         "flex_spectral_radius": Key(float, 0.6, _num(0.0, 1.0), "flexible tether: generalized-alpha's rho_inf"),
         "checkpoint_every_s": Key(float, 300.0, _num(0.0), "wall time between checkpoints of a CLI run (0: none)"),
-        "output_format": Key(str, "csv", _registry_choice("outputs", "WRITERS"),
+        "output_format": Key(str, "csv", _registry_choice(_writers),
                              "time series: csv (timeseries.csv) | parquet (timeseries.parquet)"),
     },
 }

@@ -108,7 +108,9 @@ def _package_modules(package_root: Path) -> dict[str, Path]:
 def _module_imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
     """Package-internal modules imported anywhere in ``path``: at module level and inside
     functions, methods, conditionals and ``try`` blocks alike (one ``ast.walk`` over the
-    whole tree), and ``importlib.import_module("...")`` with a constant name.
+    whole tree), and ``importlib.import_module``: a constant name is that module, an f-string
+    ``f"{__package__}.{name}"`` or ``f"pkg.sub.{name}"`` is every module of that package (what
+    it may load), and any other argument fails the scan (an import it cannot read).
 
     ``import a.b.c`` and ``from a.b import c`` both name the module they load: ``a.b.c``
     when it is a module, else ``a.b`` (``c`` is then a name inside ``a.b``). Relative imports
@@ -120,11 +122,19 @@ def _module_imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]
     package = name.split(".") if is_package else name.split(".")[:-1]
     out = set()
     for node in ast.walk(ast.parse(path.read_text())):
-        dynamic = (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)
-                   and isinstance(node.args[0].value, str)
-                   and getattr(node.func, "attr", getattr(node.func, "id", None)) == "import_module")
-        if isinstance(node, ast.Import) or dynamic:
-            for dotted in [node.args[0].value] if dynamic else [a.name for a in node.names]:
+        dynamic = None
+        if (isinstance(node, ast.Call) and node.args
+                and getattr(node.func, "attr", getattr(node.func, "id", None)) in ("import_module", "__import__")):
+            arg = node.args[0]
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                dynamic = [arg.value]
+            else:
+                prefix = _fstring_package(arg, ".".join(package))
+                if prefix is None:
+                    raise AssertionError(f"{path}:{node.lineno}: an import the scan cannot read")
+                dynamic = [m for m in modules if m.startswith(prefix + ".")]
+        if isinstance(node, ast.Import) or dynamic is not None:
+            for dotted in dynamic if dynamic is not None else [a.name for a in node.names]:
                 parts = dotted.split(".")
                 # the longest prefix that is one of our modules ("import a.b.c" loads a.b.c)
                 for k in range(len(parts), 0, -1):
@@ -147,6 +157,20 @@ def _module_imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]
                 out.add(sub if sub in modules else target)
     out.discard(name)
     return out
+
+
+def _fstring_package(arg, package: str):
+    """The package ``pkg`` of an f-string ``f"pkg.{...}"`` or ``f"{__package__}.{...}"``, else None."""
+    if not isinstance(arg, ast.JoinedStr) or len(arg.values) < 2:
+        return None
+    first, second = arg.values[0], arg.values[1]
+    if isinstance(first, ast.Constant) and first.value.endswith("."):
+        return first.value[:-1]
+    if (isinstance(first, ast.FormattedValue) and isinstance(first.value, ast.Name)
+            and first.value.id == "__package__" and isinstance(second, ast.Constant)
+            and second.value.startswith(".")):
+        return ".".join([package] + [p for p in second.value.split(".") if p])
+    return None
 
 
 def _import_graph(package_root: Path) -> dict[str, set[str]]:
@@ -220,6 +244,9 @@ def test_import_scan_reads_every_import(tmp_path):
     (root / "sub" / "c.py").write_text("def g():\n    from ..a import f\n    from . import X\n")
     (root / "sub" / "d.py").write_text("try:\n    from pkg import b\nexcept ImportError:\n    pass\n"
                                        "import importlib\nimportlib.import_module('pkg.sub')\n")
+    (root / "e.py").write_text("import importlib\ndef load(n):\n    return importlib.import_module(f'pkg.sub.{n}')\n")
+    (root / "sub" / "f.py").write_text("import importlib\nfor n in ('c', 'd'):\n"
+                                       "    importlib.import_module(f'{__package__}.{n}')\n")
     graph = _import_graph(root)
     assert graph == {
         "pkg": {"pkg.a"},
@@ -228,8 +255,14 @@ def test_import_scan_reads_every_import(tmp_path):
         "pkg.sub": set(),
         "pkg.sub.c": {"pkg.a", "pkg.sub"},
         "pkg.sub.d": {"pkg.b", "pkg.sub"},
+        "pkg.e": {"pkg.sub.c", "pkg.sub.d", "pkg.sub.f"},
+        "pkg.sub.f": {"pkg.sub.c", "pkg.sub.d"},
     }
     assert _circles(graph) == [["pkg.a", "pkg.b", "pkg.sub.c", "pkg.sub.d"]]
+    # an import whose name the scan cannot read fails it
+    (root / "g.py").write_text("import importlib\ndef load(n):\n    return importlib.import_module(n)\n")
+    with pytest.raises(AssertionError, match="cannot read"):
+        _import_graph(root)
 
 
 def test_no_import_circle_between_modules():
