@@ -88,6 +88,14 @@ def read_run(directory):
     return Result(case, read_timeseries(d), summary, arrays)
 
 
+def _grid_value(label: str):
+    import ast
+    try:
+        return ast.literal_eval(label)
+    except (ValueError, SyntaxError):
+        return label
+
+
 def read_sweep(directory, *, index=False):
     """sweep.csv of a sweep directory as a typed DataFrame in grid order (module docstring)."""
     import pandas as pd
@@ -102,8 +110,10 @@ def read_sweep(directory, *, index=False):
         keys = list(json.loads(meta_path.read_text()).get("vary", []))
     frame = pd.read_csv(path, dtype=str, keep_default_na=False)
     keys = keys or [c for c in frame.columns[:list(frame.columns).index("status")]]
+    for key in keys:                 # grid labels are Python literals (sweep._label): 'zero', 20.0, True
+        frame[key] = pd.Series([_grid_value(v) for v in frame[key]], index=frame.index)
     for column in frame.columns:
-        if column in ("status", "stop_reason", "message"):
+        if column in ("status", "stop_reason", "message") or column in keys:
             continue
         numbers = pd.to_numeric(frame[column].replace("", np.nan), errors="coerce")
         if numbers.notna().sum() == (frame[column] != "").sum():     # every value given is a number

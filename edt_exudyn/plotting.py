@@ -326,39 +326,16 @@ def active_mode_figure(path, em4, em5) -> Path:
 
 
 def plot_sweep_map(sweep_dirs, out_path=None, *, overlays=None) -> Path:
-    """Deorbit time versus inclination (the paper's Fig. 8) from one or more sweep.csv files
-    (e.g. PER1 tape and PER2 round on one page, one panel each). ``overlays``: sweep name ->
-    {label: [(inclination_deg, deorbit_days), ...]} from other simulators."""
-    import csv
-
+    """The figure of one or more sweeps (sweep_plots.py: deorbit time against inclination, the
+    paper's Fig. 8, or against any varied key, a heat map for two keys), one panel each, saved
+    as ``out_path`` (default ``deorbit_map.png`` in the first sweep directory). ``overlays``:
+    sweep name -> {label: [(inclination_deg, deorbit_days), ...]} from other simulators."""
     from .libration_map import is_libration_map, plot_libration_map
+    from .sweep_plots import sweep_figure
     sweep_dirs = [Path(d) for d in sweep_dirs]
     if is_libration_map(sweep_dirs):      # ALV, rigid-bar and flexible sweeps on one map
         return plot_libration_map(sweep_dirs, out_path)
-    plt = pyplot()
-    fig, axes = plt.subplots(len(sweep_dirs), 1, figsize=(8, 3.2 * len(sweep_dirs) + 0.6), squeeze=False, layout="constrained")
-    for ax, d in zip(axes[:, 0], sweep_dirs):
-        with open(d / "sweep.csv", newline="") as fh:
-            rows = list(csv.DictReader(fh))
-        key = next((k for k in rows[0] if k.endswith("inclination_deg")), "orbit.inclination_deg") if rows \
-            else "orbit.inclination_deg"
-        pts = sorted((float(r[key]), float(r["deorbit_days"])) for r in rows if r["status"] == "ok" and r["deorbit_days"])
-        open_rows = sorted(float(r[key]) for r in rows if r["status"] == "ok" and not r["deorbit_days"])
-        if pts:
-            ax.plot(*zip(*pts), "o-", label=f"{d.name}: edt_exudyn (ALV, EGM2008 4x4, IGRF-14, IRI, NRLMSISE-00)")
-        for label, other in ((overlays or {}).get(d.name, {})).items():
-            if other:
-                ax.plot(*zip(*sorted(other)), "s--", color="0.2", label=label)
-        for inc in open_rows:
-            ax.axvline(inc, color="0.8", lw=0.8)
-        ax.set_ylabel("deorbit time (days)")
-        if pts:
-            ax.set_yscale("log")
-            readable_log(ax.yaxis)
-        ax.set_title(d.name + (" (grey: no deorbit within the duration)" if open_rows else ""))
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="upper left")
-    axes[-1, 0].set_xlabel("inclination (deg)")
+    fig = sweep_figure(sweep_dirs, overlays=overlays)
     path = Path(out_path) if out_path else sweep_dirs[0] / "deorbit_map.png"
     return save(fig, path)
 

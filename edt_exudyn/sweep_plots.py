@@ -1,0 +1,111 @@
+"""Figures of any sweep, one panel per sweep directory, chosen by what was varied:
+
+- inclination alone: deorbit time against inclination, the paper's Fig. 8 (log scale, grey
+  lines where no deorbit came within the duration, other simulators' points overlaid);
+- another numeric key: deorbit time against it the same way or, when no run of the sweep
+  deorbited (no stop altitude), the final altitude;
+- two numeric keys: a heat map of the deorbit time (or the final altitude) with contours;
+- a key that is not numeric: a bar chart.
+
+The data come from :func:`dataframes.read_sweep` (typed, grid order).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def _label(key: str) -> str:
+    from .case import unit_of
+    unit = unit_of(key.split(".", 1)[-1])
+    return f"{key} ({unit})" if unit else key
+
+
+def varied_keys(directory: Path, frame) -> list:
+    meta = directory / "sweep.json"
+    if meta.is_file():
+        keys = json.loads(meta.read_text()).get("vary", [])
+        if keys:
+            return list(keys)
+    return list(frame.columns[:list(frame.columns).index("status")])
+
+
+def _figure_of_merit(ok):
+    """(column, axis label, log scale) the panel draws: the deorbit time where runs deorbited."""
+    if ok["deorbit_days"].notna().any():
+        return "deorbit_days", "deorbit time (days)", True
+    return "final_alt_m", "final altitude (m)", False
+
+
+def _line_panel(ax, d, frame, key, overlays, model_label):
+    ok = frame[frame["status"] == "ok"]
+    column, ylabel, log = _figure_of_merit(ok)
+    pts = ok[ok[column].notna()].sort_values(key)
+    if len(pts):
+        ax.plot(pts[key], pts[column], "o-", label=f"{d.name}: edt_exudyn ({model_label})")
+    for label, other in ((overlays or {}).get(d.name, {})).items():
+        if other:
+            ax.plot(*zip(*sorted(other)), "s--", color="0.2", label=label)
+    open_rows = ok[ok[column].isna()][key] if column == "deorbit_days" else []
+    for x in open_rows:
+        ax.axvline(x, color="0.8", lw=0.8)
+    ax.set_xlabel("inclination (deg)" if key.endswith("inclination_deg") else _label(key))
+    ax.set_ylabel(ylabel)
+    if log and len(pts):
+        from .plotting import readable_log
+        ax.set_yscale("log")
+        readable_log(ax.yaxis)
+    ax.set_title(d.name + (" (grey: no deorbit within the duration)" if len(open_rows) else ""))
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper left")
+
+
+def _heat_panel(fig, ax, d, frame, keys):
+    ok = frame[frame["status"] == "ok"]
+    column, label, log = _figure_of_merit(ok)
+    grid = ok.pivot_table(index=keys[1], columns=keys[0], values=column, aggfunc="first")
+    x, y, z = grid.columns.to_numpy(float), grid.index.to_numpy(float), grid.to_numpy(float)
+    from matplotlib.colors import LogNorm
+    norm = LogNorm() if log and np.nanmin(z) > 0 else None
+    mesh = ax.pcolormesh(x, y, z, shading="nearest", norm=norm)
+    if z.shape[0] > 1 and z.shape[1] > 1 and np.isfinite(z).sum() > 3:
+        ax.clabel(ax.contour(x, y, z, colors="k", linewidths=0.6), fontsize=7)
+    fig.colorbar(mesh, ax=ax, label=label)
+    ax.set_xlabel(_label(keys[0]))
+    ax.set_ylabel(_label(keys[1]))
+    ax.set_title(d.name + (" (blank: no result)" if np.isnan(z).any() else ""))
+
+
+def _bar_panel(ax, d, frame, key):
+    ok = frame[frame["status"] == "ok"]
+    column, label, log = _figure_of_merit(ok)
+    ax.bar([str(v) for v in ok[key]], ok[column].fillna(0.0))
+    ax.set_xlabel(_label(key))
+    ax.set_ylabel(label)
+    if log:
+        ax.set_yscale("log")
+    ax.set_title(d.name)
+
+
+def sweep_figure(sweep_dirs, *, overlays=None, model_label="ALV, EGM2008 4x4, IGRF-14, IRI, NRLMSISE-00"):
+    """The figure (module docstring) of one or more sweep directories, one panel each."""
+    import pandas as pd
+    from .dataframes import read_sweep
+    from .plotting import pyplot
+    plt = pyplot()
+    sweep_dirs = [Path(d) for d in sweep_dirs]
+    fig, axes = plt.subplots(len(sweep_dirs), 1, figsize=(8, 3.2 * len(sweep_dirs) + 0.6), squeeze=False,
+                             layout="constrained")
+    for ax, d in zip(axes[:, 0], sweep_dirs):
+        frame = read_sweep(d)
+        keys = varied_keys(d, frame)
+        numeric = [k for k in keys if pd.api.types.is_numeric_dtype(frame[k])]
+        if len(keys) == 1 and numeric:
+            _line_panel(ax, d, frame, keys[0], overlays, model_label)
+        elif len(keys) == 2 and len(numeric) == 2:
+            _heat_panel(fig, ax, d, frame, keys)
+        else:
+            _bar_panel(ax, d, frame.assign(**{keys[0]: frame[keys].astype(str).agg(", ".join, axis=1)}), keys[0])
+    return fig
