@@ -45,7 +45,7 @@ import numpy as np
 from . import constants as C
 from .energy_balance import energy_and_work, positions_velocities, zonal_energy
 from .errors import CaseError, Interrupted
-from .outputs import read_run
+from .outputs import read_run_files
 
 FORMAT_VERSION = 1
 OPE = [f"OPE{k}" for k in range(1, 11)]
@@ -528,7 +528,7 @@ def evaluate(work: Path, job_list, map_files, *, mode, failures):
             cases[job.name] = {"group": job.group, "status": "missing", "metrics": {},
                                "message": failures.get(job.name, "not run")}
             continue
-        ts, summary = read_run(d)
+        ts, summary = read_run_files(d)
         if job.group == "OPE":
             ch, metrics = ope_checks(job.name, ts, summary, quick)
         elif job.group == "EM":

@@ -1,5 +1,5 @@
 """The package's figure style and how a figure is written (PNG and SVG), shared by every
-module that draws (plotting.py, libration_map.py, crosscheck.py)."""
+module that draws (plotting.py, sweep_plots.py, libration_map.py, crosscheck.py)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -46,3 +46,11 @@ def save(fig, png_path) -> Path:
     fig.savefig(png_path.with_suffix(".svg"))
     plt.close(fig)
     return png_path
+
+
+def readable_log(axis):
+    """Plain-number labels at 1, 2 and 5 of each decade on a logarithmic axis."""
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(ScalarFormatter())
+    axis.set_minor_formatter(NullFormatter())

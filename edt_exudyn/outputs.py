@@ -242,7 +242,7 @@ def read_timeseries(path) -> dict:
     return {n: table.column(n).to_numpy().astype(np.float64, copy=False) for n in table.column_names}
 
 
-def read_run(d) -> tuple[dict, dict]:
+def read_run_files(d) -> tuple[dict, dict]:
     """(time series, summary.json) of a run directory."""
     d = Path(d)
     return read_timeseries(d), json.loads((d / "summary.json").read_text())

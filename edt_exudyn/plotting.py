@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import constants as C
-from .figure_style import pyplot, save
+from .figure_style import pyplot, readable_log, save
 from .outputs import read_timeseries
 
 DENSE_ORBITS = 12          # more orbits than this on one axis: orbit mean and envelope
@@ -193,14 +193,6 @@ def _law_curve(case, phi_c, xi):
         n0 = np.sqrt(em * geom.lstar_coefficient ** 3 / lstar ** 3)
         out.append(solve_straight(em, n0, replace(hw, V_C_V=phi_c * em * lstar), geom).i_av)
     return np.array(out)
-
-
-def readable_log(axis):
-    """Plain-number labels at 1, 2 and 5 of each decade on a logarithmic axis."""
-    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
-    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-    axis.set_major_formatter(ScalarFormatter())
-    axis.set_minor_formatter(NullFormatter())
 
 
 def _xi_axes(ax, xi):

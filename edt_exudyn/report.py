@@ -89,9 +89,9 @@ def _metrics_table(campaign, group) -> str:
 
 
 def _ts(work, name):
-    from .outputs import read_run
+    from .outputs import read_run_files
     d = Path(work) / "runs" / name
-    return read_run(d) if (d / "summary.json").exists() else (None, None)
+    return read_run_files(d) if (d / "summary.json").exists() else (None, None)
 
 
 def _tempest_columns(tables, name, case=None):

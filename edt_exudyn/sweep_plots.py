@@ -54,7 +54,7 @@ def _line_panel(ax, d, frame, key, overlays, model_label):
     ax.set_xlabel("inclination (deg)" if key.endswith("inclination_deg") else _label(key))
     ax.set_ylabel(ylabel)
     if log and len(pts):
-        from .plotting import readable_log
+        from .figure_style import readable_log
         ax.set_yscale("log")
         readable_log(ax.yaxis)
     ax.set_title(d.name + (" (grey: no deorbit within the duration)" if len(open_rows) else ""))
@@ -93,7 +93,7 @@ def sweep_figure(sweep_dirs, *, overlays=None, model_label="ALV, EGM2008 4x4, IG
     """The figure (module docstring) of one or more sweep directories, one panel each."""
     import pandas as pd
     from .dataframes import read_sweep
-    from .plotting import pyplot
+    from .figure_style import pyplot
     plt = pyplot()
     sweep_dirs = [Path(d) for d in sweep_dirs]
     fig, axes = plt.subplots(len(sweep_dirs), 1, figsize=(8, 3.2 * len(sweep_dirs) + 0.6), squeeze=False,
