@@ -7,9 +7,9 @@ a sweep read back typed.
 - :func:`to_xarray` (``Result.to_xarray()``): the same columns as variables along ``time_utc``,
   each with its ``units`` attribute, the resolved case and the summary as JSON attributes
   (``case``, ``summary``: plain strings, so the Dataset writes to netCDF);
-- :func:`read_run` (``edt.read_run(DIR)``): the :class:`~edt_exudyn.simulation.Result` of a run
-  directory (CSV or Parquet time series, summary.json, nodes.npz), bit for bit the columns
-  the run wrote;
+- ``edt.read_run(DIR)`` (simulation.read_run, beside :class:`~edt_exudyn.simulation.Result`,
+  which these functions convert): the Result of a run directory (CSV or Parquet time series,
+  summary.json, nodes.npz), bit for bit the columns the run wrote;
 - :func:`read_sweep` (``edt.read_sweep(DIR)``): sweep.csv as a typed DataFrame in grid order,
   the varied keys as columns (or the index, ``index=True``), numbers as numbers.
 
@@ -61,31 +61,6 @@ def to_xarray(result):
     return xr.Dataset(data, coords={"time_utc": ("time_utc", times.values, {"timezone": "UTC"})},
                       attrs={"case_name": result.case.name, "case": json.dumps(result.case.to_dict()),
                              "summary": json.dumps(_jsonable(result.summary))})
-
-
-def read_run(directory):
-    """The :class:`~edt_exudyn.simulation.Result` of a run directory (module docstring)."""
-    from .case import Case
-    from .errors import CaseError
-    from .outputs import find_timeseries, read_timeseries
-    from .simulation import Result
-    d = Path(directory)
-    summary_path = d / "summary.json"
-    if find_timeseries(d) is None or not summary_path.is_file():
-        raise CaseError(d, "", "holds no finished run (a time series and summary.json)")
-    try:
-        summary = json.loads(summary_path.read_text())
-        inputs = summary["inputs"]
-    except (OSError, ValueError, KeyError) as exc:
-        raise CaseError(summary_path, "", f"not a run summary ({exc})") from None
-    case_file = Path(summary.get("case_file", d / f"{summary.get('case', d.name)}.toml"))
-    case = Case(name=summary.get("case", d.name), path=case_file, values=inputs,
-                overrides=tuple(summary.get("overrides", ())))
-    arrays = {}
-    if (d / "nodes.npz").is_file():
-        with np.load(d / "nodes.npz") as npz:
-            arrays = {k: npz[k] for k in npz.files}
-    return Result(case, read_timeseries(d), summary, arrays)
 
 
 def _grid_value(label: str):

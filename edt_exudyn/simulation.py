@@ -54,6 +54,30 @@ class Result:
         return d
 
 
+def read_run(directory):
+    """The :class:`Result` of a run directory (``edt.read_run(DIR)``), the inverse of
+    :meth:`Result.write`: a CSV or Parquet time series, summary.json and nodes.npz, bit for bit
+    the columns the run wrote."""
+    import json
+    d = Path(directory)
+    summary_path = d / "summary.json"
+    if outputs.find_timeseries(d) is None or not summary_path.is_file():
+        raise CaseError(d, "", "holds no finished run (a time series and summary.json)")
+    try:
+        summary = json.loads(summary_path.read_text())
+        inputs = summary["inputs"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise CaseError(summary_path, "", f"not a run summary ({exc})") from None
+    case_file = Path(summary.get("case_file", d / f"{summary.get('case', d.name)}.toml"))
+    case = Case(name=summary.get("case", d.name), path=case_file, values=inputs,
+                overrides=tuple(summary.get("overrides", ())))
+    arrays = {}
+    if (d / "nodes.npz").is_file():
+        with np.load(d / "nodes.npz") as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    return Result(case, outputs.read_timeseries(d), summary, arrays)
+
+
 def initial_state(case: Case) -> np.ndarray:
     """The initial state of the case's attitude model (its first six entries: [r, v])."""
     return ATTITUDES[case.tether.attitude].initial_state(case)
