@@ -101,12 +101,24 @@ def orbit_period_s(a_m) -> float:
     return 2.0 * math.pi * math.sqrt(float(a_m) ** 3 / C.MU_EARTH_M3_S2)
 
 
-def orbit_mean(t_s, y, period_s):
+def orbit_number(t_s, a_m):
+    """The orbits completed at each row: the osculating mean motion sqrt(mu / a^3) integrated
+    over time (trapezoids), over 2 pi. A period fixed at the first row's drifts from the orbit
+    as it decays (8 % by 200 km from 600 km)."""
+    t_s, a_m = np.asarray(t_s, float), np.asarray(a_m, float)
+    n = np.sqrt(C.MU_EARTH_M3_S2 / a_m ** 3)
+    phase = np.concatenate([[0.0], np.cumsum(0.5 * (n[1:] + n[:-1]) * np.diff(t_s))])
+    return phase / (2.0 * math.pi)
+
+
+def orbit_mean(t_s, y, period_s, orbit=None):
     """Per-orbit statistics of ``y``: (centre times, means, minima, maxima), one row per whole
-    orbit with at least two samples (a partial last orbit would bias its mean)."""
+    orbit with at least two samples (a partial last orbit would bias its mean). ``orbit``: the
+    orbits completed at each row (:func:`orbit_number`), else t / period_s."""
     t_s, y = np.asarray(t_s, float), np.asarray(y, float)
-    k = np.floor((t_s - t_s[0]) / period_s).astype(int)
-    whole = int(np.floor((t_s[-1] - t_s[0]) / period_s + 1e-9))
+    orbit = (t_s - t_s[0]) / period_s if orbit is None else np.asarray(orbit, float)
+    k = np.floor(orbit + 1e-9).astype(int)
+    whole = int(np.floor(orbit[-1] + 1e-9))
     out = []
     for j in range(max(whole, 1)):
         sel = (k == j) & np.isfinite(y)
@@ -117,12 +129,13 @@ def orbit_mean(t_s, y, period_s):
     return tuple(np.array(c) for c in zip(*out))
 
 
-def draw_series(ax, t_s, y, *, period_s, label, dense_orbits=DENSE_ORBITS, **style):
+def draw_series(ax, t_s, y, *, period_s, label, dense_orbits=DENSE_ORBITS, orbit=None, **style):
     """y against time in days; the orbit mean and envelope when the span holds more than
-    ``dense_orbits`` orbits (the label then says so)."""
+    ``dense_orbits`` orbits (the label then says so). ``orbit``: :func:`orbit_number` of the rows."""
     t_s, y = np.asarray(t_s, float), np.asarray(y, float)
-    if t_s.size > 1 and (t_s[-1] - t_s[0]) > dense_orbits * period_s:
-        tc, mean, lo, hi = orbit_mean(t_s, y, period_s)
+    orbits = (t_s[-1] - t_s[0]) / period_s if orbit is None else float(orbit[-1]) if t_s.size else 0.0
+    if t_s.size > 1 and orbits > dense_orbits:
+        tc, mean, lo, hi = orbit_mean(t_s, y, period_s, orbit)
         line = ax.plot(tc / 86400.0, mean, label=f"{label} (orbit mean, shaded: min-max per orbit)", **style)
         ax.fill_between(tc / 86400.0, lo, hi, color=line[0].get_color(), alpha=0.2, lw=0)
         return line
@@ -136,8 +149,9 @@ def time_panels(path, title, series, panels, *, period_s):
     for ax, (ylabel, column, scale, logy) in zip(axes[:, 0], panels):
         for label, (cols, style) in series.items():
             if column in cols and "t_s" in cols:
+                orbit = orbit_number(cols["t_s"], cols["a_m"]) if "a_m" in cols and len(cols["t_s"]) else None
                 draw_series(ax, cols["t_s"], np.asarray(cols[column], float) * scale, period_s=period_s,
-                            label=label, **style)
+                            label=label, orbit=orbit, **style)
         ax.set_ylabel(ylabel)
         if logy:
             ax.set_yscale("log")
@@ -166,6 +180,35 @@ LIBRATION_PANELS = [("altitude (km)", "alt_m", 1e-3, False),
                     ("current duty (-)", "current_duty", 1.0, False), (r"$I_C$ (A)", "I_C_A", 1.0, False)]
 
 
+def deorbit_figure(path, ts, summary, label) -> Path:
+    """The deorbit question answered: perigee and apogee altitudes (osculating a and e over the
+    equatorial radius) and the geodetic altitude's orbit mean against time, the stop altitude
+    as a line and the deorbit time as a marked point with its value."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.2), layout="constrained")
+    t, a, e = (np.asarray(ts[k], float) for k in ("t_s", "a_m", "e"))
+    orbit = orbit_number(t, a)
+    period = orbit_period_s(a[0])
+    for values, name, style in (((a * (1 + e) - C.R_EARTH_M) / 1e3, "apogee", {"color": "C1"}),
+                                ((a * (1 - e) - C.R_EARTH_M) / 1e3, "perigee", {"color": "C0"})):
+        draw_series(ax, t, values, period_s=period, label=name, orbit=orbit, **style)
+    tc, mean, _, _ = orbit_mean(t, np.asarray(ts["alt_m"], float) / 1e3, period, orbit)
+    if tc.size:
+        ax.plot(tc / 86400.0, mean, color="0.3", lw=0.9, label="altitude, orbit mean")
+    stop_km = float(summary.get("stop_altitude_km") or 0.0)
+    ax.axhline(stop_km, color="C3", ls="--", lw=1.0, label=f"stop altitude {stop_km:g} km")
+    days = summary.get("deorbit_days")
+    if days is not None:
+        ax.plot([days], [stop_km], "o", color="C3", ms=7, zorder=5, label=f"deorbit: {days:.2f} days")
+        ax.annotate(f"{days:.2f} days", (days, stop_km), xytext=(-8, 10), textcoords="offset points",
+                    ha="right", color="C3")
+    ax.set_xlabel("time since epoch (days)")
+    ax.set_ylabel("altitude (km)")
+    ax.legend(loc="upper right", fontsize="small")
+    ax.set_title(f"{summary.get('case', '')}: deorbit\n{label}", fontsize="medium")
+    return save(fig, path)
+
+
 def run_series(ts, summary, overlays):
     """label -> (columns, line style): the run (with |F| in mN) and the overlays, dashed."""
     ts = dict(ts)
@@ -189,6 +232,8 @@ def plot_run(rundir: Path, *, animate=False, overlays=None) -> list[Path]:
     period = orbit_period_s(ts["a_m"][0])
     out = [time_panels(rundir / "elements.png", f"{name}: osculating elements", series, ELEMENT_PANELS,
                        period_s=period)]
+    if summary.get("stop_altitude_km"):
+        out.append(deorbit_figure(rundir / "deorbit.png", ts, summary, model_label(summary["inputs"])))
     if "Bx_T" in ts:
         out.append(time_panels(rundir / "magnetic_field.png", f"{name}: geomagnetic field (inertial axes) and E_m",
                                series, FIELD_PANELS, period_s=period))

@@ -54,3 +54,55 @@ def test_a_summary_without_a_newer_key_still_plots(tmp_path):
     path.write_text(json.dumps(summary))
     assert run_case_of(summary)["tether.initial_shape"] == SCHEMA["tether"]["initial_shape"].default
     assert cli.main(["plot", str(out / "EM1-tape")]) == 0
+
+
+def test_the_deorbit_figure_marks_the_stop_altitude_and_the_deorbit_time(tmp_path):
+    """The marked point is summary.deorbit_days at the stop altitude; perigee and apogee are the
+    osculating a (1 -+ e) over the equatorial radius of the rows."""
+    import json
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+    from edt_exudyn import cli
+    from edt_exudyn import constants as C
+    from edt_exudyn.outputs import read_timeseries
+    from edt_exudyn import plotting
+    assert cli.main(["run", "PER1", "-o", str(tmp_path), "--set", "simulation.stop_altitude_km=540",
+                     "--set", "simulation.output_step_s=300"]) == 0
+    run = tmp_path / "PER1"
+    summary = json.loads((run / "summary.json").read_text())
+    assert (run / "deorbit.png").is_file() and summary["deorbit_days"] is not None
+    kept = []
+    real_save = plotting.save
+    plotting.save = lambda fig, path: kept.append(fig) or path
+    try:
+        plotting.deorbit_figure(run / "x.png", read_timeseries(run), summary, "label")
+    finally:
+        plotting.save = real_save
+    ax = kept[0].axes[0]
+    marks = [line for line in ax.lines if line.get_label().startswith("deorbit:")]
+    assert len(marks) == 1
+    assert marks[0].get_xdata()[0] == summary["deorbit_days"] and marks[0].get_ydata()[0] == 540.0
+    stop = [line for line in ax.lines if line.get_label().startswith("stop altitude")]
+    assert list(stop[0].get_ydata()) == [540.0, 540.0]
+    ts = read_timeseries(run)
+    perigee = [line for line in ax.lines if line.get_label().startswith("perigee")][0]
+    tc, mean, _, _ = plotting.orbit_mean(ts["t_s"], (ts["a_m"] * (1 - ts["e"]) - C.R_EARTH_M) / 1e3,
+                                         1.0, plotting.orbit_number(ts["t_s"], ts["a_m"]))
+    assert np.allclose(perigee.get_ydata(), mean) if len(mean) else True
+    plt.close("all")
+
+
+def test_orbit_means_follow_the_osculating_period():
+    """Reference: the ascending-node crossings (z from - to +) of a decaying PER1 orbit; the
+    orbits counted by the osculating mean motion match them, where a period fixed at the start
+    falls behind."""
+    from edt_exudyn.simulation import run_case
+    from edt_exudyn import plotting
+    res = run_case("PER1", {"simulation.stop_altitude_km": 350.0, "simulation.output_step_s": 60.0})
+    t, z, a = res["t_s"], res["z_m"], res["a_m"]
+    crossings = int(np.count_nonzero((z[:-1] < 0) & (z[1:] >= 0)))
+    counted = plotting.orbit_number(t, a)[-1]
+    fixed = (t[-1] - t[0]) / plotting.orbit_period_s(a[0])
+    assert abs(counted - crossings) <= 1.0
+    assert abs(fixed - crossings) > 5.0
