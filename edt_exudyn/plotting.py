@@ -159,8 +159,10 @@ def time_panels(path, title, series, panels, *, period_s):
     # one legend for the figure, below the panels: model labels are long and, inside a panel,
     # squeezed the axes; the panel that draws the most series names them all
     handles, drawn = max((ax.get_legend_handles_labels() for ax in axes[:, 0]), key=lambda hl: len(hl[1]))
-    if len(drawn) > 1 or (drawn and "orbit mean" in drawn[0]):
+    if len(drawn) > 1:
         fig.legend(handles, drawn, loc="outside lower center", fontsize="small")
+    elif drawn and "orbit mean" in drawn[0]:      # the model is the subtitle: say only what is drawn
+        fig.legend(handles, ["orbit mean, shaded: min-max per orbit"], loc="outside lower center", fontsize="small")
     axes[-1, 0].set_xlabel("time since epoch (days)")
     fig.suptitle(f"{title}\n{labels[0]}")
     return save(fig, path)
@@ -168,8 +170,13 @@ def time_panels(path, title, series, panels, *, period_s):
 
 ELEMENT_PANELS = [("a (km)", "a_m", 1e-3, False), ("e (-)", "e", 1.0, False),
                   ("i (deg)", "inc_deg", 1.0, False), ("altitude (km)", "alt_m", 1e-3, False)]
-FIELD_PANELS = [(r"$B_x$ (uT)", "Bx_T", 1e6, False), (r"$B_y$ (uT)", "By_T", 1e6, False),
-                (r"$B_z$ (uT)", "Bz_T", 1e6, False), (r"$E_m$ (V/km)", "Em_V_m", 1e3, False)]
+# B in the local north-east-down frame of the geodetic position (field_ned), as a magnetometer
+# or a field model's tables give it
+FIELD_PANELS = [(r"$B_N$ (µT)", "B_north_uT", 1.0, False), (r"$B_E$ (µT)", "B_east_uT", 1.0, False),
+                (r"$B_D$ (µT)", "B_down_uT", 1.0, False), (r"$E_m$ (V/km)", "Em_V_m", 1e3, False)]
+# the paper's Fig. 2: the Geocentric Equatorial Inertial components (the campaign report)
+INERTIAL_FIELD_PANELS = [(r"$B_x$ (µT)", "Bx_T", 1e6, False), (r"$B_y$ (µT)", "By_T", 1e6, False),
+                         (r"$B_z$ (µT)", "Bz_T", 1e6, False), (r"$E_m$ (V/km)", "Em_V_m", 1e3, False)]
 DENSITY_PANELS = [(r"$N_0$ (m$^{-3}$)", "ne_m3", 1.0, True), (r"$\rho$ (kg m$^{-3}$)", "rho_kg_m3", 1.0, True)]
 TETHER_PANELS = [("altitude (km)", "alt_m", 1e-3, False), (r"$i_{av}$ (-)", "i_av", 1.0, False),
                  (r"$I_C$ (A)", "I_C_A", 1.0, False), ("|F| (mN)", "F_mN", 1.0, False)]
@@ -209,13 +216,37 @@ def deorbit_figure(path, ts, summary, label) -> Path:
     return save(fig, path)
 
 
+def field_ned_uT(ts, epoch_text) -> dict:
+    """B_north_uT, B_east_uT, B_down_uT: the inertial field columns turned into the Earth-fixed
+    frame (the Earth angle GMST(epoch) + omega_E t, as the run used it, forces.force_block) and
+    projected on the local north, east and down of the geodetic latitude and longitude."""
+    from .case import _parse_epoch, julian_date
+    from .kernels.frames import gmst_rad
+    theta = gmst_rad(julian_date(_parse_epoch("summary.json", epoch_text))) + C.OMEGA_EARTH_RAD_S * ts["t_s"]
+    c, s_ = np.cos(theta), np.sin(theta)
+    bx = c * ts["Bx_T"] + s_ * ts["By_T"]           # rotation by -theta about z: inertial -> Earth-fixed
+    by = -s_ * ts["Bx_T"] + c * ts["By_T"]
+    bz = ts["Bz_T"]
+    lat, lon = np.radians(ts["lat_deg"]), np.radians(ts["lon_deg"])
+    north = -np.sin(lat) * np.cos(lon) * bx - np.sin(lat) * np.sin(lon) * by + np.cos(lat) * bz
+    east = -np.sin(lon) * bx + np.cos(lon) * by
+    down = -np.cos(lat) * np.cos(lon) * bx - np.cos(lat) * np.sin(lon) * by - np.sin(lat) * bz
+    return {"B_north_uT": north * 1e6, "B_east_uT": east * 1e6, "B_down_uT": down * 1e6}
+
+
 def run_series(ts, summary, overlays):
-    """label -> (columns, line style): the run (with |F| in mN) and the overlays, dashed."""
+    """label -> (columns, line style): the run (with |F| in mN and B in north-east-down) and the
+    overlays, dashed."""
     ts = dict(ts)
     if "Fx_N" in ts:
         ts["F_mN"] = np.sqrt(ts["Fx_N"] ** 2 + ts["Fy_N"] ** 2 + ts["Fz_N"] ** 2) * 1e3
+    if "Bx_T" in ts and "lat_deg" in ts:
+        ts.update(field_ned_uT(ts, summary["inputs"]["case"]["epoch"]))
     out = {model_label(summary["inputs"]): (ts, {})}
     for label, cols in (overlays or {}).items():
+        cols = dict(cols)
+        if "Bx_T" in cols and "lat_deg" in cols and "t_s" in cols:
+            cols.update(field_ned_uT(cols, summary["inputs"]["case"]["epoch"]))
         out[label] = (cols, {"ls": "--", "color": "0.2"})
     return out
 
@@ -235,12 +266,12 @@ def plot_run(rundir: Path, *, animate=False, overlays=None) -> list[Path]:
     if summary.get("stop_altitude_km"):
         out.append(deorbit_figure(rundir / "deorbit.png", ts, summary, model_label(summary["inputs"])))
     if "Bx_T" in ts:
-        out.append(time_panels(rundir / "magnetic_field.png", f"{name}: geomagnetic field (inertial axes) and E_m",
-                               series, FIELD_PANELS, period_s=period))
+        out.append(time_panels(rundir / "magnetic_field.png", f"{name}: geomagnetic field (local north, east, "
+                               "down) and E_m", series, FIELD_PANELS, period_s=period))
     if "ne_m3" in ts:
         out.append(time_panels(rundir / "densities.png", f"{name}: plasma and neutral density", series,
                                DENSITY_PANELS, period_s=period))
-    if "I_C_A" in ts:
+    if "I_C_A" in ts and summary["inputs"]["perturbations"].get("lorentz", True):   # no current without it
         out.append(time_panels(rundir / "tether.png", f"{name}: altitude, tether current and Lorentz force", series,
                                TETHER_PANELS, period_s=period))
         out.append(current_law_figure(rundir / "current_vs_xi.png", [(name, ts, summary)]))

@@ -111,7 +111,7 @@ def _figures(campaign, work, overlays):
     """Draw the report's figures; returns {section: [(png, caption)]}."""
     from .campaign import energy_and_work
     from .plotting import (active_mode_figure, current_law_figure, energy_balance_figure, model_label,
-                           plot_sweep_map, run_case_of, time_panels, ELEMENT_PANELS, FIELD_PANELS, DENSITY_PANELS,
+                           plot_sweep_map, run_case_of, time_panels, ELEMENT_PANELS, INERTIAL_FIELD_PANELS, DENSITY_PANELS,
                            orbit_period_s, run_series)
 
     work = Path(work)
@@ -127,7 +127,7 @@ def _figures(campaign, work, overlays):
         series = run_series(ts, summary, _tempest_columns(tempest, name))
         period = orbit_period_s(ts["a_m"][0])
         for stem, title, panels, fig in (("elements", "osculating elements", ELEMENT_PANELS, 1),
-                                         ("magnetic_field", "geomagnetic field (inertial axes) and E_m", FIELD_PANELS, 2),
+                                         ("magnetic_field", "geomagnetic field (inertial axes) and E_m", INERTIAL_FIELD_PANELS, 2),
                                          ("densities", "plasma and neutral density", DENSITY_PANELS, 3)):
             png = time_panels(fig_dir / f"{name}_{stem}.png", f"{name}: {title}", series, panels, period_s=period)
             out["ope"].append((png, f"Fig. {fig} counterpart: {name}, {title}"))

@@ -106,3 +106,32 @@ def test_orbit_means_follow_the_osculating_period():
     fixed = (t[-1] - t[0]) / plotting.orbit_period_s(a[0])
     assert abs(counted - crossings) <= 1.0
     assert abs(fixed - crossings) > 5.0
+
+
+def test_field_in_north_east_down_matches_a_dipole_and_keeps_the_magnitude():
+    """Reference: the centred axial dipole in local coordinates, B_N = B0 cos(lat_m),
+    B_D = 2 B0 sin(lat_m) (r_E / r)^3, B_E = 0, here with the dipole along z of both frames (a pure
+    rotation about z leaves it unchanged), and |B| kept by the rotation."""
+    import math
+    from edt_exudyn import plotting
+    B0 = 30e-6
+    lat = np.radians(np.array([-60.0, -10.0, 0.0, 35.0, 80.0]))
+    lon = np.radians(np.array([10.0, 100.0, -170.0, 45.0, 300.0]))
+    t = np.array([0.0, 1000.0, 2e4, 5e4, 8e4])
+    # the dipole's inertial field at geocentric (= geodetic here) lat and lon, r = r_E
+    theta = plotting.C.OMEGA_EARTH_RAD_S * t
+    from edt_exudyn.case import _parse_epoch, julian_date
+    from edt_exudyn.kernels.frames import gmst_rad
+    theta = theta + gmst_rad(julian_date(_parse_epoch("x", "2000-01-01T00:00:00Z")))
+    lon_i = lon + theta
+    up = np.stack([np.cos(lat) * np.cos(lon_i), np.cos(lat) * np.sin(lon_i), np.sin(lat)])
+    north = np.stack([-np.sin(lat) * np.cos(lon_i), -np.sin(lat) * np.sin(lon_i), np.cos(lat)])
+    b = B0 * np.cos(lat) * north - 2 * B0 * np.sin(lat) * up        # B_D = 2 B0 sin(lat): down = -up
+    ts = {"t_s": t, "Bx_T": b[0], "By_T": b[1], "Bz_T": b[2], "lat_deg": np.degrees(lat), "lon_deg": np.degrees(lon)}
+    ned = plotting.field_ned_uT(ts, "2000-01-01T00:00:00Z")
+    assert np.allclose(ned["B_north_uT"], B0 * np.cos(lat) * 1e6, atol=1e-9)
+    assert np.allclose(ned["B_east_uT"], 0.0, atol=1e-9)
+    assert np.allclose(ned["B_down_uT"], 2 * B0 * np.sin(lat) * 1e6, atol=1e-9)
+    mag = np.sqrt(ned["B_north_uT"] ** 2 + ned["B_east_uT"] ** 2 + ned["B_down_uT"] ** 2)
+    assert np.allclose(mag, np.linalg.norm(b, axis=0) * 1e6)
+    assert math.isfinite(mag.sum())
