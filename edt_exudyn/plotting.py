@@ -354,7 +354,9 @@ def current_law_figure(path, runs) -> Path:
                 ax.plot(cols["xi_t"], cols["i_av"], "x", ms=3, color="0.2", label=label)
         ax.set_ylim(0, min(1.05, max(0.05, 1.3 * float(np.nanmax(iav[ok])))) if ok.any() else 1.05)
         ax.set_title(f"{title}: normalised mean current")
-        ax.legend(loc="upper left")
+        # below the axes: the samples fill the upper left, where a legend inside covered them
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize="small", ncols=2)
+    fig.set_size_inches(8, 4.6 * len(runs))
     return save(fig, path)
 
 
