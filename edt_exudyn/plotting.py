@@ -61,12 +61,24 @@ def orbit_period_s(a_m) -> float:
     return 2.0 * math.pi * math.sqrt(float(a_m) ** 3 / C.MU_EARTH_M3_S2)
 
 
-def orbit_mean(t_s, y, period_s):
+def orbit_number(t_s, a_m):
+    """The orbits completed at each row: the osculating mean motion sqrt(mu / a^3) integrated
+    over time (trapezoids), over 2 pi. A period fixed at the first row's drifts from the orbit
+    as it decays (8 % by 200 km from 600 km)."""
+    t_s, a_m = np.asarray(t_s, float), np.asarray(a_m, float)
+    n = np.sqrt(C.MU_EARTH_M3_S2 / a_m ** 3)
+    phase = np.concatenate([[0.0], np.cumsum(0.5 * (n[1:] + n[:-1]) * np.diff(t_s))])
+    return phase / (2.0 * math.pi)
+
+
+def orbit_mean(t_s, y, period_s, orbit=None):
     """Per-orbit statistics of ``y``: (centre times, means, minima, maxima), one row per whole
-    orbit with at least two samples (a partial last orbit would bias its mean)."""
+    orbit with at least two samples (a partial last orbit would bias its mean). ``orbit``: the
+    orbits completed at each row (:func:`orbit_number`), else t / period_s."""
     t_s, y = np.asarray(t_s, float), np.asarray(y, float)
-    k = np.floor((t_s - t_s[0]) / period_s).astype(int)
-    whole = int(np.floor((t_s[-1] - t_s[0]) / period_s + 1e-9))
+    orbit = (t_s - t_s[0]) / period_s if orbit is None else np.asarray(orbit, float)
+    k = np.floor(orbit + 1e-9).astype(int)
+    whole = int(np.floor(orbit[-1] + 1e-9))
     out = []
     for j in range(max(whole, 1)):
         sel = (k == j) & np.isfinite(y)
@@ -77,12 +89,13 @@ def orbit_mean(t_s, y, period_s):
     return tuple(np.array(c) for c in zip(*out))
 
 
-def draw_series(ax, t_s, y, *, period_s, label, dense_orbits=DENSE_ORBITS, **style):
+def draw_series(ax, t_s, y, *, period_s, label, dense_orbits=DENSE_ORBITS, orbit=None, **style):
     """y against time in days; the orbit mean and envelope when the span holds more than
-    ``dense_orbits`` orbits (the label then says so)."""
+    ``dense_orbits`` orbits (the label then says so). ``orbit``: :func:`orbit_number` of the rows."""
     t_s, y = np.asarray(t_s, float), np.asarray(y, float)
-    if t_s.size > 1 and (t_s[-1] - t_s[0]) > dense_orbits * period_s:
-        tc, mean, lo, hi = orbit_mean(t_s, y, period_s)
+    orbits = (t_s[-1] - t_s[0]) / period_s if orbit is None else float(orbit[-1]) if t_s.size else 0.0
+    if t_s.size > 1 and orbits > dense_orbits:
+        tc, mean, lo, hi = orbit_mean(t_s, y, period_s, orbit)
         line = ax.plot(tc / 86400.0, mean, label=f"{label} (orbit mean, shaded: min-max per orbit)", **style)
         ax.fill_between(tc / 86400.0, lo, hi, color=line[0].get_color(), alpha=0.2, lw=0)
         return line
@@ -96,8 +109,9 @@ def time_panels(path, title, series, panels, *, period_s):
     for ax, (ylabel, column, scale, logy) in zip(axes[:, 0], panels):
         for label, (cols, style) in series.items():
             if column in cols and "t_s" in cols:
+                orbit = orbit_number(cols["t_s"], cols["a_m"]) if "a_m" in cols and len(cols["t_s"]) else None
                 draw_series(ax, cols["t_s"], np.asarray(cols[column], float) * scale, period_s=period_s,
-                            label=label, **style)
+                            label=label, orbit=orbit, **style)
         ax.set_ylabel(ylabel)
         if logy:
             ax.set_yscale("log")
@@ -105,8 +119,10 @@ def time_panels(path, title, series, panels, *, period_s):
     # one legend for the figure, below the panels: model labels are long and, inside a panel,
     # squeezed the axes; the panel that draws the most series names them all
     handles, drawn = max((ax.get_legend_handles_labels() for ax in axes[:, 0]), key=lambda hl: len(hl[1]))
-    if len(drawn) > 1 or (drawn and "orbit mean" in drawn[0]):
+    if len(drawn) > 1:
         fig.legend(handles, drawn, loc="outside lower center", fontsize="small")
+    elif drawn and "orbit mean" in drawn[0]:      # the model is the subtitle: say only what is drawn
+        fig.legend(handles, ["orbit mean, shaded: min-max per orbit"], loc="outside lower center", fontsize="small")
     axes[-1, 0].set_xlabel("time since epoch (days)")
     fig.suptitle(f"{title}\n{labels[0]}")
     return save(fig, path)
@@ -114,8 +130,13 @@ def time_panels(path, title, series, panels, *, period_s):
 
 ELEMENT_PANELS = [("a (km)", "a_m", 1e-3, False), ("e (-)", "e", 1.0, False),
                   ("i (deg)", "inc_deg", 1.0, False), ("altitude (km)", "alt_m", 1e-3, False)]
-FIELD_PANELS = [(r"$B_x$ (uT)", "Bx_T", 1e6, False), (r"$B_y$ (uT)", "By_T", 1e6, False),
-                (r"$B_z$ (uT)", "Bz_T", 1e6, False), (r"$E_m$ (V/km)", "Em_V_m", 1e3, False)]
+# B in the local north-east-down frame of the geodetic position (field_ned), as a magnetometer
+# or a field model's tables give it
+FIELD_PANELS = [(r"$B_N$ (µT)", "B_north_uT", 1.0, False), (r"$B_E$ (µT)", "B_east_uT", 1.0, False),
+                (r"$B_D$ (µT)", "B_down_uT", 1.0, False), (r"$E_m$ (V/km)", "Em_V_m", 1e3, False)]
+# the paper's Fig. 2: the Geocentric Equatorial Inertial components (the campaign report)
+INERTIAL_FIELD_PANELS = [(r"$B_x$ (µT)", "Bx_T", 1e6, False), (r"$B_y$ (µT)", "By_T", 1e6, False),
+                         (r"$B_z$ (µT)", "Bz_T", 1e6, False), (r"$E_m$ (V/km)", "Em_V_m", 1e3, False)]
 DENSITY_PANELS = [(r"$N_0$ (m$^{-3}$)", "ne_m3", 1.0, True), (r"$\rho$ (kg m$^{-3}$)", "rho_kg_m3", 1.0, True)]
 TETHER_PANELS = [("altitude (km)", "alt_m", 1e-3, False), (r"$i_{av}$ (-)", "i_av", 1.0, False),
                  (r"$I_C$ (A)", "I_C_A", 1.0, False), ("|F| (mN)", "F_mN", 1.0, False)]
@@ -126,13 +147,66 @@ LIBRATION_PANELS = [("altitude (km)", "alt_m", 1e-3, False),
                     ("current duty (-)", "current_duty", 1.0, False), (r"$I_C$ (A)", "I_C_A", 1.0, False)]
 
 
+def deorbit_figure(path, ts, summary, label) -> Path:
+    """The deorbit question answered: perigee and apogee altitudes (osculating a and e over the
+    equatorial radius) and the geodetic altitude's orbit mean against time, the stop altitude
+    as a line and the deorbit time as a marked point with its value."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.2), layout="constrained")
+    t, a, e = (np.asarray(ts[k], float) for k in ("t_s", "a_m", "e"))
+    orbit = orbit_number(t, a)
+    period = orbit_period_s(a[0])
+    for values, name, style in (((a * (1 + e) - C.R_EARTH_M) / 1e3, "apogee", {"color": "C1"}),
+                                ((a * (1 - e) - C.R_EARTH_M) / 1e3, "perigee", {"color": "C0"})):
+        draw_series(ax, t, values, period_s=period, label=name, orbit=orbit, **style)
+    tc, mean, _, _ = orbit_mean(t, np.asarray(ts["alt_m"], float) / 1e3, period, orbit)
+    if tc.size:
+        ax.plot(tc / 86400.0, mean, color="0.3", lw=0.9, label="altitude, orbit mean")
+    stop_km = float(summary.get("stop_altitude_km") or 0.0)
+    ax.axhline(stop_km, color="C3", ls="--", lw=1.0, label=f"stop altitude {stop_km:g} km")
+    days = summary.get("deorbit_days")
+    if days is not None:
+        ax.plot([days], [stop_km], "o", color="C3", ms=7, zorder=5, label=f"deorbit: {days:.2f} days")
+        ax.annotate(f"{days:.2f} days", (days, stop_km), xytext=(-8, 10), textcoords="offset points",
+                    ha="right", color="C3")
+    ax.set_xlabel("time since epoch (days)")
+    ax.set_ylabel("altitude (km)")
+    ax.legend(loc="upper right", fontsize="small")
+    ax.set_title(f"{summary.get('case', '')}: deorbit\n{label}", fontsize="medium")
+    return save(fig, path)
+
+
+def field_ned_uT(ts, epoch_text) -> dict:
+    """B_north_uT, B_east_uT, B_down_uT: the inertial field columns turned into the Earth-fixed
+    frame (the Earth angle GMST(epoch) + omega_E t, as the run used it, forces.force_block) and
+    projected on the local north, east and down of the geodetic latitude and longitude."""
+    from .case import _parse_epoch, julian_date
+    from .kernels.frames import gmst_rad
+    theta = gmst_rad(julian_date(_parse_epoch("summary.json", epoch_text))) + C.OMEGA_EARTH_RAD_S * ts["t_s"]
+    c, s_ = np.cos(theta), np.sin(theta)
+    bx = c * ts["Bx_T"] + s_ * ts["By_T"]           # rotation by -theta about z: inertial -> Earth-fixed
+    by = -s_ * ts["Bx_T"] + c * ts["By_T"]
+    bz = ts["Bz_T"]
+    lat, lon = np.radians(ts["lat_deg"]), np.radians(ts["lon_deg"])
+    north = -np.sin(lat) * np.cos(lon) * bx - np.sin(lat) * np.sin(lon) * by + np.cos(lat) * bz
+    east = -np.sin(lon) * bx + np.cos(lon) * by
+    down = -np.cos(lat) * np.cos(lon) * bx - np.cos(lat) * np.sin(lon) * by - np.sin(lat) * bz
+    return {"B_north_uT": north * 1e6, "B_east_uT": east * 1e6, "B_down_uT": down * 1e6}
+
+
 def run_series(ts, summary, overlays):
-    """label -> (columns, line style): the run (with |F| in mN) and the overlays, dashed."""
+    """label -> (columns, line style): the run (with |F| in mN and B in north-east-down) and the
+    overlays, dashed."""
     ts = dict(ts)
     if "Fx_N" in ts:
         ts["F_mN"] = np.sqrt(ts["Fx_N"] ** 2 + ts["Fy_N"] ** 2 + ts["Fz_N"] ** 2) * 1e3
+    if "Bx_T" in ts and "lat_deg" in ts:
+        ts.update(field_ned_uT(ts, summary["inputs"]["case"]["epoch"]))
     out = {model_label(summary["inputs"]): (ts, {})}
     for label, cols in (overlays or {}).items():
+        cols = dict(cols)
+        if "Bx_T" in cols and "lat_deg" in cols and "t_s" in cols:
+            cols.update(field_ned_uT(cols, summary["inputs"]["case"]["epoch"]))
         out[label] = (cols, {"ls": "--", "color": "0.2"})
     return out
 
@@ -149,13 +223,15 @@ def plot_run(rundir: Path, *, animate=False, overlays=None) -> list[Path]:
     period = orbit_period_s(ts["a_m"][0])
     out = [time_panels(rundir / "elements.png", f"{name}: osculating elements", series, ELEMENT_PANELS,
                        period_s=period)]
+    if summary.get("stop_altitude_km"):
+        out.append(deorbit_figure(rundir / "deorbit.png", ts, summary, model_label(summary["inputs"])))
     if "Bx_T" in ts:
-        out.append(time_panels(rundir / "magnetic_field.png", f"{name}: geomagnetic field (inertial axes) and E_m",
-                               series, FIELD_PANELS, period_s=period))
+        out.append(time_panels(rundir / "magnetic_field.png", f"{name}: geomagnetic field (local north, east, "
+                               "down) and E_m", series, FIELD_PANELS, period_s=period))
     if "ne_m3" in ts:
         out.append(time_panels(rundir / "densities.png", f"{name}: plasma and neutral density", series,
                                DENSITY_PANELS, period_s=period))
-    if "I_C_A" in ts:
+    if "I_C_A" in ts and summary["inputs"]["perturbations"].get("lorentz", True):   # no current without it
         out.append(time_panels(rundir / "tether.png", f"{name}: altitude, tether current and Lorentz force", series,
                                TETHER_PANELS, period_s=period))
         out.append(current_law_figure(rundir / "current_vs_xi.png", [(name, ts, summary)]))
@@ -230,7 +306,9 @@ def current_law_figure(path, runs) -> Path:
                 ax.plot(cols["xi_t"], cols["i_av"], "x", ms=3, color="0.2", label=label)
         ax.set_ylim(0, min(1.05, max(0.05, 1.3 * float(np.nanmax(iav[ok])))) if ok.any() else 1.05)
         ax.set_title(f"{title}: normalised mean current")
-        ax.legend(loc="upper left")
+        # below the axes: the samples fill the upper left, where a legend inside covered them
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize="small", ncols=2)
+    fig.set_size_inches(8, 4.6 * len(runs))
     return save(fig, path)
 
 
