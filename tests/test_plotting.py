@@ -54,3 +54,84 @@ def test_a_summary_without_a_newer_key_still_plots(tmp_path):
     path.write_text(json.dumps(summary))
     assert run_case_of(summary)["tether.initial_shape"] == SCHEMA["tether"]["initial_shape"].default
     assert cli.main(["plot", str(out / "EM1-tape")]) == 0
+
+
+def test_the_deorbit_figure_marks_the_stop_altitude_and_the_deorbit_time(tmp_path):
+    """The marked point is summary.deorbit_days at the stop altitude; perigee and apogee are the
+    osculating a (1 -+ e) over the equatorial radius of the rows."""
+    import json
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+    from edt_exudyn import cli
+    from edt_exudyn import constants as C
+    from edt_exudyn.outputs import read_timeseries
+    from edt_exudyn import plotting
+    assert cli.main(["run", "PER1", "-o", str(tmp_path), "--set", "simulation.stop_altitude_km=540",
+                     "--set", "simulation.output_step_s=300"]) == 0
+    run = tmp_path / "PER1"
+    summary = json.loads((run / "summary.json").read_text())
+    assert (run / "deorbit.png").is_file() and summary["deorbit_days"] is not None
+    kept = []
+    real_save = plotting.save
+    plotting.save = lambda fig, path: kept.append(fig) or path
+    try:
+        plotting.deorbit_figure(run / "x.png", read_timeseries(run), summary, "label")
+    finally:
+        plotting.save = real_save
+    ax = kept[0].axes[0]
+    marks = [line for line in ax.lines if line.get_label().startswith("deorbit:")]
+    assert len(marks) == 1
+    assert marks[0].get_xdata()[0] == summary["deorbit_days"] and marks[0].get_ydata()[0] == 540.0
+    stop = [line for line in ax.lines if line.get_label().startswith("stop altitude")]
+    assert list(stop[0].get_ydata()) == [540.0, 540.0]
+    ts = read_timeseries(run)
+    perigee = [line for line in ax.lines if line.get_label().startswith("perigee")][0]
+    tc, mean, _, _ = plotting.orbit_mean(ts["t_s"], (ts["a_m"] * (1 - ts["e"]) - C.R_EARTH_M) / 1e3,
+                                         1.0, plotting.orbit_number(ts["t_s"], ts["a_m"]))
+    assert np.allclose(perigee.get_ydata(), mean) if len(mean) else True
+    plt.close("all")
+
+
+def test_orbit_means_follow_the_osculating_period():
+    """Reference: the ascending-node crossings (z from - to +) of a decaying PER1 orbit; the
+    orbits counted by the osculating mean motion match them, where a period fixed at the start
+    falls behind."""
+    from edt_exudyn.simulation import run_case
+    from edt_exudyn import plotting
+    res = run_case("PER1", {"simulation.stop_altitude_km": 350.0, "simulation.output_step_s": 60.0})
+    t, z, a = res["t_s"], res["z_m"], res["a_m"]
+    crossings = int(np.count_nonzero((z[:-1] < 0) & (z[1:] >= 0)))
+    counted = plotting.orbit_number(t, a)[-1]
+    fixed = (t[-1] - t[0]) / plotting.orbit_period_s(a[0])
+    assert abs(counted - crossings) <= 1.0
+    assert abs(fixed - crossings) > 5.0
+
+
+def test_field_in_north_east_down_matches_a_dipole_and_keeps_the_magnitude():
+    """Reference: the centred axial dipole in local coordinates, B_N = B0 cos(lat_m),
+    B_D = 2 B0 sin(lat_m) (r_E / r)^3, B_E = 0, here with the dipole along z of both frames (a pure
+    rotation about z leaves it unchanged), and |B| kept by the rotation."""
+    import math
+    from edt_exudyn import plotting
+    B0 = 30e-6
+    lat = np.radians(np.array([-60.0, -10.0, 0.0, 35.0, 80.0]))
+    lon = np.radians(np.array([10.0, 100.0, -170.0, 45.0, 300.0]))
+    t = np.array([0.0, 1000.0, 2e4, 5e4, 8e4])
+    # the dipole's inertial field at geocentric (= geodetic here) lat and lon, r = r_E
+    theta = plotting.C.OMEGA_EARTH_RAD_S * t
+    from edt_exudyn.case import _parse_epoch, julian_date
+    from edt_exudyn.kernels.frames import gmst_rad
+    theta = theta + gmst_rad(julian_date(_parse_epoch("x", "2000-01-01T00:00:00Z")))
+    lon_i = lon + theta
+    up = np.stack([np.cos(lat) * np.cos(lon_i), np.cos(lat) * np.sin(lon_i), np.sin(lat)])
+    north = np.stack([-np.sin(lat) * np.cos(lon_i), -np.sin(lat) * np.sin(lon_i), np.cos(lat)])
+    b = B0 * np.cos(lat) * north - 2 * B0 * np.sin(lat) * up        # B_D = 2 B0 sin(lat): down = -up
+    ts = {"t_s": t, "Bx_T": b[0], "By_T": b[1], "Bz_T": b[2], "lat_deg": np.degrees(lat), "lon_deg": np.degrees(lon)}
+    ned = plotting.field_ned_uT(ts, "2000-01-01T00:00:00Z")
+    assert np.allclose(ned["B_north_uT"], B0 * np.cos(lat) * 1e6, atol=1e-9)
+    assert np.allclose(ned["B_east_uT"], 0.0, atol=1e-9)
+    assert np.allclose(ned["B_down_uT"], 2 * B0 * np.sin(lat) * 1e6, atol=1e-9)
+    mag = np.sqrt(ned["B_north_uT"] ** 2 + ned["B_east_uT"] ** 2 + ned["B_down_uT"] ** 2)
+    assert np.allclose(mag, np.linalg.norm(b, axis=0) * 1e6)
+    assert math.isfinite(mag.sum())

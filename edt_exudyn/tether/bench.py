@@ -55,8 +55,8 @@ def _run(ctx, y0, duration_s, step_s=None, solver=None, output_step_s=600.0):
 def measure(attitude, elements, *, repeat=3, speed_days=0.05, accuracy_days=0.05, steps=(None,)):
     """Speed (sim days per CPU day) and accuracy (m, N) of one model at each step (None: the
     default); a dict per step, with the explicit reference's own speed."""
-    from ..attitude import orbit_state
     from ..context import build_context
+    from ..orbit import orbit_state
     case = _case(attitude, elements)
     ctx = build_context(case)
     y0 = orbit_state(case)
