@@ -206,7 +206,12 @@ def cmd_plot(args):
     for d in dirs:
         if find_timeseries(d) is None:
             raise CaseError(d, "", "holds neither a time series (timeseries.csv, .parquet) nor sweep.csv")
-        for f in plot_run(d, animate=args.animate, overlays=overlays):
+        baselines = {}
+        for kind in args.baseline or []:
+            from .baseline import baseline_run
+            label, data = baseline_run(d, kind)
+            baselines[label] = data
+        for f in plot_run(d, animate=args.animate, overlays=overlays, baselines=baselines):
             print(f"wrote {f}")
     return 0
 
@@ -285,6 +290,9 @@ def build_parser():
     pl.add_argument("--animate", action="store_true", help="flexible tether: also write a GIF of the shape")
     pl.add_argument("--against", action="append", metavar="RUNDIR",
                     help="draw another run of the same case (e.g. the ALV run) dashed on the time-series figures; repeatable")
+    pl.add_argument("--baseline", action="append", choices=["drag"],
+                    help="drag: run (or reuse) the case without the Lorentz force beside the run and draw it, "
+                         "with the deorbit-time gain")
     pl.set_defaults(func=cmd_plot)
     cp = sub.add_parser("campaign", help="run every benchmark case of the paper; writes OUTDIR/report.html and campaign.json")
     cp.add_argument("-o", "--outdir", default="results/campaign", help="output directory (default results/campaign/)")

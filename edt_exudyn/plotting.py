@@ -147,12 +147,14 @@ LIBRATION_PANELS = [("altitude (km)", "alt_m", 1e-3, False),
                     ("current duty (-)", "current_duty", 1.0, False), (r"$I_C$ (A)", "I_C_A", 1.0, False)]
 
 
-def deorbit_figure(path, ts, summary, label) -> Path:
+def deorbit_figure(path, ts, summary, label, baselines=None) -> Path:
     """The deorbit question answered: perigee and apogee altitudes (osculating a and e over the
     equatorial radius) and the geodetic altitude's orbit mean against time, the stop altitude
-    as a line and the deorbit time as a marked point with its value."""
+    as a line and the deorbit time as a marked point with its value. ``baselines``: label ->
+    (columns, summary) of runs to compare (e.g. the same case without the Lorentz force), their
+    perigee dashed and their deorbit time marked, the legend giving the gain."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(8, 4.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(9, 5.0), layout="constrained")
     t, a, e = (np.asarray(ts[k], float) for k in ("t_s", "a_m", "e"))
     orbit = orbit_number(t, a)
     period = orbit_period_s(a[0])
@@ -169,11 +171,29 @@ def deorbit_figure(path, ts, summary, label) -> Path:
         ax.plot([days], [stop_km], "o", color="C3", ms=7, zorder=5, label=f"deorbit: {days:.2f} days")
         ax.annotate(f"{days:.2f} days", (days, stop_km), xytext=(-8, 10), textcoords="offset points",
                     ha="right", color="C3")
+    for name, (cols, other) in (baselines or {}).items():
+        tb, ab, eb = (np.asarray(cols[k], float) for k in ("t_s", "a_m", "e"))
+        draw_series(ax, tb, (ab * (1 - eb) - C.R_EARTH_M) / 1e3, period_s=period, orbit=orbit_number(tb, ab),
+                    label=f"{name}: perigee, {_gain_text(days, other)}", ls="--", color="k", lw=1.2)
+        if other.get("deorbit_days") is not None:
+            ax.plot([other["deorbit_days"]], [stop_km], "s", color="0.3", ms=6, zorder=5)
     ax.set_xlabel("time since epoch (days)")
     ax.set_ylabel("altitude (km)")
-    ax.legend(loc="upper right", fontsize="small")
+    # below the axes, as on the other figures: inside, the long labels covered the curves
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", fontsize="small", ncols=2)
     ax.set_title(f"{summary.get('case', '')}: deorbit\n{label}", fontsize="medium")
     return save(fig, path)
+
+
+def _gain_text(days, baseline_summary) -> str:
+    """The baseline's deorbit time and how many times faster the run came down."""
+    other = baseline_summary.get("deorbit_days")
+    if other is not None:
+        gain = f", {other / days:.3g}x faster with the tether" if days else ""
+        return f"deorbit {other:.2f} days" + gain
+    span = baseline_summary.get("simulated_days", 0.0)
+    gain = f", > {span / days:.3g}x faster with the tether" if days else ""
+    return f"no deorbit within {span:g} days" + gain
 
 
 def field_ned_uT(ts, epoch_text) -> dict:
@@ -211,20 +231,22 @@ def run_series(ts, summary, overlays):
     return out
 
 
-def plot_run(rundir: Path, *, animate=False, overlays=None) -> list[Path]:
+def plot_run(rundir: Path, *, animate=False, overlays=None, baselines=None) -> list[Path]:
     """The figures of a run directory (PNG and SVG); returns the PNG paths. ``overlays``:
     label -> columns of another run of the same case (another simulator's, or this package's with
-    another model, see :func:`run_overlay`)."""
+    another model, see :func:`run_overlay`); ``baselines``: label -> (columns, summary) drawn on
+    the deorbit figure with the deorbit-time gain (baseline.py), and dashed on the others."""
     rundir = Path(rundir)
     ts = read_timeseries(rundir)
     summary = json.loads((rundir / "summary.json").read_text())
     name = rundir.name
+    overlays = dict(overlays or {}, **{k: cols for k, (cols, _) in (baselines or {}).items()})
     series = run_series(ts, summary, overlays)
     period = orbit_period_s(ts["a_m"][0])
     out = [time_panels(rundir / "elements.png", f"{name}: osculating elements", series, ELEMENT_PANELS,
                        period_s=period)]
     if summary.get("stop_altitude_km"):
-        out.append(deorbit_figure(rundir / "deorbit.png", ts, summary, model_label(summary["inputs"])))
+        out.append(deorbit_figure(rundir / "deorbit.png", ts, summary, model_label(summary["inputs"]), baselines))
     if "Bx_T" in ts:
         out.append(time_panels(rundir / "magnetic_field.png", f"{name}: geomagnetic field (local north, east, "
                                "down) and E_m", series, FIELD_PANELS, period_s=period))

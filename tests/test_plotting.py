@@ -135,3 +135,23 @@ def test_field_in_north_east_down_matches_a_dipole_and_keeps_the_magnitude():
     mag = np.sqrt(ned["B_north_uT"] ** 2 + ned["B_east_uT"] ** 2 + ned["B_down_uT"] ** 2)
     assert np.allclose(mag, np.linalg.norm(b, axis=0) * 1e6)
     assert math.isfinite(mag.sum())
+
+
+def test_plot_baseline_drag_runs_the_case_without_the_lorentz_force_and_reuses_it(tmp_path, capsys):
+    import json
+    from edt_exudyn import cli
+    from edt_exudyn.baseline import baseline_run
+    assert cli.main(["run", "PER1", "-o", str(tmp_path), "--set", "simulation.stop_altitude_km=540",
+                     "--set", "simulation.duration_days=20", "--set", "simulation.output_step_s=600"]) == 0
+    run = tmp_path / "PER1"
+    assert cli.main(["plot", str(run), "--baseline", "drag"]) == 0
+    base = tmp_path / "PER1.drag-baseline"
+    summary = json.loads((base / "summary.json").read_text())
+    assert summary["inputs"]["perturbations"]["lorentz"] is False
+    assert summary["inputs"]["perturbations"]["drag"] is True
+    # air drag alone at 565 km perigee loses far less than the 25 km the tether loses in days
+    assert summary["deorbit_days"] is None and summary["simulated_days"] == 20.0
+    stamp = (base / "summary.json").stat().st_mtime_ns
+    label, (cols, again) = baseline_run(run, "drag")
+    assert (base / "summary.json").stat().st_mtime_ns == stamp and again == summary   # reused, not rerun
+    assert (run / "deorbit.png").is_file()
