@@ -1,6 +1,6 @@
 """Refactoring guard (issue 21's constraint: behaviour stays bit-identical while the engine is
-rebuilt): every output column of every shipped case over a short span, and of every attitude
-model and integrator, hashed and compared with the hashes the starting commit produced.
+rebuilt): every output column of every shipped case over a short span, of every attitude model
+and of every integrator, hashed and compared with the hashes the starting commit produced.
 
 This is not a physics test (those check against independent references elsewhere): it says
 that a change meant to move code moved no bit. A change that means to alter results
@@ -32,11 +32,13 @@ def runs() -> dict:
     for name in shipped_cases():
         span = FLEX_SPAN if "flexible" in name else SPAN
         out[name] = (name, dict(span))
-    for attitude in ("alv", "spinning", "rigid_bar"):
-        for integrator in ("dop853", "rk4", "rk45", "radau"):
-            out[f"EM1-tape/{attitude}/{integrator}"] = (
-                "EM1-tape", dict(SPAN, **{"tether.attitude": attitude, "simulation.integrator": integrator,
-                                          "simulation.step_s": 10.0}))
+    # every attitude model with DOP853 and every integrator with the rigid bar (the loops'
+    # code is one source per integrator; the full product would compile 12 loops, ~35 s each)
+    pairs = [(a, "dop853") for a in ("alv", "spinning")] + [("rigid_bar", i) for i in ("dop853", "rk4", "rk45", "radau")]
+    for attitude, integrator in pairs:
+        out[f"EM1-tape/{attitude}/{integrator}"] = (
+            "EM1-tape", dict(SPAN, **{"tether.attitude": attitude, "simulation.integrator": integrator,
+                                      "simulation.step_s": 10.0}))
     for attitude in ("lumped_mass", "ancf"):
         out[f"EM1-tape/{attitude}"] = ("EM1-tape", dict(FLEX_SPAN, **{"tether.attitude": attitude}))
     return out
