@@ -21,7 +21,7 @@ from pathlib import Path
 
 from . import constants as C
 from .errors import CaseError
-from .current_laws import LAW_NAMES, TETHER_TYPES
+from .current_laws import LAW_NAMES, LAWS, TETHER_TYPES
 
 ANY = object()
 
@@ -631,13 +631,13 @@ def _check_current_law(path, values: dict):
     """Cross-key checks of electric.control and tether.type (current_laws.py)."""
     e, t = values["electric"], values["tether"]
     law = e["control"]
-    needs = {"current_limit": "current_limit_A", "harvest": "load_resistance_ohm", "constant_current": "current_set_A",
-             "constant_power": "power_set_W", "station_keeping": "supply_power_W",
-             "libration_suppression": "libration_limit_deg"}
-    if law in needs and not e[needs[law]] > 0.0 and not (law == "station_keeping" and t["type"] == "bpt"):
-        raise CaseError(path, f"electric.{needs[law]}", f"must be > 0 with electric.control = {law!r}")
-    if law == "station_keeping" and e["sk_target_km"] is None:
-        raise CaseError(path, "electric.sk_target_km", "must be set with electric.control = 'station_keeping'")
+    for key in LAWS[law].positive:      # what the law's registry entry declares
+        # a bare-photovoltaic tether's own cells are the station-keeping supply
+        if not e[key] > 0.0 and not (key == "supply_power_W" and t["type"] == "bpt"):
+            raise CaseError(path, f"electric.{key}", f"must be > 0 with electric.control = {law!r}")
+    for key in LAWS[law].required:
+        if e[key] is None:
+            raise CaseError(path, f"electric.{key}", f"must be set with electric.control = {law!r}")
     # electric.mode is what the hardware does: active drives the current against the motional
     # EMF with a power supply (thrust), which a passive system cannot
     supplied = e["supply_power_W"] > 0.0 or law == "constant_power" or t["type"] == "bpt"

@@ -36,10 +36,11 @@ LIGHT_M_S = 299792458.0
 class CurrentLaw:
     name: str
     kind: int                  # kernels/oml_layout.py LAW_*
-    keys: tuple                # electric.* keys the law reads
+    positive: tuple            # electric.* keys that must be > 0 with this law (case.py checks them)
     configure: object          # (case, hardware) -> (hardware, {H_*: value})
     description: str
     test: str                  # the test that backs its capability row
+    required: tuple = ()       # electric.* keys that must be set (not None) with this law
 
 
 def _standard(case, hw):
@@ -87,7 +88,7 @@ LAWS = {law.name: law for law in (
                "test_current_laws.py::test_current_limit_never_exceeded"),
     CurrentLaw("harvest", K.LAW_HARVEST, ("load_resistance_ohm",), _harvest,
                "a load resistor in series harvests R_L I_C^2", "test_current_laws.py::test_harvest_is_series_load"),
-    CurrentLaw("harvest_optimal", K.LAW_HARVEST_OPTIMAL, ("harvest_max_W",), _harvest_optimal,
+    CurrentLaw("harvest_optimal", K.LAW_HARVEST_OPTIMAL, (), _harvest_optimal,   # harvest_max_W 0: no cap
                "the load that maximises harvested power at each instant (capped at harvest_max_W)",
                "test_current_laws.py::test_harvest_optimal_against_scan"),
     CurrentLaw("constant_current", K.LAW_CONSTANT_CURRENT, ("current_set_A",), _constant_current,
@@ -96,9 +97,9 @@ LAWS = {law.name: law for law in (
     CurrentLaw("constant_power", K.LAW_CONSTANT_POWER, ("power_set_W",), _constant_power,
                "the supply delivers power_set_W (active, or passive with a supply)",
                "test_current_laws.py::test_constant_power_energy_balance"),
-    CurrentLaw("station_keeping", K.LAW_STATION_KEEPING, ("sk_target_km", "sk_band_km"), _station_keeping,
+    CurrentLaw("station_keeping", K.LAW_STATION_KEEPING, ("supply_power_W",), _station_keeping,
                "throttled thrust holds the energy semi-major axis in the band (active)",
-               "test_current_laws.py::test_station_keeping"),
+               "test_current_laws.py::test_station_keeping", required=("sk_target_km",)),
     CurrentLaw("libration_suppression", K.LAW_LIBRATION_SUPPRESSION, ("libration_limit_deg",),
                _libration_suppression, "a resistor law cuts the current while the Lorentz torque pumps libration",
                "test_current_laws.py::test_libration_law"),

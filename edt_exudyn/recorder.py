@@ -18,8 +18,6 @@ from .kernels.jit import njit
 ENVIRONMENT_COLUMNS = ("Bx_T", "By_T", "Bz_T", "ne_m3", "rho_kg_m3", "Em_V_m")
 TETHER_COLUMNS = ("Lstar_m", "xi_t", "phi_c", "i_av", "I_C_A", "Fx_N", "Fy_N", "Fz_N",
                   "R_ohm", "W_e_W", "P_harvest_W", "P_lorentz_W", "law_feasible")
-ORBIT_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s",
-                 "a_m", "e", "inc_deg", "raan_deg", "argp_deg", "ta_deg", "alt_m", "lat_deg", "lon_deg")
 
 
 @njit

@@ -431,3 +431,20 @@ def test_law_case_errors(over, key):
     with pytest.raises(CaseError) as err:
         load_case("EM1-tape", over)
     assert key in str(err.value)
+
+
+def test_the_case_checks_what_each_law_declares():
+    """A law's registry entry declares the electric keys that must be positive or set; the case
+    check reads that declaration (a new law is one entry, not an entry and a list in case.py)."""
+    from edt_exudyn.case import load_case
+    from edt_exudyn.current_laws import LAWS
+    from edt_exudyn.errors import CaseError
+    base = {"tether.attitude": "rigid_bar", "electric.mode": "active", "electric.supply_power_W": 50.0,
+            "electric.sk_target_km": 600.0}
+    checked = 0
+    for name, law in LAWS.items():
+        for key in law.positive:
+            with pytest.raises(CaseError, match=rf"electric\.{key}: must be > 0"):
+                load_case("EM1-tape", dict(base, **{"electric.control": name, f"electric.{key}": 0.0}))
+            checked += 1
+    assert checked >= 6

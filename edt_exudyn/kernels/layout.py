@@ -19,10 +19,6 @@ Earth angle, the geodetic position (computed once per evaluation, only when a te
 it) and the tether direction u_t that the attitude model sets.
 """
 
-POS = slice(0, 3)
-VEL = slice(3, 6)
-STATE_SIZE = 6
-
 BLK_FORCE = 0
 BLK_GRAVITY = 1
 BLK_MAGNETIC = 2
@@ -54,7 +50,6 @@ CTX_LAT = 1               # geodetic latitude (rad)
 CTX_LON = 2               # longitude (rad)
 CTX_HEIGHT = 3            # geodetic height (m)
 CTX_U = 4                 # u_t, 3 entries: unit vector from the emitter to the far tip
-CTX_SIZE = 7
 
 # entries of blocks[BLK_ATTITUDE] (kernels/attitude_rigid_bar.py, kernels/attitude_spinning.py)
 ATT_LENGTH = 0            # whole tether length L (m)
