@@ -8,7 +8,8 @@ regenerates the file in its own commit, saying why:
 
     python -m tests.test_bit_identical --write       # writes tests/data/output_hashes.json
 
-The hashes hold on one machine's CPU (numba compiles for the host); the file records which.
+The hashes hold on one machine's CPU (numba compiles for the host); the file records which,
+and the test fails, rather than skips, elsewhere.
 """
 import hashlib
 import json
@@ -54,11 +55,11 @@ def column_hashes(case, overrides) -> dict:
 
 
 def _recorded():
-    if not HASH_FILE.exists():
-        pytest.skip("no recorded hashes (python -m tests.test_bit_identical --write)")
+    # no skip: a missing file or another machine's hashes is a failure to look at, not a pass
+    assert HASH_FILE.exists(), f"{HASH_FILE} is missing (python -m tests.test_bit_identical --write)"
     data = json.loads(HASH_FILE.read_text())
-    if data["machine"] != platform.machine():
-        pytest.skip(f"hashes recorded on {data['machine']}, this is {platform.machine()}")
+    assert data["machine"] == platform.machine(), (f"hashes recorded on {data['machine']}, this is "
+                                                   f"{platform.machine()}: regenerate them at the starting commit")
     return data["runs"]
 
 

@@ -15,9 +15,13 @@ SHORT = {"tether.attitude": "lumped_mass", "tether.elements": 4, "simulation.fle
          "perturbations.lorentz": False}
 
 
-def test_rk44_at_the_implicit_step_is_refused_naming_the_stable_step():
+@pytest.mark.parametrize("attitude, elements", [("lumped_mass", 4), ("lumped_mass", 20), ("ancf", 10)])
+def test_rk44_at_the_implicit_step_is_refused_naming_the_stable_step(attitude, elements):
+    """At every element count and both discretisations, at the default damping; the named step
+    is the one the solver takes by default, which runs (test_the_stable_step_runs)."""
+    sets = dict(SHORT, **{"tether.attitude": attitude, "tether.elements": elements, "simulation.flex_step_s": 0.5})
     with pytest.raises(CaseError, match=r"simulation\.flex_step_s.*stable step of the explicit solver 'rk44'"):
-        run_case("EM1-tape", dict(SHORT, **{"simulation.flex_step_s": 0.5}))
+        run_case("EM1-tape", sets)
 
 
 def test_the_refusal_is_one_line_and_exit_code_2(tmp_path):

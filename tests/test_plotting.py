@@ -89,7 +89,7 @@ def test_the_deorbit_figure_marks_the_stop_altitude_and_the_deorbit_time(tmp_pat
     perigee = [line for line in ax.lines if line.get_label().startswith("perigee")][0]
     tc, mean, _, _ = plotting.orbit_mean(ts["t_s"], (ts["a_m"] * (1 - ts["e"]) - C.R_EARTH_M) / 1e3,
                                          1.0, plotting.orbit_number(ts["t_s"], ts["a_m"]))
-    assert np.allclose(perigee.get_ydata(), mean) if len(mean) else True
+    assert len(mean) > 12 and np.allclose(perigee.get_ydata(), mean)
     plt.close("all")
 
 
