@@ -8,6 +8,7 @@ plot reuses it while those match, and runs it again when they don't.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -35,8 +36,7 @@ def baseline_run(rundir, kind="drag"):
         pass                          # no record, or a damaged one: run it again
     result = run_case(summary["case_file"], overrides)
     result.summary["case"] = out.name
-    result.case = type(result.case)(name=out.name, path=result.case.path, values=result.case.values,
-                                    overrides=result.case.overrides)
+    result.case = dataclasses.replace(result.case, name=out.name)     # written as <RUN>.<kind>-baseline/
     result.write(out.parent)
     (out / "baseline.json").write_text(json.dumps(record) + "\n")
     return _label(kind), (result.columns, json.loads(done.read_text()))

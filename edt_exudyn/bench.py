@@ -637,25 +637,18 @@ def bench_first_run(repeat, quick):
                f"{wall:.1f} s wall, of which compiling {compile_s:.1f} s (exit {rc})")
 
 
-SECTION_TITLES = ("propagator", "right-hand side", "environment", "electrical", "current laws", "deorbit",
-                  "rigid bar", "flexible tether", "start-up", "cold start and output (issue 9)",
-                  "first run: compile (issue 20)")
+# (title, section(repeat, quick) -> rows): `bench --only` matches the titles
+SECTIONS = (("propagator", bench_ope9), ("right-hand side", bench_rhs), ("environment", bench_environment),
+            ("electrical", bench_electrical), ("current laws", bench_current_laws), ("deorbit", bench_deorbit),
+            ("rigid bar", bench_rigid_bar), ("flexible tether", _bench_flexible),
+            ("start-up", lambda repeat, quick: bench_startup(repeat)),
+            ("cold start and output (issue 9)", bench_cold_start), ("first run: compile (issue 20)", bench_first_run))
+SECTION_TITLES = tuple(title for title, _ in SECTIONS)
 
 
 def main(args):
     repeat = max(1, args.repeat)
-    sections = [("propagator", lambda: bench_ope9(repeat, args.quick)),
-                ("right-hand side", lambda: bench_rhs(repeat, args.quick)),
-                ("environment", lambda: bench_environment(repeat, args.quick)),
-                ("electrical", lambda: bench_electrical(repeat, args.quick)),
-                ("current laws", lambda: bench_current_laws(repeat, args.quick)),
-                ("deorbit", lambda: bench_deorbit(repeat, args.quick)),
-                ("rigid bar", lambda: bench_rigid_bar(repeat, args.quick)),
-                ("flexible tether", lambda: _bench_flexible(repeat, args.quick)),
-                ("start-up", lambda: bench_startup(repeat)),
-                ("cold start and output (issue 9)", lambda: bench_cold_start(repeat, args.quick)),
-                ("first run: compile (issue 20)", lambda: bench_first_run(repeat, args.quick))]
-    assert tuple(t for t, _ in sections) == SECTION_TITLES
+    sections = [(title, lambda fn=fn: fn(repeat, args.quick)) for title, fn in SECTIONS]
     only = [o.lower() for o in (getattr(args, "only", None) or [])]
     for title, fn in sections:
         if only and not any(o in title.lower() for o in only):

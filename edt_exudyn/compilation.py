@@ -56,17 +56,18 @@ def is_cached(dispatcher) -> bool:
     return any(key[1] == magic and key[2][0] == code for key in index)
 
 
+LOOP = "integration loop"      # entry_kernels' name of a compiled model's loop (compiled by the helper)
+
+
 def entry_kernels(case) -> dict:
     """{name: kernel} of the kernels a run of ``case`` calls first (the rest compile inside them)."""
     from .attitude import ATTITUDES
     from .propagator import INTEGRATORS
     from .kernels.loops import loop_kernel
     model = ATTITUDES[case.tether.attitude]
+    out = {}
     if model.compiled:
-        loop = INTEGRATORS[case.simulation.integrator].loop
-        out = {f"{case.tether.attitude} {loop}": loop_kernel(case.tether.attitude, loop)}
-    else:
-        out = {}
+        out[LOOP] = loop_kernel(case.tether.attitude, INTEGRATORS[case.simulation.integrator].loop)
     for name, kernel in model.entry_kernels():
         out[name] = kernel
     if case.needs_environment:
@@ -178,8 +179,7 @@ def compile_for_run(case, stream=None, write=None) -> float:
     helper = None
     with elapsed_line("compiling", estimate, stream, write):
         try:
-            loop_missing = [n for n in missing if " " in n]
-            if loop_missing and (os.cpu_count() or 1) > 1:
+            if LOOP in missing and (os.cpu_count() or 1) > 1:
                 helper = _start_loop_compile(case)
             from .simulation import run_case
             short = _short_copy(case)
