@@ -5,6 +5,7 @@
     >>> result = edt.run_case(case)
     >>> result["a_m"], result.summary["stop_reason"]
     >>> frame = result.to_pandas()          # indexed by UTC time; result.to_xarray() with units
+    >>> sweep = edt.sweep("OPE9", vary={"orbit.inclination_deg": [0, 45, 90]}, jobs=2)   # a DataFrame
 """
 __version__ = "0.1.0"
 
@@ -13,5 +14,6 @@ from .errors import CaseError  # noqa: E402
 from . import outputs  # noqa: E402
 from .simulation import Result, read_run, run_case  # noqa: E402
 from .dataframes import read_sweep  # noqa: E402
+from . import sweep  # noqa: E402  (a callable module: edt.sweep(case, vary=...) is sweep.sweep)
 
-__all__ = ["load_case", "run_case", "shipped_cases", "Result", "CaseError", "read_run", "read_sweep", "__version__"]
+__all__ = ["load_case", "run_case", "shipped_cases", "Result", "CaseError", "read_run", "read_sweep", "sweep", "__version__"]

@@ -20,10 +20,11 @@ def baseline_run(rundir, kind="drag"):
     from .errors import CaseError
     from .outputs import find_timeseries, read_timeseries
     from .simulation import run_case
+    from .summary_schema import read_summary
     rundir = Path(rundir)
     if kind not in BASELINES:
         raise CaseError("--baseline", kind, f"unknown baseline (known: {', '.join(BASELINES)})")
-    summary = json.loads((rundir / "summary.json").read_text())
+    summary = read_summary(rundir / "summary.json")
     overrides = list(summary.get("overrides", [])) + BASELINES[kind]
     out = rundir.with_name(f"{rundir.name}.{kind}-baseline")
     record = {"case_file": summary["case_file"], "overrides": overrides}
@@ -31,7 +32,7 @@ def baseline_run(rundir, kind="drag"):
     try:
         if done.is_file() and find_timeseries(out) is not None and \
                 json.loads((out / "baseline.json").read_text()) == record:
-            return _label(kind), (read_timeseries(out), json.loads(done.read_text()))
+            return _label(kind), (read_timeseries(out), read_summary(done))
     except (OSError, ValueError):
         pass                          # no record, or a damaged one: run it again
     result = run_case(summary["case_file"], overrides)
@@ -39,7 +40,7 @@ def baseline_run(rundir, kind="drag"):
     result.case = dataclasses.replace(result.case, name=out.name)     # written as <RUN>.<kind>-baseline/
     result.write(out.parent)
     (out / "baseline.json").write_text(json.dumps(record) + "\n")
-    return _label(kind), (result.columns, json.loads(done.read_text()))
+    return _label(kind), (result.columns, read_summary(done))
 
 
 def _label(kind) -> str:

@@ -542,7 +542,7 @@ def evaluate(work: Path, job_list, map_files, *, mode, failures):
                                                                                    ts["libration_inplane_deg"])))),
                        "final_a_m": float(ts["a_m"][-1])}
         checks += ch
-        cases[job.name] = {"group": job.group, "status": "ok" if summary["success"] else "failed",
+        cases[job.name] = {"group": job.group, "status": summary["status"], "status_code": summary.get("status_code"),
                            "stop_reason": summary["stop_reason"], "metrics": metrics, "dir": str(d),
                            "case": job.case, "overrides": list(job.overrides)}
         costs.append({"what": job.name, "wall_time_s": summary["wall_time_s"],
@@ -573,7 +573,9 @@ def evaluate(work: Path, job_list, map_files, *, mode, failures):
         costs.append({"what": f"{name} map ({len(table)} inclinations)",
                       "wall_time_s": sum(r["wall_time_s"] or 0.0 for r in table),
                       "simulated_days": None})
-    return {"format": FORMAT_VERSION, "mode": mode, "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    from .summary_schema import SCHEMA_VERSION
+    # status words as in summary.json (docs/output-schema.md); "missing": no run on disk
+    return {"format": FORMAT_VERSION, "schema_version": SCHEMA_VERSION, "mode": mode, "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "versions": versions(), "python": sys.version.split()[0], "cases": cases, "checks": checks,
             "maps": maps, "crosscheck": crosscheck and {k: crosscheck[k] for k in ("table", "notes", "options")},
             "costs": costs, "tolerances": TOLERANCES, "failures": failures}

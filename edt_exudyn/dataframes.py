@@ -88,10 +88,12 @@ def read_sweep(directory, *, index=False):
     for key in keys:                 # grid labels are Python literals (sweep._label): 'zero', 20.0, True
         frame[key] = pd.Series([_grid_value(v) for v in frame[key]], index=frame.index)
     for column in frame.columns:
-        if column in ("status", "stop_reason", "message") or column in keys:
+        if column in ("status", "stop_reason", "message") or column in keys:      # words
             continue
         numbers = pd.to_numeric(frame[column].replace("", np.nan), errors="coerce")
         if numbers.notna().sum() == (frame[column] != "").sum():     # every value given is a number
             frame[column] = numbers
+    if keys:                         # a point run again (its worker died, sweep.py) is its last row
+        frame = frame.drop_duplicates(keys, keep="last")
     frame = frame.sort_values(keys, kind="stable").reset_index(drop=True) if keys else frame
     return frame.set_index(keys) if index and keys else frame

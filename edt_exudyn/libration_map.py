@@ -57,12 +57,13 @@ def is_libration_map(sweep_dirs) -> bool:
 
 def _rows(sweep_dir):
     """(inclination, deorbit days or None, tumbled, simulated days) of the sweep's finished runs."""
+    from .status import FINISHED_WORDS
     from .sweep import read_sweep
     rows = read_sweep(Path(sweep_dir) / "sweep.csv")
     key = next((k for k in (rows[0] if rows else {}) if k.endswith("inclination_deg")), "orbit.inclination_deg")
     out = []
     for r in rows:
-        if r.get("status") != "ok":
+        if r.get("status") not in FINISHED_WORDS:        # ok, or stopped: it tumbled (stop_on_tumble)
             continue
         days = float(r["deorbit_days"]) if r.get("deorbit_days") else None
         tumbled = str(r.get("tumbled", "")).lower() == "true"

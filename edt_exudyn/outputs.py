@@ -243,9 +243,10 @@ def read_timeseries(path) -> dict:
 
 
 def read_run_files(d) -> tuple[dict, dict]:
-    """(time series, summary.json) of a run directory."""
+    """(time series, summary.json of any version read as the current one) of a run directory."""
+    from .summary_schema import read_summary
     d = Path(d)
-    return read_timeseries(d), json.loads((d / "summary.json").read_text())
+    return read_timeseries(d), read_summary(d / "summary.json")
 
 
 def _jsonable(x):

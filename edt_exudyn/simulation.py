@@ -16,6 +16,7 @@ from .attitude import ATTITUDES
 from .context import build_context, model_floor_m  # noqa: F401  (model_floor_m: the engine's API)
 from .recorder import record
 from .status import STATUS_ALTITUDE
+from .summary_schema import read_summary, status_fields
 
 
 @dataclass
@@ -58,13 +59,12 @@ def read_run(directory):
     """The :class:`Result` of a run directory (``edt.read_run(DIR)``), the inverse of
     :meth:`Result.write`: a CSV or Parquet time series, summary.json and nodes.npz, bit for bit
     the columns the run wrote."""
-    import json
     d = Path(directory)
     summary_path = d / "summary.json"
     if outputs.find_timeseries(d) is None or not summary_path.is_file():
         raise CaseError(d, "", "holds no finished run (a time series and summary.json)")
     try:
-        summary = json.loads(summary_path.read_text())
+        summary = read_summary(summary_path)
         inputs = summary["inputs"]
     except (OSError, ValueError, KeyError) as exc:
         raise CaseError(summary_path, "", f"not a run summary ({exc})") from None
@@ -164,7 +164,7 @@ def run_case(case, overrides=(), *, progress=None, stream=None) -> Result:
         "integration_wall_time_s": traj.wall_s,
         "function_evaluations": traj.nfev,
         "simulated_days": float(traj.t_s[-1] / C.SECONDS_PER_DAY),
-        "status": int(traj.status),
+        **status_fields(traj.status),     # status (a word), status_code, schema_version
         "stop_reason": traj.message,
         "success": traj.success,
         "deorbit_days": deorbit_days,

@@ -28,6 +28,21 @@ MESSAGES = {
 }
 SUCCESS = (STATUS_DONE, STATUS_ALTITUDE, STATUS_TUMBLED)
 
+# summary.json's "status" (and sweep.csv's, campaign.json's): one word per way a run ended, the
+# code itself in "status_code" (docs/output-schema.md). "ok": the run answered its question, by
+# reaching the duration or the deorbit event (the stop altitude); "stopped": an optional early
+# stop the case asked for (simulation.stop_on_tumble); "interrupted": a signal, the rows so far
+# kept; "failed": every negative code (the run could not go on).
+STATUS_WORDS = ("ok", "stopped", "interrupted", "failed")
+_WORD_OF_CODE = {STATUS_DONE: "ok", STATUS_ALTITUDE: "ok", STATUS_TUMBLED: "stopped",
+                 STATUS_INTERRUPTED: "interrupted"}
+FINISHED_WORDS = ("ok", "stopped")      # runs that ended as the case asked (``success``)
+
+
+def status_word(code: int) -> str:
+    """The word (STATUS_WORDS) of a status code: 'failed' for any code not named above."""
+    return _WORD_OF_CODE.get(int(code), "failed")
+
 
 def message(status: int) -> str:
     return MESSAGES.get(status, f"error: status {status}")

@@ -11,8 +11,14 @@ Integrity of the file, since a sweep is stopped, killed and restarted:
 - grid values keep full precision in their labels (``repr``), so neighbouring points never
   share a label; a key varied twice is an error;
 - a run that fails is a row (status ``failed``, its message); an interrupted run is not a row
-  (it runs again on restart). Started again with the same command, a sweep skips the rows
-  already there.
+  (it runs again on restart); a run whose worker process died is a failed row (stop reason
+  ``worker died``) that a restart runs again, its new row read in place of the old one.
+  Started again with the same command, a sweep skips the rows already there;
+- ``status`` is summary.json's word (ok / stopped / failed, docs/output-schema.md), the
+  numeric code in ``status_code``.
+
+Local workers are processes of workers.py, not of multiprocessing: they never import the
+caller's main module, so :func:`sweep` works from a script without a main guard or a notebook.
 
 Signals: SIGINT or SIGTERM stops the sweep within a second, ending the running workers; the
 finished rows stay. Workers end with their parent: a local worker whose parent died exits
@@ -29,14 +35,19 @@ import math
 import os
 import threading
 import time
+import types
 from pathlib import Path
 
 from .case import load_case, parse_override
 from .errors import CaseError, Interrupted
 
 RESULT_COLUMNS = ("status", "deorbit_days", "stop_reason", "simulated_days", "final_alt_m", "wall_time_s", "message",
-                  "tumbled", "libration_max_deg")   # the last two: librating attitudes (rigid_bar.py), else empty
-STATUSES = ("ok", "failed")
+                  "tumbled", "libration_max_deg",   # these two: librating attitudes (rigid_bar.py), else empty
+                  "status_code")
+# status: summary.json's word (summary_schema.py, docs/output-schema.md) or "failed" for a run
+# that raised; an interrupted run is no row. Files written before schema version 2 lack status_code.
+STATUSES = ("ok", "stopped", "failed")
+WORKER_DIED = "worker died"        # stop_reason of a row whose worker process died: run again on restart
 MAX_GRID_POINTS = 1_000_000
 WATCH_PERIOD_S = 0.25
 
@@ -77,7 +88,6 @@ def parse_vary(text: str) -> tuple[str, list]:
 
     Every value is checked against the schema here, so that a bad one is reported as the
     --vary value it is, with the real reason, before any run starts."""
-    from .case import _coerce
     if not isinstance(text, str) or "=" not in text:
         raise CaseError("--vary", str(text), "expected KEY=START:STOP:STEP or KEY=V1,V2,...")
     key, spec = text.split("=", 1)
@@ -97,6 +107,11 @@ def parse_vary(text: str) -> tuple[str, list]:
             values = [int(v) for v in values]
     else:
         values = [parse_override(f"{key}={v}")[1] for v in spec.split(",") if v.strip()]
+    return key, _checked_values(key, entry, values, spec)
+
+
+def _checked_values(key, entry, values, spec):
+    from .case import _coerce
     if not values:
         raise CaseError("--vary", key, "no values given")
     for v in values:
@@ -104,7 +119,36 @@ def parse_vary(text: str) -> tuple[str, list]:
     labels = [_label(v) for v in values]
     if len(set(labels)) != len(labels):
         raise CaseError("--vary", key, f"a value is given twice in {spec!r}")
-    return key, values
+    return values
+
+
+def varies_of(vary) -> list[tuple[str, list]]:
+    """[(key, values)] from ``{key: [values]}``, ``{key: "START:STOP:STEP" or "V1,V2"}`` or a
+    list of ``"KEY=SPEC"`` strings (the CLI's --vary), each value checked against the schema."""
+    if isinstance(vary, str):
+        vary = [vary]
+    if not isinstance(vary, dict):
+        return [parse_vary(text) for text in vary]
+    out = []
+    for key, values in vary.items():
+        if isinstance(values, str):
+            out.append(parse_vary(f"{key}={values}"))
+        else:
+            values = list(values) if isinstance(values, (list, tuple, range)) else [values]
+            out.append((key, _checked_values(key, _schema_key(key), values, values)))
+    return out
+
+
+def sweep(case, vary, *, overrides=(), outdir="results", jobs=None, scheduler=None, progress=True, index=False):
+    """``edt.sweep``: run ``case`` over the grid ``vary`` (:func:`varies_of`) with the overrides
+    ``overrides`` (as run_case takes them), on ``jobs`` local worker processes (default: every core) or a Dask ``scheduler``, and
+    return the sweep as :func:`dataframes.read_sweep`'s typed DataFrame (grid order; the varied keys
+    as the index with ``index=True``). Works from a script without a main guard and from a notebook
+    (workers.py); started again, it runs only what is missing (module docstring)."""
+    from .dataframes import read_sweep as read_frame
+    path = run_sweep(case, varies_of(vary), outdir=outdir, base_overrides=overrides, jobs=jobs, scheduler=scheduler,
+                     progress=progress)
+    return read_frame(path.parent, index=index)
 
 
 def grid(varies: list[tuple[str, list]]) -> list[dict]:
@@ -124,19 +168,13 @@ def _label(value) -> str:
     return repr(value) if isinstance(value, (str, float)) else str(value)
 
 
-def _watch_parent(parent_pid):
-    while True:
-        time.sleep(WATCH_PERIOD_S)
-        if os.getppid() != parent_pid:
-            os._exit(3)
-
-
 def _worker_init(parent_pid):
     """Local workers: the parent decides about SIGINT (it ends them); a worker whose parent
     died exits on its own rather than finishing an orphaned run."""
     import signal
+    from .workers import watch_parent
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+    watch_parent(parent_pid)
 
 
 def _dask_task():
@@ -175,12 +213,12 @@ def run_point(case_path: str, base_overrides: list, point: dict) -> dict:
     try:
         case = load_case(case_path, list(base_overrides) + list(point.items()))
         s = run_case(case).summary
-        row.update(status="ok" if s["success"] else "failed", deorbit_days=s["deorbit_days"],
+        row.update(status=s["status"], status_code=s["status_code"], deorbit_days=s["deorbit_days"],
                    stop_reason=s["stop_reason"], simulated_days=s["simulated_days"],
                    final_alt_m=s["final_state"]["alt_m"], message="", tumbled=s.get("tumbled"),
                    libration_max_deg=s.get("libration_max_deg"))
     except Exception as exc:  # a failed run is a row, not the end of the sweep
-        row.update(status="failed", deorbit_days=None, stop_reason="error", simulated_days=None,
+        row.update(status="failed", status_code=None, deorbit_days=None, stop_reason="error", simulated_days=None,
                    final_alt_m=None, message=f"{type(exc).__name__}: {exc}")
     finally:
         done.set()
@@ -191,7 +229,8 @@ def run_point(case_path: str, base_overrides: list, point: dict) -> dict:
 def fingerprint(base, base_overrides, keys) -> dict:
     """What makes two sweeps the same: the case file's content, every --set, the varied keys."""
     from .checkpoint import file_sha256
-    return {"case": base.name, "case_file": str(base.path), "case_file_sha256": file_sha256(base.path),
+    from .summary_schema import SCHEMA_VERSION
+    return {"schema_version": SCHEMA_VERSION, "case": base.name, "case_file": str(base.path), "case_file_sha256": file_sha256(base.path),
             "set": [f"{k}={_label(v)}" for k, v in base_overrides], "vary": list(keys)}
 
 
@@ -234,6 +273,8 @@ class SweepFile:
         rows = list(csv.reader(io.StringIO(raw.decode("utf-8", errors="replace"))))
         if not rows:
             return set()
+        if rows[0] == [f for f in self.fields if f != "status_code"]:
+            self.fields = rows[0]            # a sweep begun before schema version 2: continued in its layout
         if rows[0] != self.fields:
             raise CaseError(self.path, "--vary", f"its columns are {rows[0]}, this sweep writes {self.fields}; "
                             "use another -o")
@@ -241,7 +282,9 @@ class SweepFile:
         for r in rows[1:]:
             if len(r) != len(self.fields) or r[len(self.keys)] not in STATUSES:
                 raise CaseError(self.path, "", f"a row is not a sweep row ({','.join(r)[:80]!r})")
-            done.add(tuple(r[:len(self.keys)]))
+            row = dict(zip(self.fields, r))
+            if row["stop_reason"] != WORKER_DIED and not row["message"].startswith("worker process died"):
+                done.add(tuple(r[:len(self.keys)]))      # a dead worker's point runs again
         return done
 
     def _write_line(self, values):
@@ -260,7 +303,7 @@ class SweepFile:
 
 
 def _interrupted_row(row) -> bool:
-    return str(row.get("stop_reason", "")).startswith("interrupted")
+    return row.get("status") == "interrupted" or str(row.get("stop_reason", "")).startswith("interrupted")
 
 
 def run_sweep(case, varies, *, outdir="results", base_overrides=(), jobs=None, scheduler=None, progress=True):
@@ -332,31 +375,18 @@ def run_sweep(case, varies, *, outdir="results", base_overrides=(), jobs=None, s
     return path
 
 
-def _run_local(jobs, args, record, stop):
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from concurrent.futures.process import BrokenProcessPool
-    from multiprocessing import get_context
+def _died_row(point, why) -> dict:
+    return dict(point, status="failed", status_code=None, deorbit_days=None, stop_reason=WORKER_DIED,
+                simulated_days=None, final_alt_m=None, wall_time_s=None, message=why)
 
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_worker_init,
-                               initargs=(os.getpid(),))
-    try:
-        futures = {pool.submit(run_point, *a): a for a in args}
-        pending = set(futures)
-        while pending and not stop:
-            finished, pending = wait(pending, timeout=WATCH_PERIOD_S, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                try:
-                    record(fut.result())
-                except BrokenProcessPool as exc:
-                    point = futures[fut][2]
-                    record(dict(point, status="failed", deorbit_days=None, stop_reason="error", simulated_days=None,
-                                final_alt_m=None, wall_time_s=None, message=f"worker process died: {exc}"))
-    finally:
-        if stop:
-            # end the running workers now: their runs are not rows and run again on restart
-            for p in list(getattr(pool, "_processes", {}).values()):
-                p.kill()
-        pool.shutdown(wait=True, cancel_futures=True)
+
+def _run_local(jobs, args, record, stop):
+    """The points on ``jobs`` worker processes (workers.py: they never import the caller's main
+    module, so a script without a main guard works); a worker that died gives a failed row
+    that a restart runs again (SweepFile)."""
+    from .workers import run_jobs
+    for a, row, died in run_jobs("edt_exudyn.sweep:run_point", args, jobs, stop):
+        record(row if died is None else _died_row(a[2], died))
 
 
 def _run_dask(scheduler, args, record, stop):
@@ -383,5 +413,24 @@ def _run_dask(scheduler, args, record, stop):
 
 
 def read_sweep(path) -> list[dict]:
+    """The rows of sweep.csv as strings, one per grid point: a point run again (its worker
+    died) is its last row."""
     with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+        rows = list(csv.DictReader(fh))
+    keys = list(rows[0])[:list(rows[0]).index("status")] if rows else []
+    last = {tuple(r[k] for k in keys): r for r in rows}
+    return list(last.values())
+
+
+class _CallableModule(types.ModuleType):
+    """``edt.sweep(...)`` calls :func:`sweep` while ``edt_exudyn.sweep`` stays this module: a
+    function of the package named like the module would hide it (or be hidden by it, depending
+    on which import ran last)."""
+
+    def __call__(self, *args, **kwargs):
+        return sweep(*args, **kwargs)
+
+
+import sys as _sys  # noqa: E402
+
+_sys.modules[__name__].__class__ = _CallableModule

@@ -50,7 +50,7 @@ def column_hashes(case, overrides) -> dict:
     result = run_case(case, overrides)
     out = {k: hashlib.sha256(np.ascontiguousarray(v, dtype=np.float64).tobytes()).hexdigest()[:20]
            for k, v in sorted(result.columns.items())}
-    out["_status"] = result.summary["status"]
+    out["_status"] = result.summary["status_code"]   # the code (summary "status" is its word since schema 2)
     return out
 
 

@@ -101,7 +101,7 @@ def test_floor_impact_with_drag_150km(tmp_path):
                  "output_step_s = 600.0\n")
     res = edt.run_case(p)
     s = res.summary
-    assert s["status"] == S.STATUS_IMPACT and not s["success"] and "90 km" in s["stop_reason"]
+    assert s["status_code"] == S.STATUS_IMPACT and not s["success"] and "90 km" in s["stop_reason"]
     assert res["alt_m"].min() >= 90e3 - 1.0 and res["alt_m"][-1] == pytest.approx(90e3, abs=1.0)
     assert np.all(np.isfinite(res["rho_kg_m3"]))
 
@@ -111,7 +111,7 @@ def test_floor_impact_long_conductive_tether():
     res = edt.run_case("EM1-tape", {"tether.length_m": 1e5, "tether.conductivity_S_m": 1e12,
                                     "simulation.duration_days": 1.0})
     s = res.summary
-    assert s["status"] == S.STATUS_IMPACT and not s["success"]
+    assert s["status_code"] == S.STATUS_IMPACT and not s["success"]
     assert res["alt_m"].min() >= 90e3 - 1.0
 
 
@@ -360,7 +360,7 @@ def test_flexible_run_out_of_physical_bounds_is_not_success():
     res = edt.run_case("EM1-tape", {"tether.attitude": "lumped_mass", "simulation.flex_step_s": 60.0,
                                     "simulation.duration_days": 0.1, "simulation.output_step_s": 600.0})
     s = res.summary
-    assert s["status"] == S.STATUS_UNPHYSICAL and not s["success"]
+    assert s["status_code"] == S.STATUS_UNPHYSICAL and not s["success"]
     assert "physical bounds" in s["stop_reason"] or "destroyed" in s["stop_reason"]
     assert np.all(res["tension_max_N"] < 0.05 * 7e10 * 0.02 * 50e-6)      # the rows kept are within bounds
     assert s["simulated_days"] < 0.1
@@ -421,7 +421,7 @@ def test_flexible_energy_growth_stops_a_300s_generalized_alpha_run():
     res = edt.run_case("EM1-tape", {"tether.attitude": "ancf", "simulation.flex_step_s": 300.0,
                                     "simulation.duration_days": 1.0, "simulation.output_step_s": 600.0})
     s = res.summary
-    assert s["status"] == S.STATUS_UNPHYSICAL and not s["success"]
+    assert s["status_code"] == S.STATUS_UNPHYSICAL and not s["success"]
     assert "internal energy" in s["stop_reason"] and f"{D.ENERGY_BOUND:g} I n^2" in s["stop_reason"]
     assert s["simulated_days"] < 1.0
     # the rows kept are the last good ones: no tumble (rigid-mode libration energy below the
@@ -451,7 +451,7 @@ def test_flexible_energy_bound_stops_and_keeps_the_rows_before(monkeypatch):
                                     "simulation.output_step_s": 60.0, "simulation.flex_step_s": 60.0})
     s = res.summary
     first_past = next(i for i, r in enumerate(seen) if r > 0.6)
-    assert s["status"] == S.STATUS_UNPHYSICAL and "internal energy" in s["stop_reason"]
+    assert s["status_code"] == S.STATUS_UNPHYSICAL and "internal energy" in s["stop_reason"]
     assert first_past > 1 and res["t_s"].size == first_past == len(seen) - 1
     assert s["simulated_days"] * 86400.0 == pytest.approx(res["t_s"][-1])
 
@@ -512,7 +512,7 @@ def test_failed_oml_solve_stops_with_its_status(monkeypatch, attitude):
     res = edt.run_case("EM1-tape", {"tether.attitude": attitude, "simulation.duration_days": 0.01,
                                     "simulation.output_step_s": 60.0})
     s = res.summary
-    assert s["status"] == S.STATUS_OML_FAILED and not s["success"], s["stop_reason"]
+    assert s["status_code"] == S.STATUS_OML_FAILED and not s["success"], s["stop_reason"]
     assert s["stop_reason"].startswith(edt.status.MESSAGES[S.STATUS_OML_FAILED])
     assert res["t_s"].size >= 1 and np.all(np.isfinite(res["x_m"]))
 

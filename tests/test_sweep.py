@@ -1,5 +1,7 @@
 """Sweeps: local processes and a Dask LocalCluster give identical rows; a restart skips the
 rows already recorded; a failed run is a row, not the end of the sweep."""
+from pathlib import Path
+
 import pytest
 
 from edt_exudyn.errors import CaseError
@@ -54,3 +56,96 @@ def test_failed_run_is_recorded(tmp_path, monkeypatch):
     rows = {r["orbit.inclination_deg"]: r for r in read_sweep(path)}
     assert rows["0"]["status"] == rows["90"]["status"] == "ok"
     assert rows["45"]["status"] == "failed" and "integrator exploded" in rows["45"]["message"]
+
+
+# ---- sweeps from scripts (issue 24 item 2) -------------------------------------------------------
+NO_GUARD = """
+import json, sys
+import edt_exudyn as edt
+frame = edt.sweep("OPE9", vary={"orbit.inclination_deg": [90.0, 10.0, 50.0]}, jobs=2, outdir=sys.argv[1],
+                  overrides={"simulation.duration_days": 0.01, "simulation.output_step_s": 300.0}, progress=False)
+print(json.dumps({"inc": frame["orbit.inclination_deg"].tolist(), "status": frame["status"].tolist(),
+                  "code": frame["status_code"].tolist(), "alt": frame["final_alt_m"].tolist(),
+                  "days": frame["simulated_days"].tolist()}))
+"""
+
+
+def test_script_without_main_guard_runs_a_sweep(tmp_path):
+    # multiprocessing's spawn re-runs an unguarded script in each worker (every row "worker died");
+    # the sweep's workers must not. Reference: the same points run in this process.
+    import json
+    import subprocess
+    import sys
+
+    import edt_exudyn as edt
+    script = tmp_path / "plain_script.py"
+    script.write_text(NO_GUARD)
+    p = subprocess.run([sys.executable, str(script), str(tmp_path / "out")], capture_output=True, text=True,
+                       timeout=900, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    assert got["inc"] == [10.0, 50.0, 90.0]                       # grid order, numbers
+    assert got["status"] == ["ok"] * 3 and got["code"] == [0] * 3
+    assert got["days"] == [0.01] * 3
+    for inc, alt in zip(got["inc"], got["alt"]):
+        direct = edt.run_case("OPE9", {"orbit.inclination_deg": inc, "simulation.duration_days": 0.01,
+                                       "simulation.output_step_s": 300.0})
+        assert alt == direct.summary["final_state"]["alt_m"]      # bit for bit through the CSV
+
+
+def _worker_pids():
+    """Process ids of this process's sweep workers (python -m edt_exudyn.workers), from /proc."""
+    import os
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            cmd = (entry / "cmdline").read_bytes()
+        except (OSError, IndexError, ValueError):
+            continue
+        if ppid == os.getpid() and b"edt_exudyn.workers" in cmd:
+            out.append(int(entry.name))
+    return out
+
+
+def test_killed_worker_is_failed_then_rerun(tmp_path):
+    # Reference: the kill itself (SIGKILL of a worker holding a point): that point must be a failed
+    # row, not "ok" nor skipped, and the next call of the same sweep runs it again
+    import os
+    import signal
+    import threading
+    import time
+
+    import edt_exudyn as edt
+    from edt_exudyn.sweep import WORKER_DIED
+    vary = {"orbit.inclination_deg": [10.0, 50.0, 90.0]}
+    overrides = {"simulation.duration_days": 0.3, "simulation.output_step_s": 300.0}
+    killed = []
+
+    def kill_first_worker():
+        deadline = time.monotonic() + 300
+        while not killed and time.monotonic() < deadline:
+            pids = _worker_pids()
+            if pids:
+                time.sleep(0.5)
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_first_worker, daemon=True)
+    killer.start()
+    first = edt.sweep("OPE9", vary, overrides=overrides, jobs=2, outdir=tmp_path, progress=False)
+    killer.join()
+    assert killed, "no worker appeared"
+    dead = first[first["stop_reason"] == WORKER_DIED]
+    assert len(dead) == 1 and set(dead["status"]) == {"failed"} and "worker process died" in dead["message"].iloc[0]
+    assert set(first.loc[first["stop_reason"] != WORKER_DIED, "status"]) == {"ok"}
+    again = edt.sweep("OPE9", vary, overrides=overrides, jobs=2, outdir=tmp_path, progress=False)
+    assert again["orbit.inclination_deg"].tolist() == [10.0, 50.0, 90.0] and set(again["status"]) == {"ok"}
+    assert len((tmp_path / "OPE9" / "sweep.csv").read_text().splitlines()) == 1 + 3 + 1   # the rerun appended
+    # the rerun point's row equals the other rows' physics: the same run as in this process
+    inc = dead["orbit.inclination_deg"].iloc[0]
+    direct = edt.run_case("OPE9", dict(overrides, **{"orbit.inclination_deg": inc}))
+    assert again.set_index("orbit.inclination_deg").loc[inc, "final_alt_m"] == direct.summary["final_state"]["alt_m"]
