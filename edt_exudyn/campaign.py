@@ -376,7 +376,9 @@ def ope_checks(name, ts, summary, quick):
     raan_rate = secular_slope(ts, np.unwrap(np.radians(ts["raan_deg"])), circular)
     argp_rate = secular_slope(ts, np.unwrap(np.radians(ts["argp_deg"])), circular)
     metrics.update(final_a_m=float(ts["a_m"][-1]), final_e=float(ts["e"][-1]), final_inc_deg=float(ts["inc_deg"][-1]),
-                   raan_rate_deg_day=math.degrees(raan_rate) * 86400, argp_rate_deg_day=math.degrees(argp_rate) * 86400)
+                   raan_rate_deg_day=math.degrees(raan_rate) * 86400)
+    if not circular:          # on e = 0 the perigee is undefined: its "rate" is noise, not a figure of merit
+        metrics["argp_rate_deg_day"] = math.degrees(argp_rate) * 86400
     if gravity == "kepler":
         a0 = ts["a_m"][0]
         checks.append(_check(f"{name}: a constant, max |a/a0 - 1|", "OPE", float(np.max(np.abs(ts["a_m"] / a0 - 1))),
@@ -545,10 +547,11 @@ def evaluate(work: Path, job_list, map_files, *, mode, failures):
         cases[job.name] = {"group": job.group, "status": summary["status"], "status_code": summary.get("status_code"),
                            "stop_reason": summary["stop_reason"], "metrics": metrics, "dir": str(d),
                            "case": job.case, "overrides": list(job.overrides)}
+        # one clock: the run's whole wall time (tables, integration, recording) for both columns
         costs.append({"what": job.name, "wall_time_s": summary["wall_time_s"],
                       "simulated_days": summary["simulated_days"],
-                      "sim_days_per_s": summary["simulated_days"] / summary["integration_wall_time_s"]
-                      if summary.get("integration_wall_time_s") else None})
+                      "sim_days_per_s": summary["simulated_days"] / summary["wall_time_s"]
+                      if summary.get("wall_time_s") else None})
     cc_file = work / "crosscheck" / "crosscheck.json"
     crosscheck = None
     if cc_file.exists():

@@ -96,4 +96,6 @@ def read_sweep(directory, *, index=False):
     if keys:                         # a point run again (its worker died, sweep.py) is its last row
         frame = frame.drop_duplicates(keys, keep="last")
     frame = frame.sort_values(keys, kind="stable").reset_index(drop=True) if keys else frame
+    # what the sweep plots need to draw the frame without the directory (sweep_plots.sweep_data)
+    frame.attrs.update(name=path.parent.name, directory=str(path.parent), vary=list(keys))
     return frame.set_index(keys) if index and keys else frame

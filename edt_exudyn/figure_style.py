@@ -54,3 +54,17 @@ def readable_log(axis):
     axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     axis.set_major_formatter(ScalarFormatter())
     axis.set_minor_formatter(NullFormatter())
+
+
+MIN_SAMPLES = 10       # fewer points than this in a panel: it says so rather than look empty
+
+
+def note_sparse(ax, n: int, what: str) -> bool:
+    """Write on ``ax`` that only ``n`` samples (``what``) are drawn, when n < MIN_SAMPLES (a short
+    run, e.g. the quick campaign); returns whether it did."""
+    if n >= MIN_SAMPLES:
+        return False
+    ax.text(0.5, 0.5, f"only {n} sample{'s' if n != 1 else ''} {what}\n(fewer than {MIN_SAMPLES}: too few "
+            "to read a curve; a longer run fills this panel)", transform=ax.transAxes, ha="center", va="center",
+            fontsize="small", color="0.25", bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.6"})
+    return True

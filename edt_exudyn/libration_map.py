@@ -57,15 +57,16 @@ def is_libration_map(sweep_dirs) -> bool:
 
 def _rows(sweep_dir):
     """(inclination, deorbit days or None, tumbled, simulated days) of the sweep's finished runs."""
+    import math
+    from .dataframes import read_sweep
     from .status import FINISHED_WORDS
-    from .sweep import read_sweep
-    rows = read_sweep(Path(sweep_dir) / "sweep.csv")
-    key = next((k for k in (rows[0] if rows else {}) if k.endswith("inclination_deg")), "orbit.inclination_deg")
+    frame = read_sweep(Path(sweep_dir))
+    key = next((k for k in frame.columns if k.endswith("inclination_deg")), "orbit.inclination_deg")
     out = []
-    for r in rows:
+    for r in frame.to_dict("records"):
         if r.get("status") not in FINISHED_WORDS:        # ok, or stopped: it tumbled (stop_on_tumble)
             continue
-        days = float(r["deorbit_days"]) if r.get("deorbit_days") else None
+        days = float(r["deorbit_days"]) if not math.isnan(float(r["deorbit_days"])) else None
         tumbled = str(r.get("tumbled", "")).lower() == "true"
         out.append((float(r[key]), days, tumbled, float(r["simulated_days"])))
     return sorted(out)

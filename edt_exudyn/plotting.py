@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import constants as C
-from .figure_style import pyplot, readable_log, save
+from .figure_style import note_sparse, pyplot, readable_log, save
 from .outputs import read_timeseries
 from .summary_schema import read_summary
 
@@ -237,8 +237,17 @@ def plot_run(rundir: Path, *, animate=False, overlays=None, baselines=None) -> l
     another model, see :func:`run_overlay`); ``baselines``: label -> (columns, summary) drawn on
     the deorbit figure with the deorbit-time gain (baseline.py), and dashed on the others."""
     rundir = Path(rundir)
-    ts = read_timeseries(rundir)
-    summary = read_summary(rundir / "summary.json")
+    return draw_run(rundir, read_timeseries(rundir), read_summary(rundir / "summary.json"), animate=animate,
+                    overlays=overlays, baselines=baselines)
+
+
+def draw_run(rundir: Path, ts: dict, summary: dict, *, arrays=None, animate=False, overlays=None,
+             baselines=None) -> list[Path]:
+    """:func:`plot_run`'s figures from a run's columns and summary in memory (``Result.plot``),
+    written into ``rundir``; ``arrays``: the flexible run's nodes.npz arrays (default: the file
+    in ``rundir``, if any)."""
+    rundir = Path(rundir)
+    ts = dict(ts)               # the derived columns drawn (B in NED) stay out of the caller's dict
     name = rundir.name
     overlays = dict(overlays or {}, **{k: cols for k, (cols, _) in (baselines or {}).items()})
     series = run_series(ts, summary, overlays)
@@ -260,9 +269,9 @@ def plot_run(rundir: Path, *, animate=False, overlays=None, baselines=None) -> l
     if "current_duty" in ts:
         out.append(time_panels(rundir / "libration_control.png", f"{name}: decay, libration and duty cycle", series,
                                LIBRATION_PANELS, period_s=period))
-    if (rundir / "nodes.npz").exists():
+    if arrays or (rundir / "nodes.npz").exists():
         from .tether.plots import plot_flexible
-        out += plot_flexible(rundir, animate=animate)
+        out += plot_flexible(rundir, animate=animate, nodes=arrays or None, ts=ts)
     return out
 
 
@@ -318,11 +327,16 @@ def current_law_figure(path, runs) -> Path:
         ax.plot(grid, 0.3 * grid ** 1.5, "k--", lw=1, label=LAW_LABELS["short"])
         ax.plot(grid[grid >= 1.5], 1 - 1 / grid[grid >= 1.5], "k:", lw=1, label=LAW_LABELS["long"])
         if case.electric.emitter_drop_V != 0.0 and case.electric.mode == "passive":
+            filtered = 0
             for target in PHI_C_FILTERS[case.tether.cross_section]:
                 sel = ok & (np.abs(phic - target) <= PHI_C_WIDTH)
+                filtered += int(np.count_nonzero(sel))
                 line = ax.plot(xi[sel], iav[sel], "o", ms=3.5, label=rf"run, $\phi_C$ = {target:+.2f} $\pm$ {PHI_C_WIDTH}")
                 ax.plot(grid, _law_curve(case, target, grid), "-", lw=1, color=line[0].get_color(),
                         label=rf"accurate OML solver, $\phi_C$ = {target:+.2f}")
+        if not note_sparse(ax, int(np.count_nonzero(ok)), "with a finite current") and \
+                case.electric.emitter_drop_V != 0.0 and case.electric.mode == "passive":
+            note_sparse(ax, filtered, rf"within $\pm${PHI_C_WIDTH} of the $\phi_C$ filters")
         for label, cols in (extra[0] if extra else {}).items():
             if "xi_t" in cols and "i_av" in cols:
                 ax.plot(cols["xi_t"], cols["i_av"], "x", ms=3, color="0.2", label=label)
@@ -365,6 +379,7 @@ def active_mode_figure(path, em4, em5) -> Path:
                     f"{EM4_LSTAR_BAND[0]} < L*/L_b < {EM4_LSTAR_BAND[1]} ({np.count_nonzero(sel)} samples)")
             ax.set_xscale("log")
             ax.set_xlabel(r"$W_e / (\sigma_t E_m^2 A_t L)$ (-)")
+            note_sparse(ax, int(np.count_nonzero(sel)), f"with {EM4_LSTAR_BAND[0]} < L*/L_b < {EM4_LSTAR_BAND[1]}")
         else:
             x = case.tether_total_length_m / ts["Lstar_m"]
             sel = ok & (w > EM5_POWER_BAND[0]) & (w < EM5_POWER_BAND[1])
@@ -372,24 +387,34 @@ def active_mode_figure(path, em4, em5) -> Path:
             ax.plot(x[sel], iav[sel], "o", ms=3.5, label=f"{model_label(summary['inputs'])}\n"
                     f"{EM5_POWER_BAND[0]} < W_e/(sigma E_m^2 A L) < {EM5_POWER_BAND[1]} ({np.count_nonzero(sel)} samples)")
             ax.set_xlabel(r"$L / L_*$ (-)")
+            note_sparse(ax, int(np.count_nonzero(sel)), f"with {EM5_POWER_BAND[0]} < W_e/(sigma E_m^2 A L) < "
+                        f"{EM5_POWER_BAND[1]}")
         ax.set_title(f"{which}: active mode (thrust), E_m < 0")
         ax.legend(loc="best")
     return save(fig, path)
 
 
-def plot_sweep_map(sweep_dirs, out_path=None, *, overlays=None) -> Path:
-    """The figure of one or more sweeps (sweep_plots.py: deorbit time against inclination, the
+def plot_sweep_map(sweep_dirs, out_path=None, *, overlays=None, deorbit_label=None) -> Path:
+    """The figure of one or more sweeps (directories, or read_sweep's DataFrames) (sweep_plots.py: deorbit time against inclination, the
     paper's Fig. 8, or against any varied key, a heat map for two keys), one panel each, saved
     as ``out_path`` (default ``deorbit_map.png`` in the first sweep directory). ``overlays``:
-    sweep name -> {label: [(inclination_deg, deorbit_days), ...]} from other simulators."""
+    sweep name -> {label: [(inclination_deg, deorbit_days), ...]} from other simulators;
+    ``deorbit_label``: the axis label of the deorbit time (default "deorbit time (days)")."""
     from .libration_map import is_libration_map, plot_libration_map
-    from .sweep_plots import sweep_figure
-    sweep_dirs = [Path(d) for d in sweep_dirs]
-    if is_libration_map(sweep_dirs):      # ALV, rigid-bar and flexible sweeps on one map
-        return plot_libration_map(sweep_dirs, out_path)
-    fig = sweep_figure(sweep_dirs, overlays=overlays)
-    path = Path(out_path) if out_path else sweep_dirs[0] / "deorbit_map.png"
+    from .sweep_plots import sweep_data, sweep_figure
+    sweeps = [d if hasattr(d, "columns") else Path(d) for d in sweep_dirs]
+    if all(isinstance(d, Path) for d in sweeps) and is_libration_map(sweeps):   # ALV, rigid-bar and flexible sweeps
+        return plot_libration_map(sweeps, out_path)
+    fig = sweep_figure(sweeps, overlays=overlays, **({"deorbit_label": deorbit_label} if deorbit_label else {}))
+    path = Path(out_path) if out_path else sweep_data(sweeps[0])[0] / "deorbit_map.png"
     return save(fig, path)
+
+
+def plot_sweep(sweep, out_path=None, *, overlays=None) -> Path:
+    """``edt.plot_sweep``: the figure ``edt-exudyn plot SWEEP_DIR`` draws, of a sweep directory
+    or of the DataFrame ``edt.sweep`` / ``edt.read_sweep`` returned (no file read for it);
+    saved as ``out_path`` (default: deorbit_map.png in the sweep's directory)."""
+    return plot_sweep_map([sweep], out_path, overlays=overlays)
 
 
 def energy_balance_figure(path, ts, energy_change_J_kg, work_J_kg, label) -> Path:

@@ -58,7 +58,8 @@ def _img(path: Path, caption: str) -> str:
 def _table(head, rows) -> str:
     h = "".join(f"<th>{_esc(c)}</th>" for c in head)
     body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
+    # a table wider than the page scrolls inside its own box (the page itself never does)
+    return f"<div class='table'><table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table></div>"
 
 
 def _verdict(passed) -> str:
@@ -77,15 +78,26 @@ def checks_table(checks) -> str:
     return _table(["check", "value", "tolerance", "verdict", "samples", "reference"], rows)
 
 
+# a figure of merit's unit from its name's suffix (longest first); no suffix: dimensionless
+METRIC_UNITS = (("_deg_day", "deg/day"), ("_days", "days"), ("_J_kg", "J/kg"), ("_deg", "deg"), ("_N", "N"),
+                ("_W", "W"), ("_A", "A"), ("_m", "m"), ("_s", "s"))
+
+
+def metric_header(key: str) -> str:
+    """'final a (m)' for final_a_m: the quantity in words, its unit in parentheses ('1': none)."""
+    for suffix, unit in METRIC_UNITS:
+        if key.endswith(suffix):
+            return f"{key[:-len(suffix)].replace('_', ' ')} ({unit})"
+    return f"{key.replace('_', ' ')} (1)"
+
+
 def _metrics_table(campaign, group) -> str:
-    rows = []
-    for name, entry in campaign["cases"].items():
-        if entry["group"] != group:
-            continue
-        metrics = ", ".join(f"{_esc(k)} = {_num(v, '{:.6g}')}" for k, v in entry["metrics"].items())
-        rows.append([_esc(name), _esc(entry["status"]), _esc(entry.get("stop_reason", entry.get("message", ""))),
-                     metrics])
-    return _table(["case", "status", "stop reason", "figures of merit"], rows)
+    """The group's cases, one row each, one column per figure of merit (a blank where a case has none)."""
+    entries = {n: e for n, e in campaign["cases"].items() if e["group"] == group}
+    keys = list(dict.fromkeys(k for e in entries.values() for k in e["metrics"]))
+    rows = [[_esc(name), _esc(e["status"]), _esc(e.get("stop_reason", e.get("message", "")))]
+            + [_num(e["metrics"].get(k), "{:.6g}") for k in keys] for name, e in entries.items()]
+    return _table(["case", "status", "stop reason"] + [metric_header(k) for k in keys], rows)
 
 
 def _ts(work, name):
@@ -172,8 +184,9 @@ def _figures(campaign, work, overlays, map_overrides):
             for name, paths in tempest.get("maps", {}).items():
                 stop = _ts_stop_altitude(name, map_overrides)
                 over[name] = {"TeMPEST-C (IGRF-95, IRI-90, MSIS-86, no J2)": map_points(paths, stop)}
-        png = plot_sweep_map(maps, fig_dir / "fig8_deorbit_map.png", overlays=over)
-        out["per"].append((png, "Fig. 8 counterpart: deorbit time against inclination, PER1 (tape) and PER2 (round)"))
+        what = map_quantity(campaign, map_overrides)
+        png = plot_sweep_map(maps, fig_dir / "fig8_deorbit_map.png", overlays=over, deorbit_label=f"{what} (days)")
+        out["per"].append((png, f"Fig. 8 counterpart: {what} against inclination, PER1 (tape) and PER2 (round)"))
     return out
 
 
@@ -183,7 +196,20 @@ def _ts_stop_altitude(name, map_overrides) -> float:
     return load_case(name, list(map_overrides)).simulation.stop_altitude_m
 
 
-def _deorbit_table(campaign) -> str:
+def map_quantity(campaign, map_overrides) -> str:
+    """What the maps' runs measured: the deorbit time, or in quick mode the time of the shorter
+    drop they ran ('time to a 60 km perigee drop (565 to 505 km)')."""
+    if campaign["mode"] != "quick" or not campaign["maps"]:
+        return "deorbit time"
+    from .case import load_case
+    from .constants import R_EARTH_M
+    case = load_case(next(iter(campaign["maps"])), list(map_overrides))
+    perigee_km = (case.orbit.semi_major_axis_m * (1 - case["orbit.eccentricity"]) - R_EARTH_M) / 1e3
+    stop_km = case.simulation.stop_altitude_m / 1e3
+    return f"time to a {perigee_km - stop_km:.0f} km perigee drop ({perigee_km:.0f} to {stop_km:.0f} km)"
+
+
+def _deorbit_table(campaign, what="deorbit time") -> str:
     names = list(campaign["maps"])
     incs = sorted({r["inclination_deg"] for m in campaign["maps"].values() for r in m["rows"]})
     by = {n: {r["inclination_deg"]: r for r in campaign["maps"][n]["rows"]} for n in names}
@@ -195,7 +221,7 @@ def _deorbit_table(campaign) -> str:
             cells.append(_num(r["deorbit_days"], "{:.2f}") if r and r["deorbit_days"] is not None
                          else (_esc(r["status"]) if r else "&ndash;"))
         rows.append(cells)
-    return _table(["inclination (deg)"] + [f"{n} deorbit time (days)" for n in names], rows)
+    return _table(["inclination (deg)"] + [f"{n}: {what} (days)" for n in names], rows)
 
 
 def _comparison(comparison) -> str:
@@ -214,7 +240,8 @@ STYLE = """body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em;
 table{border-collapse:collapse;margin:0.6em 0;font-size:0.85em}td,th{border:1px solid #bbb;padding:3px 6px;
 text-align:left;vertical-align:top}th{background:#eee}figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}
 figcaption{font-size:0.85em;color:#555}.pass{color:#176b1d;font-weight:bold}.fail{color:#b00;font-weight:bold}
-.na{color:#888}nav a{margin-right:0.8em}section{border-top:2px solid #ccc;margin-top:1.5em}"""
+.na{color:#888}nav a{margin-right:0.8em}section{border-top:2px solid #ccc;margin-top:1.5em}
+div.table{overflow-x:auto;max-width:100%}code,td{overflow-wrap:anywhere}"""
 
 
 def write_report(path, campaign, work, *, map_overrides, overlays=None, comparison=None) -> Path:
@@ -255,7 +282,11 @@ def write_report(path, campaign, work, *, map_overrides, overlays=None, comparis
     else:
         body["curved-tether"].append("<p class='fail'>The curved-tether check did not run.</p>")
     body["flexible"].append(_metrics_table(campaign, "flexible"))
-    body["per"] += [_deorbit_table(campaign), checks_table(by_group.get("PER", []))]
+    what = map_quantity(campaign, map_overrides)
+    if what != "deorbit time":
+        body["per"].append(f"<p>Quick mode: the maps ran to a shorter stop, so the table gives the {_esc(what)}, "
+                           "not the deorbit time (the descent to 200 km of the paper's Fig. 8).</p>")
+    body["per"] += [_deorbit_table(campaign, what), checks_table(by_group.get("PER", []))]
     tempest = (overlays or {}).get("tempest")
     if tempest:
         found = [[_esc(n), _esc(p.name)] for n, p in tempest["runs"].items()]
@@ -275,7 +306,9 @@ def write_report(path, campaign, work, *, map_overrides, overlays=None, comparis
                                 + [["python", _esc(campaign.get("python", ""))]])]
     costs = campaign["costs"]
     total = sum(c["wall_time_s"] or 0.0 for c in costs)
-    body["costs"] += [_table(["run", "wall time (s)", "simulated days", "simulated days per second"],
+    body["costs"] += ["<p>One clock: each run's own wall time, from its start to its summary (environment "
+                      "tables, integration and recording); the rate divides the simulated days by that same time.</p>",
+                      _table(["run", "run wall time (s)", "simulated days", "simulated days per run wall second"],
                              [[_esc(c["what"]), _num(c["wall_time_s"], "{:.2f}"), _num(c.get("simulated_days"), "{:.3f}"),
                                _num(c.get("sim_days_per_s"), "{:.1f}")] for c in costs]),
                       f"<p>Sum of the run wall times: {total:.1f} s (runs in parallel; the campaign's wall time is "

@@ -41,6 +41,13 @@ class Result:
         from .dataframes import to_xarray
         return to_xarray(self)
 
+    def plot(self, outdir="results", **options) -> list:
+        """The figures ``edt-exudyn plot`` draws of this run (PNG and SVG, into ``outdir/NAME``),
+        from the columns in memory: nothing is written or read back but the figures. ``options``:
+        those of plotting.draw_run (overlays, baselines, animate). Returns the PNG paths."""
+        from .plotting import draw_run
+        return draw_run(Path(outdir) / self.case.name, self.columns, self.summary, arrays=self.arrays, **options)
+
     def write(self, outdir="results", *, timeseries=True) -> Path:
         """Write ``outdir/NAME/timeseries.csv`` (or ``.parquet``: ``simulation.output_format``; unless
         already streamed: ``timeseries=False``) and

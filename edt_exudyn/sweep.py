@@ -33,13 +33,12 @@ import itertools
 import json
 import math
 import os
-import threading
-import time
 import types
 from pathlib import Path
 
 from .case import load_case, parse_override
 from .errors import CaseError, Interrupted
+from .sweep_point import run_point  # noqa: F401  (the sweep's API; Dask ships it by name)
 
 RESULT_COLUMNS = ("status", "deorbit_days", "stop_reason", "simulated_days", "final_alt_m", "wall_time_s", "message",
                   "tumbled", "libration_max_deg",   # these two: librating attitudes (rigid_bar.py), else empty
@@ -175,55 +174,6 @@ def _worker_init(parent_pid):
     from .workers import watch_parent
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     watch_parent(parent_pid)
-
-
-def _dask_task():
-    """(worker, key) of the Dask task running in this thread, or None outside Dask."""
-    try:
-        from distributed import get_worker
-        from distributed.worker import thread_state
-        return get_worker(), thread_state.key
-    except (ImportError, ValueError, AttributeError):
-        return None
-
-
-def _watch_dask_task(task, done: threading.Event):
-    """Stop the run when the scheduler has released the task (its client, the sweep, is gone)."""
-    import signal
-    from . import interrupt
-    worker, key = task
-    while not done.wait(WATCH_PERIOD_S):
-        ts = worker.state.tasks.get(key)
-        if ts is None or ts.state in ("cancelled", "released", "forgotten"):
-            for request in list(interrupt._active):
-                request.set(signal.SIGTERM)
-            return
-
-
-def run_point(case_path: str, base_overrides: list, point: dict) -> dict:
-    """One run of the sweep (module level, so that process pools and Dask can ship it)."""
-    from .simulation import run_case
-
-    t0 = time.perf_counter()
-    row = dict(point)
-    done = threading.Event()
-    task = _dask_task()      # read in the task's own thread (thread-local)
-    if task is not None:
-        threading.Thread(target=_watch_dask_task, args=(task, done), daemon=True).start()
-    try:
-        case = load_case(case_path, list(base_overrides) + list(point.items()))
-        s = run_case(case).summary
-        row.update(status=s["status"], status_code=s["status_code"], deorbit_days=s["deorbit_days"],
-                   stop_reason=s["stop_reason"], simulated_days=s["simulated_days"],
-                   final_alt_m=s["final_state"]["alt_m"], message="", tumbled=s.get("tumbled"),
-                   libration_max_deg=s.get("libration_max_deg"))
-    except Exception as exc:  # a failed run is a row, not the end of the sweep
-        row.update(status="failed", status_code=None, deorbit_days=None, stop_reason="error", simulated_days=None,
-                   final_alt_m=None, message=f"{type(exc).__name__}: {exc}")
-    finally:
-        done.set()
-    row["wall_time_s"] = time.perf_counter() - t0
-    return row
 
 
 def fingerprint(base, base_overrides, keys) -> dict:
@@ -385,7 +335,7 @@ def _run_local(jobs, args, record, stop):
     module, so a script without a main guard works); a worker that died gives a failed row
     that a restart runs again (SweepFile)."""
     from .workers import run_jobs
-    for a, row, died in run_jobs("edt_exudyn.sweep:run_point", args, jobs, stop):
+    for a, row, died in run_jobs(args, jobs, stop):
         record(row if died is None else _died_row(a[2], died))
 
 

@@ -7,7 +7,8 @@
 - two numeric keys: a heat map of the deorbit time (or the final altitude) with contours;
 - a key that is not numeric: a bar chart.
 
-The data come from :func:`dataframes.read_sweep` (typed, grid order).
+The data come from :func:`dataframes.read_sweep` (typed, grid order), read from the sweep's
+directory or handed over as the DataFrame itself (``edt.plot_sweep(edt.sweep(...))``).
 """
 from __future__ import annotations
 
@@ -32,16 +33,20 @@ def varied_keys(directory: Path, frame) -> list:
     return list(frame.columns[:list(frame.columns).index("status")])
 
 
-def _figure_of_merit(ok):
-    """(column, axis label, log scale) the panel draws: the deorbit time where runs deorbited."""
+DEORBIT_LABEL = "deorbit time (days)"
+
+
+def _figure_of_merit(ok, deorbit_label=DEORBIT_LABEL):
+    """(column, axis label, log scale) the panel draws: the deorbit time where runs deorbited
+    (``deorbit_label``: what the stop altitude makes of it, e.g. a perigee drop in quick mode)."""
     if ok["deorbit_days"].notna().any():
-        return "deorbit_days", "deorbit time (days)", True
+        return "deorbit_days", deorbit_label, True
     return "final_alt_m", "final altitude (m)", False
 
 
-def _line_panel(ax, d, frame, key, overlays, model_label):
+def _line_panel(ax, d, frame, key, overlays, model_label, deorbit_label=DEORBIT_LABEL):
     ok = frame[frame["status"] == "ok"]
-    column, ylabel, log = _figure_of_merit(ok)
+    column, ylabel, log = _figure_of_merit(ok, deorbit_label)
     pts = ok[ok[column].notna()].sort_values(key)
     if len(pts):
         ax.plot(pts[key], pts[column], "o-", label=f"{d.name}: edt_exudyn ({model_label})")
@@ -89,21 +94,33 @@ def _bar_panel(ax, d, frame, key):
     ax.set_title(d.name)
 
 
-def sweep_figure(sweep_dirs, *, overlays=None, model_label="ALV, EGM2008 4x4, IGRF-14, IRI, NRLMSISE-00"):
-    """The figure (module docstring) of one or more sweep directories, one panel each."""
-    import pandas as pd
+def sweep_data(source):
+    """(name as a Path, frame, varied keys) of a sweep directory or of read_sweep's DataFrame
+    (``edt.sweep``'s result: its ``attrs`` name the sweep; keys as its index are columns again)."""
     from .dataframes import read_sweep
+    if hasattr(source, "columns"):
+        frame = source.reset_index() if "status" in source.columns and source.index.names[0] is not None else source
+        keys = list(source.attrs.get("vary") or frame.columns[:list(frame.columns).index("status")])
+        return Path(source.attrs.get("directory", source.attrs.get("name", "sweep"))), frame, keys
+    d = Path(source)
+    frame = read_sweep(d)
+    return d, frame, varied_keys(d, frame)
+
+
+def sweep_figure(sweeps, *, overlays=None, model_label="ALV, EGM2008 4x4, IGRF-14, IRI, NRLMSISE-00",
+                 deorbit_label=DEORBIT_LABEL):
+    """The figure (module docstring) of one or more sweeps (directories or read_sweep's
+    DataFrames, :func:`sweep_data`), one panel each."""
+    import pandas as pd
     from .figure_style import pyplot
     plt = pyplot()
-    sweep_dirs = [Path(d) for d in sweep_dirs]
-    fig, axes = plt.subplots(len(sweep_dirs), 1, figsize=(8, 3.2 * len(sweep_dirs) + 0.6), squeeze=False,
+    sweeps = [sweep_data(s) for s in sweeps]
+    fig, axes = plt.subplots(len(sweeps), 1, figsize=(8, 3.2 * len(sweeps) + 0.6), squeeze=False,
                              layout="constrained")
-    for ax, d in zip(axes[:, 0], sweep_dirs):
-        frame = read_sweep(d)
-        keys = varied_keys(d, frame)
+    for ax, (d, frame, keys) in zip(axes[:, 0], sweeps):
         numeric = [k for k in keys if pd.api.types.is_numeric_dtype(frame[k])]
         if len(keys) == 1 and numeric:
-            _line_panel(ax, d, frame, keys[0], overlays, model_label)
+            _line_panel(ax, d, frame, keys[0], overlays, model_label, deorbit_label)
         elif len(keys) == 2 and len(numeric) == 2:
             _heat_panel(fig, ax, d, frame, keys)
         else:

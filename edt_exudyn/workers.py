@@ -6,9 +6,8 @@ the sweep once more inside every worker, and each dies. These workers are a fres
 running this module: nothing of the caller's script or notebook is imported, with or without
 a guard.
 
-The protocol: the parent writes a job frame ``(target, args)`` on the worker's stdin
-(``target`` "module:function", looked up by name), the worker answers with one frame holding
-``target(*args)``. A frame is an 8-byte little-endian length, then a pickle. The worker answers
+The protocol: the parent writes a job frame, the arguments of sweep_point.run_point, on the
+worker's stdin; the worker answers with one frame holding the row it returns. A frame is an 8-byte little-endian length, then a pickle. The worker answers
 on a copy of its stdout and points fd 1 at stderr, so a print in a run cannot corrupt a frame.
 A worker that ends without answering (killed, out of memory, a crash) is reported as dead for
 the job it held (:func:`run_jobs`); the next job gets a new worker.
@@ -23,7 +22,6 @@ import subprocess
 import sys
 import threading
 import time
-from importlib import import_module
 from pathlib import Path
 
 WATCH_PERIOD_S = 0.25
@@ -57,11 +55,6 @@ def watch_parent(parent_pid):
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _call(target: str, args):
-    module, _, name = target.partition(":")
-    return getattr(import_module(module), name)(*args)
-
-
 def main(argv=None) -> int:
     """The worker's loop: answer every job frame on stdin until it closes."""
     import signal
@@ -71,9 +64,10 @@ def main(argv=None) -> int:
     sys.stdout = sys.stderr
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the parent decides about Ctrl-C (it ends us)
     watch_parent(int(argv[0]))
+    from .sweep_point import run_point
     jobs = sys.stdin.buffer
     while (job := read_frame(jobs)) is not None:
-        write_frame(answers, _call(*job))
+        write_frame(answers, run_point(*job))
     return 0
 
 
@@ -92,14 +86,14 @@ def _serve(slot_jobs, answers, stop, live):
     try:
         while not stop:
             try:
-                target, args = slot_jobs.get_nowait()
+                args = slot_jobs.get_nowait()
             except queue.Empty:
                 return
             if proc is None:
                 proc = _start_worker()
                 live.append(proc)
             try:
-                write_frame(proc.stdin, (target, args))
+                write_frame(proc.stdin, args)
                 result = read_frame(proc.stdout)
             except OSError:                    # a broken pipe: the worker is gone
                 result = None
@@ -118,14 +112,14 @@ def _serve(slot_jobs, answers, stop, live):
         answers.put(_SLOT_DONE)
 
 
-def run_jobs(target: str, jobs, workers: int, stop):
-    """Run ``target(*args)`` for each ``args`` in ``jobs`` on ``workers`` worker processes;
+def run_jobs(jobs, workers: int, stop):
+    """Run ``sweep_point.run_point(*args)`` for each ``args`` in ``jobs`` on ``workers`` worker processes;
     yields ``(args, result, None)`` or ``(args, None, why)`` for a worker that died, as each
     ends. ``stop`` (interrupt.stop_requests): once true, the workers are killed and nothing
     more is yielded (their jobs did not end)."""
     todo = queue.Queue()
     for args in jobs:
-        todo.put((target, args))
+        todo.put(args)
     answers, live = queue.Queue(), []
     slots = [threading.Thread(target=_serve, args=(todo, answers, stop, live), daemon=True)
              for _ in range(max(1, min(workers, todo.qsize())))]

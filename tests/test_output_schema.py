@@ -76,3 +76,19 @@ def test_version_1_summary_reads_and_plots(tmp_path):
     assert d / "deorbit.png" in figures and all(f.is_file() and f.stat().st_size > 0 for f in figures)
     # upgrading a current summary changes nothing
     assert upgrade_summary(result.summary) == result.summary
+
+
+def test_result_plot_draws_the_cli_figures_from_memory(tmp_path):
+    # Reference: the figures plot_run draws from the run's files (what `edt-exudyn plot` does):
+    # Result.plot, from the columns in memory, gives the same files, byte for byte
+    from edt_exudyn.plotting import plot_run
+    result = edt.run_case("OPE9", dict(SHORT, **{"simulation.stop_altitude_km": 599.0,
+                                                 "simulation.duration_days": 0.2}))
+    before = {k: v.copy() for k, v in result.columns.items()}
+    in_memory = result.plot(tmp_path / "memory")
+    assert set(result.columns) == set(before)          # drawing adds no column to the result
+    assert not (tmp_path / "memory" / "OPE9" / "timeseries.csv").exists()
+    from_disk = plot_run(result.write(tmp_path / "disk"))
+    assert [p.name for p in in_memory] == [p.name for p in from_disk] and "deorbit.png" in [p.name for p in in_memory]
+    for a, b in zip(in_memory, from_disk):
+        assert a.read_bytes() == b.read_bytes(), a.name

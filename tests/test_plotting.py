@@ -5,8 +5,11 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+from pathlib import Path
+
 import numpy as np
 
+import edt_exudyn as edt
 from edt_exudyn import cli
 from edt_exudyn.outputs import read_timeseries
 from edt_exudyn.plotting import run_overlay
@@ -155,3 +158,23 @@ def test_plot_baseline_drag_runs_the_case_without_the_lorentz_force_and_reuses_i
     label, (cols, again) = baseline_run(run, "drag")
     assert (base / "summary.json").stat().st_mtime_ns == stamp and again == summary   # reused, not rerun
     assert (run / "deorbit.png").is_file()
+
+
+def test_a_panel_with_fewer_than_10_samples_says_so(tmp_path, monkeypatch):
+    # Reference: the number of band samples each panel actually draws (its marker line's data)
+    from edt_exudyn import plotting
+    figures = []
+    monkeypatch.setattr(plotting, "save", lambda fig, path: figures.append(fig) or Path(path))
+    em4 = edt.run_case("EM4-round", {"simulation.duration_days": 0.02})
+    em5 = edt.run_case("EM5-round", {"simulation.duration_days": 0.02})
+    plotting.active_mode_figure(tmp_path / "fig7.png", (em4.columns, em4.summary), (em5.columns, em5.summary))
+    noted = 0
+    for ax in figures[0].axes:
+        band = [line for line in ax.lines if line.get_marker() == "o"][0]
+        n = len(band.get_xdata())
+        notes = [t.get_text() for t in ax.texts if t.get_text().startswith("only")]
+        assert (n < 10) == bool(notes), (ax.get_title(), n, notes)
+        if notes:
+            noted += 1
+            assert notes[0].startswith(f"only {n} sample") and "fewer than 10" in notes[0]
+    assert noted >= 1          # 0.02 days: too short to fill EM4's 4 % band of L*/L_b

@@ -68,3 +68,20 @@ def test_a_key_that_is_not_numeric_draws_bars(tmp_path):
     ax = sweep_figure([tmp_path / "EM1-tape"]).axes[0]
     assert [t.get_text() for t in ax.get_xticklabels()] == ["floating", "zero"]
     assert len(ax.patches) == 2
+
+
+def test_plot_sweep_of_the_dataframe_draws_the_directorys_figure(tmp_path):
+    # Reference: the figure drawn from the directory (the CLI's path); the DataFrame handed over
+    # (as edt.sweep returns it, or keyed by its index) gives the same pixels, with no file read
+    from edt_exudyn.sweep_plots import sweep_data
+    run_sweep("OPE1", [("satellite.mass_kg", [500.0, 1000.0])], outdir=tmp_path,
+              base_overrides=["simulation.duration_days=0.01"], jobs=1, progress=False)
+    d = tmp_path / "OPE1"
+    from_dir = edt.plot_sweep(d, tmp_path / "dir.png")
+    frame, indexed = edt.read_sweep(d), edt.read_sweep(d, index=True)
+    name, _, keys = sweep_data(frame)
+    assert name == d and keys == ["satellite.mass_kg"]
+    (d / "sweep.csv").rename(d / "moved.csv")             # nothing left to read: the frames alone
+    from_frame = edt.plot_sweep(frame, tmp_path / "frame.png")
+    from_index = edt.plot_sweep(indexed, tmp_path / "index.png")
+    assert from_dir.read_bytes() == from_frame.read_bytes() == from_index.read_bytes()

@@ -54,13 +54,17 @@ def _instants(t_s, instants):
     return np.unique(idx)
 
 
-def plot_flexible(rundir, *, instants=None, animate=False) -> list[Path]:
+def plot_flexible(rundir, *, instants=None, animate=False, nodes=None, ts=None) -> list[Path]:
     """Draw the flexible-run figures of ``rundir``; ``instants`` (s since the epoch) picks the
-    shapes to draw (default: six evenly spread samples). Returns the files written."""
+    shapes to draw (default: six evenly spread samples). ``nodes`` (nodes.npz's arrays) and
+    ``ts`` (the time series) are read from ``rundir`` unless given (``Result.plot``). Returns the
+    files written."""
     rundir = Path(rundir)
-    with np.load(rundir / "nodes.npz") as z:
-        data = {k: z[k] for k in z.files}
-    ts = read_timeseries(rundir)
+    if nodes is None:
+        with np.load(rundir / "nodes.npz") as z:
+            nodes = {k: z[k] for k in z.files}
+    data = nodes
+    ts = read_timeseries(rundir) if ts is None else ts
     t_s = data["t_s"]
     local = orbital_frame_coordinates(data["node_positions_m"], data["cm_position_m"], data["cm_velocity_m_s"])
     name = rundir.name
@@ -100,7 +104,11 @@ def plot_flexible(rundir, *, instants=None, animate=False) -> list[Path]:
     # --- libration and tension versus time
     t_h = t_s / 3600.0
     tension = np.asarray(data["tension_N"], dtype=float)
-    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    # a colour-bar column beside every row (empty above), so the three time axes line up exactly
+    fig = plt.figure(figsize=(9, 9))
+    grid = fig.add_gridspec(3, 2, width_ratios=(40, 1), wspace=0.05)
+    axes = [fig.add_subplot(grid[0, 0])]
+    axes += [fig.add_subplot(grid[k, 0], sharex=axes[0]) for k in (1, 2)]
     ax = axes[0]
     ax.plot(t_h, ts["libration_inplane_deg"][: t_h.size], lw=0.8, label="in-plane")
     ax.plot(t_h, ts["libration_outplane_deg"][: t_h.size], lw=0.8, label="out-of-plane")
@@ -111,18 +119,24 @@ def plot_flexible(rundir, *, instants=None, animate=False) -> list[Path]:
         ax.fill_between(t_h, 0, 1, where=off, transform=ax.get_xaxis_transform(), color="0.85",
                         label="current off")
     ax.set_ylabel("libration (deg)")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.margins(y=0.25)                 # head room: the legend above the curves, every curve inside
+    ax.legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncols=4, frameon=False)
     axes[1].plot(t_h, tension.max(axis=1), lw=0.8)
     axes[1].set_ylabel("max tension (N)")
-    elements = np.arange(tension.shape[1] + 1)
+    # element k drawn from k - 1/2 to k + 1/2: its tick sits at its centre
+    elements = np.arange(tension.shape[1] + 1) - 0.5
     mesh = axes[2].pcolormesh(_edges(t_h), elements, tension.T, shading="flat", cmap="viridis")
-    fig.colorbar(mesh, ax=axes[2], label="tension (N)")
+    fig.colorbar(mesh, cax=fig.add_subplot(grid[2, 1]), label="tension (N)")
+    from matplotlib.ticker import MaxNLocator
+    axes[2].yaxis.set_major_locator(MaxNLocator(integer=True))
     axes[2].set_ylabel("element (mother = 0)")
     axes[2].set_xlabel("time since epoch (h)")
     for ax in axes:
         ax.grid(alpha=0.3)
+    for ax in axes[:2]:
+        ax.tick_params(labelbottom=False)
     fig.suptitle(f"{name}: libration and tension")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.1, right=0.9, top=0.9, bottom=0.07, hspace=0.25)
     path = rundir / "tether_dynamics.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
