@@ -17,4 +17,5 @@ from .dataframes import read_sweep  # noqa: E402
 from .plotting import plot_sweep  # noqa: E402
 from . import sweep  # noqa: E402  (a callable module: edt.sweep(case, vary=...) is sweep.sweep)
 
-__all__ = ["load_case", "run_case", "shipped_cases", "Result", "CaseError", "read_run", "read_sweep", "sweep", "plot_sweep", "__version__"]
+__all__ = ["load_case", "run_case", "shipped_cases", "Result", "CaseError", "read_run", "read_sweep", "sweep",
+           "plot_sweep", "__version__"]

@@ -198,7 +198,7 @@ def _ts_stop_altitude(name, map_overrides) -> float:
 
 def map_quantity(campaign, map_overrides) -> str:
     """What the maps' runs measured: the deorbit time, or in quick mode the time of the shorter
-    drop they ran ('time to a 60 km perigee drop (565 to 505 km)')."""
+    drop they ran ('time to a 60 km perigee drop, 565 to 505 km')."""
     if campaign["mode"] != "quick" or not campaign["maps"]:
         return "deorbit time"
     from .case import load_case
@@ -206,7 +206,7 @@ def map_quantity(campaign, map_overrides) -> str:
     case = load_case(next(iter(campaign["maps"])), list(map_overrides))
     perigee_km = (case.orbit.semi_major_axis_m * (1 - case["orbit.eccentricity"]) - R_EARTH_M) / 1e3
     stop_km = case.simulation.stop_altitude_m / 1e3
-    return f"time to a {perigee_km - stop_km:.0f} km perigee drop ({perigee_km:.0f} to {stop_km:.0f} km)"
+    return f"time to a {perigee_km - stop_km:.0f} km perigee drop, {perigee_km:.0f} to {stop_km:.0f} km"
 
 
 def _deorbit_table(campaign, what="deorbit time") -> str:
@@ -310,7 +310,7 @@ def write_report(path, campaign, work, *, map_overrides, overlays=None, comparis
                       "tables, integration and recording); the rate divides the simulated days by that same time.</p>",
                       _table(["run", "run wall time (s)", "simulated days", "simulated days per run wall second"],
                              [[_esc(c["what"]), _num(c["wall_time_s"], "{:.2f}"), _num(c.get("simulated_days"), "{:.3f}"),
-                               _num(c.get("sim_days_per_s"), "{:.1f}")] for c in costs]),
+                               _num(c.get("sim_days_per_s"), "{:.3g}")] for c in costs]),
                       f"<p>Sum of the run wall times: {total:.1f} s (runs in parallel; the campaign's wall time is "
                       f"{campaign.get('wall_time_s', 0):.1f} s).</p>"]
     nav = "".join(f'<a href="#{k}">{_esc(v.split(" (")[0])}</a>' for k, v in SECTIONS.items())

@@ -139,11 +139,11 @@ def varies_of(vary) -> list[tuple[str, list]]:
 
 
 def sweep(case, vary, *, overrides=(), outdir="results", jobs=None, scheduler=None, progress=True, index=False):
-    """``edt.sweep``: run ``case`` over the grid ``vary`` (:func:`varies_of`) with the overrides
-    ``overrides`` (as run_case takes them), on ``jobs`` local worker processes (default: every core) or a Dask ``scheduler``, and
-    return the sweep as :func:`dataframes.read_sweep`'s typed DataFrame (grid order; the varied keys
-    as the index with ``index=True``). Works from a script without a main guard and from a notebook
-    (workers.py); started again, it runs only what is missing (module docstring)."""
+    """``edt.sweep``: run ``case`` over the grid ``vary`` (:func:`varies_of`) with ``overrides``
+    (as run_case takes them), on ``jobs`` local worker processes (default: every core) or a Dask
+    ``scheduler``, and return the sweep as :func:`dataframes.read_sweep`'s typed DataFrame (grid
+    order; the varied keys as the index with ``index=True``). Works from a script without a main
+    guard and from a notebook (workers.py); started again, it runs only what is missing."""
     from .dataframes import read_sweep as read_frame
     path = run_sweep(case, varies_of(vary), outdir=outdir, base_overrides=overrides, jobs=jobs, scheduler=scheduler,
                      progress=progress)

@@ -66,6 +66,31 @@ def test_quick_campaign_report_holds_every_case_and_check(campaign_dir):
     assert len(figures) >= 8 and all(f.with_suffix(".svg").exists() for f in figures)
 
 
+def test_report_tables_read(campaign_dir):
+    # Reference: each case file's eccentricity (no perigee on e = 0), the quick maps' stop
+    # altitude (a perigee drop, not the descent to 200 km), and the costs' own columns
+    import edt_exudyn as edt
+    from edt_exudyn.report import metric_header
+    data = json.loads((campaign_dir / "campaign.json").read_text())
+    html = (campaign_dir / "report.html").read_text()
+    assert data["schema_version"] == 2
+    for name in OPE:
+        case = edt.load_case(name)
+        has_argp = "argp_rate_deg_day" in data["cases"][name]["metrics"]
+        assert has_argp == (case["orbit.eccentricity"] > 0.0), name
+    # one column per quantity, its unit in the header
+    assert f"<th>{metric_header('final_a_m')}</th>" in html and metric_header("final_a_m") == "final a (m)"
+    assert "<th>raan rate (deg/day)</th>" in html and "figures of merit</th>" not in html
+    # quick maps: what was run, not "deorbit time"
+    per = html[html.index('<section id="per">'):html.index('<section id="tempest">')]
+    assert "deorbit time (days)</th>" not in per and "perigee drop" in per
+    # one clock per table: the rate is the simulated days over the same wall time
+    for c in data["costs"]:
+        if c.get("sim_days_per_s") is not None:
+            assert c["sim_days_per_s"] == pytest.approx(c["simulated_days"] / c["wall_time_s"], rel=1e-12)
+    assert "run wall time (s)" in html and "simulated days per run wall second" in html
+
+
 def test_restart_runs_nothing_and_planted_regression_is_flagged(campaign_dir, tmp_path, capsys):
     summaries = {p: p.stat().st_mtime_ns for p in (campaign_dir / "quick" / "runs").glob("*/summary.json")}
     assert len(summaries) == len(plan(True)[0])
