@@ -340,7 +340,8 @@ def test_killed_sweep_parent_leaves_no_worker(tmp_path, sig):
     workers = []
     while len(workers) < 2 and time.monotonic() - t0 < 120:
         time.sleep(0.2)
-        workers = [w for w in _children(p.pid) if "spawn_main" in Path(f"/proc/{w}/cmdline").read_text()]
+        # the sweep's local workers: python -m edt_exudyn.workers (workers.py)
+        workers = [w for w in _children(p.pid) if "edt_exudyn.workers" in Path(f"/proc/{w}/cmdline").read_text()]
     assert len(workers) == 2
     time.sleep(1.0)
     p.send_signal(sig)
