@@ -4,13 +4,14 @@
   place: exit 2 at once, not after the run), refuses to replace a run already there unless
   ``force`` (or ``resume``), and clears every file a run writes, so nothing stale (a flexible
   run's ``nodes.npz`` under a point-mass run) survives into the new one.
-- :class:`RunStream` appends the time series in flushed chunks as the integration goes, so a
-  killed run leaves a valid ``timeseries.csv`` of the rows so far, and writes ``checkpoint.npz``
-  every ``simulation.checkpoint_every_s`` of wall time: the integrator state (t, y, step size,
+- :class:`RunStream` streams the time series through the writer of ``simulation.output_format``
+  (outputs.WRITERS) as the integration goes, so a killed run leaves the rows so far on disk (all
+  of them as CSV, through the last checkpoint as Parquet), and writes ``checkpoint.npz`` every
+  ``simulation.checkpoint_every_s`` of wall time: the integrator state (t, y, step size,
   evaluations, output row) and the number of rows on disk. ``edt-exudyn run CASE --resume``
-  truncates the time series to the checkpoint's rows and continues from its state; since the
-  compiled loops' step sequence does not depend on where a run is cut (kernels/integrators.py),
-  the resumed files equal an uninterrupted run's.
+  cuts the time series back to the checkpoint's rows (the writer's ``resume``) and continues
+  from its state; since the compiled loops' step sequence does not depend on where a run is cut
+  (kernels/integrators.py), the resumed files equal an uninterrupted run's.
 - :func:`case_fingerprint`: the case file's hash, its overrides and the hash of the resolved
   inputs; a checkpoint (and a sweep, sweep.py) refuses to continue under another one.
 """
@@ -26,15 +27,18 @@ import numpy as np
 
 from .errors import CaseError
 
-# every file a run (and its figures) writes into OUTDIR/NAME: the time series in either format,
-# the figures of plotting.py as PNG and SVG, the flexible tether's (tether/plots.py)
-_FIGURES = ("elements", "magnetic_field", "densities", "tether", "current_vs_xi")
-RUN_FILES = (("timeseries.csv", "timeseries.parquet", "summary.json", "nodes.npz", "checkpoint.npz")
-             + tuple(f"{f}.{ext}" for f in _FIGURES for ext in ("png", "svg"))
-             + ("tether_shape.png", "tether_dynamics.png", "tether_shape.gif", "libration_control.png",
-                "libration_control.svg"))
 CHECKPOINT = "checkpoint.npz"
-TIMESERIES = "timeseries.csv"
+ENGINE_FILES = ("summary.json", "nodes.npz", CHECKPOINT)
+
+
+def run_files(d: Path) -> list:
+    """Every file of a run that directory ``d`` holds: the time series of any writer (segments
+    included), the engine's files and the figures (outputs.RUN_FIGURES)."""
+    from .outputs import RUN_FIGURES, WRITERS, timeseries_name
+    names = [p for fmt, w in WRITERS.items() for p in w.run_files(d / timeseries_name(fmt))]
+    names += [d / f for f in ENGINE_FILES]
+    names += [d / f"{stem}.{ext}" for stem, formats in RUN_FIGURES for ext in formats]
+    return [p for p in names if p.exists()]
 
 
 def file_sha256(path) -> str:
@@ -69,7 +73,7 @@ def check_output_dir(outdir, name) -> Path:
 def prepare_run_dir(outdir, name, *, force=False, resume=False) -> Path:
     """The run directory OUTDIR/NAME, checked and cleared for a new run (module docstring)."""
     d = check_output_dir(outdir, name)
-    present = [f for f in RUN_FILES if (d / f).exists()]
+    present = [p.name for p in run_files(d)]
     if resume:
         if not (d / CHECKPOINT).exists():
             what = "the run there finished" if (d / "summary.json").exists() else "no run there"
@@ -111,22 +115,6 @@ def load_checkpoint(path, case) -> dict:
     return state
 
 
-def _truncate_rows(path: Path, n_rows: int):
-    """Keep the header and the first ``n_rows`` complete rows of a CSV (drops a torn last row)."""
-    keep = 0
-    with open(path, "rb") as fh:
-        for i, line in enumerate(fh):
-            if not line.endswith(b"\n") or i > n_rows:
-                break
-            keep += len(line)
-    with open(path, "r+b") as fh:
-        fh.truncate(keep)
-    with open(path, "rb") as fh:
-        lines = sum(1 for _ in fh)
-    if lines != n_rows + 1:
-        raise CaseError(path, "--resume", f"holds {lines - 1} rows, the checkpoint expects {n_rows}")
-
-
 class RunStream:
     """Time-series rows appended as they are computed, and checkpoints (module docstring).
 
@@ -138,8 +126,10 @@ class RunStream:
     """
 
     def __init__(self, rundir, case, every_s=300.0, *, resume=False):
+        from .outputs import WRITERS, timeseries_name
+        fmt = case.simulation.output_format
         self.dir = Path(rundir)
-        self.path = self.dir / TIMESERIES
+        self.path = self.dir / timeseries_name(fmt)
         self.case = case
         self.every_s = float(every_s)
         self.fingerprint = json.dumps(case_fingerprint(case))
@@ -147,16 +137,12 @@ class RunStream:
         self.prior_columns = None
         self.n_rows = 0
         self.names = None
-        from .outputs import WRITERS, read_timeseries
         if resume:
             self.resume_state = load_checkpoint(self.dir / CHECKPOINT, case)
             self.n_rows = int(self.resume_state["rows"])
-            _truncate_rows(self.path, self.n_rows)
-            self.prior_columns = read_timeseries(self.path)
+            self.prior_columns = WRITERS[fmt].resume(self.path, self.n_rows)
             self.names = list(self.prior_columns)
-        # the CSV writer of outputs.WRITERS: full precision, each chunk flushed as it is appended
-        self.writer = WRITERS["csv"](self.path, self.names, append=resume)
-        self.fh = self.writer.fh
+        self.writer = WRITERS[fmt](self.path, self.names, append=resume)
         self.last = time.monotonic()
 
     def rows(self, columns: dict):
@@ -172,7 +158,7 @@ class RunStream:
             return
         if callable(state):
             state = state()
-        os.fsync(self.fh.fileno())
+        self.writer.sync()
         _atomic_savez(self.dir / CHECKPOINT, rows=np.int64(self.n_rows), fingerprint=np.str_(self.fingerprint),
                       **{k: np.asarray(v) for k, v in state.items()})
         self.last = time.monotonic()
@@ -184,8 +170,7 @@ class RunStream:
             self.path.unlink()
 
     def finish(self, keep_checkpoint=False):
-        self.fh.flush()
-        os.fsync(self.fh.fileno())
+        self.writer.sync()
         self.writer.close()
         if not keep_checkpoint and (self.dir / CHECKPOINT).exists():
             (self.dir / CHECKPOINT).unlink()

@@ -59,10 +59,6 @@ def cmd_run(args):
         if interrupted or stop:
             _saved.append(True)
         timeseries = stream.path
-        if not interrupted and case.simulation.output_format != "csv":
-            # streamed as CSV (valid after a kill, resumable), stored in the format asked for
-            from .outputs import convert_timeseries
-            timeseries = convert_timeseries(stream.path, case.simulation.output_format)
     print(f"{case.name}: {s['stop_reason']} after {s['simulated_days']:.4f} simulated days "
           f"({s['wall_time_s']:.2f} s wall)")
     if s.get("deorbit_days") is not None:

@@ -3,8 +3,10 @@ the column names) and summary.json (resolved inputs, versions, wall time, final 
 reason).
 
 Time-series formats: ``WRITERS`` maps ``simulation.output_format`` to a writer class, so a
-format is one entry. Every writer has the same streaming API: ``open`` (the constructor,
-with the column names), ``append(columns)`` any number of times, ``close()``:
+format is one entry. Every writer streams: ``open`` (the constructor, with the column names),
+``append(columns)`` any number of times, ``sync()`` at a checkpoint (the rows so far are then on
+disk in a readable form), ``close()``; and declares the files it may leave in a run directory
+(``run_files``) and how a resumed run takes its rows back (``resume(path, n_rows)``):
 
 - ``"csv"`` (default; ``timeseries.csv``, the interface contract): one header row, then
   the values at full precision (the shortest decimal that reads back to the same float64,
@@ -12,10 +14,16 @@ with the column names), ``append(columns)`` any number of times, ``close()``:
   is written and flushed at once, so a killed run leaves a valid file of the rows so far.
   The digits come from Arrow's C++ formatter, several times numpy.savetxt's speed
   (``edt-exudyn bench`` measures both).
-- ``"parquet"`` (``timeseries.parquet``, pyarrow): columnar and compressed, one row
-  group per append; the file is readable once closed (its footer is written last).
+- ``"parquet"`` (``timeseries.parquet``, pyarrow): columnar and compressed, one row group
+  per append, streamed into a segment file; a segment is readable once closed (its footer is
+  written last), so ``sync()`` closes it and the next append opens the next one. ``close()``
+  renames a single segment to ``timeseries.parquet`` or joins several, row group by row group
+  (no text round trip). A killed run leaves its rows through the last checkpoint in closed
+  segments, which ``--resume`` continues from.
 
-``read_timeseries(path)`` reads either, given the file or the run directory.
+``read_timeseries(path)`` reads either, given the file or the run directory. ``RUN_FIGURES``
+names the figures the plotting modules write into a run directory, so that a new run clears
+every file an old one left (checkpoint.run_files).
 """
 from __future__ import annotations
 
@@ -30,6 +38,11 @@ import numpy as np
 DEPENDENCIES = ("numpy", "scipy", "numba", "exudyn", "pymsis", "PyIRI", "matplotlib", "pyarrow")
 TIMESERIES_STEM = "timeseries"
 DEFAULT_FORMAT = "csv"
+# the figures plotting.py and tether/plots.py write into a run directory (stem, formats)
+RUN_FIGURES = (("elements", ("png", "svg")), ("deorbit", ("png", "svg")), ("magnetic_field", ("png", "svg")),
+               ("densities", ("png", "svg")), ("tether", ("png", "svg")), ("current_vs_xi", ("png", "svg")),
+               ("libration_control", ("png", "svg")), ("tether_shape", ("png", "gif")),
+               ("tether_dynamics", ("png",)))
 
 
 def versions() -> dict:
@@ -76,12 +89,27 @@ class TimeseriesWriter:
     def append(self, columns: dict):
         raise NotImplementedError
 
+    def sync(self):
+        """Make the rows appended so far durable and readable (a checkpoint follows)."""
+        raise NotImplementedError
+
     def close(self):
         raise NotImplementedError
 
     @staticmethod
     def read(path):
         """The Arrow table of a file this writer wrote (None when it holds no columns)."""
+        raise NotImplementedError
+
+    @classmethod
+    def run_files(cls, path) -> tuple:
+        """The files this writer may leave for the time series ``path`` (segments included)."""
+        return (Path(path),)
+
+    @classmethod
+    def resume(cls, path, n_rows: int) -> dict:
+        """Keep the first ``n_rows`` rows of the time series at ``path`` for a resumed run, return
+        them as columns, and leave the files so that ``cls(path, names, append=True)`` continues."""
         raise NotImplementedError
 
     def __enter__(self):
@@ -111,6 +139,10 @@ class CsvWriter(TimeseriesWriter):
         self.fh.flush()
         self.n_rows += len(columns[self.names[0]]) if self.names else 0
 
+    def sync(self):
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+
     def close(self):
         if self.fh.closed:
             return
@@ -127,41 +159,127 @@ class CsvWriter(TimeseriesWriter):
             return None
         return pacsv.read_csv(path, convert_options=pacsv.ConvertOptions(column_types={n: "float64" for n in names}))
 
+    @classmethod
+    def resume(cls, path, n_rows):
+        _truncate_csv_rows(Path(path), n_rows)
+        return read_timeseries(path)
+
+
+def _truncate_csv_rows(path: Path, n_rows: int):
+    """Keep the header and the first ``n_rows`` complete rows of a CSV (drops a torn last row)."""
+    from .errors import CaseError
+    keep = 0
+    with open(path, "rb") as fh:
+        for i, line in enumerate(fh):
+            if not line.endswith(b"\n") or i > n_rows:
+                break
+            keep += len(line)
+    with open(path, "r+b") as fh:
+        fh.truncate(keep)
+    with open(path, "rb") as fh:
+        lines = sum(1 for _ in fh)
+    if lines != n_rows + 1:
+        raise CaseError(path, "--resume", f"holds {lines - 1} rows, the checkpoint expects {n_rows}")
+
 
 class ParquetWriter(TimeseriesWriter):
-    """Parquet (pyarrow), one row group per ``append``; valid once closed."""
+    """Parquet (pyarrow), one row group per ``append``, streamed into segments that ``sync``
+    closes; ``close`` leaves the one file (module docstring)."""
 
     suffix = ".parquet"
 
     def __init__(self, path, names=None, *, append=False):
-        if append:
-            raise ValueError("a Parquet time series cannot be appended to once closed: use output_format = \"csv\"")
-        super().__init__(path, names)
+        super().__init__(path, names, append=append)
         self._writer = None
+        self._schema = None
+        self._closed = False
+        self._segments = self._closed_segments(self.path) if append else []
+        if not append:
+            for stale in self._closed_segments(self.path):
+                stale.unlink()
+
+    @staticmethod
+    def _segment(path: Path, i: int) -> Path:
+        return path.with_name(f"{path.name}.segment-{i:05d}")
+
+    @classmethod
+    def _closed_segments(cls, path: Path) -> list:
+        return sorted(path.parent.glob(path.name + ".segment-*"))
 
     def append(self, columns: dict):
         import pyarrow.parquet as pq
 
         self._check_names(columns)
         table = _as_table(self.names, columns)
+        self._schema = table.schema
         if self._writer is None:
-            self._writer = pq.ParquetWriter(self.path, table.schema, compression="zstd")
+            segment = self._segment(self.path, len(self._segments))
+            self._writer = pq.ParquetWriter(segment, table.schema, compression="zstd")
+            self._segments.append(segment)
         self._writer.write_table(table)
         self.n_rows += table.num_rows
+
+    def sync(self):
+        if self._writer is not None:
+            self._writer.close()     # the footer: the segment is readable from here on
+            self._writer = None
+            with open(self._segments[-1], "rb") as fh:
+                os.fsync(fh.fileno())
 
     def close(self):
         import pyarrow.parquet as pq
 
-        if self._writer is None:
-            if self.names is None:
-                self.names = []
-            self._writer = pq.ParquetWriter(self.path, _as_table(self.names, {n: [] for n in self.names}).schema)
-        self._writer.close()
+        if self._closed:
+            return
+        self._closed = True
+        self.sync()
+        if len(self._segments) == 1:
+            os.replace(self._segments[0], self.path)
+        else:
+            schema = self._schema or _as_table(self.names or [], {n: [] for n in self.names or []}).schema
+            with pq.ParquetWriter(self.path, schema, compression="zstd") as joined:
+                for segment in self._segments:
+                    source = pq.ParquetFile(segment)
+                    for group in range(source.num_row_groups):
+                        joined.write_table(source.read_row_group(group))
+            for segment in self._segments:
+                segment.unlink()
+        self._segments = []
 
     @staticmethod
     def read(path):
         import pyarrow.parquet as pq
         return pq.read_table(path)
+
+    @classmethod
+    def run_files(cls, path):
+        return (Path(path),) + tuple(cls._closed_segments(Path(path)))
+
+    @classmethod
+    def resume(cls, path, n_rows):
+        """The rows of the finished file (an interrupted run closed it) or of the closed segments
+        (a killed run), cut to ``n_rows`` and written back as the first segment."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+        from .errors import CaseError
+
+        path = Path(path)
+        sources = [path] if path.is_file() else cls._closed_segments(path)
+        tables = []
+        for source in sources:
+            try:
+                tables.append(pq.read_table(source))
+            except (OSError, pa.ArrowInvalid):
+                break            # a segment torn by a kill: the checkpoint's rows end before it
+        held = sum(t.num_rows for t in tables)
+        if held < n_rows or not tables:
+            raise CaseError(path, "--resume", f"holds {held} readable rows, the checkpoint expects {n_rows}")
+        rows = pa.concat_tables(tables).slice(0, n_rows)
+        for stale in sources + cls._closed_segments(path):
+            if stale.exists():
+                stale.unlink()
+        pq.write_table(rows, cls._segment(path, 0), compression="zstd")
+        return {n: rows.column(n).to_numpy().astype(np.float64, copy=False) for n in rows.column_names}
 
 
 WRITERS = {"csv": CsvWriter, "parquet": ParquetWriter}
@@ -196,15 +314,6 @@ def write_timeseries(path, columns: dict, fmt: str | None = None) -> Path:
         if path.name == timeseries_name(fmt) and stale != path and stale.exists():
             stale.unlink()
     return path
-
-
-def convert_timeseries(path, fmt: str) -> Path:
-    """Rewrite the time series at ``path`` in format ``fmt`` beside it (the original is
-    removed); returns the new file."""
-    path = Path(path)
-    if _format_of(path) == fmt:
-        return path
-    return write_timeseries(path.with_name(timeseries_name(fmt)), read_timeseries(path), fmt)
 
 
 def csv_rows(names, columns) -> bytes:

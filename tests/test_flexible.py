@@ -262,6 +262,12 @@ def test_plot_flexible_writes_the_figures_and_the_gif(tmp_path):
     names = {f.name for f in files}
     assert {"tether_shape.png", "tether_dynamics.png", "tether_shape.gif"} <= names
     assert all(f.stat().st_size > 1000 for f in files)
+    # every file the run and its figures wrote is one a new run clears (checkpoint.run_files)
+    from edt_exudyn.checkpoint import prepare_run_dir, run_files
+    d = tmp_path / "EM1-tape"
+    assert {f.name for f in d.iterdir()} == {f.name for f in run_files(d)}
+    prepare_run_dir(tmp_path, "EM1-tape", force=True)
+    assert not any(d.iterdir())
 
 
 def test_model_from_the_case_keeps_the_total_mass():

@@ -93,3 +93,32 @@ def test_reader_errors(tmp_path):
         outputs.read_timeseries(tmp_path)
     with pytest.raises(ValueError, match="not a time-series file"):
         outputs.write_timeseries(tmp_path / "data.txt", {"t_s": [0.0]})
+
+
+def test_killed_parquet_writer_resumes_from_its_synced_rows(tmp_path):
+    # Reference: the rows appended before the last sync() (a checkpoint). A process killed
+    # (os._exit) with a segment still open leaves closed segments holding exactly those rows;
+    # resume() hands them back and the continued writer's file equals the uninterrupted data.
+    path = tmp_path / "timeseries.parquet"
+    cols = _columns(900, seed=3)
+    chunks = [{k: v[i:i + 300] for k, v in cols.items()} for i in range(0, 900, 300)]
+    np.savez(tmp_path / "chunks.npz", **{f"{i}:{k}": v for i, c in enumerate(chunks) for k, v in c.items()})
+    script = textwrap.dedent(f"""
+        import os
+        import numpy as np
+        from edt_exudyn.outputs import ParquetWriter
+        z = np.load({str(tmp_path / "chunks.npz")!r})
+        chunk = lambda i: {{k.split(":")[1]: z[k] for k in z.files if k.startswith(f"{{i}}:")}}
+        w = ParquetWriter({str(path)!r})
+        w.append(chunk(0)); w.sync(); w.append(chunk(1)); w.sync()
+        w.append(chunk(2))       # open, unsynced: lost with the kill
+        os._exit(9)
+    """)
+    assert subprocess.run([sys.executable, "-c", script]).returncode == 9
+    assert not path.exists() and len(outputs.ParquetWriter.run_files(path)) == 1 + 3   # 2 closed segments, 1 torn
+    prior = outputs.ParquetWriter.resume(path, 600)
+    _assert_same(prior, {k: v[:600] for k, v in cols.items()})
+    with outputs.ParquetWriter(path, list(prior), append=True) as writer:
+        writer.append(chunks[2])
+    _assert_same(outputs.read_timeseries(path), cols)
+    assert outputs.ParquetWriter.run_files(path) == (path,)      # the segments were joined and removed

@@ -72,6 +72,8 @@ def test_the_deorbit_figure_marks_the_stop_altitude_and_the_deorbit_time(tmp_pat
     run = tmp_path / "PER1"
     summary = json.loads((run / "summary.json").read_text())
     assert (run / "deorbit.png").is_file() and summary["deorbit_days"] is not None
+    from edt_exudyn.checkpoint import run_files      # a new run clears every file this one wrote
+    assert {f.name for f in run.iterdir()} == {f.name for f in run_files(run)}
     kept = []
     real_save = plotting.save
     plotting.save = lambda fig, path: kept.append(fig) or path

@@ -72,6 +72,36 @@ def test_sigkill_then_resume_equals_uninterrupted_run(tmp_path):
     assert a["final_state"] == b["final_state"] and a["stop_reason"] == b["stop_reason"]
 
 
+def test_parquet_run_streams_natively_and_resumes_after_sigkill(tmp_path):
+    # Reference: the uninterrupted run written as CSV. The Parquet run streams Parquet segments
+    # (no CSV is ever written), is killed with rows on disk, resumes, and reads back equal.
+    case = tmp_path / "resume.toml"
+    case.write_text(CASE.format(days=400.0) + 'output_format = "parquet"\n')
+    rundir = tmp_path / "killed" / case.stem
+    p = subprocess.Popen(_cli("run", case, "-o", tmp_path / "killed"), stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 300 and p.poll() is None:
+        if (rundir / "checkpoint.npz").exists() and len(list(rundir.glob("timeseries.parquet.segment-*"))) >= 3:
+            break
+        time.sleep(0.02)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    assert not (rundir / "summary.json").exists(), "the run finished before the kill: make it longer"
+    assert not (rundir / "timeseries.csv").exists()
+    res = subprocess.run(_cli("run", case, "-o", tmp_path / "killed", "--resume"), capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert sorted(f.name for f in rundir.glob("timeseries*")) == ["timeseries.parquet"]
+    res = subprocess.run(_cli("run", case, "-o", tmp_path / "ref", "--set", 'simulation.output_format="csv"'),
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    got, ref = read_timeseries(rundir), read_timeseries(tmp_path / "ref" / case.stem / "timeseries.csv")
+    assert list(got) == list(ref)
+    for name in ref:
+        np.testing.assert_array_equal(got[name], ref[name], err_msg=name)
+
+
 def test_interrupted_run_resumes_from_where_it_stopped(tmp_path):
     case = tmp_path / "resume.toml"
     case.write_text(CASE.format(days=250.0))
@@ -107,7 +137,7 @@ def test_resume_refuses_other_inputs(tmp_path):
     stream = RunStream(d, case, 0.0)
     stream.rows({"t_s": np.array([0.0]), "x_m": np.array([1.0])})
     stream.checkpoint({"t": 0.0, "y": np.zeros(6), "h": 1.0, "nfev": 0, "i_out": 1}, now=True)
-    stream.fh.close()
+    stream.writer.close()
     other = load_case(case_path, ["simulation.rtol=1e-8"])
     with pytest.raises(CaseError, match="other inputs"):
         RunStream(d, other, 0.0, resume=True)
