@@ -18,12 +18,14 @@ BASELINES = {"drag": ["perturbations.lorentz=false"]}
 def baseline_run(rundir, kind="drag"):
     """(label, (columns, summary)) of the ``kind`` baseline of the run in ``rundir``."""
     from .errors import CaseError
-    from .outputs import find_timeseries, read_timeseries
+    from .outputs import find_timeseries, read_summary, read_timeseries
     from .simulation import run_case
     rundir = Path(rundir)
     if kind not in BASELINES:
         raise CaseError("--baseline", kind, f"unknown baseline (known: {', '.join(BASELINES)})")
-    summary = json.loads((rundir / "summary.json").read_text())
+    summary = read_summary(rundir / "summary.json")
+    if not isinstance(summary.get("case_file"), str):
+        raise CaseError(rundir / "summary.json", "case_file", "missing: the run cannot be repeated without the Lorentz force")
     overrides = list(summary.get("overrides", [])) + BASELINES[kind]
     out = rundir.with_name(f"{rundir.name}.{kind}-baseline")
     record = {"case_file": summary["case_file"], "overrides": overrides}

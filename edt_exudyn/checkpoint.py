@@ -99,14 +99,28 @@ def _atomic_savez(path: Path, **arrays):
 
 
 def load_checkpoint(path, case) -> dict:
-    """The state saved by :meth:`RunStream.checkpoint`, checked against ``case``'s fingerprint."""
+    """The state saved by :meth:`RunStream.checkpoint`, checked: a readable archive holding the
+    row count, the fingerprint and a finite time, written for ``case``'s inputs; else one
+    CaseError naming the file and the problem (nothing is overwritten before this)."""
+    import zipfile
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             state = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError) as exc:
+    except (OSError, EOFError, zipfile.BadZipFile) as exc:
         raise CaseError(path, "", f"not a readable checkpoint ({exc})") from None
-    saved = json.loads(str(state.pop("fingerprint")))
+    except ValueError:          # numpy's guess at other bytes: "pickled data"
+        raise CaseError(path, "", "not a readable checkpoint (not an .npz archive of arrays)") from None
+    missing = [k for k in ("rows", "fingerprint", "t") if k not in state]
+    if missing:
+        raise CaseError(path, "", f"not a run checkpoint: no {', '.join(missing)}")
+    try:
+        saved = json.loads(str(state.pop("fingerprint")))
+        rows, t = int(state["rows"]), float(state["t"])
+    except (TypeError, ValueError) as exc:
+        raise CaseError(path, "", f"not a run checkpoint ({exc})") from None
+    if not isinstance(saved, dict) or rows < 0 or not np.isfinite(t) or t < 0.0:
+        raise CaseError(path, "", "not a run checkpoint: its fingerprint, row count or time is invalid")
     now = case_fingerprint(case)
     for key in ("case_file_sha256", "overrides", "inputs_sha256"):
         if saved.get(key) != now[key]:

@@ -162,7 +162,7 @@ class CsvWriter(TimeseriesWriter):
     @classmethod
     def resume(cls, path, n_rows):
         _truncate_csv_rows(Path(path), n_rows)
-        return read_timeseries(path)
+        return read_timeseries(path, require=(), min_rows=n_rows)
 
 
 def _truncate_csv_rows(path: Path, n_rows: int):
@@ -340,21 +340,60 @@ def find_timeseries(path) -> Path | None:
     return path if path.is_file() else None
 
 
-def read_timeseries(path) -> dict:
-    """Column name -> float64 array from a time-series file or a run directory (csv or parquet)."""
+def read_timeseries(path, *, require=("t_s",), min_rows=1) -> dict:
+    """Column name -> float64 array from a time-series file or a run directory (csv or parquet),
+    checked: a file that cannot be parsed (truncated, corrupted, edited to a non-number), lacks a
+    column of ``require``, holds fewer than ``min_rows`` rows, or whose ``t_s`` is not finite and
+    increasing raises one CaseError naming the file and the problem (the CLI exits 2)."""
+    from .errors import CaseError
     found = find_timeseries(path)
     if found is None:
         raise FileNotFoundError(f"{path}: no {' or '.join(timeseries_name(f) for f in WRITERS)}")
-    table = WRITERS[_format_of(found)].read(found)
-    if table is None:
-        return {}
-    return {n: table.column(n).to_numpy().astype(np.float64, copy=False) for n in table.column_names}
+    try:
+        table = WRITERS[_format_of(found)].read(found)
+    except (OSError, ValueError, UnicodeDecodeError) as exc:   # pyarrow's ArrowInvalid is a ValueError
+        raise CaseError(found, "", f"not a readable time series ({str(exc).splitlines()[0][:200]})") from None
+    if table is None and (require or min_rows):
+        raise CaseError(found, "", "is empty: the run wrote no output")
+    columns = {} if table is None else {n: table.column(n).to_numpy().astype(np.float64, copy=False)
+                                        for n in table.column_names}
+    missing = [n for n in require if n not in columns]
+    if missing:
+        raise CaseError(found, "", f"not a run's time series: no column {', '.join(missing)}")
+    rows = len(next(iter(columns.values()))) if columns else 0
+    if rows < min_rows:
+        raise CaseError(found, "", f"holds {rows} rows (a header at most): the run wrote no output")
+    t = columns.get("t_s")
+    if t is not None and t.size and not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0.0)):
+        raise CaseError(found, "t_s", "is not finite and increasing: the file was edited or mixes two runs")
+    return columns
+
+
+def read_summary(path) -> dict:
+    """A run's summary.json, checked: a JSON object with the case's name and its resolved inputs
+    (a table per case section), else one CaseError naming the file and the problem."""
+    from .errors import CaseError
+    path = Path(path)
+    try:
+        summary = json.loads(path.read_text())
+    except OSError as exc:
+        raise CaseError(path, "", f"cannot be read ({exc.strerror or exc})") from None
+    except ValueError as exc:       # JSONDecodeError, and bytes that are not UTF-8
+        raise CaseError(path, "", f"not a JSON summary ({exc})") from None
+    if not isinstance(summary, dict):
+        raise CaseError(path, "", f"not a run summary: a JSON {type(summary).__name__}, not an object")
+    inputs = summary.get("inputs")
+    if not isinstance(inputs, dict) or not all(isinstance(v, dict) for v in inputs.values()):
+        raise CaseError(path, "inputs", "missing or not a table of case sections: not a run summary")
+    if not isinstance(summary.get("case"), str):
+        raise CaseError(path, "case", "missing or not a name: not a run summary")
+    return summary
 
 
 def read_run_files(d) -> tuple[dict, dict]:
-    """(time series, summary.json) of a run directory."""
+    """(time series, summary.json) of a run directory, each checked (read_timeseries, read_summary)."""
     d = Path(d)
-    return read_timeseries(d), json.loads((d / "summary.json").read_text())
+    return read_timeseries(d), read_summary(d / "summary.json")
 
 
 def _jsonable(x):

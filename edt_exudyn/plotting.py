@@ -11,7 +11,6 @@ same SI names, e.g. tempest.read_table) are drawn on the same axes, dashed.
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import numpy as np
 
 from . import constants as C
 from .figure_style import pyplot, readable_log, save
-from .outputs import read_timeseries
+from .outputs import read_summary, read_timeseries
 
 DENSE_ORBITS = 12          # more orbits than this on one axis: orbit mean and envelope
 LAW_LABELS = {"short": r"$0.3\,\xi_t^{3/2}$ (eq. 4, $\xi_t \ll 1$)",
@@ -128,6 +127,8 @@ def time_panels(path, title, series, panels, *, period_s):
     return save(fig, path)
 
 
+# the columns every run writes and every run's figures draw (the orbit panels)
+RUN_COLUMNS = ("t_s", "a_m", "e", "inc_deg", "alt_m")
 ELEMENT_PANELS = [("a (km)", "a_m", 1e-3, False), ("e (-)", "e", 1.0, False),
                   ("i (deg)", "inc_deg", 1.0, False), ("altitude (km)", "alt_m", 1e-3, False)]
 # B in the local north-east-down frame of the geodetic position (field_ned), as a magnetometer
@@ -237,8 +238,8 @@ def plot_run(rundir: Path, *, animate=False, overlays=None, baselines=None) -> l
     another model, see :func:`run_overlay`); ``baselines``: label -> (columns, summary) drawn on
     the deorbit figure with the deorbit-time gain (baseline.py), and dashed on the others."""
     rundir = Path(rundir)
-    ts = read_timeseries(rundir)
-    summary = json.loads((rundir / "summary.json").read_text())
+    ts = read_timeseries(rundir, require=RUN_COLUMNS)
+    summary = read_summary(rundir / "summary.json")
     name = rundir.name
     overlays = dict(overlays or {}, **{k: cols for k, (cols, _) in (baselines or {}).items()})
     series = run_series(ts, summary, overlays)
@@ -270,7 +271,7 @@ def run_overlay(rundir: Path) -> dict:
     """label -> columns of the run in ``rundir``, for ``plot_run(overlays=...)``: the label names the
     run and its model (e.g. "PER1-flexible (ALV, ...)")."""
     rundir = Path(rundir)
-    summary = json.loads((rundir / "summary.json").read_text())
+    summary = read_summary(rundir / "summary.json")
     t = summary["inputs"].get("tether", {})
     model = f"{t['attitude']} tether" if t.get("enabled") else "no tether"
     return {f"{rundir.name}, {model} ({rundir.parent.name}/{rundir.name})": read_timeseries(rundir)}

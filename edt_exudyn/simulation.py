@@ -58,16 +58,12 @@ def read_run(directory):
     """The :class:`Result` of a run directory (``edt.read_run(DIR)``), the inverse of
     :meth:`Result.write`: a CSV or Parquet time series, summary.json and nodes.npz, bit for bit
     the columns the run wrote."""
-    import json
     d = Path(directory)
     summary_path = d / "summary.json"
     if outputs.find_timeseries(d) is None or not summary_path.is_file():
         raise CaseError(d, "", "holds no finished run (a time series and summary.json)")
-    try:
-        summary = json.loads(summary_path.read_text())
-        inputs = summary["inputs"]
-    except (OSError, ValueError, KeyError) as exc:
-        raise CaseError(summary_path, "", f"not a run summary ({exc})") from None
+    summary = outputs.read_summary(summary_path)
+    inputs = summary["inputs"]
     case_file = Path(summary.get("case_file", d / f"{summary.get('case', d.name)}.toml"))
     case = Case(name=summary.get("case", d.name), path=case_file, values=inputs,
                 overrides=tuple(summary.get("overrides", ())))
