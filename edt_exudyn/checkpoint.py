@@ -90,12 +90,18 @@ def prepare_run_dir(outdir, name, *, force=False, resume=False) -> Path:
 
 
 def _atomic_savez(path: Path, **arrays):
+    """Write an .npz through a temporary name: a failed write keeps the last checkpoint whole."""
+    from .errors import WriteError
     tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise WriteError(path, exc, "the rows written so far and the last checkpoint are kept") from None
 
 
 def load_checkpoint(path, case) -> dict:
@@ -179,7 +185,11 @@ class RunStream:
 
     def abandon(self):
         """The run failed before its end: close the file, and remove it if no row was written."""
-        self.writer.close()
+        from .errors import WriteError
+        try:
+            self.writer.close()
+        except WriteError:
+            pass                  # the write that failed is being reported: the file ends on whole rows
         if self.resume_state is None and self.n_rows == 0 and self.path.exists():
             self.path.unlink()
 

@@ -8,7 +8,7 @@ import sys
 import threading
 from pathlib import Path
 
-from .errors import CaseError, Interrupted
+from .errors import CaseError, Interrupted, WriteError
 
 DEFAULT_CASE = "PER1"
 
@@ -360,6 +360,9 @@ def _main(argv):
     except _input_errors() as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except WriteError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except Interrupted as exc:
         print(f"interrupted ({exc.signal_name}): {exc}", file=sys.stderr)
         return 128 + int(getattr(signal, exc.signal_name, signal.SIGINT))

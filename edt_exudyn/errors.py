@@ -19,3 +19,14 @@ class Interrupted(Exception):
     def __init__(self, signal_name, message):
         self.signal_name = signal_name or "SIGINT"
         super().__init__(message)
+
+
+class WriteError(Exception):
+    """An output file could not be written (a full disk, a file-size limit, a directory that went
+    away). ``str(err)`` is the one line the CLI prints before exiting with 1; the files hold what
+    was written whole before the failure."""
+
+    def __init__(self, path, error: OSError, kept="the rows up to the last whole row are kept"):
+        self.path = str(path)
+        reason = error.strerror or str(error)
+        super().__init__(f"cannot write {self.path} ({reason}): {kept}")

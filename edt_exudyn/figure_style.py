@@ -35,16 +35,21 @@ def pyplot():
 def save(fig, png_path) -> Path:
     """Write ``png_path`` and the same figure as .svg next to it; close the figure."""
     import matplotlib.pyplot as plt
+    from .errors import WriteError
     png_path = Path(png_path)
-    png_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png_path, dpi=DPI)
     try:
-        # the SVG keeps the layout the PNG computed: the constrained layout is most of a save
-        fig.set_layout_engine("none")
-    except RuntimeError:
-        pass
-    fig.savefig(png_path.with_suffix(".svg"))
-    plt.close(fig)
+        png_path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(png_path, dpi=DPI)
+        try:
+            # the SVG keeps the layout the PNG computed: the constrained layout is most of a save
+            fig.set_layout_engine("none")
+        except RuntimeError:
+            pass
+        fig.savefig(png_path.with_suffix(".svg"))
+    except OSError as exc:
+        raise WriteError(png_path, exc, "the run's data files are complete") from None
+    finally:
+        plt.close(fig)
     return png_path
 
 

@@ -127,28 +127,45 @@ class CsvWriter(TimeseriesWriter):
 
     def __init__(self, path, names=None, *, append=False):
         super().__init__(path, names, append=append)
-        self.fh = open(self.path, "ab" if append else "wb")
+        # unbuffered: each append is one write of whole rows, so a failed one can be cut back
+        self.fh = open(self.path, "ab" if append else "wb", buffering=0)
         self._header_done = append
+
+    def _write(self, data: bytes):
+        """Write all of ``data`` or, on an OSError (a full disk, a file-size limit), cut the file
+        back to where this write began and raise WriteError: the file ends on a whole row."""
+        from .errors import WriteError
+        start = self.fh.tell()
+        view = memoryview(data)
+        try:
+            while view:
+                view = view[self.fh.write(view):]
+        except OSError as exc:
+            try:
+                self.fh.truncate(start)
+            except OSError:
+                pass
+            raise WriteError(self.path, exc) from None
 
     def append(self, columns: dict):
         self._check_names(columns)
         if not self._header_done:
-            self.fh.write((",".join(self.names) + "\n").encode())
+            self._write((",".join(self.names) + "\n").encode())
             self._header_done = True
-        self.fh.write(csv_rows(self.names, columns))
-        self.fh.flush()
+        self._write(csv_rows(self.names, columns))
         self.n_rows += len(columns[self.names[0]]) if self.names else 0
 
     def sync(self):
-        self.fh.flush()
         os.fsync(self.fh.fileno())
 
     def close(self):
         if self.fh.closed:
             return
-        if not self._header_done and self.names is not None:
-            self.fh.write((",".join(self.names) + "\n").encode())
-        self.fh.close()
+        try:
+            if not self._header_done and self.names is not None:
+                self._write((",".join(self.names) + "\n").encode())
+        finally:
+            self.fh.close()
 
     @staticmethod
     def read(path):
@@ -208,6 +225,7 @@ class ParquetWriter(TimeseriesWriter):
 
     def append(self, columns: dict):
         import pyarrow.parquet as pq
+        from .errors import WriteError
 
         self._check_names(columns)
         table = _as_table(self.names, columns)
@@ -216,15 +234,22 @@ class ParquetWriter(TimeseriesWriter):
             segment = self._segment(self.path, len(self._segments))
             self._writer = pq.ParquetWriter(segment, table.schema, compression="zstd")
             self._segments.append(segment)
-        self._writer.write_table(table)
+        try:
+            self._writer.write_table(table)
+        except OSError as exc:
+            raise WriteError(self._segments[-1], exc, "the rows through the last checkpoint are kept") from None
         self.n_rows += table.num_rows
 
     def sync(self):
+        from .errors import WriteError
         if self._writer is not None:
-            self._writer.close()     # the footer: the segment is readable from here on
-            self._writer = None
-            with open(self._segments[-1], "rb") as fh:
-                os.fsync(fh.fileno())
+            writer, self._writer = self._writer, None
+            try:
+                writer.close()     # the footer: the segment is readable from here on
+                with open(self._segments[-1], "rb") as fh:
+                    os.fsync(fh.fileno())
+            except OSError as exc:
+                raise WriteError(self._segments[-1], exc, "the rows through the last checkpoint are kept") from None
 
     def close(self):
         import pyarrow.parquet as pq
@@ -413,8 +438,14 @@ def _jsonable(x):
 
 
 def write_summary(path: Path, summary: dict):
+    """Write summary.json through a temporary name (a failed write leaves any older one whole)."""
+    from .errors import WriteError
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.part")
-    tmp.write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-    os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise WriteError(path, exc, "the time series written so far is kept") from None

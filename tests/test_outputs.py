@@ -122,3 +122,49 @@ def test_killed_parquet_writer_resumes_from_its_synced_rows(tmp_path):
         writer.append(chunks[2])
     _assert_same(outputs.read_timeseries(path), cols)
     assert outputs.ParquetWriter.run_files(path) == (path,)      # the segments were joined and removed
+
+
+WRITE_LIMIT_CASE = """description = "write errors: a Kepler orbit with harmonics, no environment"
+[orbit]
+altitude_km = 700.0
+[perturbations]
+gravity = "harmonics"
+gravity_degree = 4
+gravity_order = 4
+[simulation]
+duration_days = 30.0
+output_step_s = 60.0
+"""
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_a_write_error_ends_the_run_with_one_line_exit_1_and_whole_rows(tmp_path, fmt):
+    # Reference: the contract (issue 27 item 6). A per-file size limit (RLIMIT_FSIZE, SIGXFSZ
+    # ignored so that write() fails with EFBIG) set after the kernels are compiled makes the time
+    # series fail mid-run; the CLI prints one error line naming the file, exits 1, and what is on
+    # disk reads back as whole rows (CSV: all rows before the failed write, a multiple of 60 s).
+    case = tmp_path / "limit.toml"
+    case.write_text(WRITE_LIMIT_CASE + f'output_format = "{fmt}"\ncheckpoint_every_s = 0.0\n')
+    script = textwrap.dedent(f"""
+        import resource, signal, sys
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        from edt_exudyn import cli
+        from edt_exudyn.case import load_case
+        from edt_exudyn.compilation import compile_for_run
+        compile_for_run(load_case({str(case)!r}))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (150_000, resource.RLIM_INFINITY))
+        sys.exit(cli.main(["run", {str(case)!r}, "-o", {str(tmp_path / "out")!r}]))
+    """)
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 1, res.stderr[-2000:]
+    assert "Traceback" not in res.stderr and lines[-1].startswith("error: cannot write ")
+    assert "too large" in lines[-1].lower()
+    d = tmp_path / "out" / "limit"
+    if fmt == "csv":
+        ts = outputs.read_timeseries(d / "timeseries.csv")
+        assert ts["t_s"].size > 100 and (d / "timeseries.csv").stat().st_size <= 150_000
+        np.testing.assert_array_equal(ts["t_s"], 60.0 * np.arange(ts["t_s"].size))
+    else:
+        # nothing synced (no checkpoint): no segment holds a readable footer, and no CSV was written
+        assert not (d / "timeseries.csv").exists()
