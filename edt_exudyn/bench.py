@@ -458,10 +458,15 @@ def _bench_flexible(repeat, quick):
 
 
 def bench_startup(repeat):
-    cmd = [sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", "/tmp/edt_exudyn_bench",
-           "--set", "simulation.duration_days=0.1"]
-    subprocess.run(cmd, capture_output=True, check=True)  # fills the on-disk kernel cache
-    t = _median_time(lambda: subprocess.run(cmd, capture_output=True, check=True), repeat)
+    """A second `edt-exudyn run` (kernels and tables cached), each into its own temporary
+    directory that is removed afterwards (bench writes nowhere else)."""
+    import os
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        cmd = [sys.executable, "-m", "edt_exudyn", "run", "OPE9", "-o", os.path.join(d, "out"), "--force",
+               "--set", "simulation.duration_days=0.1"]
+        subprocess.run(cmd, capture_output=True, check=True)  # fills the on-disk kernel cache
+        t = _median_time(lambda: subprocess.run(cmd, capture_output=True, check=True), repeat)
     return [("second `edt-exudyn run` of OPE9 for 0.1 days (whole process)", f"{t:.2f} s")]
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import atexit
 import hashlib
 import json
+import math
 import os
 import time
 import warnings
@@ -41,13 +42,16 @@ def cache_dir() -> Path:
 
 def cap_bytes() -> float:
     """The size cap from $EDT_EXUDYN_CACHE_MB (MB), default 1024."""
+    from .errors import CaseError
     raw = os.environ.get("EDT_EXUDYN_CACHE_MB", "")
     try:
         mb = float(raw) if raw.strip() else DEFAULT_CAP_MB
     except ValueError:
-        warnings.warn(f"EDT_EXUDYN_CACHE_MB={raw!r} is not a number; using {DEFAULT_CAP_MB:g}", stacklevel=2)
-        mb = DEFAULT_CAP_MB
-    return max(mb, 0.0) * 1e6
+        mb = math.nan
+    if not (math.isfinite(mb) and mb >= 0.0):
+        raise CaseError("EDT_EXUDYN_CACHE_MB", raw, "must be a size in megabytes, a finite number >= 0 "
+                        f"(0 keeps no tables; unset: {DEFAULT_CAP_MB:g})")
+    return mb * 1e6
 
 
 def path_for(kind: str, inputs) -> Path:

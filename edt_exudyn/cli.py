@@ -356,6 +356,8 @@ def _main(argv):
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, _outside_runs)
     try:
+        from .cache import cap_bytes
+        cap_bytes()                 # the environment's settings are input too: checked before any work
         return args.func(args)
     except _input_errors() as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -83,3 +83,13 @@ def test_cache_command_shows_and_clears(cache_root, capsys):
     out = capsys.readouterr().out
     assert "removed 1 table files" in out and "kept 1 in use" in out
     assert kept.exists() and not (cache_root / "iri-a.npy").exists()
+
+
+@pytest.mark.parametrize("raw", ["garbage", "-5", "nan", "inf"])
+def test_a_bad_cache_cap_is_refused_before_any_work(raw, monkeypatch, capsys):
+    # Reference: the contract for bad input (exit 2, one line naming the setting and the reason)
+    from edt_exudyn import cli
+    monkeypatch.setenv("EDT_EXUDYN_CACHE_MB", raw)
+    assert cli.main(["cache"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error: EDT_EXUDYN_CACHE_MB: ") and "megabytes" in err

@@ -189,3 +189,16 @@ def test_bad_arguments_are_refused_before_any_work(argv, key, capsys, tmp_path):
     assert _time.perf_counter() - t0 < 5.0          # refused up front, not after runs
     err = capsys.readouterr().err
     assert key in err and err.count("\n") == 1
+
+
+def test_bench_start_up_runs_twice_and_writes_only_into_its_own_temporary_directory(tmp_path):
+    # Reference: the contract (issue 27 item 7): bench's runs go into a temporary directory of its
+    # own, so a second bench finds no finished run in its way, and no directory is left behind.
+    import os
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    for _ in range(2):
+        res = subprocess.run([sys.executable, "-m", "edt_exudyn", "bench", "--quick", "--only", "start-up",
+                              "--repeat", "1"], capture_output=True, text=True, timeout=600, env=env)
+        assert res.returncode == 0, res.stderr[-2000:]
+        assert "second `edt-exudyn run`" in res.stdout
+    assert not [p for p in tmp_path.iterdir() if p.is_dir()]
