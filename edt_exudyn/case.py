@@ -142,9 +142,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "magnetic": Key(str, "igrf", _choice("igrf", "dipole", "eccentric_dipole"), ""),
         "ionosphere": Key(str, "iri", _choice("iri"), "IRI through PyIRI"),
         "atmosphere": Key(str, "nrlmsise00", _choice("nrlmsise00", "msis21"), ""),
-        "f107_sfu": Key(float, 130.1, _num(0.0, lo_open=True), "F10.7 of the previous day"),
-        "f107_81day_sfu": Key(float, 166.2, _num(0.0, lo_open=True), "centred 81-day mean F10.7"),
-        "ap": Key(float, 30.0, _num(0.0), "daily Ap"),
+        # bounds: the indices' physical domain (space_weather.F107_DOMAIN_SFU, AP_DOMAIN)
+        "f107_sfu": Key(float, 130.1, _num(50.0, 500.0), "F10.7 of the previous day"),
+        "f107_81day_sfu": Key(float, 166.2, _num(50.0, 500.0), "centred 81-day mean F10.7"),
+        "ap": Key(float, 30.0, _num(0.0, 400.0), "daily Ap"),
         "ap_3h": Key(list, [56.0, 39.0, 27.0, 18.0, 32.0, 15.0, 32.0, 22.0], _vector(8), "eight 3-hourly ap of the day"),
         "space_weather_file": Key(str, "", None, "CelesTrak-format CSV; overrides the constant indices"),
     },
@@ -738,6 +739,9 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     _parse_epoch(path, values["case"]["epoch"])
     if len(values["environment"]["ap_3h"]) != 8:
         raise CaseError(path, "environment.ap_3h", "must hold eight 3-hourly values")
+    if not all(isinstance(a, (int, float)) and 0.0 <= a <= 400.0 for a in values["environment"]["ap_3h"]):
+        raise CaseError(path, "environment.ap_3h", "each value must be within [0, 400] (ap's definition), "
+                        f"got {values['environment']['ap_3h']}")
     p = values["perturbations"]
     if p["gravity"] == "harmonics" and p["gravity_order"] > p["gravity_degree"]:
         raise CaseError(path, "perturbations.gravity_order", "must be <= perturbations.gravity_degree")

@@ -48,6 +48,13 @@ from . import cache as _cache
 
 JD_UNIX_EPOCH = 2440587.5
 SAMPLE_FILE = resources.files("edt_exudyn") / "data" / "SW-2000-sample.csv"
+# The indices' physical domain, where the MSIS and IRI fits hold. ap runs 0-400 by its
+# definition (the Kp-to-ap conversion ends at Kp 9o -> ap 400; Ap is the mean of a day's eight
+# ap). The daily F10.7 observed since 1947 stays within about 60-460 sfu; outside 50-500 sfu
+# the densities are extrapolations of the fits (F10.7 81-day 1e6 gave an electron density of
+# 1 m^-3 everywhere and a NaN neutral density).
+F107_DOMAIN_SFU = (50.0, 500.0)
+AP_DOMAIN = (0.0, 400.0)
 _AP_COLUMNS = tuple(f"AP{i}" for i in range(1, 9))
 _REQUIRED_COLUMNS = ("DATE",) + _AP_COLUMNS + ("AP_AVG", "F10.7_OBS", "F10.7_OBS_CENTER81")
 
@@ -131,15 +138,16 @@ class SpaceWeather:
         object.__setattr__(self, "ap_3h", tuple(float(a) for a in ap_3h))
         if len(self.ap_3h) != 8:
             raise SpaceWeatherError(f"`ap_3h` must have 8 values, got {len(self.ap_3h)}")
-        for name in ("f107_daily_sfu", "f107_81day_sfu", "ap_daily"):
+        domains = {"f107_daily_sfu": F107_DOMAIN_SFU, "f107_81day_sfu": F107_DOMAIN_SFU, "ap_daily": AP_DOMAIN}
+        for name, (lo, hi) in domains.items():
             value = float(getattr(self, name))
             object.__setattr__(self, name, value)
-            if not math.isfinite(value) or value < 0.0:
-                raise SpaceWeatherError(f"`{name}` must be finite and >= 0, got {value}")
-        if self.f107_daily_sfu == 0.0 or self.f107_81day_sfu == 0.0:
-            raise SpaceWeatherError("F10.7 values must be > 0")
-        if not all(math.isfinite(a) and a >= 0.0 for a in self.ap_3h):
-            raise SpaceWeatherError(f"`ap_3h` values must be finite and >= 0, got {self.ap_3h}")
+            if not lo <= value <= hi:      # NaN fails too
+                raise SpaceWeatherError(f"`{name}` must be within [{lo:g}, {hi:g}] (the indices' physical "
+                                        f"domain, where MSIS and IRI hold), got {value}")
+        if not all(AP_DOMAIN[0] <= a <= AP_DOMAIN[1] for a in self.ap_3h):
+            raise SpaceWeatherError(f"`ap_3h` values must be within [{AP_DOMAIN[0]:g}, {AP_DOMAIN[1]:g}] (ap's "
+                                    f"definition), got {self.ap_3h}")
 
     def at(self, jd) -> "SpaceWeather":
         """The indices of the day containing ``jd``: always these."""

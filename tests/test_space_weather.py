@@ -119,7 +119,7 @@ def test_uncovered_dates(sw_file):
 def test_constant_values_are_checked():
     with pytest.raises(spw.SpaceWeatherError, match="`ap_3h` must have 8 values, got 3"):
         spw.SpaceWeather(130.0, 160.0, 10.0, (1, 2, 3))
-    with pytest.raises(spw.SpaceWeatherError, match="`ap_daily` must be finite and >= 0, got nan"):
+    with pytest.raises(spw.SpaceWeatherError, match=r"`ap_daily` must be within \[0, 400\].*got nan"):
         spw.SpaceWeather(130.0, 160.0, float("nan"))
 
 
@@ -128,3 +128,20 @@ def test_time_conversions():
     assert spw.to_jd(np.datetime64("2000-01-01T12:00")) == 2451545.0
     assert spw.jd_to_datetime64(2451545.25) == np.datetime64("2000-01-01T18:00")
     assert spw.ut_of_day_s(2451545.25) == 64800.0
+
+
+@pytest.mark.parametrize("key, value", [("environment.f107_81day_sfu", 1e6), ("environment.f107_sfu", 5000.0),
+                                        ("environment.ap", 5000.0), ("environment.f107_81day_sfu", 1000.0),
+                                        ("environment.f107_sfu", 1e300), ("environment.ap", -1.0)])
+def test_indices_outside_their_physical_domain_are_refused(key, value):
+    from edt_exudyn.errors import CaseError
+    # Reference: ap is 0-400 by its definition; F10.7 beyond 50-500 sfu is outside every observed
+    # value and the fits (issue 27 item 2: 1e6 gave ne = 1 m^-3 and rho NaN with status ok)
+    from edt_exudyn.case import load_case
+    with pytest.raises(CaseError, match=key.replace(".", r"\.")):
+        load_case("OPE1", {key: value})
+    with pytest.raises(CaseError, match="ap_3h"):
+        load_case("OPE1", {"environment.ap_3h": [30.0] * 7 + [401.0]})
+    with pytest.raises(spw.SpaceWeatherError, match="physical domain"):
+        spw.SpaceWeather(1e6, 150.0, 30.0)
+    assert load_case("OPE1", {"environment.f107_sfu": 500.0, "environment.ap": 400.0}).environment.ap == 400.0
