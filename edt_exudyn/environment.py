@@ -84,7 +84,8 @@ class DensityTables:
             iono = self.iono.window(t0_s, t1_s, stop)
             atmo = self.atmo.window(t0_s, t1_s, stop) if self.atmo is not None else self._zero_rho
         except spw.SpaceWeatherError as exc:
-            raise CaseError(self.case_path, "environment.space_weather_file", str(exc)) from None
+            key = "environment.space_weather_file" if isinstance(self.sw, spw.SpaceWeatherHistory) else "environment"
+            raise CaseError(self.case_path, key, str(exc)) from None
         valid = min(t.bracket(t0_s, t1_s)[1] for t in self.tables)
         return iono, atmo, valid
 

@@ -495,6 +495,11 @@ class TabulatedField:
                 for i in missing:
                     check_stop(stop)
                     data = np.ascontiguousarray(sources[i][1](stop), dtype=np.float64)
+                    if not np.all(np.isfinite(data)):     # log densities: a zero or negative one too
+                        raise SpaceWeatherError(
+                            f"the {self.label} model gave non-finite or non-positive values on "
+                            f"{_day_str(days[i])} for its indices ({self.sw.at(days[i] + JD_UNIX_EPOCH)}): "
+                            "outside the model's domain")
                     self.built.append(days[i])
                     if self.cache:
                         _cache.store(paths[i], data)

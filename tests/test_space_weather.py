@@ -145,3 +145,14 @@ def test_indices_outside_their_physical_domain_are_refused(key, value):
     with pytest.raises(spw.SpaceWeatherError, match="physical domain"):
         spw.SpaceWeather(1e6, 150.0, 30.0)
     assert load_case("OPE1", {"environment.f107_sfu": 500.0, "environment.ap": 400.0}).environment.ap == 400.0
+
+
+def test_a_table_anchor_with_non_finite_values_is_refused(monkeypatch):
+    # Reference: the tables hold log densities, so a model output of NaN, zero or a negative
+    # density is a non-finite anchor; it must stop with the reason, never reach a run
+    from edt_exudyn.ionosphere import ElectronDensityTable
+    table = ElectronDensityTable(JD_2000, spw.BENCHMARK_2000, cache=False)
+    inputs, _ = table.anchor_source(table.epoch_day)
+    monkeypatch.setattr(table, "anchor_source", lambda day: (inputs, lambda stop: np.array([0.0, -np.inf, np.nan])))
+    with pytest.raises(spw.SpaceWeatherError, match="non-finite or non-positive"):
+        table.window(0.0, 60.0)
