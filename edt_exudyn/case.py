@@ -73,7 +73,11 @@ def _choice(*names):
 def _vector(*sizes):
     """A list of numbers with one of the given lengths."""
     def check(x):
-        return None if len(x) in sizes else f"must hold {' or '.join(map(str, sizes))} numbers, got {len(x)}"
+        if len(x) not in sizes:
+            return f"must hold {' or '.join(map(str, sizes))} numbers, got {len(x)}"
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in x):
+            return f"must hold finite numbers, got {x}"
+        return None
     return Check(check, f"{' or '.join(map(str, sizes))} numbers")
 
 
@@ -224,7 +228,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "harvest_max_W": Key(float, 0.0, _num(0.0), "harvest_optimal: cap on harvested power (0: none)"),
         "current_set_A": Key(float, 0.0, _num(0.0), "constant_current: emitter current set point"),
         "power_set_W": Key(float, 0.0, _num(0.0), "constant_power: supply power"),
-        "sk_target_km": Key(float, None, _num(0.0, lo_open=True), "station_keeping: target semi-major axis"),
+        "sk_target_km": Key(float, None, _num(C.R_EARTH_M / 1e3, lo_open=True),
+                            "station_keeping: target semi-major axis (above the Earth's equatorial radius)"),
         "sk_band_km": Key(float, 5.0, _num(0.0, lo_open=True), "station_keeping: half-width of the band"),
     },
     "simulation": {
@@ -619,6 +624,12 @@ def _check_bounds(path, values: dict):
 def _check_flexible(path, values: dict):
     """Cross-key checks of the flexible tether's end bodies."""
     t = values["tether"]
+    for key, offset in (("satellite.tether_attachment_m", values["satellite"]["tether_attachment_m"]),
+                        ("tether.end_attachment_m", t["end_attachment_m"])):
+        # the end bodies are compact next to the tether: an arm as long as half of it is not a body
+        if math.hypot(*offset) >= 0.5 * t["length_m"]:
+            raise CaseError(path, key, f"|{offset}| m must be below half the tether length "
+                            f"({0.5 * t['length_m']:g} m): an attachment point on the body, not beyond it")
     if t["attitude"] == "ancf" and values["simulation"]["flex_solver"] != "generalized_alpha":
         for key, offset in (("satellite.tether_attachment_m", values["satellite"]["tether_attachment_m"]),
                             ("tether.end_attachment_m", t["end_attachment_m"])):

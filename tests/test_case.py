@@ -170,3 +170,18 @@ def test_every_bad_override_through_the_api_is_a_case_error(overrides):
 def test_an_epoch_beyond_datetime_in_utc_is_a_case_error(epoch):
     with pytest.raises(CaseError, match="case.epoch"):
         load_case("OPE1", {"case.epoch": epoch})
+
+
+@pytest.mark.parametrize("key, value, reason", [
+    ("electric.sk_target_km", 6000.0, "must be >"),                       # a target inside the Earth
+    ("satellite.tether_attachment_m", [1e9, 0.0, 0.0], "half the tether length"),
+    ("tether.end_attachment_m", [0.0, 0.0, float("inf")], "finite numbers"),
+    ("satellite.inertia_kg_m2", [100.0, float("nan"), 100.0], "finite numbers"),
+])
+def test_targets_without_physical_sense_are_refused(key, value, reason):
+    # Reference: geometry (issue 27 item 2): a semi-major axis below the Earth's radius 6378 km is
+    # inside the Earth; an attachment arm of 1e9 m is no body (it ended in an exudyn error at inf)
+    from edt_exudyn.case import load_case
+    with pytest.raises(CaseError, match=reason) as err:
+        load_case("EM1-tape", {key: value})
+    assert key in str(err.value)
