@@ -4,13 +4,14 @@
   place: exit 2 at once, not after the run), refuses to replace a run already there unless
   ``force`` (or ``resume``), and clears every file a run writes, so nothing stale (a flexible
   run's ``nodes.npz`` under a point-mass run) survives into the new one.
-- :class:`RunStream` appends the time series in flushed chunks as the integration goes, so a
-  killed run leaves a valid ``timeseries.csv`` of the rows so far, and writes ``checkpoint.npz``
-  every ``simulation.checkpoint_every_s`` of wall time: the integrator state (t, y, step size,
+- :class:`RunStream` streams the time series through the writer of ``simulation.output_format``
+  (outputs.WRITERS) as the integration goes, so a killed run leaves the rows so far on disk (all
+  of them as CSV, through the last checkpoint as Parquet), and writes ``checkpoint.npz`` every
+  ``simulation.checkpoint_every_s`` of wall time: the integrator state (t, y, step size,
   evaluations, output row) and the number of rows on disk. ``edt-exudyn run CASE --resume``
-  truncates the time series to the checkpoint's rows and continues from its state; since the
-  compiled loops' step sequence does not depend on where a run is cut (kernels/integrators.py),
-  the resumed files equal an uninterrupted run's.
+  cuts the time series back to the checkpoint's rows (the writer's ``resume``) and continues
+  from its state; since the compiled loops' step sequence does not depend on where a run is cut
+  (kernels/integrators.py), the resumed files equal an uninterrupted run's.
 - :func:`case_fingerprint`: the case file's hash, its overrides and the hash of the resolved
   inputs; a checkpoint (and a sweep, sweep.py) refuses to continue under another one.
 """
@@ -26,15 +27,18 @@ import numpy as np
 
 from .errors import CaseError
 
-# every file a run (and its figures) writes into OUTDIR/NAME: the time series in either format,
-# the figures of plotting.py as PNG and SVG, the flexible tether's (tether/plots.py)
-_FIGURES = ("elements", "magnetic_field", "densities", "tether", "current_vs_xi")
-RUN_FILES = (("timeseries.csv", "timeseries.parquet", "summary.json", "nodes.npz", "checkpoint.npz")
-             + tuple(f"{f}.{ext}" for f in _FIGURES for ext in ("png", "svg"))
-             + ("tether_shape.png", "tether_dynamics.png", "tether_shape.gif", "libration_control.png",
-                "libration_control.svg"))
 CHECKPOINT = "checkpoint.npz"
-TIMESERIES = "timeseries.csv"
+ENGINE_FILES = ("summary.json", "nodes.npz", CHECKPOINT)
+
+
+def run_files(d: Path) -> list:
+    """Every file of a run that directory ``d`` holds: the time series of any writer (segments
+    included), the engine's files and the figures (outputs.RUN_FIGURES)."""
+    from .outputs import RUN_FIGURES, WRITERS, timeseries_name
+    names = [p for fmt, w in WRITERS.items() for p in w.run_files(d / timeseries_name(fmt))]
+    names += [d / f for f in ENGINE_FILES]
+    names += [d / f"{stem}.{ext}" for stem, formats in RUN_FIGURES for ext in formats]
+    return [p for p in names if p.exists()]
 
 
 def file_sha256(path) -> str:
@@ -69,7 +73,7 @@ def check_output_dir(outdir, name) -> Path:
 def prepare_run_dir(outdir, name, *, force=False, resume=False) -> Path:
     """The run directory OUTDIR/NAME, checked and cleared for a new run (module docstring)."""
     d = check_output_dir(outdir, name)
-    present = [f for f in RUN_FILES if (d / f).exists()]
+    present = [p.name for p in run_files(d)]
     if resume:
         if not (d / CHECKPOINT).exists():
             what = "the run there finished" if (d / "summary.json").exists() else "no run there"
@@ -86,45 +90,49 @@ def prepare_run_dir(outdir, name, *, force=False, resume=False) -> Path:
 
 
 def _atomic_savez(path: Path, **arrays):
+    """Write an .npz through a temporary name: a failed write keeps the last checkpoint whole."""
+    from .errors import WriteError
     tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise WriteError(path, exc, "the rows written so far and the last checkpoint are kept") from None
 
 
 def load_checkpoint(path, case) -> dict:
-    """The state saved by :meth:`RunStream.checkpoint`, checked against ``case``'s fingerprint."""
+    """The state saved by :meth:`RunStream.checkpoint`, checked: a readable archive holding the
+    row count, the fingerprint and a finite time, written for ``case``'s inputs; else one
+    CaseError naming the file and the problem (nothing is overwritten before this)."""
+    import zipfile
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             state = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError) as exc:
+    except (OSError, EOFError, zipfile.BadZipFile) as exc:
         raise CaseError(path, "", f"not a readable checkpoint ({exc})") from None
-    saved = json.loads(str(state.pop("fingerprint")))
+    except ValueError:          # numpy's guess at other bytes: "pickled data"
+        raise CaseError(path, "", "not a readable checkpoint (not an .npz archive of arrays)") from None
+    missing = [k for k in ("rows", "fingerprint", "t") if k not in state]
+    if missing:
+        raise CaseError(path, "", f"not a run checkpoint: no {', '.join(missing)}")
+    try:
+        saved = json.loads(str(state.pop("fingerprint")))
+        rows, t = int(state["rows"]), float(state["t"])
+    except (TypeError, ValueError) as exc:
+        raise CaseError(path, "", f"not a run checkpoint ({exc})") from None
+    if not isinstance(saved, dict) or rows < 0 or not np.isfinite(t) or t < 0.0:
+        raise CaseError(path, "", "not a run checkpoint: its fingerprint, row count or time is invalid")
     now = case_fingerprint(case)
     for key in ("case_file_sha256", "overrides", "inputs_sha256"):
         if saved.get(key) != now[key]:
             raise CaseError(path, "--resume", f"the checkpoint was written for other inputs ({key} differs: "
                             f"{saved.get(key)!r} then, {now[key]!r} now)")
     return state
-
-
-def _truncate_rows(path: Path, n_rows: int):
-    """Keep the header and the first ``n_rows`` complete rows of a CSV (drops a torn last row)."""
-    keep = 0
-    with open(path, "rb") as fh:
-        for i, line in enumerate(fh):
-            if not line.endswith(b"\n") or i > n_rows:
-                break
-            keep += len(line)
-    with open(path, "r+b") as fh:
-        fh.truncate(keep)
-    with open(path, "rb") as fh:
-        lines = sum(1 for _ in fh)
-    if lines != n_rows + 1:
-        raise CaseError(path, "--resume", f"holds {lines - 1} rows, the checkpoint expects {n_rows}")
 
 
 class RunStream:
@@ -138,8 +146,10 @@ class RunStream:
     """
 
     def __init__(self, rundir, case, every_s=300.0, *, resume=False):
+        from .outputs import WRITERS, timeseries_name
+        fmt = case.simulation.output_format
         self.dir = Path(rundir)
-        self.path = self.dir / TIMESERIES
+        self.path = self.dir / timeseries_name(fmt)
         self.case = case
         self.every_s = float(every_s)
         self.fingerprint = json.dumps(case_fingerprint(case))
@@ -147,16 +157,12 @@ class RunStream:
         self.prior_columns = None
         self.n_rows = 0
         self.names = None
-        from .outputs import WRITERS, read_timeseries
         if resume:
             self.resume_state = load_checkpoint(self.dir / CHECKPOINT, case)
             self.n_rows = int(self.resume_state["rows"])
-            _truncate_rows(self.path, self.n_rows)
-            self.prior_columns = read_timeseries(self.path)
+            self.prior_columns = WRITERS[fmt].resume(self.path, self.n_rows)
             self.names = list(self.prior_columns)
-        # the CSV writer of outputs.WRITERS: full precision, each chunk flushed as it is appended
-        self.writer = WRITERS["csv"](self.path, self.names, append=resume)
-        self.fh = self.writer.fh
+        self.writer = WRITERS[fmt](self.path, self.names, append=resume)
         self.last = time.monotonic()
 
     def rows(self, columns: dict):
@@ -172,20 +178,23 @@ class RunStream:
             return
         if callable(state):
             state = state()
-        os.fsync(self.fh.fileno())
+        self.writer.sync()
         _atomic_savez(self.dir / CHECKPOINT, rows=np.int64(self.n_rows), fingerprint=np.str_(self.fingerprint),
                       **{k: np.asarray(v) for k, v in state.items()})
         self.last = time.monotonic()
 
     def abandon(self):
         """The run failed before its end: close the file, and remove it if no row was written."""
-        self.writer.close()
+        from .errors import WriteError
+        try:
+            self.writer.close()
+        except WriteError:
+            pass                  # the write that failed is being reported: the file ends on whole rows
         if self.resume_state is None and self.n_rows == 0 and self.path.exists():
             self.path.unlink()
 
     def finish(self, keep_checkpoint=False):
-        self.fh.flush()
-        os.fsync(self.fh.fileno())
+        self.writer.sync()
         self.writer.close()
         if not keep_checkpoint and (self.dir / CHECKPOINT).exists():
             (self.dir / CHECKPOINT).unlink()

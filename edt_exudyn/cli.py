@@ -8,7 +8,7 @@ import sys
 import threading
 from pathlib import Path
 
-from .errors import CaseError, Interrupted
+from .errors import CaseError, Interrupted, WriteError
 
 DEFAULT_CASE = "PER1"
 
@@ -59,10 +59,6 @@ def cmd_run(args):
         if interrupted or stop:
             _saved.append(True)
         timeseries = stream.path
-        if not interrupted and case.simulation.output_format != "csv":
-            # streamed as CSV (valid after a kill, resumable), stored in the format asked for
-            from .outputs import convert_timeseries
-            timeseries = convert_timeseries(stream.path, case.simulation.output_format)
     print(f"{case.name}: {s['stop_reason']} after {s['simulated_days']:.4f} simulated days "
           f"({s['wall_time_s']:.2f} s wall)")
     if s.get("deorbit_days") is not None:
@@ -360,10 +356,15 @@ def _main(argv):
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, _outside_runs)
     try:
+        from .cache import cap_bytes
+        cap_bytes()                 # the environment's settings are input too: checked before any work
         return args.func(args)
     except _input_errors() as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except WriteError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except Interrupted as exc:
         print(f"interrupted ({exc.signal_name}): {exc}", file=sys.stderr)
         return 128 + int(getattr(signal, exc.signal_name, signal.SIGINT))

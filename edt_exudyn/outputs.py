@@ -3,8 +3,10 @@ the column names) and summary.json (resolved inputs, versions, wall time, final 
 reason).
 
 Time-series formats: ``WRITERS`` maps ``simulation.output_format`` to a writer class, so a
-format is one entry. Every writer has the same streaming API: ``open`` (the constructor,
-with the column names), ``append(columns)`` any number of times, ``close()``:
+format is one entry. Every writer streams: ``open`` (the constructor, with the column names),
+``append(columns)`` any number of times, ``sync()`` at a checkpoint (the rows so far are then on
+disk in a readable form), ``close()``; and declares the files it may leave in a run directory
+(``run_files``) and how a resumed run takes its rows back (``resume(path, n_rows)``):
 
 - ``"csv"`` (default; ``timeseries.csv``, the interface contract): one header row, then
   the values at full precision (the shortest decimal that reads back to the same float64,
@@ -12,10 +14,16 @@ with the column names), ``append(columns)`` any number of times, ``close()``:
   is written and flushed at once, so a killed run leaves a valid file of the rows so far.
   The digits come from Arrow's C++ formatter, several times numpy.savetxt's speed
   (``edt-exudyn bench`` measures both).
-- ``"parquet"`` (``timeseries.parquet``, pyarrow): columnar and compressed, one row
-  group per append; the file is readable once closed (its footer is written last).
+- ``"parquet"`` (``timeseries.parquet``, pyarrow): columnar and compressed, one row group
+  per append, streamed into a segment file; a segment is readable once closed (its footer is
+  written last), so ``sync()`` closes it and the next append opens the next one. ``close()``
+  renames a single segment to ``timeseries.parquet`` or joins several, row group by row group
+  (no text round trip). A killed run leaves its rows through the last checkpoint in closed
+  segments, which ``--resume`` continues from.
 
-``read_timeseries(path)`` reads either, given the file or the run directory.
+``read_timeseries(path)`` reads either, given the file or the run directory. ``RUN_FIGURES``
+names the figures the plotting modules write into a run directory, so that a new run clears
+every file an old one left (checkpoint.run_files).
 """
 from __future__ import annotations
 
@@ -30,6 +38,11 @@ import numpy as np
 DEPENDENCIES = ("numpy", "scipy", "numba", "exudyn", "pymsis", "PyIRI", "matplotlib", "pyarrow")
 TIMESERIES_STEM = "timeseries"
 DEFAULT_FORMAT = "csv"
+# the figures plotting.py and tether/plots.py write into a run directory (stem, formats)
+RUN_FIGURES = (("elements", ("png", "svg")), ("deorbit", ("png", "svg")), ("magnetic_field", ("png", "svg")),
+               ("densities", ("png", "svg")), ("tether", ("png", "svg")), ("current_vs_xi", ("png", "svg")),
+               ("libration_control", ("png", "svg")), ("tether_shape", ("png", "gif")),
+               ("tether_dynamics", ("png",)))
 
 
 def versions() -> dict:
@@ -76,12 +89,27 @@ class TimeseriesWriter:
     def append(self, columns: dict):
         raise NotImplementedError
 
+    def sync(self):
+        """Make the rows appended so far durable and readable (a checkpoint follows)."""
+        raise NotImplementedError
+
     def close(self):
         raise NotImplementedError
 
     @staticmethod
     def read(path):
         """The Arrow table of a file this writer wrote (None when it holds no columns)."""
+        raise NotImplementedError
+
+    @classmethod
+    def run_files(cls, path) -> tuple:
+        """The files this writer may leave for the time series ``path`` (segments included)."""
+        return (Path(path),)
+
+    @classmethod
+    def resume(cls, path, n_rows: int) -> dict:
+        """Keep the first ``n_rows`` rows of the time series at ``path`` for a resumed run, return
+        them as columns, and leave the files so that ``cls(path, names, append=True)`` continues."""
         raise NotImplementedError
 
     def __enter__(self):
@@ -99,24 +127,45 @@ class CsvWriter(TimeseriesWriter):
 
     def __init__(self, path, names=None, *, append=False):
         super().__init__(path, names, append=append)
-        self.fh = open(self.path, "ab" if append else "wb")
+        # unbuffered: each append is one write of whole rows, so a failed one can be cut back
+        self.fh = open(self.path, "ab" if append else "wb", buffering=0)
         self._header_done = append
+
+    def _write(self, data: bytes):
+        """Write all of ``data`` or, on an OSError (a full disk, a file-size limit), cut the file
+        back to where this write began and raise WriteError: the file ends on a whole row."""
+        from .errors import WriteError
+        start = self.fh.tell()
+        view = memoryview(data)
+        try:
+            while view:
+                view = view[self.fh.write(view):]
+        except OSError as exc:
+            try:
+                self.fh.truncate(start)
+            except OSError:
+                pass
+            raise WriteError(self.path, exc) from None
 
     def append(self, columns: dict):
         self._check_names(columns)
         if not self._header_done:
-            self.fh.write((",".join(self.names) + "\n").encode())
+            self._write((",".join(self.names) + "\n").encode())
             self._header_done = True
-        self.fh.write(csv_rows(self.names, columns))
-        self.fh.flush()
+        self._write(csv_rows(self.names, columns))
         self.n_rows += len(columns[self.names[0]]) if self.names else 0
+
+    def sync(self):
+        os.fsync(self.fh.fileno())
 
     def close(self):
         if self.fh.closed:
             return
-        if not self._header_done and self.names is not None:
-            self.fh.write((",".join(self.names) + "\n").encode())
-        self.fh.close()
+        try:
+            if not self._header_done and self.names is not None:
+                self._write((",".join(self.names) + "\n").encode())
+        finally:
+            self.fh.close()
 
     @staticmethod
     def read(path):
@@ -127,41 +176,135 @@ class CsvWriter(TimeseriesWriter):
             return None
         return pacsv.read_csv(path, convert_options=pacsv.ConvertOptions(column_types={n: "float64" for n in names}))
 
+    @classmethod
+    def resume(cls, path, n_rows):
+        _truncate_csv_rows(Path(path), n_rows)
+        return read_timeseries(path, require=(), min_rows=n_rows)
+
+
+def _truncate_csv_rows(path: Path, n_rows: int):
+    """Keep the header and the first ``n_rows`` complete rows of a CSV (drops a torn last row)."""
+    from .errors import CaseError
+    keep = 0
+    with open(path, "rb") as fh:
+        for i, line in enumerate(fh):
+            if not line.endswith(b"\n") or i > n_rows:
+                break
+            keep += len(line)
+    with open(path, "r+b") as fh:
+        fh.truncate(keep)
+    with open(path, "rb") as fh:
+        lines = sum(1 for _ in fh)
+    if lines != n_rows + 1:
+        raise CaseError(path, "--resume", f"holds {lines - 1} rows, the checkpoint expects {n_rows}")
+
 
 class ParquetWriter(TimeseriesWriter):
-    """Parquet (pyarrow), one row group per ``append``; valid once closed."""
+    """Parquet (pyarrow), one row group per ``append``, streamed into segments that ``sync``
+    closes; ``close`` leaves the one file (module docstring)."""
 
     suffix = ".parquet"
 
     def __init__(self, path, names=None, *, append=False):
-        if append:
-            raise ValueError("a Parquet time series cannot be appended to once closed: use output_format = \"csv\"")
-        super().__init__(path, names)
+        super().__init__(path, names, append=append)
         self._writer = None
+        self._schema = None
+        self._closed = False
+        self._segments = self._closed_segments(self.path) if append else []
+        if not append:
+            for stale in self._closed_segments(self.path):
+                stale.unlink()
+
+    @staticmethod
+    def _segment(path: Path, i: int) -> Path:
+        return path.with_name(f"{path.name}.segment-{i:05d}")
+
+    @classmethod
+    def _closed_segments(cls, path: Path) -> list:
+        return sorted(path.parent.glob(path.name + ".segment-*"))
 
     def append(self, columns: dict):
         import pyarrow.parquet as pq
+        from .errors import WriteError
 
         self._check_names(columns)
         table = _as_table(self.names, columns)
+        self._schema = table.schema
         if self._writer is None:
-            self._writer = pq.ParquetWriter(self.path, table.schema, compression="zstd")
-        self._writer.write_table(table)
+            segment = self._segment(self.path, len(self._segments))
+            self._writer = pq.ParquetWriter(segment, table.schema, compression="zstd")
+            self._segments.append(segment)
+        try:
+            self._writer.write_table(table)
+        except OSError as exc:
+            raise WriteError(self._segments[-1], exc, "the rows through the last checkpoint are kept") from None
         self.n_rows += table.num_rows
+
+    def sync(self):
+        from .errors import WriteError
+        if self._writer is not None:
+            writer, self._writer = self._writer, None
+            try:
+                writer.close()     # the footer: the segment is readable from here on
+                with open(self._segments[-1], "rb") as fh:
+                    os.fsync(fh.fileno())
+            except OSError as exc:
+                raise WriteError(self._segments[-1], exc, "the rows through the last checkpoint are kept") from None
 
     def close(self):
         import pyarrow.parquet as pq
 
-        if self._writer is None:
-            if self.names is None:
-                self.names = []
-            self._writer = pq.ParquetWriter(self.path, _as_table(self.names, {n: [] for n in self.names}).schema)
-        self._writer.close()
+        if self._closed:
+            return
+        self._closed = True
+        self.sync()
+        if len(self._segments) == 1:
+            os.replace(self._segments[0], self.path)
+        else:
+            schema = self._schema or _as_table(self.names or [], {n: [] for n in self.names or []}).schema
+            with pq.ParquetWriter(self.path, schema, compression="zstd") as joined:
+                for segment in self._segments:
+                    source = pq.ParquetFile(segment)
+                    for group in range(source.num_row_groups):
+                        joined.write_table(source.read_row_group(group))
+            for segment in self._segments:
+                segment.unlink()
+        self._segments = []
 
     @staticmethod
     def read(path):
         import pyarrow.parquet as pq
         return pq.read_table(path)
+
+    @classmethod
+    def run_files(cls, path):
+        return (Path(path),) + tuple(cls._closed_segments(Path(path)))
+
+    @classmethod
+    def resume(cls, path, n_rows):
+        """The rows of the finished file (an interrupted run closed it) or of the closed segments
+        (a killed run), cut to ``n_rows`` and written back as the first segment."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+        from .errors import CaseError
+
+        path = Path(path)
+        sources = [path] if path.is_file() else cls._closed_segments(path)
+        tables = []
+        for source in sources:
+            try:
+                tables.append(pq.read_table(source))
+            except (OSError, pa.ArrowInvalid):
+                break            # a segment torn by a kill: the checkpoint's rows end before it
+        held = sum(t.num_rows for t in tables)
+        if held < n_rows or not tables:
+            raise CaseError(path, "--resume", f"holds {held} readable rows, the checkpoint expects {n_rows}")
+        rows = pa.concat_tables(tables).slice(0, n_rows)
+        for stale in sources + cls._closed_segments(path):
+            if stale.exists():
+                stale.unlink()
+        pq.write_table(rows, cls._segment(path, 0), compression="zstd")
+        return {n: rows.column(n).to_numpy().astype(np.float64, copy=False) for n in rows.column_names}
 
 
 WRITERS = {"csv": CsvWriter, "parquet": ParquetWriter}
@@ -198,15 +341,6 @@ def write_timeseries(path, columns: dict, fmt: str | None = None) -> Path:
     return path
 
 
-def convert_timeseries(path, fmt: str) -> Path:
-    """Rewrite the time series at ``path`` in format ``fmt`` beside it (the original is
-    removed); returns the new file."""
-    path = Path(path)
-    if _format_of(path) == fmt:
-        return path
-    return write_timeseries(path.with_name(timeseries_name(fmt)), read_timeseries(path), fmt)
-
-
 def csv_rows(names, columns) -> bytes:
     """The CSV lines (no header) of ``columns`` in the order ``names``, at full precision."""
     import io
@@ -231,20 +365,60 @@ def find_timeseries(path) -> Path | None:
     return path if path.is_file() else None
 
 
-def read_timeseries(path) -> dict:
-    """Column name -> float64 array from a time-series file or a run directory (csv or parquet)."""
+def read_timeseries(path, *, require=("t_s",), min_rows=1) -> dict:
+    """Column name -> float64 array from a time-series file or a run directory (csv or parquet),
+    checked: a file that cannot be parsed (truncated, corrupted, edited to a non-number), lacks a
+    column of ``require``, holds fewer than ``min_rows`` rows, or whose ``t_s`` is not finite and
+    increasing raises one CaseError naming the file and the problem (the CLI exits 2)."""
+    from .errors import CaseError
     found = find_timeseries(path)
     if found is None:
         raise FileNotFoundError(f"{path}: no {' or '.join(timeseries_name(f) for f in WRITERS)}")
-    table = WRITERS[_format_of(found)].read(found)
-    if table is None:
-        return {}
-    return {n: table.column(n).to_numpy().astype(np.float64, copy=False) for n in table.column_names}
+    try:
+        table = WRITERS[_format_of(found)].read(found)
+    except (OSError, ValueError, UnicodeDecodeError) as exc:   # pyarrow's ArrowInvalid is a ValueError
+        raise CaseError(found, "", f"not a readable time series ({str(exc).splitlines()[0][:200]})") from None
+    if table is None and (require or min_rows):
+        raise CaseError(found, "", "is empty: the run wrote no output")
+    columns = {} if table is None else {n: table.column(n).to_numpy().astype(np.float64, copy=False)
+                                        for n in table.column_names}
+    missing = [n for n in require if n not in columns]
+    if missing:
+        raise CaseError(found, "", f"not a run's time series: no column {', '.join(missing)}")
+    rows = len(next(iter(columns.values()))) if columns else 0
+    if rows < min_rows:
+        raise CaseError(found, "", f"holds {rows} rows (a header at most): the run wrote no output")
+    t = columns.get("t_s")
+    if t is not None and t.size and not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0.0)):
+        raise CaseError(found, "t_s", "is not finite and increasing: the file was edited or mixes two runs")
+    return columns
+
+
+def read_summary(path) -> dict:
+    """A run's summary.json, checked: a JSON object with the case's name and its resolved inputs
+    (a table per case section), else one CaseError naming the file and the problem; of any schema
+    version, read as the current one (summary_schema.upgrade_summary)."""
+    from .errors import CaseError
+    path = Path(path)
+    try:
+        summary = json.loads(path.read_text())
+    except OSError as exc:
+        raise CaseError(path, "", f"cannot be read ({exc.strerror or exc})") from None
+    except ValueError as exc:       # JSONDecodeError, and bytes that are not UTF-8
+        raise CaseError(path, "", f"not a JSON summary ({exc})") from None
+    if not isinstance(summary, dict):
+        raise CaseError(path, "", f"not a run summary: a JSON {type(summary).__name__}, not an object")
+    inputs = summary.get("inputs")
+    if not isinstance(inputs, dict) or not all(isinstance(v, dict) for v in inputs.values()):
+        raise CaseError(path, "inputs", "missing or not a table of case sections: not a run summary")
+    if not isinstance(summary.get("case"), str):
+        raise CaseError(path, "case", "missing or not a name: not a run summary")
+    from .summary_schema import upgrade_summary
+    return upgrade_summary(summary)      # a version-1 summary (numeric status) read as the current one
 
 
 def read_run_files(d) -> tuple[dict, dict]:
-    """(time series, summary.json of any version read as the current one) of a run directory."""
-    from .summary_schema import read_summary
+    """(time series, summary.json) of a run directory, each checked (read_timeseries, read_summary)."""
     d = Path(d)
     return read_timeseries(d), read_summary(d / "summary.json")
 
@@ -266,8 +440,14 @@ def _jsonable(x):
 
 
 def write_summary(path: Path, summary: dict):
+    """Write summary.json through a temporary name (a failed write leaves any older one whole)."""
+    from .errors import WriteError
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.part")
-    tmp.write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-    os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise WriteError(path, exc, "the time series written so far is kept") from None

@@ -18,8 +18,7 @@ import numpy as np
 
 from . import constants as C
 from .figure_style import note_sparse, pyplot, readable_log, save
-from .outputs import read_timeseries
-from .summary_schema import read_summary
+from .outputs import read_summary, read_timeseries
 
 DENSE_ORBITS = 12          # more orbits than this on one axis: orbit mean and envelope
 LAW_LABELS = {"short": r"$0.3\,\xi_t^{3/2}$ (eq. 4, $\xi_t \ll 1$)",
@@ -128,6 +127,8 @@ def time_panels(path, title, series, panels, *, period_s):
     return save(fig, path)
 
 
+# the columns every run writes and every run's figures draw (the orbit panels)
+RUN_COLUMNS = ("t_s", "a_m", "e", "inc_deg", "alt_m")
 ELEMENT_PANELS = [("a (km)", "a_m", 1e-3, False), ("e (-)", "e", 1.0, False),
                   ("i (deg)", "inc_deg", 1.0, False), ("altitude (km)", "alt_m", 1e-3, False)]
 # B in the local north-east-down frame of the geodetic position (field_ned), as a magnetometer
@@ -237,8 +238,8 @@ def plot_run(rundir: Path, *, animate=False, overlays=None, baselines=None) -> l
     another model, see :func:`run_overlay`); ``baselines``: label -> (columns, summary) drawn on
     the deorbit figure with the deorbit-time gain (baseline.py), and dashed on the others."""
     rundir = Path(rundir)
-    return draw_run(rundir, read_timeseries(rundir), read_summary(rundir / "summary.json"), animate=animate,
-                    overlays=overlays, baselines=baselines)
+    return draw_run(rundir, read_timeseries(rundir, require=RUN_COLUMNS), read_summary(rundir / "summary.json"),
+                    animate=animate, overlays=overlays, baselines=baselines)
 
 
 def draw_run(rundir: Path, ts: dict, summary: dict, *, arrays=None, animate=False, overlays=None,

@@ -16,7 +16,7 @@ from .attitude import ATTITUDES
 from .context import build_context, model_floor_m  # noqa: F401  (model_floor_m: the engine's API)
 from .recorder import record
 from .status import STATUS_ALTITUDE
-from .summary_schema import read_summary, status_fields
+from .summary_schema import status_fields
 
 
 @dataclass
@@ -70,11 +70,8 @@ def read_run(directory):
     summary_path = d / "summary.json"
     if outputs.find_timeseries(d) is None or not summary_path.is_file():
         raise CaseError(d, "", "holds no finished run (a time series and summary.json)")
-    try:
-        summary = read_summary(summary_path)
-        inputs = summary["inputs"]
-    except (OSError, ValueError, KeyError) as exc:
-        raise CaseError(summary_path, "", f"not a run summary ({exc})") from None
+    summary = outputs.read_summary(summary_path)
+    inputs = summary["inputs"]
     case_file = Path(summary.get("case_file", d / f"{summary.get('case', d.name)}.toml"))
     case = Case(name=summary.get("case", d.name), path=case_file, values=inputs,
                 overrides=tuple(summary.get("overrides", ())))

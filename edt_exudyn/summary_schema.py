@@ -8,9 +8,6 @@ directories still read (``edt.read_run``), plot and report.
 """
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 from .status import status_word
 
 SCHEMA_VERSION = 2
@@ -32,11 +29,3 @@ def upgrade_summary(summary: dict) -> dict:
         out.update(status_fields(status))
     out["schema_version"] = max(int(version), SCHEMA_VERSION)
     return out
-
-
-def read_summary(path) -> dict:
-    """summary.json (a file, or the run directory holding one) as version 2 (:func:`upgrade_summary`)."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / "summary.json"
-    return upgrade_summary(json.loads(path.read_text()))
