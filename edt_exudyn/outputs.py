@@ -413,6 +413,9 @@ def read_summary(path) -> dict:
         raise CaseError(path, "inputs", "missing or not a table of case sections: not a run summary")
     if not isinstance(summary.get("case"), str):
         raise CaseError(path, "case", "missing or not a name: not a run summary")
+    version = summary.get("schema_version", 1)
+    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+        raise CaseError(path, "schema_version", f"{version!r} is not a schema version (a whole number >= 1)")
     from .summary_schema import upgrade_summary
     return upgrade_summary(summary)      # a version-1 summary (numeric status) read as the current one
 

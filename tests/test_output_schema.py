@@ -92,3 +92,13 @@ def test_result_plot_draws_the_cli_figures_from_memory(tmp_path):
     assert [p.name for p in in_memory] == [p.name for p in from_disk] and "deorbit.png" in [p.name for p in in_memory]
     for a, b in zip(in_memory, from_disk):
         assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_a_summary_with_a_bad_schema_version_is_refused(tmp_path):
+    from edt_exudyn.errors import CaseError
+    d = edt.run_case("OPE9", SHORT).write(tmp_path)
+    summary = json.loads((d / "summary.json").read_text())
+    summary["schema_version"] = "two"
+    (d / "summary.json").write_text(json.dumps(summary))
+    with pytest.raises(CaseError, match="schema_version"):
+        edt.read_run(d)
