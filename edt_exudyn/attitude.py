@@ -74,8 +74,8 @@ class AttitudeModel:
     run: Callable = _run_compiled             # (context.RunContext, y0, progress, **hooks) -> status.Trajectory
     electrical_columns: bool = False          # True: the model computes E_m and the tether's electrical columns
     needs_tether: bool = False
-    parameters: Callable = None               # (case, blocks) -> blocks[BLK_ATTITUDE], or None (an empty block)
-    summary: Callable = None                  # columns -> {key: value} added to summary.json, or None
+    parameters: Callable | None = None        # (case, blocks) -> blocks[BLK_ATTITUDE], or None (an empty block)
+    summary: Callable | None = None           # columns -> {key: value} added to summary.json, or None
     event: object = None                      # compiled stop event(y, blocks) -> bool (kernels/rhs.stop_event), or None
     # () -> ((name, kernel), ...): the kernels a run calls from Python besides a compiled model's
     # integration loop (compilation.py asks numba's cache whether they are compiled)

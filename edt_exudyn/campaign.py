@@ -57,7 +57,7 @@ MODES = {
     "full": {
         "ope": [], "em": [],
         "energy": ["simulation.duration_days=0.25", "simulation.output_step_s=10"],
-        # flexible runs cost ~1e-4 sim days per second (measured, quick mode): hours, not days
+        # short: a flexible run is slow (docs/performance.md, "Flexible tether"), hours, not days
         "flexible": ["tether.elements=10", "simulation.duration_days=0.05", "electric.libration_limit_deg=10"],
         "map_inclinations": "0:90:5", "map": [],
         "crosscheck": {"duration_days": 0.1, "run_elements": 20, "elements": (2, 5, 10, 20, 40),
@@ -267,7 +267,7 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
     bar = _campaign_bar(len(job_list) + 1 + len(MAPS) * len(map_vary[1]), skipped, mode)
     log = _through(bar, log)
     log(f"campaign ({mode}): {len(tasks)} runs to do, {skipped} already done, in {outdir}")
-    failures = {}
+    failures: dict = {}
     try:
         try:
             if tasks and not scheduler:
@@ -372,7 +372,8 @@ def ope_checks(name, ts, summary, quick):
     inc = math.radians(inputs["orbit"]["inclination_deg"])
     e0 = inputs["orbit"]["eccentricity"]
     circular = e0 == 0.0
-    checks, metrics = [], {}
+    checks: list = []
+    metrics: dict = {}
     raan_rate = secular_slope(ts, np.unwrap(np.radians(ts["raan_deg"])), circular)
     argp_rate = secular_slope(ts, np.unwrap(np.radians(ts["argp_deg"])), circular)
     metrics.update(final_a_m=float(ts["a_m"][-1]), final_e=float(ts["e"][-1]), final_inc_deg=float(ts["inc_deg"][-1]),

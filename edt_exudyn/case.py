@@ -15,15 +15,15 @@ import copy
 import datetime as _dt
 import math
 import tomllib
-from dataclasses import dataclass, field, make_dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from . import constants as C
+from .case_sections import SECTION_TYPES, CaseSections
 from .errors import CaseError
 from .current_laws import LAW_NAMES, LAWS, TETHER_TYPES
-
-ANY = object()
 
 
 class Check:
@@ -106,9 +106,9 @@ def _writers():
 
 @dataclass(frozen=True)
 class Key:
-    type: type | tuple
-    default: object
-    check: object = None
+    type: type                     # str, int, float, bool or list (of numbers)
+    default: Any                   # None: unset (optional)
+    check: Check | None = None
     help: str = ""
 
 
@@ -351,7 +351,7 @@ def _coerce(path, dotted, spec: Key, value):
         return value
     if not isinstance(value, spec.type) or (spec.type is int and isinstance(value, bool)):
         raise CaseError(path, dotted, f"must be {spec.type.__name__}, got {type(value).__name__} {value!r}")
-    if spec.type is float and not math.isfinite(value):
+    if isinstance(value, float) and not math.isfinite(value):
         raise CaseError(path, dotted, f"must be finite, got {value}")
     if spec.check is not None:
         reason = spec.check(value)
@@ -410,18 +410,17 @@ def _to_si(value, factor):
     return value * factor
 
 
-def _section_type(section: str):
-    fields = [si_name(k)[0] for k in SCHEMA[section]]
-    if section == "orbit":
-        fields += ["perigee_radius_m"]
-    return make_dataclass(section.capitalize() + "Section", fields, frozen=True)
-
-
-SECTION_TYPES = {s: _section_type(s) for s in SCHEMA}
+# fields of a section that are not a schema key, or a key's value resolved: (SI name, type, meaning);
+# case_codegen.py writes them into the section's class
+DERIVED_FIELDS = {
+    "orbit": (("semi_major_axis_m", float, "the semi-major axis, from whichever orbit-size description the case uses"),
+              ("eccentricity", float, "the eccentricity, from whichever orbit-size description the case uses"),
+              ("perigee_radius_m", float, "the perigee radius a (1 - e)")),
+}
 
 
 def _section(section: str, raw: dict):
-    si = {}
+    si: dict[str, Any] = {}
     for k, v in raw.items():
         name, factor = si_name(k)
         si[name] = tuple(v) if isinstance(v, list) else _to_si(v, factor)
@@ -433,11 +432,12 @@ def _section(section: str, raw: dict):
 
 
 @dataclass(frozen=True)
-class Case:
+class Case(CaseSections):
     """A validated case.
 
     Read it through its typed, frozen sections in SI (``case.orbit.inclination_rad``,
-    ``case.simulation.duration_s``, ``case.tether.length_m``), built once from ``values``
+    ``case.simulation.duration_s``, ``case.tether.length_m``; their classes are generated from
+    ``SCHEMA`` into case_sections.py, so a type checker sees them), built once from ``values``
     (``values[section][key]`` in the case file's units, every default filled in, as written
     to summary.json). ``case["section.key"]`` reads a raw value in case units.
     """
@@ -446,6 +446,9 @@ class Case:
     path: Path
     values: dict = field(repr=False)
     overrides: tuple = ()
+    # set by __post_init__ from values, as the sections (CaseSections) are
+    epoch: _dt.datetime = field(init=False, repr=False, compare=False)
+    epoch_jd: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         for section, raw in self.values.items():
@@ -456,12 +459,6 @@ class Case:
     def __getitem__(self, dotted: str):
         section, key = dotted.split(".", 1)
         return self.values[section][key]
-
-    def semi_major_axis_m(self) -> float:
-        return self.orbit.semi_major_axis_m
-
-    def eccentricity(self) -> float:
-        return self.orbit.eccentricity
 
     @property
     def tether_geometry(self):
@@ -676,7 +673,8 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     """
     path = resolve_case_path(case)
     raw = _read_toml(path)
-    values = {s: {k: copy.deepcopy(spec.default) for k, spec in keys.items()} for s, keys in SCHEMA.items()}
+    values: dict[str, dict[str, Any]] = {s: {k: copy.deepcopy(spec.default) for k, spec in keys.items()}
+                                         for s, keys in SCHEMA.items()}
 
     for top in list(raw):
         if top in SCHEMA["case"]:
@@ -705,7 +703,7 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     # model files first, so that the case's own keys override them
     for section in MODEL_SECTIONS:
         name = raw.get(section, {}).get("model", "") if isinstance(raw.get(section), dict) else ""
-        source = path
+        source: str | Path = path
         if section in chosen:
             name, source = chosen[section], "--set"
         if name:

@@ -14,7 +14,7 @@ DEFAULT_CASE = "PER1"
 
 
 def _input_errors():
-    errs = [CaseError]
+    errs: list[type[Exception]] = [CaseError]
     try:
         from .space_weather import SpaceWeatherError
         errs.append(SpaceWeatherError)
@@ -312,7 +312,7 @@ def _signal_exit_code(exc) -> int:
 
 
 # set once a run's files are written: from then on a signal cannot lose anything and is ignored
-_saved = []
+_saved: list = []
 
 
 def _outside_runs(signum, _frame):

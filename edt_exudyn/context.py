@@ -10,11 +10,15 @@ them from its context.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .case import Case
 
 
 @dataclass(frozen=True)
 class RunContext:
-    case: object                   # case.Case
+    case: Case
     blocks: tuple                  # forces.compose: the first window of the environment tables
     tables: object = None          # environment.DensityTables, or None (no environment, hand-made blocks)
     floor_m: float = 0.0           # the surface, or the floor of the environment models the run uses

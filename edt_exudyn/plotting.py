@@ -222,7 +222,7 @@ def run_series(ts, summary, overlays):
         ts["F_mN"] = np.sqrt(ts["Fx_N"] ** 2 + ts["Fy_N"] ** 2 + ts["Fz_N"] ** 2) * 1e3
     if "Bx_T" in ts and "lat_deg" in ts:
         ts.update(field_ned_uT(ts, summary["inputs"]["case"]["epoch"]))
-    out = {model_label(summary["inputs"]): (ts, {})}
+    out: dict[str, tuple] = {model_label(summary["inputs"]): (ts, {})}
     for label, cols in (overlays or {}).items():
         cols = dict(cols)
         if "Bx_T" in cols and "lat_deg" in cols and "t_s" in cols:

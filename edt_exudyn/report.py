@@ -117,7 +117,7 @@ def _figures(campaign, work, overlays, map_overrides):
     work = Path(work)
     fig_dir = work / "figures"
     tempest = (overlays or {}).get("tempest")
-    out = {k: [] for k in SECTIONS}
+    out: dict[str, list] = {k: [] for k in SECTIONS}
     # Figs. 1-3 on OPE9 (the paper's), and on every OPE case TeMPEST ran (the paper: OPE1-2)
     ope_cases = ["OPE9"] + sorted(n for n in (tempest or {}).get("runs", {}) if n.startswith("OPE") and n != "OPE9")
     for name in ope_cases:
@@ -223,13 +223,13 @@ def write_report(path, campaign, work, *, map_overrides, overlays=None, comparis
     path = Path(path)
     figs = _figures(campaign, work, overlays, map_overrides)
     checks = campaign["checks"]
-    by_group = {}
+    by_group: dict[str, list] = {}
     for c in checks:
         by_group.setdefault(c["group"], []).append(c)
     n_pass = sum(c["passed"] is True for c in checks)
     n_fail = sum(c["passed"] is False for c in checks)
     n_na = sum(c["passed"] is None for c in checks)
-    body = {k: [] for k in SECTIONS}
+    body: dict[str, list] = {k: [] for k in SECTIONS}
     quick_note = (" (shortened spans: read the numbers as a smoke test of the paper's campaign, not as its results)"
                   if campaign["mode"] == "quick" else "")
     body["summary"] += [

@@ -4,7 +4,7 @@ whose docstrings hold the equations).
 
 Mass model of the rigid bar: the mother satellite at the emitter end (s = 0), the tether's mass
 rho A L spread uniformly over s in [0, L], the end mass ``tether.end_mass_kg`` at the far tip
-(s = L); ``satellite.mass_kg`` is the whole system, as on the flexible path (tether/run.py), so
+(s = L); ``satellite.mass_kg`` is the whole system, as on the flexible path (tether/model.py), so
 the mother has M_s - m_tether - m_end. L is the whole conductor (bare plus insulated).
 """
 from __future__ import annotations
@@ -22,9 +22,9 @@ from .orbit import orbit_state
 
 GG_STEP_M = 100.0          # central-difference step of the gravity gradient (relative error (step/r)^2 ~ 2e-10)
 # the rigid bar's attitude state is (theta, phi, p, q) times this length, so atol bounds the
-# libration's local error at atol / STATE_SCALE_M (1e-5 rad at PER1's 1e-3). Against the tether's
-# 2 km (atol at the far tip) PER1 at 60 deg needs 40 % fewer steps and its deorbit time moves by
-# 1e-5 relative (measured with atol 1e-2 and 1e-1 as well: 42.2504, 42.2509, 42.2509 days).
+# libration's local error at atol / STATE_SCALE_M (1e-5 rad at PER1's 1e-3). Shorter than the
+# tether (atol at the far tip): fewer steps for a deorbit time that does not move
+# (docs/performance.md, "The rigid bar's state scale").
 STATE_SCALE_M = 100.0
 CENTROID_RTOL = 1e-8       # OML solver tolerance of the centroid table
 CENTROID_LN_EM = (math.log(1e-4), math.log(1.0), 41)      # |E_m| from 0.1 V/km to 1 V/m
@@ -52,7 +52,7 @@ def _centroid_tables(eb_bytes: bytes) -> tuple:
     eb = np.frombuffer(eb_bytes, dtype=np.float64).copy()
     xs = np.linspace(*CENTROID_LN_EM)
     ys = np.linspace(*CENTROID_LN_N0)
-    tables = []
+    tables: list[np.ndarray | None] = []
     for sign in (1.0, -1.0):
         # a polarity that never carries current (passive without a supply) needs no table
         if sign < 0.0 and oml_fast(-0.1, 1e11, eb)[0] == 0.0 and oml_fast(-0.01, 1e10, eb)[0] == 0.0:

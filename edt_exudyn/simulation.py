@@ -135,7 +135,7 @@ def run_case(case, overrides=(), *, progress=None, stream=None) -> Result:
     model = ATTITUDES[case.tether.attitude]
     with abandonable():      # a signal here drops the tables being built: nothing was computed yet
         ctx = build_context(case)
-    hooks = {}
+    hooks: dict[str, object] = {}
     chunks = []
     if stream is not None:
         def on_rows(t_rows, y_rows, columns=None):

@@ -41,6 +41,7 @@ import sys
 from collections import OrderedDict
 from importlib import resources
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -339,8 +340,8 @@ def _remember(path, data):
 # Windows (a header and a few anchors, concatenated: 16 MB for two IRI months) shared by the
 # tables of every run in the process with the same anchors and epoch, least recently used first:
 # the output rows revisit the run's windows, and repeated runs (sweeps, benchmarks) theirs;
-# assembling a window is a copy of its anchors, ~5-10 ms, as long as a 20-day OPE9 integration's
-# share of the right-hand side. Bounded apart from the anchors' own cap.
+# assembling a window is a copy of its anchors, as long as a whole integration's share of the
+# right-hand side (docs/performance.md, "Environment tables"). Bounded apart from the anchors' own cap.
 WINDOW_CAP_BYTES = 96e6
 _WINDOWS: OrderedDict = OrderedDict()
 
@@ -376,7 +377,7 @@ class TabulatedField:
     kind = ""                 # cache file prefix
     label = ""                # what the progress bar says
     n_extra = 0               # leading values of an anchor's array that go to the header tail
-    _kernel_many = None
+    _kernel_many: Callable[..., np.ndarray] | None = None
 
     def __init__(self, epoch_jd: float, sw, *, jd_end: float | None = None, cache: bool = True):
         self.epoch_jd = float(epoch_jd)

@@ -101,7 +101,8 @@ def read_table(path) -> TempestTable:
         lines = raw_bytes.decode("utf-8").splitlines()
     except UnicodeDecodeError:
         raise CaseError(path, "", "not a text file") from None
-    comments, header, rows, first_row = [], None, [], None
+    comments, header, first_row = [], None, None
+    rows: list = []
     for number, line in enumerate(lines, 1):
         if not line.strip():
             continue
@@ -125,7 +126,8 @@ def read_table(path) -> TempestTable:
     for number, values in rows:
         if len(values) != len(labels):
             raise CaseError(path, f"line {number}", f"{len(values)} values for {len(labels)} header labels")
-    raw, seen = {}, {}
+    raw: dict = {}
+    seen: dict = {}
     for j, label in enumerate(labels):
         values = [r[1][j].strip() for r in rows]
         try:
@@ -188,7 +190,8 @@ def find_runs(directory, case_names) -> dict:
     if not directory.is_dir():
         raise CaseError(directory, "--overlay", "not a directory of TeMPEST tables")
     by_lower = {n.lower(): n for n in case_names}
-    runs, maps = {}, {}
+    runs: dict = {}
+    maps: dict = {}
     for path in sorted(directory.iterdir()):
         if path.suffix.lower() not in EXTENSIONS:
             continue

@@ -39,7 +39,7 @@ def test_ope_cases_follow_table_a1(k):
     assert case["orbit.eccentricity"] == e and case["orbit.inclination_deg"] == i
     assert case["perturbations.gravity"] == g
     assert case["orbit.altitude_km"] == 600.0 and case["simulation.duration_days"] == 5.0
-    assert case.semi_major_axis_m() == pytest.approx(C.R_EARTH_M + 600e3)
+    assert case.orbit.semi_major_axis_m == pytest.approx(C.R_EARTH_M + 600e3)
     assert case.epoch_jd == pytest.approx(2451544.5)
     if g == "harmonics":
         assert (case["perturbations.gravity_degree"], case["perturbations.gravity_order"]) == (4, 4)
@@ -56,10 +56,10 @@ def test_overrides_and_orbit_alternatives():
     case = load_case("OPE9", ["orbit.inclination_deg=60", "simulation.duration_days=0.5"])
     assert case["orbit.inclination_deg"] == 60.0 and case["simulation.duration_days"] == 0.5
     case = load_case("OPE9", {"orbit.perigee_altitude_km": 500.0, "orbit.apogee_altitude_km": 700.0})
-    a, e = case.semi_major_axis_m(), case.eccentricity()
+    a, e = case.orbit.semi_major_axis_m, case.orbit.eccentricity
     assert a * (1 - e) == pytest.approx(C.R_EARTH_M + 500e3) and a * (1 + e) == pytest.approx(C.R_EARTH_M + 700e3)
     case = load_case("OPE9", {"orbit.semi_major_axis_km": 7000.0})
-    assert case.semi_major_axis_m() == 7.0e6
+    assert case.orbit.semi_major_axis_m == 7.0e6
 
 
 @pytest.mark.parametrize("body, key, reason", [
