@@ -42,7 +42,7 @@ import numpy as np
 import pymsis
 
 from . import space_weather as spw
-from .kernels import env_tables as K
+from .kernels import env_tables
 
 _VERSIONS = {0: "0", "0": "0", "00": "0", "msis00": "0", "nrlmsise00": "0",
              2.0: "2.0", "2.0": "2.0", "msis20": "2.0",
@@ -117,7 +117,7 @@ class NeutralDensityTable(spw.TabulatedField):
 
     kind = "msis"
     label = "atmosphere table"
-    _kernel_many = staticmethod(K.neutral_density_table_many_kg_m3)
+    _kernel_many = staticmethod(env_tables.neutral_density_table_many_kg_m3)
 
     def __init__(self, epoch_jd, sw, *, version=0, jd_end=None, cache=True):
         self.version = _msis_version(version)
@@ -139,7 +139,7 @@ class NeutralDensityTable(spw.TabulatedField):
     def anchor_source(self, day):
         day_of_year = int(day - np.datetime64(int(day), "D").astype("datetime64[Y]").astype("datetime64[D]")
                           .astype(np.int64)) + 1
-        inputs = {"layout": K.LAYOUT_VERSION, "version": self.version, "pymsis": pymsis.__version__,
+        inputs = {"layout": env_tables.LAYOUT_VERSION, "version": self.version, "pymsis": pymsis.__version__,
                   "grid": [UT_STEP_H, LAT_STEP_DEG, LST_STEP_H, ALT_NODES, ALT_MIN_KM, ALT_MAX_KM, ALT_STRETCH_KM]}
         if self.daily_indices:
             jd = day + spw.JD_UNIX_EPOCH
@@ -155,11 +155,11 @@ class NeutralDensityTable(spw.TabulatedField):
     def header(self, anchor_t, ramp_t, extra):
         ds, _ = _altitude_axis()
         n_ut, n_lat, n_lst = _grid_sizes()
-        return K.table_header(K.KIND_NEUTRAL, spw.ut_of_day_s(self.epoch_jd), anchor_t, ramp_t, n_ut, n_lat, n_lst,
+        return env_tables.table_header(env_tables.KIND_NEUTRAL, spw.ut_of_day_s(self.epoch_jd), anchor_t, ramp_t, n_ut, n_lat, n_lst,
                               ALT_NODES, [ALT_MIN_KM * 1e3, ALT_STRETCH_KM * 1e3, ds])
 
 
-def _grid_sizes():
+def _grid_sizes() -> tuple[int, int, int]:
     return round(24 / UT_STEP_H), round(180 / LAT_STEP_DEG) + 1, round(24 / LST_STEP_H)
 
 
@@ -169,7 +169,7 @@ def zero_density_block() -> np.ndarray:
     from MSIS directly (environment.DensityTables), so no table is built for it."""
     n_ut = n_lst = 4
     n_lat = n_alt = 3
-    header = K.table_header(K.KIND_NEUTRAL, 0.0, [0.0], [0.0], n_ut, n_lat, n_lst, n_alt,
+    header = env_tables.table_header(env_tables.KIND_NEUTRAL, 0.0, [0.0], [0.0], n_ut, n_lat, n_lst, n_alt,
                             [ALT_MIN_KM * 1e3, ALT_STRETCH_KM * 1e3, 1.0])
     return np.concatenate([header, np.full(n_ut * n_lat * n_lst * n_alt, -1000.0)])
 

@@ -151,7 +151,7 @@ def bench_rhs(repeat, quick):
     from .attitude import ATTITUDES
     from .case import load_case
     from .forces import compose
-    from .kernels import forces as kf
+    from .kernels import forces as kforces
     from .kernels import layout as L
     from .kernels.force_sum import force_context
     from .kernels.gravity_sh import HEADER, KIND_J2, gravity_accel_eci
@@ -170,9 +170,9 @@ def bench_rhs(repeat, quick):
             k = fb[L.FORCE_TETHER_SIGN] / math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
             ctx = force_context(t, r, k * y[0], k * y[1], k * y[2], blocks)
             if drag:
-                a += kf.accel_drag(t, r, v, ctx, blocks)
+                a += kforces.accel_drag(t, r, v, ctx, blocks)
             if blocks[L.BLK_TERMS][2] != 0.0:
-                a += kf.accel_lorentz(t, r, v, ctx, blocks)
+                a += kforces.accel_lorentz(t, r, v, ctx, blocks)
         dy[0] = y[3]
         dy[1] = y[4]
         dy[2] = y[5]
@@ -215,7 +215,7 @@ def bench_rhs(repeat, quick):
             loops[name](y0, blocks, 10)
         for name in kernels:
             np.testing.assert_allclose(dys[name], dys["registered engine"], rtol=1e-14)
-        times = {name: [] for name in kernels}
+        times: dict[str, list] = {name: [] for name in kernels}
         for _ in range(max(3, repeat)):            # interleaved
             for name, loop in loops.items():
                 t0 = time.process_time()
@@ -250,7 +250,7 @@ def bench_environment(repeat, quick):
     from .forces import compose
     from .kernels import layout as L
     from .kernels.jit import njit
-    from .kernels import forces as kf
+    from .kernels import forces as kforces
     from .kernels.env_tables import electron_density_table_m3, neutral_density_table_kg_m3
     from .kernels.magnetic_sh import field_eci_T
     from .simulation import run_case
@@ -263,7 +263,7 @@ def bench_environment(repeat, quick):
             r = y[k, 0:3]
             theta = fb[L.FORCE_GMST0] + fb[L.FORCE_OMEGA] * t[k]
             B = field_eci_T(t[k], r, theta, blocks[L.BLK_MAGNETIC])
-            lat, lon, h = kf.geodetic_position(r, theta, fb)
+            lat, lon, h = kforces.geodetic_position(r, theta, fb)
             acc += B[0] + electron_density_table_m3(t[k], lat, lon, h, blocks[L.BLK_IONOSPHERE])
             acc += neutral_density_table_kg_m3(t[k], lat, lon, h, blocks[L.BLK_ATMOSPHERE])
         return acc
@@ -610,12 +610,12 @@ def bench_first_run(repeat, quick):
                + f" (exit {rc2})")
     script = ("import time; t0 = time.perf_counter()\n"
               "from edt_exudyn.case import load_case\nfrom edt_exudyn.forces import compose\n"
-              "from edt_exudyn.kernels import integrators as K\nfrom edt_exudyn.propagator import _dop853_tableau\n"
+              "from edt_exudyn.kernels import integrators\nfrom edt_exudyn.propagator import _dop853_tableau\n"
               "import numba, numpy as np\n"
               "b = compose(load_case('PER1'))\nt1 = time.perf_counter()\n"
               "args = (0.0, np.zeros(6), 1.0, 0.0, 1e-8, 1e-3, np.zeros(2), np.zeros((2, 6)), 1, -np.inf, 16, b, "
               "_dop853_tableau())\n"
-              "K.dop853.compile(tuple(numba.typeof(a) for a in args))\n"
+              "integrators.dop853.compile(tuple(numba.typeof(a) for a in args))\n"
               "print(time.perf_counter() - t1)\n")
     with tempfile.TemporaryDirectory() as d:
         out = subprocess.run([sys.executable, "-c", script], env=dict(os.environ, EDT_EXUDYN_CACHE=d),

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .kernels import oml as K
+from .kernels import oml
 from .kernels.env_tables import electron_density_table_m3
 from .kernels.forces import geodetic_position, relative_velocity
 from .kernels.layout import BLK_ELECTRICAL, BLK_FORCE, BLK_IONOSPHERE, BLK_MAGNETIC, FORCE_GMST0, FORCE_OMEGA
@@ -37,15 +37,6 @@ class CrosscheckResult:
     electrical_block: np.ndarray = field(default=None, repr=False)
     wall_s: float = 0.0
     figure: object = None
-
-    def format_table(self):
-        head = ("N", "instants", "mean(i_av/law - 1)", "max|i_av/law - 1|", "uniform env: max|.|",
-                "mean|i_av/i_av(Nmax) - 1|")
-        lines = [" | ".join(head), " | ".join("---" for _ in head)]
-        for r in self.table:
-            lines.append(f"{r['N']} | {r['instants']} | {r['mean_dev']:+.3e} | {r['max_abs_dev']:.3e} | "
-                         f"{r['uniform_max_abs_dev']:.3e} | {r['mean_abs_dev_vs_finest']:.3e}")
-        return "\n".join(lines)
 
     def to_dict(self):
         """JSON-ready: the table, the instants and the figure points."""
@@ -111,7 +102,8 @@ def curved_tether_crosscheck(case="EM1-tape", *, elements=(2, 5, 10, 20, 40), ru
     from .case import load_case
     from .context import build_context
     from .simulation import initial_state
-    from .tether.run import D_EREF, D_IAV, D_LSTAR, D_NREF, D_SIZE, run_flexible, segment_electrics
+    from .kernels.tether_loads import D_EREF, D_IAV, D_LSTAR, D_NREF, D_SIZE, segment_electrics
+    from .tether.driver import run_flexible
 
     wall0 = time.perf_counter()
     sets = list(overrides) + [f"tether.attitude={attitude}", f"tether.elements={run_elements}",
@@ -147,8 +139,8 @@ def curved_tether_crosscheck(case="EM1-tape", *, elements=(2, 5, 10, 20, 40), ru
             J0, J1, ek, diag = np.empty(n), np.empty(n), np.empty(n), np.zeros(D_SIZE)
             segment_electrics(t, P, V, blocks, rtol, True, math.nan, B, N0, vrel, J0, J1, ek, diag)
             eref, lstar, nref = diag[D_EREF], diag[D_LSTAR], diag[D_NREF]
-            law_iav = K.oml_accurate(eref, nref, eb, rtol)[0]
-            xi.append(eb[K.H_LB] / lstar)
+            law_iav = oml.oml_accurate(eref, nref, eb, rtol)[0]
+            xi.append(eb[oml.H_LB] / lstar)
             iav.append(diag[D_IAV])
             law.append(law_iav)
             # directions only: the centre's v_rel, B and N0 on every segment
@@ -158,12 +150,12 @@ def curved_tether_crosscheck(case="EM1-tape", *, elements=(2, 5, 10, 20, 40), ru
             lat, lon, h = geodetic_position(c, theta, fb)
             n0c = electron_density_table_m3(t, lat, lon, h, blocks[BLK_IONOSPHERE])
             F, T = np.zeros(3), np.zeros(3)
-            u_iav = K.oml_segments(P, np.ascontiguousarray(np.tile(vc, (n, 1))),
+            u_iav = oml.oml_segments(P, np.ascontiguousarray(np.tile(vc, (n, 1))),
                                    np.ascontiguousarray(np.tile(Bc, (n, 1))), np.full(n, n0c), eb, P[0], math.nan,
                                    rtol, J0, J1, F, T)[0]
             # its straight law: the centre's E_m along the mean direction and N0
             ebar = float(np.dot(np.cross(vc, Bc), (P[-1] - P[0]) / np.linalg.norm(P[-1] - P[0])))
-            udev.append(u_iav / K.oml_accurate(ebar, n0c, eb, rtol)[0] - 1.0)
+            udev.append(u_iav / oml.oml_accurate(ebar, n0c, eb, rtol)[0] - 1.0)
         points[n] = (np.array(xi), np.array(iav), np.array(law))
         uniform_dev[n] = np.array(udev)
     finest = max(elements)
@@ -190,7 +182,7 @@ def straight_law_iav(xi_t, blk, rtol=1e-9):
     """i_av of the straight-tether law (V_C = R = W_e = 0 hardware) at each xi_t = L_b/L*."""
     out = []
     for x in np.atleast_1d(xi_t):
-        out.append(K.oml_solve(float(x), 0.0, 1.0, 0.0, 0.0, 0.0, blk[K.H_MU], blk[K.H_WRONG], rtol, math.nan)[0])
+        out.append(oml.oml_solve(float(x), 0.0, 1.0, 0.0, 0.0, 0.0, blk[oml.H_MU], blk[oml.H_WRONG], rtol, math.nan)[0])
     return np.array(out)
 
 

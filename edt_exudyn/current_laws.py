@@ -18,11 +18,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from typing import Callable
 
 import numpy as np
 
 from . import constants as C
-from .kernels import oml_layout as K
+from .kernels import oml_layout
 from .kernels.shadow import AU_M, SHADOW_CONICAL, SHADOW_CYLINDRICAL, SHADOW_NONE, SUN_RADIUS_M
 
 SHADOW_MODELS = {"none": SHADOW_NONE, "cylindrical": SHADOW_CYLINDRICAL, "conical": SHADOW_CONICAL}
@@ -37,9 +38,7 @@ class CurrentLaw:
     name: str
     kind: int                  # kernels/oml_layout.py LAW_*
     positive: tuple            # electric.* keys that must be > 0 with this law (case.py checks them)
-    configure: object          # (case, hardware) -> (hardware, {H_*: value})
-    description: str
-    test: str                  # the test that backs its capability row
+    configure: Callable        # (case, hardware) -> (hardware, {H_*: value})
     required: tuple = ()       # electric.* keys that must be set (not None) with this law
 
 
@@ -48,22 +47,22 @@ def _standard(case, hw):
 
 
 def _current_limit(case, hw):
-    return hw, {K.H_I_LIMIT: case.electric.current_limit_A}
+    return hw, {oml_layout.H_I_LIMIT: case.electric.current_limit_A}
 
 
 def _harvest(case, hw):
     # the load is in series with the hardware's resistor: the tables include it
     return replace(hw, R_ohm=hw.R_ohm + case.electric.load_resistance_ohm), {
-        K.H_R_LOAD: case.electric.load_resistance_ohm, K.H_R_HARDWARE: hw.R_ohm}
+        oml_layout.H_R_LOAD: case.electric.load_resistance_ohm, oml_layout.H_R_HARDWARE: hw.R_ohm}
 
 
 def _harvest_optimal(case, hw):
     cap = case.electric.harvest_max_W
-    return hw, {K.H_HARVEST_MAX: cap if cap > 0.0 else math.inf}
+    return hw, {oml_layout.H_HARVEST_MAX: cap if cap > 0.0 else math.inf}
 
 
 def _constant_current(case, hw):
-    return hw, {K.H_I_SET: case.electric.current_set_A, K.H_W_MAX: hw.W_e_W}
+    return hw, {oml_layout.H_I_SET: case.electric.current_set_A, oml_layout.H_W_MAX: hw.W_e_W}
 
 
 def _constant_power(case, hw):
@@ -72,37 +71,38 @@ def _constant_power(case, hw):
 
 def _station_keeping(case, hw):
     j2 = 0.0 if case.perturbations.gravity == "kepler" else C.J2_EGM96
-    return hw, {K.H_SK_TARGET: case.electric.sk_target_m, K.H_SK_BAND: case.electric.sk_band_m,
-                K.H_W_MAX: hw.W_e_W, K.H_GM: C.MU_EARTH_M3_S2, K.H_SK_J2: j2}
+    return hw, {oml_layout.H_SK_TARGET: case.electric.sk_target_m, oml_layout.H_SK_BAND: case.electric.sk_band_m,
+                oml_layout.H_W_MAX: hw.W_e_W, oml_layout.H_GM: C.MU_EARTH_M3_S2, oml_layout.H_SK_J2: j2}
 
 
 def _libration_suppression(case, hw):
-    return hw, {K.H_CTRL_FRACTION: 1.0}
+    return hw, {oml_layout.H_CTRL_FRACTION: 1.0}
 
 
+# each law: what it does, and the test that backs its capability row (docs/electrical.md)
 LAWS = {law.name: law for law in (
-    CurrentLaw("standard", K.LAW_STANDARD, (), _standard,
-               "fixed V_C, R and W_e (passive, active, wrong polarity)", "test_electrical.py"),
-    CurrentLaw("current_limit", K.LAW_CURRENT_LIMIT, ("current_limit_A",), _current_limit,
-               "a variable resistor caps the emitter current at current_limit_A",
-               "test_current_laws.py::test_current_limit_never_exceeded"),
-    CurrentLaw("harvest", K.LAW_HARVEST, ("load_resistance_ohm",), _harvest,
-               "a load resistor in series harvests R_L I_C^2", "test_current_laws.py::test_harvest_is_series_load"),
-    CurrentLaw("harvest_optimal", K.LAW_HARVEST_OPTIMAL, (), _harvest_optimal,   # harvest_max_W 0: no cap
-               "the load that maximises harvested power at each instant (capped at harvest_max_W)",
-               "test_current_laws.py::test_harvest_optimal_against_scan"),
-    CurrentLaw("constant_current", K.LAW_CONSTANT_CURRENT, ("current_set_A",), _constant_current,
-               "R(t) (passive) or W_e(t) (active) holds current_set_A where feasible",
-               "test_current_laws.py::test_constant_current"),
-    CurrentLaw("constant_power", K.LAW_CONSTANT_POWER, ("power_set_W",), _constant_power,
-               "the supply delivers power_set_W (active, or passive with a supply)",
-               "test_current_laws.py::test_constant_power_energy_balance"),
-    CurrentLaw("station_keeping", K.LAW_STATION_KEEPING, ("supply_power_W",), _station_keeping,
-               "throttled thrust holds the energy semi-major axis in the band (active)",
-               "test_current_laws.py::test_station_keeping", required=("sk_target_km",)),
-    CurrentLaw("libration_suppression", K.LAW_LIBRATION_SUPPRESSION, ("libration_limit_deg",),
-               _libration_suppression, "a resistor law cuts the current while the Lorentz torque pumps libration",
-               "test_current_laws.py::test_libration_law"),
+    # fixed V_C, R and W_e (passive, active, wrong polarity); test_electrical.py
+    CurrentLaw("standard", oml_layout.LAW_STANDARD, (), _standard),
+    # a variable resistor caps the emitter current at current_limit_A;
+    # test_current_laws.py::test_current_limit_never_exceeded
+    CurrentLaw("current_limit", oml_layout.LAW_CURRENT_LIMIT, ("current_limit_A",), _current_limit),
+    # a load resistor in series harvests R_L I_C^2; test_current_laws.py::test_harvest_is_series_load
+    CurrentLaw("harvest", oml_layout.LAW_HARVEST, ("load_resistance_ohm",), _harvest),
+    # the load that maximises harvested power at each instant (capped at harvest_max_W; 0: no cap);
+    # test_current_laws.py::test_harvest_optimal_against_scan
+    CurrentLaw("harvest_optimal", oml_layout.LAW_HARVEST_OPTIMAL, (), _harvest_optimal),
+    # R(t) (passive) or W_e(t) (active) holds current_set_A where feasible;
+    # test_current_laws.py::test_constant_current
+    CurrentLaw("constant_current", oml_layout.LAW_CONSTANT_CURRENT, ("current_set_A",), _constant_current),
+    # the supply delivers power_set_W (active, or passive with a supply);
+    # test_current_laws.py::test_constant_power_energy_balance
+    CurrentLaw("constant_power", oml_layout.LAW_CONSTANT_POWER, ("power_set_W",), _constant_power),
+    # throttled thrust holds the energy semi-major axis in the band (active); test_current_laws.py::test_station_keeping
+    CurrentLaw("station_keeping", oml_layout.LAW_STATION_KEEPING, ("supply_power_W",), _station_keeping,
+               required=("sk_target_km",)),
+    # a resistor law cuts the current while the Lorentz torque pumps libration; test_current_laws.py::test_libration_law
+    CurrentLaw("libration_suppression", oml_layout.LAW_LIBRATION_SUPPRESSION, ("libration_limit_deg",),
+               _libration_suppression),
 )}
 LAW_NAMES = tuple(LAWS)
 TETHER_TYPES = ("bare", "lwt", "bpt")
@@ -134,14 +134,14 @@ def photoemission_current_density_A_m2(work_function_eV, yield_per_photon):
 
 def tether_type_header(case) -> dict:
     t = case.tether
-    head = {K.H_TYPE: {"bare": K.TYPE_BARE, "lwt": K.TYPE_LWT, "bpt": K.TYPE_BPT}[t.type],
-            K.H_SHADOW: SHADOW_MODELS[t.shadow] if t.type != "bare" else SHADOW_NONE, K.H_JD0: case.epoch_jd}
+    head = {oml_layout.H_TYPE: {"bare": oml_layout.TYPE_BARE, "lwt": oml_layout.TYPE_LWT, "bpt": oml_layout.TYPE_BPT}[t.type],
+            oml_layout.H_SHADOW: SHADOW_MODELS[t.shadow] if t.type != "bare" else SHADOW_NONE, oml_layout.H_JD0: case.epoch_jd}
     if t.type == "lwt":
-        head[K.H_J_THERMIONIC] = thermionic_current_density_A_m2(t.work_function_eV, t.temperature_K,
+        head[oml_layout.H_J_THERMIONIC] = thermionic_current_density_A_m2(t.work_function_eV, t.temperature_K,
                                                                  t.richardson_A_m2_K2)
-        head[K.H_J_PHOTO] = photoemission_current_density_A_m2(t.work_function_eV, t.photoemission_yield)
+        head[oml_layout.H_J_PHOTO] = photoemission_current_density_A_m2(t.work_function_eV, t.photoemission_yield)
     if t.type == "bpt":
-        head[K.H_PV_POWER] = t.pv_power_W
+        head[oml_layout.H_PV_POWER] = t.pv_power_W
     return head
 
 
@@ -161,7 +161,7 @@ def electrical_block(case):
     geom = case.tether_geometry
     law = LAWS[case.electric.control]
     hw_law, header = law.configure(case, hw)
-    header = {K.H_LAW: float(law.kind), **tether_type_header(case), **header}
+    header = {oml_layout.H_LAW: float(law.kind), **tether_type_header(case), **header}
     if case.tether.type == "lwt":
         # no emitter: tables of the emitting floating tether, the compiled solver off them
         return _with_header(lwt_block(hw_law, geom), header)
@@ -170,7 +170,7 @@ def electrical_block(case):
         umbra = fast_block(hw_law, geom)
         # the umbra block is read as blk[offset:], so its own table offsets stay valid
         blk = np.concatenate([_with_header(sunlit, header), umbra])
-        blk[K.H_ECLIPSE_BLOCK] = sunlit.size
+        blk[oml_layout.H_ECLIPSE_BLOCK] = sunlit.size
         return blk
     return _with_header(fast_block(hw_law, geom), header)
 
@@ -197,12 +197,12 @@ def lwt_block(hardware, geometry, *, xi_range=(1e-3, 1e3), em_range=(1e-4, 1e3),
     xc, yc = 0.5 * (xs[1:] + xs[:-1]), 0.5 * (ys[1:] + ys[:-1])
     parts = [blk]
     offset = blk.size
-    for slot, s in ((K.H_T_POS, 1.0), (K.H_T_NEG, -1.0)):
-        vals = np.empty((nx, ny, K.T_NQ))
-        exact = np.empty((nx - 1, ny - 1, K.T_NQ))
+    for slot, s in ((oml_layout.H_T_POS, 1.0), (oml_layout.H_T_NEG, -1.0)):
+        vals = np.empty((nx, ny, oml_layout.T_NQ))
+        exact = np.empty((nx - 1, ny - 1, oml_layout.T_NQ))
         tabulate_lwt(blk, xs, ys, s, table_rtol, vals)
         tabulate_lwt(blk, xc, yc, s, table_rtol, exact)
-        table = _pack(xs, ys, vals, K.Y_LOG_EMISSION, exact, slice(0, 1), cert_tol)
+        table = _pack(xs, ys, vals, oml_layout.Y_LOG_EMISSION, exact, slice(0, 1), cert_tol)
         blk[slot] = offset
         parts.append(table)
         offset += table.size

@@ -14,9 +14,9 @@ Why generated code: each kernel called by name compiles to a direct call, and th
 (``inline="always"``, as are the attitude models' ``derivative`` and
 ``force_sum.force_context``). A tuple of kernels iterated with ``literal_unroll`` compiles
 to first-class function calls through pointers, and every compiled call that is not
-inlined increfs and decrefs each array of ``blocks`` (20 atomic operations, ~100 ns here):
-together they had made a Kepler-only right-hand side 2.5 times slower than the hand-written
-one before the registries. Now the compiled path has the calls of that hand-written one
+inlined increfs and decrefs each array of ``blocks``: together they had made a Kepler-only
+right-hand side several times slower than the hand-written one before the registries
+(docs/performance.md, "Generated dispatch"). Now the compiled path has the calls of that hand-written one
 (integrator -> gravity term -> gravity model). The generated files are ordinary kernel
 sources, so the kernel cache key (kernels/jit.py) covers them.
 

@@ -35,11 +35,11 @@ import math
 
 import numpy as np
 
-from . import constants as c
+from . import constants as C
 from .kernels import oml
 
 SIGMA_ALUMINIUM_S_M = 3.54e7                                    # Table 1
-MU_ION = math.sqrt(c.ELECTRON_MASS_KG / c.OXYGEN_ION_MASS_KG)   # OML ion/electron ratio for O+, ~5.8e-3
+MU_ION = math.sqrt(C.ELECTRON_MASS_KG / C.OXYGEN_ION_MASS_KG)   # OML ion/electron ratio for O+, ~5.8e-3
 WRONG_POLARITY_MODES = ("zero", "floating")
 STATUS_NAMES = {oml.STATUS_EMITTING: "emitting", oml.STATUS_FLOATING: "floating", oml.STATUS_ZERO: "zero",
                 oml.STATUS_UNIFORM_EQUIVALENT: "uniform-equivalent"}
@@ -97,7 +97,7 @@ class TetherGeometry:
     @property
     def lstar_coefficient(self):
         """K in L* = K (|E_m| / N0^2)^(1/3) (SI), docs/physics.md eq. for L* (paper eq. 3)."""
-        k = 9.0 * math.pi ** 2 * c.ELECTRON_MASS_KG * self.sigma_S_m ** 2 / (128.0 * c.ELEMENTARY_CHARGE_C ** 3)
+        k = 9.0 * math.pi ** 2 * C.ELECTRON_MASS_KG * self.sigma_S_m ** 2 / (128.0 * C.ELEMENTARY_CHARGE_C ** 3)
         return (2.0 * self.area_m2 / self.perimeter_m) ** (2.0 / 3.0) * k ** (1.0 / 3.0)
 
 

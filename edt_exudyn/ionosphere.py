@@ -62,7 +62,7 @@ import PyIRI.edp_update as iri
 import PyIRI.main_library as iri_main
 
 from . import space_weather as spw
-from .kernels import env_tables as K
+from .kernels import env_tables
 
 # table grid (see the module docstring for the accuracy it buys)
 UT_STEP_H = 0.5
@@ -172,7 +172,7 @@ def _parameters_only(mid_month: bool):
     month's are handed back for the second call (1 x A + 0 x B = 1 x A + 0 x A, the same
     numbers in half the time)."""
     stock_month, stock_profile = iri.IRI_monthly_mean_par, iri.reconstruct_density_from_parameters_1level
-    held = []
+    held: list = []
 
     def once(*args, **kwargs):
         if held:
@@ -198,8 +198,9 @@ def _anchor_parameters(day: int, f107a_sfu: float, ccir_or_ursi: int, stop=None)
     n_ut, n_lst = lon_of.shape
     mid_month = np.datetime64(int(day), "D").item().day == MID_MONTH_DAY
     calls = []
-    # one PyIRI call for the day's UT nodes: 1.5x faster than three (it evaluates its functions
-    # of place once per call) for 40 MB more peak memory
+    # one PyIRI call for the day's UT nodes rather than three: it evaluates its functions of place
+    # once per call, so fewer calls are faster, for more peak memory (docs/performance.md,
+    # "Environment tables")
     for i in range(0, n_ut, _UT_PER_CALL):
         spw.check_stop(stop)
         with _parameters_only(mid_month):
@@ -209,11 +210,11 @@ def _anchor_parameters(day: int, f107a_sfu: float, ccir_or_ursi: int, stop=None)
     if any(np.unique(e[k]).size != 1 for k in ("hm", "B_top", "B_bot")):
         raise RuntimeError("PyIRI's E-layer height/thicknesses vary: the table layout "
                            "(kernels/env_tables.py) stores them as constants")
-    par = np.empty((n_ut, lat.size // n_lst, n_lst, K.N_EP))
-    for p, v in ((K.EP_LN_NMF2, np.log(f2["Nm"])), (K.EP_HMF2, f2["hm"] * 1e3),
-                 (K.EP_B_F2_TOP, f2["B_top"] * 1e3), (K.EP_B_F2_BOT, f2["B_bot"] * 1e3),
-                 (K.EP_LN_NME, np.log(e["Nm"])),
-                 (K.EP_B_F1_BOT, _f1_bottom_thickness_km(f1["P"], f1["hm"], e["hm"]) * 1e3)):
+    par = np.empty((n_ut, lat.size // n_lst, n_lst, env_tables.N_EP))
+    for p, v in ((env_tables.EP_LN_NMF2, np.log(f2["Nm"])), (env_tables.EP_HMF2, f2["hm"] * 1e3),
+                 (env_tables.EP_B_F2_TOP, f2["B_top"] * 1e3), (env_tables.EP_B_F2_BOT, f2["B_bot"] * 1e3),
+                 (env_tables.EP_LN_NME, np.log(e["Nm"])),
+                 (env_tables.EP_B_F1_BOT, _f1_bottom_thickness_km(f1["P"], f1["hm"], e["hm"]) * 1e3)):
         v = v.reshape(par.shape[:3])                      # [UT, lat, lon]
         par[..., p] = np.take_along_axis(v, np.broadcast_to(lon_of[:, None, :], v.shape), axis=2)
     return par, [e[k][0, 0] * 1e3 for k in ("hm", "B_top", "B_bot")]
@@ -243,7 +244,7 @@ class ElectronDensityTable(spw.TabulatedField):
     kind = "iri"
     label = "ionosphere table"
     n_extra = 3               # hmE, B_E_top, B_E_bot (m): constant in PyIRI 0.1.7
-    _kernel_many = staticmethod(K.electron_density_table_many_m3)
+    _kernel_many = staticmethod(env_tables.electron_density_table_many_m3)
 
     def __init__(self, epoch_jd, sw, *, ccir_or_ursi=0, jd_end=None, cache=True):
         if ccir_or_ursi not in (0, 1):
@@ -255,7 +256,7 @@ class ElectronDensityTable(spw.TabulatedField):
     def scheduled_days(self, day_a, day_b):
         mids = _mid_month_days(day_a, day_b)
         if self.daily_indices:
-            mids = sorted({d for m0, m1 in zip(mids, mids[1:]) for d in K.anchor_days(m0, m1, HISTORY_ANCHOR_DAYS)})
+            mids = sorted({d for m0, m1 in zip(mids, mids[1:]) for d in env_tables.anchor_days(m0, m1, HISTORY_ANCHOR_DAYS)})
         return [d for d in mids if day_a <= d <= day_b]
 
     def anchor_times(self, days):
@@ -268,7 +269,7 @@ class ElectronDensityTable(spw.TabulatedField):
         if not self.daily_indices and date.day == MID_MONTH_DAY:
             year = self._year_of_month.setdefault(date.month, date.year)
             day = int(np.datetime64(f"{year:04d}-{date.month:02d}-{MID_MONTH_DAY:02d}", "D").astype(np.int64))
-        inputs = {"layout": K.LAYOUT_VERSION, "day": int(day), "f107a": f107a, "ccir_or_ursi": self.ccir_or_ursi,
+        inputs = {"layout": env_tables.LAYOUT_VERSION, "day": int(day), "f107a": f107a, "ccir_or_ursi": self.ccir_or_ursi,
                   "grid": [UT_STEP_H, LAT_STEP_DEG, LST_STEP_H], "pyiri": PyIRI.__version__}
 
         def compute(stop):
@@ -279,5 +280,5 @@ class ElectronDensityTable(spw.TabulatedField):
     def header(self, anchor_t, ramp_t, extra):
         _, lon, _, lon_of = _grid()
         n_ut, n_lst = lon_of.shape
-        return K.table_header(K.KIND_ELECTRON, spw.ut_of_day_s(self.epoch_jd), anchor_t, ramp_t,
-                              n_ut, lon.size // n_lst, n_lst, K.N_EP, list(extra))
+        return env_tables.table_header(env_tables.KIND_ELECTRON, spw.ut_of_day_s(self.epoch_jd), anchor_t, ramp_t,
+                              n_ut, lon.size // n_lst, n_lst, env_tables.N_EP, list(extra))

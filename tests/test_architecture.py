@@ -58,7 +58,7 @@ def test_force_registry_drives_the_compiled_sum():
 
 
 def test_attitude_registry_indexes_the_compiled_dispatch():
-    from edt_exudyn.kernels.rhs import DERIVATIVES, derivative
+    from edt_exudyn.kernels._generated_attitudes import DERIVATIVES, derivative
 
     assert DERIVATIVES == compiled_derivatives()
     case = edt.load_case("OPE1")

@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import quad, simpson, solve_ivp
 from scipy.optimize import brentq
 
-from edt_exudyn import constants as c
+from edt_exudyn import constants as C
 from edt_exudyn import electrical as el
 from edt_exudyn.kernels import oml
 
@@ -180,10 +180,10 @@ def _powers(sol, hardware, geometry, Em, N0):
     s, I, dV = sol.s_m, sol.I_A, sol.DeltaV_V
     sA = geometry.sigma_S_m * geometry.area_m2
     bare = s >= hardware.L_ins_m - 1e-9
-    e, me = c.ELEMENTARY_CHARGE_C, c.ELECTRON_MASS_KG
+    e, me = C.ELEMENTARY_CHARGE_C, C.ELECTRON_MASS_KG
     k = e * N0 * geometry.perimeter_m / math.pi
     j = np.where(dV > 0, k * np.sqrt(2 * e * np.abs(dV) / me),
-                 -k * np.sqrt(2 * e * np.abs(dV) / c.OXYGEN_ION_MASS_KG) * (hardware.mu_i > 0))
+                 -k * np.sqrt(2 * e * np.abs(dV) / C.OXYGEN_ION_MASS_KG) * (hardware.mu_i > 0))
     p_coll = simpson((dV * j)[bare], x=s[bare])     # the bare/insulated junction is a profile node
     p_ohm = simpson(I ** 2 / sA, x=s)
     return p_ohm, p_coll, hardware.R_ohm * sol.I_C_A ** 2, -hardware.V_C_V * sol.I_C_A, simpson(I, x=s)
@@ -286,7 +286,7 @@ def _ref_segments_si(nodes, v, B, N0, hw, g):
     """Independent SI reference for a polygonal tether: (I, dV) integrated segment by segment
     from the far tip with solve_ivp, dI/dx = e N0_k (p/pi) sqrt(2 e dV / m_e) on bare parts,
     d dV/dx = I/(sigma A) - E_k, brentq on the tip bias dV(0). Returns (I_av_A, I_C_A, F)."""
-    e, me = c.ELEMENTARY_CHARGE_C, c.ELECTRON_MASS_KG
+    e, me = C.ELEMENTARY_CHARGE_C, C.ELECTRON_MASS_KG
     sA = g.sigma_S_m * g.area_m2
     d = np.diff(nodes, axis=0)
     lens = np.linalg.norm(d, axis=1)
@@ -502,7 +502,7 @@ def test_lorentz_force_kernel():
 def test_characteristic_length():
     # reference: docs/physics.md L* formula evaluated by hand for the tape (2A/p ~ 49.9 um)
     Em, N0 = 0.1, 1e11
-    k = 9 * math.pi ** 2 * c.ELECTRON_MASS_KG * TAPE.sigma_S_m ** 2 * Em / (128 * c.ELEMENTARY_CHARGE_C ** 3 * N0 ** 2)
+    k = 9 * math.pi ** 2 * C.ELECTRON_MASS_KG * TAPE.sigma_S_m ** 2 * Em / (128 * C.ELEMENTARY_CHARGE_C ** 3 * N0 ** 2)
     ref = (2 * 0.02 * 50e-6 / (2 * (0.02 + 50e-6))) ** (2 / 3) * k ** (1 / 3)
     assert el.characteristic_length_m(Em, N0, TAPE) == pytest.approx(ref, rel=1e-14)
     assert el.solve_straight(Em, N0, el.ElectricalHardware(), TAPE).Lstar_m == pytest.approx(ref, rel=1e-14)

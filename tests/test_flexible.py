@@ -1,4 +1,4 @@
-"""Tests of the flexible tether as a run mode (edt_exudyn/tether/run.py, plots.py).
+"""Tests of the flexible tether as a run mode (edt_exudyn/tether/: model.py, driver.py, columns.py, plots.py).
 
 Each test names its independent reference: the interface contract (the interface contract check),
 docs/physics.md's passive-mode power law F . v_rel = -E_m integral I ds, the straight-tether ALV kernel
@@ -27,7 +27,9 @@ from edt_exudyn.kernels.forces import alv_tether_state, geodetic_position, relat
 from edt_exudyn.kernels.magnetic_sh import field_eci_T
 from edt_exudyn.outputs import read_timeseries
 from edt_exudyn.simulation import initial_state
-from edt_exudyn.tether import run as R
+from edt_exudyn.kernels.tether_loads import D_SIZE, segment_electrics
+from edt_exudyn.tether.driver import run_flexible
+from edt_exudyn.tether.model import FlexibleLoads, build_case_system, tether_model
 from edt_exudyn.tether.plots import plot_flexible
 from edt_exudyn.tether.solve import simulate
 
@@ -46,7 +48,7 @@ def em1_system(em1, attitude="lumped_mass", elements=10, exact_fields=True, extr
     case = load_case("EM1-tape", [f"tether.attitude={attitude}", f"tether.elements={elements}", *extra])
     _, ctx, y0 = em1
     blocks = ctx.blocks
-    return case, blocks, y0, R.build_case_system(case, blocks, y0, exact_fields=exact_fields, tables=ctx.tables)
+    return case, blocks, y0, build_case_system(case, blocks, y0, exact_fields=exact_fields, tables=ctx.tables)
 
 
 def initial_points(mbs, handles):
@@ -98,8 +100,8 @@ def test_lorentz_power_on_the_tether_is_negative_in_passive_mode(em1):
         P, V = xb[loads.nodes], v[loads.nodes]
         n = P.shape[0] - 1
         B, N0, vr, J0, J1, ek, diag = (np.empty((n, 3)), np.empty(n), np.empty((n, 3)), np.empty(n), np.empty(n),
-                                       np.empty(n), np.zeros(R.D_SIZE))
-        R.segment_electrics(0.0, P, V, blocks, 1e-9, True, math.nan, B, N0, vr, J0, J1, ek, diag)
+                                       np.empty(n), np.zeros(D_SIZE))
+        segment_electrics(0.0, P, V, blocks, 1e-9, True, math.nan, B, N0, vr, J0, J1, ek, diag)
         assert np.all(ek > 0.0) and np.all(J0 > 0.0)
         assert power < 0.0
         assert power == pytest.approx(-np.sum(ek * J0), rel=1e-4)
@@ -201,15 +203,15 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
     _, ctx, y0 = em1
     ctx = replace(ctx, case=case)
     calls = [0]
-    original = R.FlexibleLoads.generalized
+    original = FlexibleLoads.generalized
 
     def call(self, t, q, q_t, theta, same_step=False):
         calls[0] += 1
         if calls[0] == 300:
             os.kill(os.getpid(), signal.SIGINT)
         return original(self, t, q, q_t, theta, same_step)
-    monkeypatch.setattr(R.FlexibleLoads, "generalized", call)
-    traj = R.run_flexible(ctx, y0)
+    monkeypatch.setattr(FlexibleLoads, "generalized", call)
+    traj = run_flexible(ctx, y0)
     assert traj.status == 2 and traj.message.startswith("interrupted")
     assert traj.run.status == 2           # the exudyn solve's own status (solve.TetherRun.status)
     assert not traj.success
@@ -219,7 +221,7 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
     # and Ctrl-C from Python code (progress) ends it the same way
     def progress(t):
         raise KeyboardInterrupt
-    traj = R.run_flexible(ctx, y0, progress=progress)
+    traj = run_flexible(ctx, y0, progress=progress)
     assert traj.status == 2 and traj.t_s.size == 2
 
 
@@ -233,7 +235,7 @@ def test_current_law_switches_the_current_off_above_the_libration_limit(em1):
         case = load_case("EM1-tape", ["tether.attitude=lumped_mass", "tether.elements=5",
                                       "simulation.duration_days=0.01", "simulation.flex_solver=generalized_alpha",
                                       "tether.libration_inplane_deg=4", *extra])
-        return R.run_flexible(replace(em1[1], case=case), em1[2])
+        return run_flexible(replace(em1[1], case=case), em1[2])
     off, free, on = run("electric.libration_limit_deg=3"), run("perturbations.lorentz=false"), \
         run("electric.libration_limit_deg=6")
     c = off.columns
@@ -267,14 +269,14 @@ def test_plot_flexible_writes_the_figures_and_the_gif(tmp_path):
 def test_model_from_the_case_keeps_the_total_mass():
     # Reference: docs/physics.md, M_s = 500 kg is the whole system; tether mass rho A L by hand.
     case = load_case("EM1-tape", ["tether.attitude=ancf"])
-    model = R.tether_model(case)
+    model = tether_model(case)
     tether = 2700.0 * 0.02 * 50e-6 * 2000.0
     assert model.tether_mass_kg == pytest.approx(tether)
     assert model.total_mass_kg == pytest.approx(500.0)
     assert model.end_mass_kg == 15.0 and model.elements == 10
     assert model.bending_stiffness_N_m2 == pytest.approx(7e10 * 0.02 * 50e-6 ** 3 / 12)
     with pytest.raises(Exception, match="tether.end_mass_kg"):
-        R.tether_model(load_case("EM1-tape", ["tether.attitude=ancf", "tether.end_mass_kg=496"]))
+        tether_model(load_case("EM1-tape", ["tether.attitude=ancf", "tether.end_mass_kg=496"]))
 
 
 def test_chain_and_ancf_agree_under_the_lorentz_force(em1):
@@ -286,7 +288,7 @@ def test_chain_and_ancf_agree_under_the_lorentz_force(em1):
     for attitude in ("lumped_mass", "ancf"):
         case = load_case("EM1-tape", [f"tether.attitude={attitude}", "tether.elements=10",
                                       "simulation.duration_days=0.02", "simulation.flex_solver=generalized_alpha"])
-        runs[attitude] = R.run_flexible(replace(em1[1], case=case), em1[2])
+        runs[attitude] = run_flexible(replace(em1[1], case=case), em1[2])
     a, b = runs["lumped_mass"], runs["ancf"]
     for name in ("libration_inplane_deg", "libration_outplane_deg"):
         assert np.max(np.abs(a.columns[name] - b.columns[name])) < 0.1

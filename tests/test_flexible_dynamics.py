@@ -16,8 +16,8 @@ from edt_exudyn.attitude import orbit_state
 from edt_exudyn.case import load_case
 from edt_exudyn.context import build_context
 from edt_exudyn.kernels.tether_loads import gravity_gradient_torque, rotation_matrix
-from edt_exudyn.tether import run as R
 from edt_exudyn.tether.builder import FlexibleTetherModel, build
+from edt_exudyn.tether.driver import run_flexible
 from edt_exudyn.tether.solve import simulate
 
 MU = constants.MU_EARTH_M3_S2
@@ -72,7 +72,7 @@ def test_chain_with_a_light_end_mass_never_pushes():
     case, ctx, y0 = em1("lumped_mass", "tether.elements=10", "tether.end_mass_kg=0.2",
                            "tether.libration_inplane_deg=30", "simulation.duration_days=0.02",
                            "simulation.output_step_s=60")
-    traj = R.run_flexible(ctx, y0)
+    traj = run_flexible(ctx, y0)
     run = traj.run
     assert traj.success
     assert run.solver == "generalized_alpha"
@@ -152,7 +152,7 @@ def test_libration_switch_keeps_the_current_off_while_it_would_pump():
     for name, extra in (("switch", ["electric.libration_limit_deg=3"]), ("free", ["perturbations.lorentz=false"]),
                         ("on", [])):
         case, ctx, y0 = em1("lumped_mass", *base, *extra)
-        runs[name] = R.run_flexible(ctx, y0).columns
+        runs[name] = run_flexible(ctx, y0).columns
     e0 = runs["free"]["libration_energy"][0]
     assert e0 == pytest.approx(1.5 * np.sin(np.radians(4.0)) ** 2, rel=0.02)
     # the orbit's eccentricity (0.005) forces an in-plane swing of ~2e = 0.6 deg: E of the 4 deg
@@ -171,8 +171,8 @@ def _explicit_comparison(attitude, elements, days, *extra):
     """Default settings against explicit RK44 at its stable step: (cm, shape, tension) errors."""
     case, ctx, y0 = em1(attitude, f"tether.elements={elements}", f"simulation.duration_days={days}",
                            f"simulation.output_step_s={days * 86400 / 6}", *extra)
-    default = R.run_flexible(ctx, y0).run
-    explicit = R.run_flexible(ctx, y0, solver="rk44").run
+    default = run_flexible(ctx, y0).run
+    explicit = run_flexible(ctx, y0, solver="rk44").run
     assert default.solver == "generalized_alpha" and abs(default.step_s - 0.5) < 0.01
     cm = np.linalg.norm(default.cm_position_m - explicit.cm_position_m, axis=1).max()
     shape = np.linalg.norm((default.positions_m - default.cm_position_m[:, None])
@@ -230,7 +230,7 @@ def test_stiff_limit_matches_the_point_mass_decay():
     for attitude in ("lumped_mass", "ancf"):
         case, ctx, y0 = em1(attitude, "tether.elements=10", "tether.end_mass_kg=250",
                                "simulation.duration_days=0.2", "simulation.output_step_s=60")
-        traj = R.run_flexible(ctx, y0)
+        traj = run_flexible(ctx, y0)
         assert traj.success
         assert _decay_m(traj.t_s, traj.y) == pytest.approx(reference, rel=0.05)
 
@@ -249,7 +249,7 @@ def test_libration_switch_controls_a_two_day_run():
                            "simulation.output_step_s=60", "electric.libration_limit_deg=20",
                            "electric.current_ramp_s=300", "tether.lateral_damping_ratio=0.2",
                            "tether.damping_ratio=0.02")
-    traj = R.run_flexible(ctx, y0)
+    traj = run_flexible(ctx, y0)
     assert traj.success
     c = traj.columns
     after = traj.t_s > 2 * np.pi * np.sqrt(A_600 ** 3 / MU)
@@ -318,7 +318,7 @@ def test_equilibrium_start_leaves_the_string_modes_nearly_at_rest():
     lateral = {}
     for shape in ("straight", "equilibrium"):
         case, ctx, y0 = em1("lumped_mass", "tether.elements=10", f"tether.initial_shape={shape}")
-        traj = R.run_flexible(ctx, y0, duration_s=5800.0, output_step_s=20.0)
+        traj = run_flexible(ctx, y0, duration_s=5800.0, output_step_s=20.0)
         assert traj.success
         lateral[shape] = _lateral_rms_velocity(traj.run)
     straight, equilibrium = lateral["straight"], lateral["equilibrium"]

@@ -9,7 +9,7 @@ import PyIRI.edp_update as iri
 import pytest
 
 from edt_exudyn import atmosphere, ionosphere, space_weather as spw
-from edt_exudyn.kernels import env_tables as K
+from edt_exudyn.kernels import env_tables
 
 JD_2000 = 2451544.5      # 2000-01-01T00:00 UTC
 
@@ -58,7 +58,7 @@ def test_profile_kernel_matches_pyiri_edp_builder():
     ref = iri.EDP_builder(x, alt_km)                              # [time, alt, place]
     for it in range(3):
         for ip in range(lon.size):
-            got = [K.pyiri_profile_m3(h * 1e3, f2["Nm"][it, ip], f2["hm"][it, ip] * 1e3, f2["B_top"][it, ip] * 1e3,
+            got = [env_tables.pyiri_profile_m3(h * 1e3, f2["Nm"][it, ip], f2["hm"][it, ip] * 1e3, f2["B_top"][it, ip] * 1e3,
                                       f2["B_bot"][it, ip] * 1e3, e["Nm"][it, ip], e["hm"][it, ip] * 1e3,
                                       e["B_top"][it, ip] * 1e3, e["B_bot"][it, ip] * 1e3, f1["B_bot"][it, ip] * 1e3)
                    for h in alt_km]
@@ -82,7 +82,7 @@ def test_table_follows_day_by_day_f107a(ope9_track):
     sw = spw.from_celestrak_csv(spw.SAMPLE_FILE)
     jd0 = JD_2000 + 31.0                                      # 2000-02-01
     table = ionosphere.ElectronDensityTable.build(jd0, jd0 + 11.0, sw)
-    assert table.block[K.H_N_ANCHOR] == 3
+    assert table.block[env_tables.H_N_ANCHOR] == 3
     t, lat, lon, alt = ope9_track(240, days=11.0, seed=5)
     ref = ionosphere.electron_density_m3(jd0 + t / 86400.0, np.degrees(lat), np.degrees(lon), alt / 1e3, sw)
     median, worst = _errors(table(t, lat, lon, alt), ref)
@@ -91,9 +91,9 @@ def test_table_follows_day_by_day_f107a(ope9_track):
 
 def test_anchor_days():
     # Reference: the rule itself; ends, 15ths, and gaps of at most max_gap days.
-    assert K.anchor_days(0, 40, 10**6, extra=[14, 45]) == [0, 14, 40]
-    assert K.anchor_days(0, 25, 10) == [0, 8, 17, 25]
-    assert K.anchor_days(3, 3, 5) == [3]
+    assert env_tables.anchor_days(0, 40, 10**6, extra=[14, 45]) == [0, 14, 40]
+    assert env_tables.anchor_days(0, 25, 10) == [0, 8, 17, 25]
+    assert env_tables.anchor_days(3, 3, 5) == [3]
 
 
 def test_table_rejects_bad_input():
@@ -116,8 +116,8 @@ def test_kernels_are_fast(ope9_track):
     def both(t, lat, lon, alt, e_block, n_block):
         s = 0.0
         for i in range(t.size):
-            s += K.electron_density_table_m3(t[i], lat[i], lon[i], alt[i], e_block) * 1e-12
-            s += K.neutral_density_table_kg_m3(t[i], lat[i], lon[i], alt[i], n_block) * 1e12
+            s += env_tables.electron_density_table_m3(t[i], lat[i], lon[i], alt[i], e_block) * 1e-12
+            s += env_tables.neutral_density_table_kg_m3(t[i], lat[i], lon[i], alt[i], n_block) * 1e12
         return s
 
     both(t[:2], lat[:2], lon[:2], alt[:2], e_block, n_block)

@@ -269,7 +269,7 @@ def suppression_fraction(theta, theta_dot, phi, phi_dot, n, torque_in, torque_ou
     tanh ramp of width POWER_RAMP |torque| n limit: 1 - (1 - f_pump) s(P), f_pump the law's value
     while the torque pumps. A discontinuous switch lets the state slide along the switching surface
     (where the Lorentz torque exceeds the gravity gradient's, at low inclinations), and an adaptive
-    step then crawls (measured: 4e5 evaluations per simulated day against 1e4)."""
+    step then crawls (docs/performance.md, "The rigid bar's suppression ramp")."""
     rate2 = theta_dot * theta_dot + phi_dot * phi_dot
     # the law's value on its pumping branch (torques along the rates: a positive power)
     f_pump = libration_current_fraction(theta, theta_dot, phi, phi_dot, n, theta_dot, phi_dot, limit) \

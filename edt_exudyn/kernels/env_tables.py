@@ -45,10 +45,9 @@ or n_alt), H_UT0_S (UT of the epoch, s), H_DUT_S, H_LAT0_RAD, H_DLAT_RAD, H_DLST
 kind 1: H_HME_M, H_BE_TOP_M, H_BE_BOT_M; kind 2: H_ALT0_M (h_0), H_ALT_C_M (c), H_DS.
 ``table_header`` and ``anchor_days`` (plain numpy, end of file) are the shells' side.
 
-Cost: about 0.35 us per N_0 and 0.4 us per rho with two anchors blending (loaded 2-core
-machine). The stencil sums are written as small inlined trees rather than one running
-sum (1.6x faster: the partial sums overlap in the CPU), and above hmF2, nearly always,
-the electron kernel interpolates only the 3 parameters PyIRI's topside uses.
+Cost (docs/performance.md, "Environment tables"): the stencil sums are written as small
+inlined trees rather than one running sum (the partial sums overlap in the CPU), and above
+hmF2, nearly always, the electron kernel interpolates only the 3 parameters PyIRI's topside uses.
 """
 import math
 
@@ -192,7 +191,7 @@ def _interpolate(block, o, strides, iu, wu, il, wl, i_s, ws):
     """Stencil sum over the 4 x 4 x 4 (UT, lat, local time) nodes of the value at offset
     ``o`` of node (0, 0, 0); ``strides`` are the offsets between UT, lat and local-time
     nodes. Written as a tree of small sums rather than one running sum: the partial sums
-    are independent and overlap in the CPU (1.5x faster)."""
+    are independent and overlap in the CPU (faster: docs/performance.md, "Environment tables")."""
     ut_stride, lat_stride, lst_stride = strides
     return ((wu[0] * _sum_lat_lst(block, o + iu[0] * ut_stride, lat_stride, il, wl, lst_stride, i_s, ws)
              + wu[1] * _sum_lat_lst(block, o + iu[1] * ut_stride, lat_stride, il, wl, lst_stride, i_s, ws))

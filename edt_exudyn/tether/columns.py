@@ -10,16 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import oml as K
+from ..kernels import oml
 from ..kernels.layout import BLK_ELECTRICAL
 from ..kernels.tether_loads import (D_EREF, D_FEASIBLE, D_FX, D_FY, D_FZ, D_IAV, D_IC, D_LSTAR, D_PHARVEST,
                                     D_PLORENTZ, D_R_OHM, D_WE, S_CURRENT_ON, S_PHI0)
 from .bodies import orbital_quaternions
 
-FLEX_COLUMNS = ("libration_inplane_deg", "libration_outplane_deg", "libration_amplitude_deg", "libration_energy",
-                "tension_max_N", "tension_min_N", "slack_fraction", "tether_length_m", "current_on",
-                "current_duty")
-ATTITUDE_COLUMNS = tuple(f"{body}_q{i}" for body in ("mother", "end") for i in range(4))
 ELECTRICAL_COLUMNS = ("Em_V_m", "Lstar_m", "xi_t", "phi_c", "i_av", "I_C_A", "Fx_N", "Fy_N", "Fz_N",
                       "Em_spread", "R_ohm", "W_e_W", "P_harvest_W", "P_lorentz_W", "law_feasible")
 # the current law's columns (docs/electrical.md, "Current laws") from the segment solve's diagnostics
@@ -72,8 +68,8 @@ def flexible_columns(run, loads, current_on, duty, energy, amplitude):
             eref, lstar = diag[D_EREF], diag[D_LSTAR]
             out["Em_V_m"][k] = eref
             out["Lstar_m"][k] = lstar
-            out["xi_t"][k] = eb[K.H_LB] / lstar
-            out["phi_c"][k] = eb[K.H_VC] / (abs(eref) * lstar) if eref != 0.0 else 0.0
+            out["xi_t"][k] = eb[oml.H_LB] / lstar
+            out["phi_c"][k] = eb[oml.H_VC] / (abs(eref) * lstar) if eref != 0.0 else 0.0
             out["i_av"][k] = diag[D_IAV]
             out["I_C_A"][k] = diag[D_IC]
             out["Fx_N"][k], out["Fy_N"][k], out["Fz_N"][k] = diag[D_FX], diag[D_FY], diag[D_FZ]

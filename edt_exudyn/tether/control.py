@@ -23,9 +23,8 @@ the tether tumbles.
 - The current follows the switch at a limited rate: it goes from off to on (and back) over
   ``electric.current_ramp_s`` (0: at once), the time the start ramp takes too. A step change of
   the Lorentz load (~0.07 N on EM1's tape, against ~0.1 N of gravity-gradient tension) releases
-  the tether's bow at once and can leave the chain slack (measured: a 10-element chain switched
-  at once went slack and snapped after 13 h); ramped over a few string periods (~10 min for
-  the first string mode) the bow follows quasi-statically.
+  the tether's bow at once and can leave the chain slack (docs/performance.md, "The current
+  ramp"); ramped over a few string periods the bow follows quasi-statically.
 - Evaluated before every integration step (exudyn's pre-step hook), not at output rows; the
   duty cycle (the mean current factor over the steps since the previous row) is an output column.
 """
@@ -36,8 +35,6 @@ import math
 import numpy as np
 
 from ..kernels import tether_loads as TL
-
-LAW = "libration_onoff"
 
 
 def energy_of_amplitude(amplitude_rad):

@@ -4,8 +4,9 @@ Every position-dependent load that exudyn does not compute in C++ (the non-centr
 or spherical harmonics; the Lorentz force and drag later, through ``extra_loads``) goes through
 a single ``ObjectGenericODE2`` with a zero mass matrix whose ``forceUserFunction`` evaluates
 all load points at once (numpy and numba), at every right-hand-side evaluation. One call per
-node (``LoadForceVector`` user functions) is about 4x slower, and a force held constant over a
-step puts the orbit off by tens of metres (docs/exudyn-notes.md). The compiled kernels
+node (``LoadForceVector`` user functions) is slower (docs/performance.md, "Flexible tether
+loads"), and a force held constant over a step puts the orbit off by tens of metres
+(docs/exudyn-notes.md). The compiled kernels
 are in kernels/tether_loads.py. An ``extra_loads`` object with a ``generalized(t, q, q_t, theta)``
 method (tether/model.py ``FlexibleLoads``) takes the whole evaluation, gravity included, in one
 compiled call; a plain callable gets the load points and returns their forces.
@@ -21,8 +22,8 @@ Sign convention, checked in tests/test_tether.py: the vector returned by the
 ``q`` holds the nodes' displacement coordinates (current minus reference), not positions.
 
 Implicit solvers (generalized-alpha) need the Jacobian of every force. exudyn differentiates a
-GenericODE2 numerically (one force call per coordinate: 25 calls per step instead of 3.5 for
-41 points, measured), so the object declares a zero Jacobian instead (``jacobianUserFunction``,
+GenericODE2 numerically (one force call per coordinate: several times the calls per step,
+docs/performance.md, "Flexible tether loads"), so the object declares a zero Jacobian instead (``jacobianUserFunction``,
 a sparse empty matrix): Newton then iterates with the elastic and gravity-connector Jacobian
 only. The residual still holds these loads, so the converged step is the same; what is left
 out of the iteration matrix is tiny (the J2 gravity gradient is ~1e-8 N/m per kg and the

@@ -26,10 +26,10 @@ forces balance the nodes' (small) loads, so the force is continuous from element
 converges faster than the strain field. The strain itself is not usable pointwise: on a curved
 element the cubic Hermite interpolation cannot hold a uniform strain (the membrane-locking error,
 of order EA (Le/R)^4), and EM1's tape has EA = 7e4 N against a working tension of ~0.1 N (strain
-1.4e-6). Measured on EM1-tape after 0.05 days (10 elements of 200 m, bowed to R ~ 2.5 km): the
-strain at the Gauss points (``gauss_tensions``, kept in nodes.npz as ``tension_gauss_N``) swings
-between -0.34 and +0.45 N from point to point (+-0.02 N with 20 elements: the fourth power), while
-the recovered force falls smoothly from 0.147 N at the mother to 0.128 N at the end mass.
+1.4e-6). On a bowed tether the strain at the Gauss points (``gauss_tensions``, kept in nodes.npz
+as ``tension_gauss_N``) swings from point to point by more than the working tension, falling with
+the fourth power of the element length, while the recovered force is smooth (docs/performance.md,
+"Tension recovery").
 """
 from __future__ import annotations
 
