@@ -78,7 +78,8 @@ def test_mypy_passes_on_the_package_and_sees_the_case_types(tmp_path):
     out = subprocess.run([sys.executable, "-m", "mypy", "--config-file", str(ROOT / "pyproject.toml"),
                           "edt_exudyn", str(probe)], cwd=ROOT, capture_output=True, text=True)
     lines = [line for line in out.stdout.splitlines() if ": error:" in line]
-    package_errors = [line for line in lines if not line.startswith(str(probe))]
+    # (by file name: mypy's cache may replay a probe of the same text under an earlier run's path)
+    package_errors = [line for line in lines if not line.split(":", 1)[0].endswith("probe.py")]
     assert not package_errors, "\n".join(package_errors)
     probe_errors = [line.split(":", 2)[1] + ":" + line.split("error:", 1)[1] for line in lines if line not in package_errors]
     assert len(probe_errors) == 3, out.stdout + out.stderr
