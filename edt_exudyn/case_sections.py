@@ -208,7 +208,8 @@ class ElectricSection:
     current_set_A: float
     # constant_power: supply power
     power_set_W: float
-    # sk_target_km [km] in the case file; station_keeping: target semi-major axis
+    # sk_target_km [km] in the case file; station_keeping: target semi-major axis (above the Earth's
+    # equatorial radius)
     sk_target_m: float | None
     # sk_band_km [km] in the case file; station_keeping: half-width of the band
     sk_band_m: float

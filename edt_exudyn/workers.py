@@ -105,7 +105,8 @@ def _serve(slot_jobs, answers, stop, live):
     finally:
         if proc is not None:
             try:
-                proc.stdin.close()             # the worker's end: its loop returns
+                if proc.stdin is not None:
+                    proc.stdin.close()         # the worker's end: its loop returns
             except OSError:
                 pass
             proc.wait()
@@ -117,10 +118,11 @@ def run_jobs(jobs, workers: int, stop):
     yields ``(args, result, None)`` or ``(args, None, why)`` for a worker that died, as each
     ends. ``stop`` (interrupt.stop_requests): once true, the workers are killed and nothing
     more is yielded (their jobs did not end)."""
-    todo = queue.Queue()
+    todo: queue.Queue = queue.Queue()
     for args in jobs:
         todo.put(args)
-    answers, live = queue.Queue(), []
+    answers: queue.Queue = queue.Queue()
+    live: list = []
     slots = [threading.Thread(target=_serve, args=(todo, answers, stop, live), daemon=True)
              for _ in range(max(1, min(workers, todo.qsize())))]
     for t in slots:
