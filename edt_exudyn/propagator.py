@@ -1,26 +1,22 @@
-"""The point-mass propagator: an integrator registry and the driver around it.
+"""The point-mass propagator: an integrator registry and the run driver's stepper around it.
 
 ``INTEGRATORS`` maps a name to an :class:`Integrator`; each wraps one compiled loop
 (kernels/integrators.py) behind the same ``advance`` contract, so a new method is one
-kernel and one registry entry. The driver (:func:`propagate`), not the method, samples
-the output every ``output_step_s``, checks the stop conditions and turns SIGINT and SIGTERM
-into a clean stop: it calls the compiled loop chunk by chunk and keeps what was computed.
+kernel and one registry entry. :class:`PointMassStepper` holds an integrator and the output
+rows; the run driver (run_driver.drive, which :func:`propagate` calls), not the method, runs it
+chunk by chunk, checks the stop conditions, streams the rows, writes checkpoints and turns
+SIGINT and SIGTERM into a clean stop that keeps what was computed.
 """
 from __future__ import annotations
 
 import functools
-import time
 
 import numpy as np
 
 from . import status as S
-from .interrupt import stop_requests
 from .kernels import integrators as K
 from .kernels.loops import loop_kernel
-
-STATUS_INTERRUPTED = S.STATUS_INTERRUPTED
-MESSAGES = dict(S.MESSAGES)
-CHUNK_WALL_S = 0.2       # wall time per compiled chunk: signals are acted on within about this
+from .run_driver import LOCATED, Stepper, StopAltitude, drive
 
 
 @functools.lru_cache(maxsize=1)
@@ -150,87 +146,81 @@ def run_compiled(ctx, y0, progress, **hooks) -> S.Trajectory:
 def propagate(y0, blocks, sim, *, progress=None, floor_m=0.0, on_rows=None, checkpoint=None,
               resume=None, tables=None) -> S.Trajectory:
     """Integrate from ``y0`` at t = 0 over ``sim.duration_s`` with ``sim.integrator`` (``sim``: a
-    case's typed simulation section, ``case.simulation``).
+    case's typed simulation section, ``case.simulation``): a :class:`PointMassStepper` through
+    run_driver.drive, which runs the compiled loop in chunks of about run_driver.CHUNK_WALL_S of
+    wall time (the result does not depend on them, kernels/integrators.py).
 
-    The compiled loop runs in chunks of about ``CHUNK_WALL_S`` of wall time (a number of
-    steps, adapted as the run goes: the result does not depend on it, kernels/integrators.py).
-    Between chunks: ``progress(t_s, y)`` (the time and state reached); ``on_rows(t_rows, y_rows)`` with the output rows finished
-    since the last call; ``checkpoint(state)`` with the integrator state (a dict: ``t, y, h, nfev,
-    i_out``), which a later call continues from as ``resume``. A SIGINT or SIGTERM ends the run
-    with ``STATUS_INTERRUPTED`` and the rows so far (interrupt.py). ``tables(t_s, blocks) ->
-    (blocks, t_valid_s)`` (environment.DensityTables.update): before each chunk, the blocks with
-    the environment tables that hold from t_s until t_valid_s, where the chunk then ends.
+    Between chunks: ``progress(t_s, y)`` (the time and state reached); ``on_rows(t_rows, y_rows)``
+    with the output rows finished since the last call; ``checkpoint(state, now)`` with the
+    integrator state (a dict, or a callable returning it: ``t, y, h, nfev, i_out``), which a later
+    call continues from as ``resume``. A SIGINT or SIGTERM ends the run with
+    ``STATUS_INTERRUPTED`` and the rows so far (interrupt.py). ``tables(t_s, blocks) -> (blocks,
+    t_valid_s)`` (environment.DensityTables.update): before each chunk, the blocks with the
+    environment tables that hold from t_s until t_valid_s, where the chunk then ends.
 
     The run stops on the way down at ``max(simulation.stop_altitude_km, floor_m)``: above the
     floor it is the deorbit event (``STATUS_ALTITUDE``), at the floor (the surface, or the lowest
     altitude of the environment models the run uses) an impact (``STATUS_IMPACT``); the compiled
     loop reports a stop on the attitude model's event (the rigid bar's tumble) as
-    ``STATUS_TUMBLED``.
+    ``STATUS_TUMBLED``. A located stop's crossing is the last row.
     """
-    duration_s = sim.duration_s
-    out_t = output_times(duration_s, sim.output_step_s)
-    out_y = np.full((out_t.size, y0.size), np.nan)
-    out_y[0] = y0
-    method = INTEGRATORS[sim.integrator](0.0, y0, blocks, sim)
-    i_out = 1
-    if resume is not None:
-        method.t, method.y, method.h = float(resume["t"]), np.array(resume["y"], dtype=np.float64), float(resume["h"])
-        method.nfev = int(resume["nfev"])
-        i_out = int(resume["i_out"])
-    stop_alt_m = sim.stop_altitude_m if sim.stop_altitude_m > 0 else -np.inf
-    impact = floor_m > stop_alt_m
-    threshold_m = max(stop_alt_m, floor_m)
-    i_sent = i_out if resume is not None else 0
-    status = K.STATUS_PAUSED
-    t_cross = None
-    max_steps = 64
-    wall0 = time.perf_counter()
-    with stop_requests() as stop:
-        while True:
-            t_end = duration_s
-            if tables is not None:
-                method.blocks, t_valid = tables(method.t, method.blocks)
-                t_end = min(duration_s, t_valid)
-            c0 = time.perf_counter()
-            status, i_out = method.advance(t_end, out_t, out_y, i_out, threshold_m, max_steps)
-            if status == K.STATUS_DONE and method.t < duration_s:
-                status = K.STATUS_PAUSED        # at the end of the tables' window, not of the run
-            dt = time.perf_counter() - c0
-            # the next chunk's steps from this one's speed, within a factor of 4 per chunk
-            max_steps = int(min(max(max_steps * min(4.0, max(0.25, CHUNK_WALL_S / max(dt, 1e-6))), 16), 10**7))
-            if status in (K.STATUS_ALTITUDE, S.STATUS_TUMBLED):     # a located stop (stop_status)
-                t_cross = method.t
-                if impact and status == K.STATUS_ALTITUDE:
-                    status = S.STATUS_IMPACT
-            elif status == K.STATUS_PAUSED and stop:
-                status = STATUS_INTERRUPTED
-            if on_rows is not None and i_out > i_sent:
-                on_rows(out_t[i_sent:i_out], out_y[i_sent:i_out])
-                i_sent = i_out
-            if progress is not None:
-                progress(method.t, method.y)
-            if checkpoint is not None and status in (K.STATUS_PAUSED, STATUS_INTERRUPTED):
-                # an interrupted run saves where it stopped, so that --resume continues from there
-                checkpoint({"t": method.t, "y": method.y.copy(), "h": method.h, "nfev": method.nfev, "i_out": i_out},
-                           status == STATUS_INTERRUPTED)
-            if status != K.STATUS_PAUSED:
-                break
-    wall = time.perf_counter() - wall0
-    t_rec = out_t[:i_out]
-    y_rec = out_y[:i_out]
-    if t_cross is not None and (t_rec.size == 0 or t_cross > t_rec[-1]):
-        # the crossing itself is the last row: deorbit time is read off the output
-        t_rec = np.append(t_rec, t_cross)
-        y_rec = np.vstack([y_rec, method.y[None, :]])
-        if on_rows is not None:
-            on_rows(t_rec[-1:], y_rec[-1:])
-    message = MESSAGES[status]
-    if status == S.STATUS_IMPACT:
-        message = (f"impact: the orbit reached the Earth's surface at t = {t_rec[-1]:.6g} s" if floor_m <= 0.0 else
-                   f"impact: the orbit fell to {floor_m / 1e3:g} km, the lowest altitude of the environment models, "
-                   f"at t = {t_rec[-1]:.6g} s")
-    elif status in (S.STATUS_STEP_TOO_SMALL, S.STATUS_NOT_FINITE, S.STATUS_NOT_FINITE_FORCE):
-        message += f" at t = {method.t:.6g} s"
-    elif status == S.STATUS_OML_FAILED:
-        message += f" (a non-finite current) at t = {method.t:.6g} s; the rows up to there are kept"
-    return S.Trajectory(t_rec, y_rec, status, message, method.nfev, wall)
+    stop = StopAltitude.of(sim, floor_m)
+    stepper = PointMassStepper(y0, blocks, sim, stop.threshold_m, resume)
+    return drive(stepper, sim.duration_s, stop, tables=tables, progress=progress, on_rows=on_rows,
+                 checkpoint=checkpoint)
+
+
+class PointMassStepper(Stepper):
+    """The compiled models' stepper (run_driver.Stepper): an :class:`Integrator` writing into
+    the output rows at ``output_times``, stopping at ``threshold_m`` on the way down."""
+
+    def __init__(self, y0, blocks, sim, threshold_m, resume=None):
+        self.out_t = output_times(sim.duration_s, sim.output_step_s)
+        self.out_y = np.full((self.out_t.size, y0.size), np.nan)
+        self.out_y[0] = y0
+        self.method = INTEGRATORS[sim.integrator](0.0, y0, blocks, sim)
+        self.i_out = 1
+        self.threshold_m = threshold_m
+        self.crossing = None          # (t, y) of a located stop after the last output row
+        if resume is not None:
+            m = self.method
+            m.t, m.y, m.h = float(resume["t"]), np.array(resume["y"], dtype=np.float64), float(resume["h"])
+            m.nfev = int(resume["nfev"])
+            self.i_out = self.rows_sent = int(resume["i_out"])
+
+    @property
+    def t_s(self):
+        return self.method.t
+
+    @property
+    def rows_done(self):
+        return self.i_out + (self.crossing is not None)
+
+    def window(self, tables):
+        self.method.blocks, t_valid = tables(self.method.t, self.method.blocks)
+        return t_valid
+
+    def advance(self, t_end_s, max_steps):
+        m = self.method
+        status, self.i_out = m.advance(t_end_s, self.out_t, self.out_y, self.i_out, self.threshold_m, max_steps)
+        if status in LOCATED and m.t > self.out_t[self.i_out - 1]:
+            # the crossing itself is the last row: deorbit time is read off the output
+            self.crossing = (m.t, m.y.copy())
+        return status
+
+    def rows(self, i, j):
+        t, y = self.out_t[i:min(j, self.i_out)], self.out_y[i:min(j, self.i_out)]
+        if j > self.i_out:
+            t, y = np.append(t, self.crossing[0]), np.vstack([y, self.crossing[1][None, :]])
+        return t, y
+
+    def progress_state(self):
+        return self.method.y
+
+    def state_for_checkpoint(self):
+        m = self.method
+        return {"t": m.t, "y": m.y.copy(), "h": m.h, "nfev": m.nfev, "i_out": self.i_out}
+
+    def trajectory(self, status, message, wall_s, streamed):
+        t, y = self.rows(0, self.rows_done)
+        return S.Trajectory(t, y, status, message, self.method.nfev, wall_s)

@@ -142,7 +142,7 @@ def test_step_collapse_stops_instead_of_hanging(tmp_path, integrator, step):
 
 def test_result_does_not_depend_on_chunking(tmp_path, monkeypatch):
     # the chunk length follows the wall clock; the step sequence must not (resume equality rests on it)
-    import edt_exudyn.propagator as P
+    import edt_exudyn.run_driver as P
     case = edt.load_case(_case(tmp_path, gravity="j2", days=0.5))
     y0 = edt.simulation.initial_state(case)
     runs = []

@@ -29,9 +29,8 @@ from .frames import geodetic_from_ecef
 from .jit import njit
 from .layout import BLK_FORCE, FORCE_WGS84_A, FORCE_WGS84_F
 from .status import (STATUS_ALTITUDE, STATUS_DONE, STATUS_NOT_FINITE, STATUS_NOT_FINITE_FORCE,  # noqa: F401
-                     STATUS_STEP_TOO_SMALL, STATUS_TUMBLED)
+                     STATUS_PAUSED, STATUS_STEP_TOO_SMALL, STATUS_TUMBLED)
 
-STATUS_PAUSED = 100      # not a run's end: max_steps taken before t_end, call again
 STEPPING = 101           # not a status: the step loop goes on (start, step_collapsed)
 MIN_STEP_S = 1e-6        # an adaptive step below this has collapsed
 

@@ -7,6 +7,7 @@ STATUS_DONE = 0             # reached the end of simulation.duration_days
 STATUS_ALTITUDE = 1         # fell below simulation.stop_altitude_km (the deorbit event)
 STATUS_INTERRUPTED = 2      # SIGINT / SIGTERM; the rows so far are kept
 STATUS_TUMBLED = 3          # a rigid bar passed the horizontal (simulation.stop_on_tumble; integrators.stop_status)
+STATUS_PAUSED = 100         # not a run's end: a chunk took its steps before its end time (run_driver.py)
 STATUS_STEP_TOO_SMALL = -1  # the adaptive step collapsed
 STATUS_NOT_FINITE = -2      # non-finite state
 STATUS_ERROR = -3           # a solver error (exudyn), with its own message
