@@ -220,7 +220,7 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
     def progress(t):
         raise KeyboardInterrupt
     traj = R.run_flexible(ctx, y0, progress=progress)
-    assert traj.status == 2 and traj.t_s.size == 2
+    assert traj.status == 2 and traj.t_s.size == 1      # progress follows the first chunk (one step)
 
 
 def test_current_law_switches_the_current_off_above_the_libration_limit(em1):

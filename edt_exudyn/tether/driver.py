@@ -1,18 +1,20 @@
 """The flexible tether as a run mode: ``tether.attitude = "lumped_mass" | "ancf"``.
 
 ``run_flexible(ctx, y0)`` (ctx: the run's context.RunContext) builds the exudyn system from the
-case (model.py), runs it with solve.py, the libration switch (control.py) and the bodies'
-torques (bodies.py) evaluated at every step, and returns a :class:`~edt_exudyn.status.Trajectory`
-(``t_s``, ``y`` the centre-of-mass state, ``status``, ``message``, ``nfev``, ``wall_s``,
-``columns``, ``arrays`` saved as nodes.npz, ``details`` the solve.TetherRun).
+case (model.py) into a :class:`FlexibleStepper` (solve.TetherStepper with the libration switch,
+control.py, and the bodies' torques, bodies.py, evaluated at every step), runs it through the
+one run driver (run_driver.drive: chunks, stops, interrupts, streaming, checkpoints, messages)
+and returns a :class:`~edt_exudyn.status.Trajectory` (``t_s``, ``y`` the centre-of-mass state,
+``status``, ``message``, ``nfev``, ``wall_s``, ``columns``, ``arrays`` saved as nodes.npz,
+``details`` the solve.TetherRun).
 
 Solver (``simulation.flex_solver``, default ``generalized_alpha``): implicit at
 ``simulation.flex_step_s`` (0: 0.5 s; explicit solvers: 0 is the stable step) with spectral radius
 ``simulation.flex_spectral_radius`` (0.6), full Newton; the chain is tension-only under every
 solver (tension.py). The run is sampled every ``simulation.output_step_s``, shortened if needed so
 that the samples end at the duration; ``simulation.stop_altitude_km`` (and the models' floor) is
-checked on the centre of mass at every output step. Ctrl-C ends the run cleanly with what was
-computed.
+checked on the centre of mass at every output step (``FlexibleStepper.checks``). Ctrl-C ends the
+run cleanly with what was computed.
 
 Start: straight along the local vertical (or at the initial libration angles), pre-stretched and
 turning with the orbit; ``electric.current_ramp_s`` ramps the current from zero so that the
@@ -31,10 +33,10 @@ bound the run stops as STATUS_UNPHYSICAL (the row that passed it is not kept).
 
 Streaming and checkpoints (``on_rows``, ``checkpoint``, ``resume``: simulation.run_case with a
 checkpoint.RunStream): the rows are handed on in chunks of about ``FLUSH_WALL_S`` of wall time
-as the run goes, and at each chunk a checkpoint is written when due, holding the exudyn solver
-state (solve.simulate ``solver_state``), the loads' state (current switch, OML warm start), the
-libration switch's state (current factor, hysteresis mode, duty sums) and the nodes.npz arrays
-so far; the environment tables' windows are functions of the time, rebuilt on resume. A
+as the run goes, and at each chunk a checkpoint is written when due (run_driver.drive), holding
+the exudyn solver state at the last output sample (solve.TetherStepper.solver_state), the loads'
+state (current switch, OML warm start), the libration switch's state (current factor, hysteresis
+mode, duty sums) and the nodes.npz arrays so far; the environment tables' windows are functions of the time, rebuilt on resume. A
 resumed generalized-alpha run repeats the uninterrupted one bit for bit from most rows, and
 within round-off (~1e-14 of the orbit radius) from others (tests/test_resume.py).
 """
@@ -42,20 +44,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 
 import numpy as np
 
 from ..kernels.forces import geodetic_position
 from ..kernels.layout import BLK_FORCE, FORCE_GMST0, FORCE_OMEGA
-from ..kernels.status import STATUS_ALTITUDE, STATUS_DONE, STATUS_IMPACT, STATUS_INTERRUPTED, \
-    STATUS_OML_FAILED, STATUS_UNPHYSICAL
+from ..kernels.status import STATUS_ALTITUDE, STATUS_OML_FAILED, STATUS_UNPHYSICAL
+from ..run_driver import StopAltitude, drive
 from ..kernels.tether_loads import D_IAV, D_LSTAR, L_ENERGY, L_MEAN_MOTION, S_CURRENT_ON
 from ..status import Trajectory, message as status_message
 from .columns import flexible_columns, node_arrays
 from .control import LibrationSwitch, amplitude_of_energy_deg
 from .model import build_case_system
-from .solve import simulate
+from .solve import TetherStepper
 
 ENERGY_BOUND = 50.0      # internal energy / (I n^2) beyond which a run is unphysical (module docstring)
 FLUSH_WALL_S = 1.0       # wall time between streamed chunks of rows
@@ -112,13 +113,14 @@ def _check_explicit_step(case, tether, solver, step_s):
 def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, step_s=None,
                  duration_s=None, output_step_s=None, on_rows=None, checkpoint=None, resume=None,
                  **solver_options):
-    """Run a case with the flexible tether; returns a ``FlexibleTrajectory``.
+    """Run a case with the flexible tether; returns a ``FlexibleTrajectory``: a
+    :class:`FlexibleStepper` through run_driver.drive.
 
     ``ctx`` the run's context.RunContext (context.build_context(case): the case, its blocks, the
     environment tables that grow with the run, the floor), ``y0`` (6,) the centre of mass's initial
-    inertial state, ``progress(t_s)`` after every output step. solver, step_s, duration_s,
+    inertial state, ``progress(t_s)`` after every chunk of steps. solver, step_s, duration_s,
     output_step_s override the case's simulation.flex_solver, flex_step_s, duration_days and
-    output_step_s (benchmarks); solver_options go to solve.simulate (spectral_radius,
+    output_step_s (benchmarks); solver_options go to solve.TetherStepper (spectral_radius,
     modified_newton). Below ``ctx.floor_m`` (the surface or the environment tables' floor) the run
     stops as an impact.
 
@@ -126,161 +128,191 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
     returned trajectory then holds only this call's rows), ``checkpoint(state, now)`` a state
     that ``resume`` continues from (module docstring).
     """
-    case, blocks, tables, floor_m = ctx.case, ctx.blocks, ctx.tables, ctx.floor_m
-    sim = case.simulation
-    solver = sim.flex_solver if solver is None else solver
+    stop = StopAltitude.of(ctx.case.simulation, ctx.floor_m)
+    stepper = FlexibleStepper(ctx, y0, stop.threshold_m, exact_fields=exact_fields, solver=solver, step_s=step_s,
+                              duration_s=duration_s, output_step_s=output_step_s, resume=resume,
+                              streaming=on_rows is not None, **solver_options)
+    return drive(stepper, stepper.end_s, stop, tables=ctx.tables, progress=progress, on_rows=on_rows,
+                 checkpoint=checkpoint)
+
+
+def _solve_options(sim, solver, step_s, duration_s, output_step_s, options):
+    """The case's simulation section with the caller's overrides: (duration, output step, options)."""
+    options = dict(options, solver=sim.flex_solver if solver is None else solver)
     if step_s is None:
         step_s = sim.flex_step_s if sim.flex_step_s > 0.0 else None
-    solver_options.setdefault("spectral_radius", sim.flex_spectral_radius)
+    options["step_s"] = step_s
+    options.setdefault("spectral_radius", sim.flex_spectral_radius)
     duration_s = sim.duration_s if duration_s is None else duration_s
     output_step_s = sim.output_step_s if output_step_s is None else output_step_s
     # uniform samples that end at the duration: the step shrinks to duration / ceil(duration / step)
-    output_step_s = duration_s / math.ceil(duration_s / output_step_s - 1e-9)
-    model, mbs, handles, loads = build_case_system(case, blocks, np.asarray(y0, dtype=float)[:6],
-                                                   exact_fields=exact_fields, tables=tables)
-    _check_explicit_step(case, handles.model, solver, step_s)
-    fb = blocks[BLK_FORCE]
-    switch = LibrationSwitch(loads, case.electric.libration_limit_rad, case.electric.libration_hysteresis_rad,
-                             case.electric.current_ramp_s)
-    solver_resume = None
-    if resume is not None:       # the loads and the switch as they were at the checkpoint
-        loads.state[:] = resume["loads_state"]
+    return duration_s, duration_s / math.ceil(duration_s / output_step_s - 1e-9), options
+
+
+class FlexibleStepper(TetherStepper):
+    """The flexible tether's run_driver.Stepper: solve.TetherStepper over the case's exudyn
+    system (model.build_case_system) with the libration switch (control.py) as a step hook.
+
+    Its per-sample ``checks`` (solve.TetherStepper), in order: :meth:`measure` (the libration
+    switch's measure and the logged current, duty and energy: never a stop), then the OML solve
+    (:meth:`check_oml`), the internal-energy bound (:meth:`check_energy`) and the stop altitude
+    on the centre of mass (:meth:`check_altitude`). A further check is one more entry in the list.
+    Rows are handed on with the model's columns (columns.py) and nodes.npz arrays; a checkpoint
+    holds the solver state, the loads' and the switch's state and the arrays so far (module
+    docstring), taken at every output sample when ``streaming``.
+    """
+
+    flush_wall_s = FLUSH_WALL_S
+
+    def __init__(self, ctx, y0, threshold_m, *, exact_fields=False, solver=None, step_s=None, duration_s=None,
+                 output_step_s=None, resume=None, streaming=False, **solver_options):
+        case, blocks, tables = ctx.case, ctx.blocks, ctx.tables
+        duration_s, self.dt, options = _solve_options(case.simulation, solver, step_s, duration_s, output_step_s,
+                                                      solver_options)
+        self.model, mbs, handles, loads = build_case_system(case, blocks, np.asarray(y0, dtype=float)[:6],
+                                                            exact_fields=exact_fields, tables=tables)
+        _check_explicit_step(case, handles.model, options["solver"], options["step_s"])
+        self.loads, self.threshold_m, self.fb, self.streaming = loads, threshold_m, blocks[BLK_FORCE], streaming
+        e = case.electric
+        switch = self.switch = LibrationSwitch(loads, e.libration_limit_rad, e.libration_hysteresis_rad,
+                                               e.current_ramp_s)
+        self.resumed_calls, solver_resume = 0, None
+        self.nodes, self.columns, self.snapshot, self.windowed = [], [], None, None
+        if resume is not None:
+            solver_resume = self._restore(resume)
+        k0 = 0 if solver_resume is None else int(solver_resume["k"])
+        if tables is not None:
+            loads.blocks = tables.update(k0 * self.dt, loads.blocks, (k0 + 1) * self.dt)[0]
+        self.log = {"current_on": [], "duty": [], "energy": []}
+        super().__init__(mbs, handles, duration_s, self.dt, step_hooks=(switch,) if switch.enabled else (),
+                         resume=solver_resume, stop_on_error=True, **options)
+        self.checks = [self.measure, self.check_oml, self.check_energy, self.check_altitude]
+
+    def _restore(self, resume):
+        """The loads and the switch as they were at the checkpoint; the solver's part of it."""
+        self.loads.state[:] = resume["loads_state"]
         for name in SWITCH_FIELDS:
             value = resume["switch_" + name]
-            setattr(switch, name, tuple(value.tolist()) if name == "_last" else
+            setattr(self.switch, name, tuple(value.tolist()) if name == "_last" else
                     (float(value) if np.ndim(value) == 0 else np.array(value)))
+        self.rows_sent = 1          # a resumed run's first sample is the checkpoint's row
+        self.nodes.append({k[len("nodes_"):]: v for k, v in resume.items() if k.startswith("nodes_")})
         solver_resume = {k[len("solver_"):]: v for k, v in resume.items() if k.startswith("solver_")}
-    stop_alt_m = sim.stop_altitude_m if sim.stop_altitude_m > 0 else -math.inf
-    log = {"current_on": [], "duty": [], "energy": [], "altitude_stop": False, "impact": False,
-           "unphysical": None, "oml_failed": None}
-    index = handles.ode2_index      # the environment tables grow with the run: cover each output step
+        self.resumed_calls = int(solver_resume["load_calls"])
+        return solver_resume
 
-    def at_output(sample):
-        if tables is not None:
-            loads.blocks = tables.update(sample.time_s, loads.blocks, sample.time_s + output_step_s)[0]
-        q = mbs.systemData.GetODE2Coordinates()[index]
-        q_t = mbs.systemData.GetODE2Coordinates_t()[index]
-        x, v = loads.points(q, q_t)
-        measure = switch.measure_points(x, v)
-        log["energy"].append(measure[L_ENERGY])
-        log["current_on"].append(loads.state[S_CURRENT_ON])
-        duty = switch.duty_since_last()
-        log["duty"].append(loads.state[S_CURRENT_ON] if math.isnan(duty) else duty)
-        if math.isnan(loads.diag[D_IAV]) or math.isnan(loads.diag[D_LSTAR]):
+    def window(self, tables):
+        # the environment tables grow with the run: at each output sample, cover the next output step
+        if self.done == 0 and self.windowed != self.k:
+            self.windowed = self.k
+            t_s = self.k * self.dt
+            self.loads.blocks = tables.update(t_s, self.loads.blocks, t_s + self.dt)[0]
+        return math.inf
+
+    def measure(self, sample):
+        index = self.handles.ode2_index
+        q = self.mbs.systemData.GetODE2Coordinates()[index]
+        q_t = self.mbs.systemData.GetODE2Coordinates_t()[index]
+        x, v = self.loads.points(q, q_t)
+        measure = self.switch.measure_points(x, v)
+        self.measured = (x, v, measure)
+        on = self.loads.state[S_CURRENT_ON]
+        duty = self.switch.duty_since_last()
+        self.log["energy"].append(measure[L_ENERGY])
+        self.log["current_on"].append(on)
+        self.log["duty"].append(on if math.isnan(duty) else duty)
+
+    def check_oml(self, sample):
+        diag = self.loads.diag
+        if math.isnan(diag[D_IAV]) or math.isnan(diag[D_LSTAR]):
             # the last load evaluation's segment-wise OML solve failed (a NaN current or length
             # scale; the segment solver turns a NaN length scale into zero current, not a result)
-            log["oml_failed"] = (f"{status_message(STATUS_OML_FAILED)} by t = {sample.time_s:.6g} s "
-                                 f"(i_av {loads.diag[D_IAV]:.6g}, L* {loads.diag[D_LSTAR]:.6g} m)")
-            return True
-        ratio = internal_energy_ratio(x, v, loads.mass, sample.tension_N, model.element_length_m,
+            return STATUS_OML_FAILED, (f"{status_message(STATUS_OML_FAILED)} by t = {sample.time_s:.6g} s "
+                                       f"(i_av {diag[D_IAV]:.6g}, L* {diag[D_LSTAR]:.6g} m)")
+        return None
+
+    def check_energy(self, sample):
+        x, v, measure = self.measured
+        model = self.model
+        ratio = internal_energy_ratio(x, v, self.loads.mass, sample.tension_N, model.element_length_m,
                                       model.axial_stiffness_N, measure[L_MEAN_MOTION])
         if not ratio <= ENERGY_BOUND:
-            log["unphysical"] = (f"the tether left its physical bounds at t = {sample.time_s:.6g} s (internal energy "
-                                 f"{ratio:.3g} I n^2, above {ENERGY_BOUND:g} I n^2: kinetic relative to the centre "
-                                 "of mass plus elastic): the step is probably too large for the dynamics "
-                                 "(simulation.flex_step_s)")
-            return True
-        theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * sample.time_s
-        altitude = geodetic_position(np.ascontiguousarray(sample.cm_position_m), theta, fb)[2]
-        if altitude < max(stop_alt_m, floor_m):
-            log["impact" if floor_m > stop_alt_m else "altitude_stop"] = True
-            return True
-        return False
+            return STATUS_UNPHYSICAL, (f"the tether left its physical bounds at t = {sample.time_s:.6g} s (internal "
+                                       f"energy {ratio:.3g} I n^2, above {ENERGY_BOUND:g} I n^2: kinetic relative to "
+                                       "the centre of mass plus elastic): the step is probably too large for the "
+                                       "dynamics (simulation.flex_step_s)")
+        return None
 
-    k0 = 0 if solver_resume is None else int(solver_resume["k"])
-    if tables is not None:
-        loads.blocks = tables.update(k0 * output_step_s, loads.blocks, (k0 + 1) * output_step_s)[0]
-    streamed = {"sent": 0 if resume is None else 1,    # a resumed run's first sample is the checkpoint's row
-                "flushed": time.perf_counter(), "columns": [], "nodes": [], "last_state": None}
-    if resume is not None:
-        streamed["nodes"].append({k[len("nodes_"):]: v for k, v in resume.items() if k.startswith("nodes_")})
+    def check_altitude(self, sample):
+        theta = self.fb[FORCE_GMST0] + self.fb[FORCE_OMEGA] * sample.time_s
+        altitude = geodetic_position(np.ascontiguousarray(sample.cm_position_m), theta, self.fb)[2]
+        return (STATUS_ALTITUDE, None) if altitude < self.threshold_m else None
 
-    def log_rows(i, j, fill=1.0):
+    def _sampled(self, raw):
+        status = super()._sampled(raw)
+        if status is None and self.streaming and self.k > self.k0:
+            self.snapshot = self._snapshot()
+        return status
+
+    def _snapshot(self):
+        """Everything that evolves between steps, at the current output sample."""
+        state = {"loads_state": self.loads.state.copy()}
+        state.update({"switch_" + name: np.array(getattr(self.switch, name), dtype=float) for name in SWITCH_FIELDS})
+        state.update({"solver_" + key: value for key, value in self.solver_state().items()})
+        return state
+
+    @property
+    def checkpoint_ready(self):
+        return self.snapshot is not None
+
+    def state_for_checkpoint(self):
+        state = dict(self.snapshot, t=float(self.snapshot["solver_k"]) * self.dt)
+        state.update({"nodes_" + key: value for key, value in _concatenate(self.nodes).items()})
+        return state
+
+    def _log_rows(self, i, j):
         def per_row(name, fill):
-            # the callback saw every sample but, after a Ctrl-C, the last one: pad with the last value
-            a = np.asarray(log[name][i:j], dtype=float)
-            return np.r_[a, np.full(j - i - a.size, a[-1] if a.size else (log[name][-1] if log[name] else fill))]
+            # every sample is measured but, after a stop request inside the loads, the last one
+            a = np.asarray(self.log[name][i:j], dtype=float)
+            last = a[-1] if a.size else (self.log[name][-1] if self.log[name] else fill)
+            return np.r_[a, np.full(j - i - a.size, last)]
         energy = per_row("energy", math.nan)
         return per_row("current_on", 1.0), per_row("duty", 1.0), energy, amplitude_of_energy_deg(energy)
 
-    def flush(run, i, j):
-        """Hand on rows i..j-1 of this call (``run`` holds them from row i on)."""
-        if j <= i:
-            return
-        current_on, duty, energy, amplitude = log_rows(i, j)
-        cols = flexible_columns(run, loads, current_on, duty, energy, amplitude)
-        streamed["columns"].append(cols)
-        streamed["nodes"].append(node_arrays(run, model, current_on))
-        on_rows(run.time_s, np.hstack([run.cm_position_m, run.cm_velocity_m_s]), cols)
-        streamed["sent"] = j
+    def rows(self, i, j):
+        run = self.run(i, j)
+        current_on, duty, energy, amplitude = self._log_rows(i, j)
+        cols = flexible_columns(run, self.loads, current_on, duty, energy, amplitude)
+        self.columns.append(cols)
+        self.nodes.append(node_arrays(run, self.model, current_on))
+        return run.time_s, np.hstack([run.cm_position_m, run.cm_velocity_m_s]), cols
 
-    def snapshot(solver_state):
-        """Everything that evolves between steps, at the current output sample."""
-        state = {"loads_state": loads.state.copy()}
-        state.update({"switch_" + name: np.array(getattr(switch, name), dtype=float) for name in SWITCH_FIELDS})
-        state.update({"solver_" + key: value for key, value in solver_state.items()})
-        return state
+    def advance(self, t_end_s, max_steps):
+        status = super().advance(t_end_s, max_steps)
+        if status < 0 and self.stop_reason.startswith("error") and not math.isfinite(self.loads.diag[D_IAV]):
+            return STATUS_OML_FAILED     # the solve failed on a non-finite current: that is the cause
+        return status
 
-    def full_state(snap):
-        state = dict(snap, t=float(snap["solver_k"]) * output_step_s)
-        state.update({"nodes_" + key: value for key, value in _concatenate(streamed["nodes"]).items()})
-        return state
+    def detail(self, status):
+        if status == STATUS_OML_FAILED and self.stop_reason.startswith("error"):
+            # the last load evaluation's OML solve gave a non-finite current: the cause of the failure
+            t_s = (self.k0 + len(self.samples) - 1) * self.dt
+            return (f"{status_message(STATUS_OML_FAILED)} (a non-finite current) after t = {t_s:.6g} s; "
+                    f"the rows up to there are kept ({self.stop_reason})")
+        return super().detail(status)
 
-    def on_sample(k, rows, solver_state):
-        n = k - k0 + 1                 # samples of this call through k
-        streamed["last_state"] = (n, snapshot(solver_state()))
-        if time.perf_counter() - streamed["flushed"] >= FLUSH_WALL_S:
-            flush(rows(streamed["sent"], n), streamed["sent"], n)
-            streamed["flushed"] = time.perf_counter()
-            if checkpoint is not None:
-                snap = streamed["last_state"][1]
-                checkpoint(lambda: full_state(snap))
-
-    wall0 = time.perf_counter()
-    run = simulate(mbs, handles, duration_s, output_step_s, solver=solver, step_s=step_s, callback=at_output,
-                   progress=progress, stop_on_error=True, step_hooks=(switch,) if switch.enabled else (),
-                   resume=solver_resume, on_sample=on_sample if on_rows is not None else None, **solver_options)
-    wall = time.perf_counter() - wall0
-    if run.status == STATUS_INTERRUPTED:
-        status, message = STATUS_INTERRUPTED, status_message(STATUS_INTERRUPTED)
-    elif run.status < 0 and not math.isfinite(loads.diag[D_IAV]):
-        # the last load evaluation's OML solve gave a non-finite current: the cause of the failure
-        status = STATUS_OML_FAILED
-        message = (f"{status_message(STATUS_OML_FAILED)} (a non-finite current) after t = {run.time_s[-1]:.6g} s; "
-                   f"the rows up to there are kept ({run.stop_reason})")
-    elif run.status < 0:          # the solve's own failure (solve.TetherRun.status)
-        status, message = run.status, run.stop_reason
-    elif log["unphysical"] is not None or log["oml_failed"] is not None:
-        status, message = ((STATUS_UNPHYSICAL, log["unphysical"]) if log["oml_failed"] is None
-                           else (STATUS_OML_FAILED, log["oml_failed"]))
-        run = _rows(run, 0, max(run.time_s.size - 1, 1))   # the row that failed the check is not kept
-    elif log["impact"]:
-        status = STATUS_IMPACT
-        message = (f"impact: the centre of mass fell to {floor_m / 1e3:g} km "
-                   f"({'the surface' if floor_m <= 0.0 else 'the lowest altitude of the environment models'})")
-    elif log["altitude_stop"]:
-        status, message = STATUS_ALTITUDE, status_message(STATUS_ALTITUDE)
-    else:
-        status, message = STATUS_DONE, status_message(STATUS_DONE)
-    n_out = run.time_s.size
-    if on_rows is None:
-        current_on, duty, energy, amplitude = log_rows(0, n_out)
-        columns = flexible_columns(run, loads, current_on, duty, energy, amplitude)
-        arrays = node_arrays(run, model, current_on)
-    else:
-        last = streamed["last_state"]
-        sent = streamed["sent"]
-        if status == STATUS_INTERRUPTED and last is not None:
-            # the rows through the last complete sample, then a checkpoint there for --resume
-            flush(_rows(run, sent, last[0]), sent, last[0])
-            if checkpoint is not None:
-                checkpoint(lambda: full_state(last[1]), True)
-        sent = streamed["sent"]
-        flush(_rows(run, sent, n_out), sent, n_out)
-        columns = _concatenate(streamed["columns"]) if streamed["columns"] else {}
-        arrays = _concatenate(streamed["nodes"]) if streamed["nodes"] else {}
-        if resume is not None and n_out > 1:
-            run = _rows(run, 1, n_out)      # this call's rows: the first one was the checkpoint's
-    y = np.hstack([run.cm_position_m, run.cm_velocity_m_s])
-    calls = run.load_calls + (int(solver_resume["load_calls"]) if solver_resume is not None else 0)
-    return FlexibleTrajectory(run.time_s, y, status, message, calls, wall, columns, arrays, run)
+    def trajectory(self, status, message, wall_s, streamed):
+        run = super().trajectory(status, message, wall_s, streamed)
+        n_out = run.time_s.size
+        if not streamed:
+            current_on, duty, energy, amplitude = self._log_rows(0, n_out)
+            columns = flexible_columns(run, self.loads, current_on, duty, energy, amplitude)
+            arrays = node_arrays(run, self.model, current_on)
+        else:
+            columns = _concatenate(self.columns) if self.columns else {}
+            arrays = _concatenate(self.nodes) if self.nodes else {}
+            if self.rows_sent and n_out > 1:
+                run = _rows(run, 1, n_out)      # this call's rows: the first one was the checkpoint's
+        y = np.hstack([run.cm_position_m, run.cm_velocity_m_s])
+        return FlexibleTrajectory(run.time_s, y, status, message, run.load_calls + self.resumed_calls, wall_s,
+                                  columns, arrays, run)

@@ -28,12 +28,13 @@ per step; the orbit, libration and string modes (omega h < 0.01) are not damped 
 Every output step is checked: Velocity Verlet past its stability limit can report success with
 a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
 ``TetherDestroyedError`` (as does a failing exudyn solver), or, with ``stop_on_error``, ends the
-run with what was computed. A ``callback`` sees every output sample (a controller, a stop
-condition) and Ctrl-C ends the run cleanly at the next output step (``stop_reason``).
+run with what was computed. The solver is a run_driver.Stepper (:class:`TetherStepper`): the run
+driver runs it in chunks of steps, so Ctrl-C ends the run cleanly within a chunk
+(``stop_reason``), and per-sample checks (``TetherStepper.checks``; ``simulate``'s ``callback``)
+see every output sample (a controller, a stop condition).
 Per-step work (the libration switch, the bodies' gravity-gradient torques) runs in exudyn's
 pre-step hook with the state at the start of the step (``step_hooks``).
 """
-import contextlib
 import time
 from dataclasses import dataclass
 
@@ -41,8 +42,8 @@ import numpy as np
 import scipy.linalg
 import exudyn as exu
 
-from ..interrupt import stop_requests
-from ..kernels.status import STATUS_DONE, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_UNPHYSICAL
+from ..kernels.status import STATUS_DONE, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_PAUSED, STATUS_UNPHYSICAL
+from ..run_driver import Stepper, StopAltitude, drive
 
 from .bodies import BodyTorques
 from .tension import (GAUSS5_W, GAUSS5_XI, MAX_SWITCH_ITERATIONS, ActiveSet, cable_derivative, element_tensions,
@@ -64,7 +65,6 @@ DESTROYED_LENGTH_RATIO = 1.5
 # E = 70 GPa), high-strength fibres (Kevlar, Dyneema) break at 3-4 % (manufacturers' data sheets)
 MAX_STRAIN = 0.05
 MAX_STRETCH = 0.05
-CHUNK_WALL_S = 0.2       # wall time per exudyn SolveSteps call: signals are acted on within about this
 
 
 class TetherDestroyedError(RuntimeError):
@@ -107,9 +107,9 @@ class TetherRun:
     solver: str
     step_s: float
     wall_time_s: float
-    stop_reason: str = "duration"        # "duration", "callback", "interrupted" or "error: ..."
-    # kernels/status.py code of the stop: STATUS_DONE ("duration", and "callback": the caller's own
-    # stop), STATUS_INTERRUPTED, or the error's (STATUS_UNPHYSICAL, STATUS_ERROR: exudyn failed)
+    stop_reason: str = "duration"        # "duration", "callback" (a per-sample check), "interrupted" or "error: ..."
+    # kernels/status.py code of the stop: STATUS_DONE ("duration", or a caller's own stop), a check's
+    # (the deorbit altitude, ...), STATUS_INTERRUPTED, or the error's (STATUS_UNPHYSICAL, STATUS_ERROR: exudyn failed)
     status: int = STATUS_DONE
     load_calls: int = 0                  # evaluations of the Python load object (0: none)
     solver_stats: dict = None            # exudyn's step and Newton counters of the run
@@ -229,10 +229,9 @@ def _sample(handles, t_s, sample):
                   handles.center_of_mass(body_velocities, rates[:, :3], slope_rates), tension)
 
 
-def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None, callback=None,
-             progress=None, stop_on_error=False, spectral_radius=None, modified_newton=False,
-             newton_tolerance=None, step_hooks=(), resume=None, on_sample=None):
-    """Integrate the system from its built initial state for ``duration_s`` seconds.
+def simulate(mbs, handles, duration_s, output_step_s, *, callback=None, progress=None, **options):
+    """Integrate the system from its built initial state for ``duration_s`` seconds: a
+    :class:`TetherStepper` through run_driver.drive; returns its TetherRun.
 
     One exudyn solver runs the whole span, stopped at every output step to read the sensors
     (exudyn's own sensor sampling falls one step late once the accumulated time rounds below the
@@ -245,46 +244,16 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     mbs, handles : the pair returned by ``builder.build``
     duration_s, output_step_s : float
         Simulated span and sampling step (s); samples at 0, output_step_s, ... <= duration_s.
-    solver : {"verlet", "rk44", "generalized_alpha"}
-    step_s : float, optional
-        Integration step; default ``stable_step_s`` (explicit) or 0.5 s (generalized_alpha).
-        It is shortened so that ``output_step_s`` is a whole number of steps.
     callback : callable, optional
         ``callback(sample)`` with a ``Sample`` at t = 0 and after every output step; a true
         return value ends the run there (``stop_reason`` "callback").
     progress : callable, optional
-        ``progress(t_s)`` after every output step.
-    stop_on_error : bool
-        Return the samples computed so far (``stop_reason`` "error: ...") instead of raising.
-    spectral_radius : float, optional
-        generalized-alpha's spectral radius at infinity (default ``SPECTRAL_RADIUS`` = 0.6).
-    modified_newton : bool
-        generalized-alpha: a Jacobian at every step (default) or exudyn's modified Newton
-        (Jacobian kept across steps while it contracts; see the module docstring).
-    newton_tolerance : float, optional
-        generalized-alpha: Newton's relative residual tolerance (exudyn's default 1e-8).
-    step_hooks : sequence of callables
-        ``hook(mbs, t_s, q, q_t)`` before every integration step, with the nodes' displacement
-        coordinates and rates in ``handles.nodes`` order (the libration switch). The bodies'
-        gravity-gradient torques (bodies.BodyTorques) are always updated there.
-    resume : dict, optional
-        A ``solver_state()`` of an earlier run of the same system (``on_sample``): the run
-        continues from its output sample ``k`` instead of the built initial state. Every vector
-        generalized-alpha carries between steps is restored (the system state, the accelerations
-        and exudyn's algorithmic accelerations, the time, the step size, the tension-only set):
-        the continued run repeats the uninterrupted one's steps bit for bit from most samples and
-        within round-off from others (state exudyn does not expose, probably Newton's Jacobian).
-    on_sample : callable, optional
-        ``on_sample(k, rows, solver_state)`` after output sample k (after ``callback``):
-        ``rows(i, j)`` is the TetherRun of this call's samples i..j-1 so far, ``solver_state()``
-        the state dict ``resume`` takes (streamed rows and checkpoints, tether/driver.py).
+        ``progress(t_s)`` after every chunk of steps (run_driver.drive).
+    options : the keywords of :class:`TetherStepper` (solver, step_s, stop_on_error,
+        spectral_radius, modified_newton, newton_tolerance, step_hooks, resume).
 
-    Ctrl-C (SIGINT, or a KeyboardInterrupt from the callbacks) ends the run at the next output step
-    with ``stop_reason`` "interrupted" and the samples computed so far.
-
-    Returns
-    -------
-    TetherRun
+    Ctrl-C (SIGINT, SIGTERM, or a KeyboardInterrupt from the callbacks) ends the run within a
+    chunk with ``stop_reason`` "interrupted" and the samples computed so far.
 
     Raises
     ------
@@ -292,50 +261,106 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
         If the state is non-finite or the tether is longer than 1.5 L at any sample, or the
         exudyn solver fails (unless ``stop_on_error``).
     """
+    options.setdefault("stop_on_error", False)
+    stepper = TetherStepper(mbs, handles, duration_s, output_step_s, **options)
+    if callback is not None:
+        stepper.checks.append(lambda sample: (STATUS_DONE, None) if callback(sample) else None)
+    return drive(stepper, stepper.end_s, StopAltitude(-np.inf, False, 0.0), progress=progress)
+
+
+def _checked_step_s(model, solver, duration_s, output_step_s, step_s):
+    """The integration step asked for (None: the solver's default), or a ValueError naming the argument."""
     if solver not in SOLVERS:
         raise ValueError(f"`solver` must be one of {tuple(SOLVERS)}, got {solver!r}")
     if not (output_step_s > 0.0 and duration_s >= output_step_s):
         raise ValueError(f"`output_step_s` must be positive and at most `duration_s`, "
                          f"got {output_step_s} and {duration_s}")
-    if solver != "generalized_alpha" and handles.model.discretisation == "ancf" and handles.model.rigid_ends:
+    if solver != "generalized_alpha" and model.discretisation == "ancf" and model.rigid_ends:
         raise ValueError(f"`solver` {solver!r} cannot take the ANCF tether's attachment offsets (its end bodies' "
                          "spherical joints are constraints): use 'generalized_alpha'")
     if step_s is None:
-        step_s = IMPLICIT_STEP_S if solver == "generalized_alpha" else stable_step_s(handles.model, solver)
+        step_s = IMPLICIT_STEP_S if solver == "generalized_alpha" else stable_step_s(model, solver)
     if not step_s > 0.0:
         raise ValueError(f"`step_s` must be positive, got {step_s}")
-    per_output = int(np.ceil(output_step_s / step_s - 1e-9))
-    step_s = output_step_s / per_output
-    n_out = int(np.floor(duration_s / output_step_s + 1e-9))
-    settings = _settings(solver, n_out * per_output, n_out * output_step_s, spectral_radius, modified_newton,
-                         newton_tolerance)
-    k0 = 0 if resume is None else int(resume["k"])
-    model, sensors = handles.model, handles.sensors
-    load_state = handles.load_state
-    load_state.interrupted = False
-    calls0 = load_state.calls
-    stop_reason = "duration"
-    status = STATUS_DONE
+    return step_s
 
-    # tension-only springs are a user function, which generalized-alpha cannot take: active set
-    implicit = solver == "generalized_alpha"
-    load_state.same_step = implicit      # a step's later Newton iterations reuse its electrics
-    active_set = (ActiveSet(mbs, handles) if implicit and model.discretisation == "lumped_mass"
-                  and model.tension_only else None)
-    if active_set is not None:
-        settings.timeIntegration.discontinuous.maxIterations = MAX_SWITCH_ITERATIONS
-        settings.timeIntegration.discontinuous.iterationTolerance = 0.5
-        settings.timeIntegration.discontinuous.ignoreMaxIterations = True
-    hooks = list(step_hooks)
-    if handles.torque_loads and BodyTorques.needed(handles):
-        hooks.append(BodyTorques(handles))
-    index = handles.ode2_index
-    print_to_console = exu.config.printToConsole
-    exu.config.printToConsole = False  # exudyn warns on the console ("VelocityVerlet: still under development")
-    start = time.perf_counter()
-    sigint = contextlib.ExitStack()
-    interrupted = sigint.enter_context(stop_requests())    # SIGINT and SIGTERM alike (interrupt.py)
-    try:
+
+class TetherStepper(Stepper):
+    """exudyn's solver over a built tether system as a run_driver.Stepper.
+
+    ``advance`` runs at most ``max_steps`` steps per exudyn ``SolveSteps`` call and never past
+    the next output sample (a signal is acted on within a chunk even when one output step takes
+    minutes). At each output sample it reads the sensors, checks that the tether is intact and
+    within its physical bounds (``_check_intact``, ``_check_physical``: TetherDestroyedError, or
+    with ``stop_on_error`` a stop with the error's status), then calls the per-sample checks
+    ``checks`` in order, each ``check(sample) -> None | (status, message)`` with a ``Sample``:
+    the first that returns a status ends the run there, its row kept for a non-negative status
+    (an end asked for: the deorbit altitude, a caller's stop) and dropped for an error (the row
+    is garbage).
+
+    ``solver``: {"verlet", "rk44", "generalized_alpha"}; ``step_s``: the integration step (default
+    ``stable_step_s`` explicit, 0.5 s generalized-alpha), shortened so that ``output_step_s`` is
+    a whole number of steps; ``spectral_radius`` generalized-alpha's at infinity (default 0.6);
+    ``modified_newton``: a Jacobian at every step (default) or exudyn's modified Newton (module
+    docstring); ``newton_tolerance``: Newton's relative residual tolerance (exudyn's 1e-8);
+    ``step_hooks``: ``hook(mbs, t_s, q, q_t)`` before every step with the nodes' coordinates and
+    rates in ``handles.nodes`` order (the libration switch; the bodies' gravity-gradient torques,
+    bodies.BodyTorques, are always updated there); ``resume``: a :meth:`solver_state` of an earlier
+    run of the same system, continued from its output sample ``k``: every vector generalized-alpha
+    carries between steps is restored (the system state, the accelerations and exudyn's
+    algorithmic accelerations, the time, the step size, the tension-only set), so the continued
+    run repeats the uninterrupted one's steps bit for bit from most samples and within round-off
+    from others (state exudyn does not expose, probably Newton's Jacobian).
+    """
+
+    def __init__(self, mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None,
+                 spectral_radius=None, modified_newton=False, newton_tolerance=None, step_hooks=(), resume=None,
+                 stop_on_error=True):
+        step_s = _checked_step_s(handles.model, solver, duration_s, output_step_s, step_s)
+        self.per_output = int(np.ceil(output_step_s / step_s - 1e-9))
+        self.step_s, self.output_step_s = output_step_s / self.per_output, output_step_s
+        self.n_out = int(np.floor(duration_s / output_step_s + 1e-9))
+        self.end_s = self.n_out * output_step_s
+        self.settings = _settings(solver, self.n_out * self.per_output, self.end_s, spectral_radius,
+                                  modified_newton, newton_tolerance)
+        self.mbs, self.handles, self.solver, self.stop_on_error = mbs, handles, solver, stop_on_error
+        self.k0 = self.k = 0 if resume is None else int(resume["k"])
+        self.done = 0                # steps taken into the output step after sample k
+        self.budget = (1, 1, self.per_output)
+        self.shrink = 0.0            # one output step may take minutes: cut a slow chunk at once
+        self.checks = []
+        self.stop_reason, self.stop_detail = "duration", None
+        self.first_checked = False
+        self.load_state = handles.load_state
+        self.load_state.interrupted = False
+        self.calls0 = self.load_state.calls
+        self.closed = False
+        self.start = time.perf_counter()
+        try:
+            self._start_solver(step_hooks, resume)
+            self.samples = [_read(mbs, handles.sensors, handles.model)]
+        except BaseException:
+            self.close()
+            raise
+
+    def _start_solver(self, step_hooks, resume):
+        mbs, handles, settings = self.mbs, self.handles, self.settings
+        # tension-only springs are a user function, which generalized-alpha cannot take: active set
+        implicit = self.solver == "generalized_alpha"
+        self.load_state.same_step = implicit      # a step's later Newton iterations reuse its electrics
+        model = handles.model
+        active_set = self.active_set = (ActiveSet(mbs, handles) if implicit and model.discretisation == "lumped_mass"
+                                        and model.tension_only else None)
+        if active_set is not None:
+            settings.timeIntegration.discontinuous.maxIterations = MAX_SWITCH_ITERATIONS
+            settings.timeIntegration.discontinuous.iterationTolerance = 0.5
+            settings.timeIntegration.discontinuous.ignoreMaxIterations = True
+        hooks = list(step_hooks)
+        if handles.torque_loads and BodyTorques.needed(handles):
+            hooks.append(BodyTorques(handles))
+        index = handles.ode2_index
+        self.print_to_console = exu.config.printToConsole
+        exu.config.printToConsole = False  # exudyn warns on the console ("VelocityVerlet: still under development")
         if active_set is not None:
             active_set.start()
             mbs.SetPostNewtonUserFunction(active_set.post_newton)
@@ -359,89 +384,114 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
                 active_set.post_newton(mbs, 0.0)
             if hooks:        # the loads of the initial accelerations see the state as built
                 pre_step(mbs, 0.0)
-        integrator = exu.MainSolverImplicitSecondOrder() if implicit else exu.MainSolverExplicit()
-        integrator.InitializeSolver(mbs, settings)
+        self.integrator = exu.MainSolverImplicitSecondOrder() if implicit else exu.MainSolverExplicit()
+        self.integrator.InitializeSolver(mbs, settings)
         if resume is not None:
-            _restore_steps(mbs, integrator, resume)
-        samples = [_read(mbs, sensors, model)]
+            _restore_steps(mbs, self.integrator, resume)
 
-        def rows(i, j):
-            return _tether_run(samples[i:j], handles, k0 + i, output_step_s, solver, step_s,
-                               time.perf_counter() - start, stop_reason, load_state.calls - calls0, None, status)
+    @property
+    def t_s(self):
+        return self.k * self.output_step_s + self.done * self.step_s
 
-        def solver_state():
-            return _solver_state(mbs, integrator, k0 + len(samples) - 1, active_set, load_state)
+    @property
+    def rows_done(self):
+        return len(self.samples)
+
+    def advance(self, t_end_s, max_steps):
+        if not self.first_checked:      # the first sample's checks, before any step
+            self.first_checked = True
+            status = self._sampled(self.samples[0])
+            if status is not None:
+                return status
+        if self.k >= self.n_out:
+            return STATUS_DONE
+        if self.load_state.interrupted:
+            return STATUS_INTERRUPTED
         try:
-            if callback is not None and callback(_sample(handles, k0 * output_step_s, samples[0])):
-                stop_reason = "callback"
-            steps_per_call = 1       # grown to about CHUNK_WALL_S of wall time per SolveSteps call
-            for k in range(k0 + 1, n_out + 1):
-                if stop_reason != "duration":
-                    break
-                try:
-                    done = 0
-                    # the output step in calls of a few steps each, so that a signal is acted on
-                    # within about CHUNK_WALL_S even when one output step takes minutes
-                    while done < per_output:
-                        if interrupted or load_state.interrupted:
-                            break
-                        n = min(per_output - done, steps_per_call)
-                        done += n
-                        iteration = integrator.it         # a copy: set its end time and write it back
-                        iteration.endTime = (k * output_step_s if done == per_output
-                                             else (k - 1) * output_step_s + done * step_s)
-                        integrator.it = iteration
-                        c0 = time.perf_counter()
-                        if not integrator.SolveSteps(mbs, settings):
-                            raise SolverFailedError(
-                                f"exudyn's {solver} solver failed before t = {k * output_step_s:.6g} s "
-                                f"(step {step_s:.4g} s): {integrator.GetErrorString()}")
-                        wall = time.perf_counter() - c0
-                        steps_per_call = int(max(1, min(steps_per_call * 4, per_output,
-                                                        steps_per_call * CHUNK_WALL_S / max(wall, 1e-6))))
-                    if done < per_output:
-                        stop_reason = "interrupted"      # within an output step: the rows so far stand
-                        status = STATUS_INTERRUPTED
-                        break
-                    sample = _read(mbs, sensors, model)
-                    _check_intact(k * output_step_s, sample[0][:, :3], sample[1], model.length_m)
-                    _check_physical(k * output_step_s, sample[0][:, :3], sample[4], model)
-                except TetherDestroyedError as exc:
-                    if not stop_on_error:
-                        raise
-                    stop_reason = f"error: {exc}"
-                    status = exc.status
-                    break
-                samples.append(sample)
-                if progress is not None:
-                    progress(k * output_step_s)
-                if interrupted or load_state.interrupted:
-                    stop_reason = "interrupted"
-                    status = STATUS_INTERRUPTED
-                elif callback is not None and callback(_sample(handles, k * output_step_s, sample)):
-                    stop_reason = "callback"
-                if on_sample is not None and stop_reason == "duration":
-                    on_sample(k, rows, solver_state)
-        except KeyboardInterrupt:
-            stop_reason = "interrupted"
-            status = STATUS_INTERRUPTED
-        it = integrator.it
-        solver_stats = {"steps": (len(samples) - 1) * per_output, "newton_iterations": int(it.newtonStepsCount),
+            self._solve(min(self.per_output - self.done, max_steps))
+            if self.done < self.per_output:
+                return STATUS_INTERRUPTED if self.load_state.interrupted else STATUS_PAUSED
+            sample = _read(self.mbs, self.handles.sensors, self.handles.model)
+            t_s = (self.k + 1) * self.output_step_s
+            _check_intact(t_s, sample[0][:, :3], sample[1], self.handles.model.length_m)
+            _check_physical(t_s, sample[0][:, :3], sample[4], self.handles.model)
+        except TetherDestroyedError as exc:
+            if not self.stop_on_error:
+                raise
+            self.stop_reason = f"error: {exc}"
+            return exc.status
+        self.samples.append(sample)
+        self.k, self.done = self.k + 1, 0
+        if self.load_state.interrupted:
+            return STATUS_INTERRUPTED
+        status = self._sampled(sample)
+        if status is not None:
+            return status
+        return STATUS_DONE if self.k == self.n_out else STATUS_PAUSED
+
+    def _solve(self, n):
+        """``n`` more steps of the current output step in one SolveSteps call."""
+        self.done += n
+        iteration = self.integrator.it         # a copy: set its end time and write it back
+        iteration.endTime = ((self.k + 1) * self.output_step_s if self.done == self.per_output
+                             else self.k * self.output_step_s + self.done * self.step_s)
+        self.integrator.it = iteration
+        if not self.integrator.SolveSteps(self.mbs, self.settings):
+            raise SolverFailedError(
+                f"exudyn's {self.solver} solver failed before t = {(self.k + 1) * self.output_step_s:.6g} s "
+                f"(step {self.step_s:.4g} s): {self.integrator.GetErrorString()}")
+
+    def _sampled(self, raw):
+        """The per-sample checks on the sample just read (class docstring); the stop's status or None."""
+        sample = _sample(self.handles, self.k * self.output_step_s, raw)
+        for check in self.checks:
+            stop = check(sample)
+            if stop is not None:
+                status, self.stop_detail = stop
+                self.stop_reason = "callback"
+                if status < 0 and len(self.samples) > 1:
+                    self.samples.pop()          # the row that failed the check is not kept
+                return status
+        return None
+
+    def run(self, i, j, status=STATUS_DONE, solver_stats=None):
+        """The TetherRun of this stepper's samples i..j-1 so far."""
+        return _tether_run(self.samples[i:j], self.handles, self.k0 + i, self.output_step_s, self.solver,
+                           self.step_s, time.perf_counter() - self.start, self.stop_reason,
+                           self.load_state.calls - self.calls0, solver_stats, status)
+
+    def solver_state(self):
+        """The state ``resume`` continues from, at the last output sample (see _solver_state)."""
+        return _solver_state(self.mbs, self.integrator, self.k, self.active_set, self.load_state)
+
+    def detail(self, status):
+        if status == STATUS_INTERRUPTED:
+            return None
+        return self.stop_reason if self.stop_reason.startswith("error") else self.stop_detail
+
+    def trajectory(self, status, message, wall_s, streamed):
+        if status == STATUS_INTERRUPTED:
+            self.stop_reason = "interrupted"
+        it = self.integrator.it
+        solver_stats = {"steps": (len(self.samples) - 1) * self.per_output,
+                        "newton_iterations": int(it.newtonStepsCount),
                         "jacobian_updates": int(it.newtonJacobiCount),
-                        "tension_switches": active_set.switches if active_set is not None else 0}
-        integrator.FinalizeSolver(mbs, settings)
-    finally:
-        sigint.close()
-        load_state.same_step = False
-        wall_time_s = time.perf_counter() - start
-        exu.config.printToConsole = print_to_console
-        mbs.SetPreStepUserFunction(0)
-        mbs.SetPostNewtonUserFunction(0)
-        if active_set is not None:
-            active_set.finish(handles.keep_alive[0])
-        mbs.Assemble()
-    return _tether_run(samples, handles, k0, output_step_s, solver, step_s, wall_time_s,
-                       stop_reason, load_state.calls - calls0, solver_stats, status)
+                        "tension_switches": self.active_set.switches if self.active_set is not None else 0}
+        self.integrator.FinalizeSolver(self.mbs, self.settings)
+        return self.run(0, len(self.samples), status, solver_stats)
+
+    def close(self):
+        """The system as built again (the calls are repeatable), exudyn's console output back on."""
+        if self.closed:
+            return
+        self.closed = True
+        self.load_state.same_step = False
+        exu.config.printToConsole = getattr(self, "print_to_console", exu.config.printToConsole)
+        self.mbs.SetPreStepUserFunction(0)
+        self.mbs.SetPostNewtonUserFunction(0)
+        if getattr(self, "active_set", None) is not None:
+            self.active_set.finish(self.handles.keep_alive[0])
+        self.mbs.Assemble()
 
 
 # what exudyn's solvers carry from one step to the next, beyond the system state
