@@ -189,11 +189,11 @@ class PointMassStepper(Stepper):
             self.i_out = self.rows_sent = int(resume["i_out"])
 
     @property
-    def t_s(self):
+    def t_s(self):  # type: ignore[override]   # the protocol's attribute, read from the integrator
         return self.method.t
 
     @property
-    def rows_done(self):
+    def rows_done(self):  # type: ignore[override]
         return self.i_out + (self.crossing is not None)
 
     def window(self, tables):
@@ -211,6 +211,7 @@ class PointMassStepper(Stepper):
     def rows(self, i, j):
         t, y = self.out_t[i:min(j, self.i_out)], self.out_y[i:min(j, self.i_out)]
         if j > self.i_out:
+            assert self.crossing is not None      # the only row past i_out
             t, y = np.append(t, self.crossing[0]), np.vstack([y, self.crossing[1][None, :]])
         return t, y
 

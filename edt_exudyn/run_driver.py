@@ -68,7 +68,7 @@ class Stepper:
     t_s: float = 0.0
     rows_done: int = 0
     rows_sent: int = 0
-    budget = (64, 16, 10**7)
+    budget: tuple[int, int, int] = (64, 16, 10**7)
     shrink = 0.25
     flush_wall_s = 0.0
 
@@ -135,14 +135,14 @@ def drive(stepper: Stepper, duration_s: float, stop: StopAltitude, *, tables=Non
 
 def _chunks(stepper, duration_s, stop, tables, progress, streamer, request) -> int:
     """The chunks of a run until it stops; its status."""
-    max_steps = stepper.budget[0]
+    max_steps, smallest, largest = stepper.budget
     status = STATUS_PAUSED
     try:
         while status == STATUS_PAUSED:
             t_end = duration_s if tables is None else min(duration_s, stepper.window(tables))
             c0 = time.perf_counter()
             status = stepper.advance(t_end, max_steps)
-            max_steps = next_budget(max_steps, time.perf_counter() - c0, *stepper.budget[1:], stepper.shrink)
+            max_steps = next_budget(max_steps, time.perf_counter() - c0, smallest, largest, stepper.shrink)
             if status == STATUS_DONE and t_end < duration_s and stepper.t_s < duration_s:
                 status = STATUS_PAUSED        # at the end of the tables' window, not of the run
             if status == S.STATUS_ALTITUDE and stop.impact:
