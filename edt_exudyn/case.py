@@ -242,6 +242,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            "flexible tether: exudyn solver"),
         "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: 0.5 s implicit, the stable explicit step)"),
         "flex_spectral_radius": Key(float, 0.6, _num(0.0, 1.0), "flexible tether: generalized-alpha's rho_inf"),
+        "flex_com_tolerance_m": Key(float, 10.0, _num(0.0),
+                                    "flexible tether: stop when the centre of mass departs from its point-mass orbit by "
+                                    "more than this plus the gravity-gradient allowance, per orbit (0: no check)"),
         "checkpoint_every_s": Key(float, 300.0, _num(0.0), "wall time between checkpoints of a CLI run (0: none)"),
         "output_format": Key(str, "csv", _registry_choice(_writers),
                              "time series: csv (timeseries.csv) | parquet (timeseries.parquet)"),

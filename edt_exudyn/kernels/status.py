@@ -14,3 +14,4 @@ STATUS_IMPACT = -4          # below the Earth's surface or the atmosphere model'
 STATUS_OML_FAILED = -5      # the electrical (OML) solve did not converge
 STATUS_UNPHYSICAL = -6      # a flexible tether out of physical bounds (stretch, tension, energy)
 STATUS_NOT_FINITE_FORCE = -7  # a non-finite force (derivative) at an accepted state
+STATUS_INCONSISTENT = -8    # a flexible tether's centre of mass left its point-mass orbit (tether/consistency.py)

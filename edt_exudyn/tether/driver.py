@@ -53,6 +53,7 @@ from ..kernels.status import STATUS_ALTITUDE, STATUS_DONE, STATUS_IMPACT, STATUS
 from ..kernels.tether_loads import D_IAV, D_LSTAR, L_ENERGY, L_MEAN_MOTION, S_CURRENT_ON
 from ..status import Trajectory, message as status_message
 from .columns import flexible_columns, node_arrays
+from .consistency import ComConsistency
 from .control import LibrationSwitch, amplitude_of_energy_deg
 from .model import build_case_system
 from .solve import simulate
@@ -62,8 +63,12 @@ FLUSH_WALL_S = 1.0       # wall time between streamed chunks of rows
 SWITCH_FIELDS = ("factor", "t_prev", "sums", "state", "measure", "_last")
 
 
+@dataclasses.dataclass
 class FlexibleTrajectory(Trajectory):
-    """status.Trajectory with ``run`` (the solve.TetherRun, also ``details``)."""
+    """status.Trajectory with ``run`` (the solve.TetherRun, also ``details``) and ``consistency``
+    (the consistency.ComConsistency that checked the run, None when off: its max_deviation_m)."""
+
+    consistency: object = None
 
     @property
     def run(self):
@@ -152,7 +157,8 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
         solver_resume = {k[len("solver_"):]: v for k, v in resume.items() if k.startswith("solver_")}
     stop_alt_m = sim.stop_altitude_m if sim.stop_altitude_m > 0 else -math.inf
     log = {"current_on": [], "duty": [], "energy": [], "altitude_stop": False, "impact": False,
-           "unphysical": None, "oml_failed": None}
+           "unphysical": None, "oml_failed": None, "inconsistent": None}
+    com_check = ComConsistency(blocks, model, loads, sim.flex_com_tolerance_m) if sim.flex_com_tolerance_m > 0 else None
     index = handles.ode2_index      # the environment tables grow with the run: cover each output step
 
     def at_output(sample):
@@ -180,6 +186,10 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
                                  "of mass plus elastic): the step is probably too large for the dynamics "
                                  "(simulation.flex_step_s)")
             return True
+        if com_check is not None:
+            log["inconsistent"] = com_check.check(sample.time_s, sample.cm_position_m, sample.cm_velocity_m_s)
+            if log["inconsistent"] is not None:
+                return True
         theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * sample.time_s
         altitude = geodetic_position(np.ascontiguousarray(sample.cm_position_m), theta, fb)[2]
         if altitude < max(stop_alt_m, floor_m):
@@ -250,9 +260,10 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
                    f"the rows up to there are kept ({run.stop_reason})")
     elif run.status < 0:          # the solve's own failure (solve.TetherRun.status)
         status, message = run.status, run.stop_reason
-    elif log["unphysical"] is not None or log["oml_failed"] is not None:
-        status, message = ((STATUS_UNPHYSICAL, log["unphysical"]) if log["oml_failed"] is None
-                           else (STATUS_OML_FAILED, log["oml_failed"]))
+    elif log["unphysical"] is not None or log["oml_failed"] is not None or log["inconsistent"] is not None:
+        status, message = ((STATUS_OML_FAILED, log["oml_failed"]) if log["oml_failed"] is not None
+                           else (STATUS_UNPHYSICAL, log["unphysical"]) if log["unphysical"] is not None
+                           else log["inconsistent"])
         run = _rows(run, 0, max(run.time_s.size - 1, 1))   # the row that failed the check is not kept
     elif log["impact"]:
         status = STATUS_IMPACT
@@ -283,4 +294,4 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
             run = _rows(run, 1, n_out)      # this call's rows: the first one was the checkpoint's
     y = np.hstack([run.cm_position_m, run.cm_velocity_m_s])
     calls = run.load_calls + (int(solver_resume["load_calls"]) if solver_resume is not None else 0)
-    return FlexibleTrajectory(run.time_s, y, status, message, calls, wall, columns, arrays, run)
+    return FlexibleTrajectory(run.time_s, y, status, message, calls, wall, columns, arrays, run, com_check)
