@@ -8,7 +8,7 @@ torques (bodies.py) evaluated at every step, and returns a :class:`~edt_exudyn.s
 
 Solver (``simulation.flex_solver``, default ``generalized_alpha``): implicit at
 ``simulation.flex_step_s`` (0: 0.5 s; explicit solvers: 0 is the stable step) with spectral radius
-``simulation.flex_spectral_radius`` (0.6), full Newton; the chain is tension-only under every
+``simulation.flex_spectral_radius`` (unset: 0.6 for the chain, 1.0 for ANCF, solve.py), full Newton; the chain is tension-only under every
 solver (tension.py). The run is sampled every ``simulation.output_step_s``, shortened if needed so
 that the samples end at the duration; ``simulation.stop_altitude_km`` (and the models' floor) is
 checked on the centre of mass at every output step. Ctrl-C ends the run cleanly with what was
@@ -136,7 +136,8 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
     solver = sim.flex_solver if solver is None else solver
     if step_s is None:
         step_s = sim.flex_step_s if sim.flex_step_s > 0.0 else None
-    solver_options.setdefault("spectral_radius", sim.flex_spectral_radius)
+    if sim.flex_spectral_radius is not None:       # unset: solve.simulate's per discretisation
+        solver_options.setdefault("spectral_radius", sim.flex_spectral_radius)
     duration_s = sim.duration_s if duration_s is None else duration_s
     output_step_s = sim.output_step_s if output_step_s is None else output_step_s
     # uniform samples that end at the duration: the step shrinks to duration / ceil(duration / step)

@@ -59,11 +59,15 @@ STABILITY_LIMIT = {"verlet": 2.0, "rk44": 2.0 * np.sqrt(2.0)}
 STEP_SAFETY = 0.8
 IMPLICIT_STEP_S = 0.5
 SPECTRAL_RADIUS = 0.6    # generalized-alpha's numerical damping at infinity (exudyn's default: 0.9)
+ANCF_SPECTRAL_RADIUS = 1.0   # ANCF: no numerical damping (module docstring: 0.6 let the orbit drift by km)
 DESTROYED_LENGTH_RATIO = 1.5
 # no tether material survives a strain of 5 %: metals yield near 0.4 % (aluminium: 300 MPa at
 # E = 70 GPa), high-strength fibres (Kevlar, Dyneema) break at 3-4 % (manufacturers' data sheets)
 MAX_STRAIN = 0.05
 MAX_STRETCH = 0.05
+# every stop names its cause (issue 23, item 5): exudyn's SolveSteps can fail with an empty error string
+NO_REASON = ("exudyn gave no error text (with generalized-alpha possibly a step whose Newton iteration did not "
+             "converge: try a smaller simulation.flex_step_s)")
 CHUNK_WALL_S = 0.2       # wall time per exudyn SolveSteps call: signals are acted on within about this
 
 
@@ -257,7 +261,8 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     stop_on_error : bool
         Return the samples computed so far (``stop_reason`` "error: ...") instead of raising.
     spectral_radius : float, optional
-        generalized-alpha's spectral radius at infinity (default ``SPECTRAL_RADIUS`` = 0.6).
+        generalized-alpha's spectral radius at infinity (default ``SPECTRAL_RADIUS`` = 0.6 for the
+        chain, ``ANCF_SPECTRAL_RADIUS`` = 1.0 for ANCF).
     modified_newton : bool
         generalized-alpha: a Jacobian at every step (default) or exudyn's modified Newton
         (Jacobian kept across steps while it contracts; see the module docstring).
@@ -307,6 +312,8 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
     per_output = int(np.ceil(output_step_s / step_s - 1e-9))
     step_s = output_step_s / per_output
     n_out = int(np.floor(duration_s / output_step_s + 1e-9))
+    if spectral_radius is None:
+        spectral_radius = ANCF_SPECTRAL_RADIUS if handles.model.discretisation == "ancf" else SPECTRAL_RADIUS
     settings = _settings(solver, n_out * per_output, n_out * output_step_s, spectral_radius, modified_newton,
                          newton_tolerance)
     k0 = 0 if resume is None else int(resume["k"])
@@ -395,7 +402,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s
                         if not integrator.SolveSteps(mbs, settings):
                             raise SolverFailedError(
                                 f"exudyn's {solver} solver failed before t = {k * output_step_s:.6g} s "
-                                f"(step {step_s:.4g} s): {integrator.GetErrorString()}")
+                                f"(step {step_s:.4g} s): {integrator.GetErrorString() or NO_REASON}")
                         wall = time.perf_counter() - c0
                         steps_per_call = int(max(1, min(steps_per_call * 4, per_output,
                                                         steps_per_call * CHUNK_WALL_S / max(wall, 1e-6))))

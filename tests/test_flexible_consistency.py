@@ -1,0 +1,137 @@
+"""Issue 23, items 2 and 5: the flexible run's centre of mass against an independent point-mass
+orbit (tether/consistency.py).
+
+References: the package's compiled point-mass propagator (the ALV run, DOP853) for the guard's
+own orbit; the Clohessy-Wiltshire equations integrated numerically for the transition bound;
+Newton's gravity summed over a dumbbell's masses for the gravity-gradient bound; the 40-element
+chain for the flexible runs' centre of mass.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from edt_exudyn.case import load_case
+from edt_exudyn.context import build_context
+from edt_exudyn.errors import CaseError
+from edt_exudyn.kernels.layout import BLK_GRAVITY, GRAVITY_MU
+from edt_exudyn.kernels.status import STATUS_INCONSISTENT
+from edt_exudyn.simulation import initial_state, run_case
+from edt_exudyn.tether.consistency import ComConsistency, cw_position_from_velocity_norm, second_moment_kg_m2
+from edt_exudyn.tether.driver import run_flexible
+from edt_exudyn.tether.model import tether_model
+
+SPAN_S = 600.0            # the 20-element ANCF drift passed 280 m by 360 s on main (issue 23)
+
+
+def _flexible(attitude, elements, duration_s=SPAN_S, extra=()):
+    case = load_case("EM1-tape", [f"tether.attitude={attitude}", f"tether.elements={elements}",
+                                  f"simulation.duration_days={duration_s / 86400.0}", *extra])
+    return run_flexible(build_context(case), initial_state(case))
+
+
+def test_cw_transition_norm_matches_the_integrated_cw_equations():
+    n = 1.1e-3
+
+    def cw(t, y):
+        x, yy, z, vx, vy, vz = y
+        return [vx, vy, vz, 3 * n * n * x + 2 * n * vy, -2 * n * vx, -n * n * z]
+    times = np.array([10.0, 600.0, 3000.0, 6000.0, 12000.0])
+    columns = [solve_ivp(cw, (0, times[-1]), np.r_[np.zeros(3), np.eye(3)[j]], t_eval=times, rtol=1e-11,
+                         atol=1e-12).y[:3] for j in range(3)]
+    numeric = [np.linalg.norm(np.stack([c[:, i] for c in columns], axis=1), 2) for i in range(times.size)]
+    np.testing.assert_allclose(cw_position_from_velocity_norm(times, n), numeric, rtol=1e-6)
+
+
+def test_gravity_gradient_bound_holds_and_is_tight_for_a_dumbbell():
+    """sum m_i g(x_i) / M - g(c) for point masses under central gravity, against 3 mu I_c / (M r^4)."""
+    mu, r = 3.986004418e14, 6.978e6
+    masses = np.array([500.0, 15.0])
+    for angle in np.radians([0.0, 30.0, 60.0, 90.0]):
+        u = np.array([math.cos(angle), math.sin(angle), 0.0])
+        s = np.array([0.0, 2000.0])
+        s_c = masses @ s / masses.sum()
+        x = np.array([r, 0.0, 0.0]) + np.outer(s - s_c, u)
+        g = -mu * x / np.linalg.norm(x, axis=1, keepdims=True) ** 3
+        departure = np.linalg.norm(masses @ g / masses.sum() - (-mu / r ** 2) * np.array([1.0, 0, 0]))
+        bound = 3 * mu * float(masses @ (s - s_c) ** 2) / (masses.sum() * r ** 4)
+        assert departure <= bound
+        assert departure >= bound / 2.5          # radial 1, horizontal 1/2 of it: the bound is not loose
+
+
+def test_second_moment_of_the_straight_tether():
+    """I_c of EM1-tape's tether with its bodies against a 20,000-point sum along the line."""
+    model = tether_model(load_case("EM1-tape", ["tether.attitude=lumped_mass"]))
+    s = (np.arange(20000) + 0.5) / 20000 * model.length_m
+    m = np.full(s.size, model.tether_mass_kg / s.size)
+    s = np.r_[-np.linalg.norm(model.mother_attachment_m), s, model.length_m + np.linalg.norm(model.end_attachment_m)]
+    m = np.r_[model.mother_mass_kg, m, model.end_mass_kg]
+    c = m @ s / m.sum()
+    own = 0.5 * (np.trace(np.atleast_2d(model.mother_inertia_kg_m2)) + np.trace(np.atleast_2d(model.end_inertia_kg_m2)))
+    assert second_moment_kg_m2(model) == pytest.approx(m @ (s - c) ** 2 + own, rel=1e-6)
+
+
+def test_reference_orbit_agrees_with_the_point_mass_run():
+    """The guard's orbit (no tether loads) against the compiled ALV propagator, Lorentz off, over
+    0.05 days: both integrate the same gravity (harmonics to 4 x 4) at tight tolerances."""
+    sets = {"perturbations.lorentz": False, "simulation.duration_days": 0.05, "simulation.output_step_s": 60.0}
+    res = run_case("EM1-tape", sets)
+    assert res.summary["success"]
+    case = load_case("EM1-tape", sets)
+    ctx = build_context(case)
+    model = tether_model(load_case("EM1-tape", dict(sets, **{"tether.attitude": "lumped_mass"})))
+    guard = ComConsistency(ctx.blocks, model, None, tolerance_m=1e-3, window_s=1e9)
+    state = np.c_[res.columns["x_m"], res.columns["y_m"], res.columns["z_m"],
+                  res.columns["vx_m_s"], res.columns["vy_m_s"], res.columns["vz_m_s"]]
+    guard.check(0.0, state[0, :3], state[0, 3:])
+    for t, y in zip(res.columns["t_s"][1:], state[1:]):
+        guard.check(float(t), y[:3], y[3:])
+    # the ALV run's own error at rtol 1e-10 is ~1 mm here; the issue asks for 1 m
+    assert guard.max_deviation_m < 1e-2
+    assert np.linalg.norm(guard.reference[:3] - state[-1, :3]) < 1e-2
+
+
+def test_a_short_chain_follows_the_point_mass_orbit_within_the_gravity_gradient_allowance():
+    """A correct flexible run (5-element chain, full loads) departs from the guard's orbit by no
+    more than the gravity-gradient and load-sampling part of the bound (the tolerance left out)."""
+    traj = _flexible("lumped_mass", 5, 1800.0)
+    guard = traj.consistency
+    assert traj.success, traj.message
+    assert 0.0 < guard.max_deviation_m <= guard.allowed_m(traj.t_s[-1]) - guard.tolerance_m
+
+
+@pytest.fixture(scope="module")
+def chain40():
+    """The 40-element chain over SPAN_S: within 0.1 m of RK44 on the same span (issue 23)."""
+    traj = _flexible("lumped_mass", 40)
+    assert traj.success, traj.message
+    return traj
+
+
+def test_twenty_ancf_elements_at_the_old_damping_are_stopped_and_named():
+    """The regression for issue 23's 4.8 km drift: 20 ANCF elements at main's spectral radius 0.6
+    kick the centre of mass by ~0.2 m/s within minutes with every step converged; the guard stops
+    the run, naming the cause, with the rows so far."""
+    traj = _flexible("ancf", 20, extra=["simulation.flex_spectral_radius=0.6"])
+    assert traj.status == STATUS_INCONSISTENT, traj.message
+    assert "centre of mass departed from its point-mass orbit" in traj.message
+    assert "flex_com_tolerance_m" in traj.message
+    assert 0.0 < traj.t_s[-1] < SPAN_S
+    assert np.isfinite(traj.y).all() and all(len(c) == traj.t_s.size for c in traj.columns.values())
+
+
+@pytest.mark.parametrize("attitude, elements", [("ancf", 10), ("ancf", 20), ("lumped_mass", 20)])
+def test_the_default_solver_follows_the_reference_at_every_element_count(attitude, elements, chain40):
+    """ANCF's default spectral radius 1 (solve.ANCF_SPECTRAL_RADIUS): 20 elements stay on the
+    40-element chain within 1 m (they were 240 m off at 600 s on main), and pass the guard."""
+    traj = _flexible(attitude, elements)
+    assert traj.success, traj.message
+    assert np.max(np.linalg.norm(traj.y[:, :3] - chain40.y[:, :3], axis=1)) < 1.0
+    assert traj.consistency.max_deviation_m < 1.0
+
+
+def test_the_tolerance_key_is_checked():
+    with pytest.raises(CaseError, match="flex_com_tolerance_m"):
+        load_case("EM1-tape", ["simulation.flex_com_tolerance_m=-1"])
+    assert load_case("EM1-tape").simulation.flex_com_tolerance_m == 10.0
