@@ -21,9 +21,12 @@ and at 0.0625 s modified Newton with relative tolerance 1e-8 or 1e-9 drifted by 
 (Newton's residual cannot get much below ~1e-9 relative at coordinates of 7e6 m). The later
 iterations of a step reuse the first one's OML solution (model.FlexibleLoads). Steps below ~0.1 s with
 generalized-alpha are not advised; use an explicit solver there. Its spectral radius at infinity
-is 0.6 (exudyn's default 0.9): on EM1-tape's uncontrolled 41-point chain at 0.5 s, 0.9 let Newton
-need 50-115 iterations per step from t = 10 h on (the run slowed 40-fold), 0.6 kept 4 load calls
-per step; the orbit, libration and string modes (omega h < 0.01) are not damped by either.
+is 0.6 for the chain (exudyn's default 0.9): on EM1-tape's uncontrolled 41-point chain at 0.5 s, 0.9
+let Newton need 50-115 iterations per step from t = 10 h on (the run slowed 40-fold), 0.6 kept 4
+load calls per step; the orbit, libration and string modes (omega h < 0.01) are not damped by
+either. ANCF takes 1.0 (no numerical damping): at 0.6 the 20-element EM1-tape tether's centre of
+mass took ~0.2 m/s kicks with every step converged, 240 m off the chain after 600 s (0.9: 78 m,
+1.0: 0.06 m; docs/flexible-convergence.md).
 
 Every output step is checked: Velocity Verlet past its stability limit can report success with
 a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
