@@ -135,3 +135,11 @@ def test_the_tolerance_key_is_checked():
     with pytest.raises(CaseError, match="flex_com_tolerance_m"):
         load_case("EM1-tape", ["simulation.flex_com_tolerance_m=-1"])
     assert load_case("EM1-tape").simulation.flex_com_tolerance_m == 10.0
+
+
+def test_a_step_far_too_long_is_stopped_by_the_guard():
+    """Generalized-alpha at 60 s on the chain (the issue's example of a run reported as success
+    with garbage): the centre of mass leaves its orbit and the guard names it."""
+    traj = _flexible("lumped_mass", 10, 3600.0, ["simulation.flex_step_s=60"])
+    assert not traj.success
+    assert traj.status == STATUS_INCONSISTENT or "physical bounds" in traj.message, traj.message

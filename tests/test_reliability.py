@@ -357,8 +357,10 @@ def test_killed_sweep_parent_leaves_no_worker(tmp_path, sig):
 def test_flexible_run_out_of_physical_bounds_is_not_success():
     # the example: generalized-alpha at 60 s reported success with 550 N against 0.3 N of
     # gravity-gradient tension; the strain and stretch bounds stop it with a reason
+    # (the centre-of-mass guard, tether/consistency.py, would stop this run first: off, to test these bounds)
     res = edt.run_case("EM1-tape", {"tether.attitude": "lumped_mass", "simulation.flex_step_s": 60.0,
-                                    "simulation.duration_days": 0.1, "simulation.output_step_s": 600.0})
+                                    "simulation.duration_days": 0.1, "simulation.output_step_s": 600.0,
+                                    "simulation.flex_com_tolerance_m": 0.0})
     s = res.summary
     assert s["status"] == S.STATUS_UNPHYSICAL and not s["success"]
     assert "physical bounds" in s["stop_reason"] or "destroyed" in s["stop_reason"]
@@ -448,7 +450,8 @@ def test_flexible_energy_bound_stops_and_keeps_the_rows_before(monkeypatch):
     seen = _energy_spy(monkeypatch)
     monkeypatch.setattr(D, "ENERGY_BOUND", 0.6)
     res = edt.run_case("EM1-tape", {"tether.attitude": "lumped_mass", "simulation.duration_days": 0.03,
-                                    "simulation.output_step_s": 60.0, "simulation.flex_step_s": 60.0})
+                                    "simulation.output_step_s": 60.0, "simulation.flex_step_s": 60.0,
+                                    "simulation.flex_com_tolerance_m": 0.0})     # the energy bound alone
     s = res.summary
     first_past = next(i for i, r in enumerate(seen) if r > 0.6)
     assert s["status"] == S.STATUS_UNPHYSICAL and "internal energy" in s["stop_reason"]

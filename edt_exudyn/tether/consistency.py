@@ -5,8 +5,9 @@ drifts away from the orbit (issue 23: 4.8 km after 0.05 days with 20 ANCF elemen
 default solver). ``ComConsistency`` integrates, independently of exudyn, the orbit of a point
 mass with the system's total mass M under the same force model: the case's whole gravity
 (kernels/gravity_sh.gravity_accel_eci, the point-mass propagator's kernel) at the COM, plus the
-resultant of the tether's non-gravitational loads (Lorentz, drag: tether/model.FlexibleLoads
-``forces`` of the last evaluation at each output sample, linear between samples). It is
+resultant of the tether's non-gravitational loads (Lorentz, drag: the compiled load path,
+kernels/tether_loads.tether_loads, evaluated afresh at each output sample's load points on copies
+of its state, linear between samples). It is
 compared with the flexible COM at every output sample.
 
 What may legitimately separate the two (the bound ``allowed_m``, grown from the anchor):
@@ -44,7 +45,7 @@ from scipy.integrate import solve_ivp
 from ..kernels.gravity_sh import gravity_accel_eci
 from ..kernels.layout import BLK_FORCE, BLK_GRAVITY, FORCE_GMST0, FORCE_OMEGA, GRAVITY_MU
 from ..kernels.status import STATUS_INCONSISTENT
-from ..kernels.tether_loads import S_CURRENT_ON
+from ..kernels.tether_loads import S_CURRENT_ON, tether_loads
 from .solve import MAX_STRETCH
 
 DEFAULT_TOLERANCE_M = 10.0   # the solvers' own COM error allowance per window (module docstring)
@@ -99,10 +100,21 @@ class ComConsistency:
         self.max_ratio = 0.0
         self.anchor = None
 
-    def _force_N(self):
-        if self.loads is None or not getattr(self.loads, "active", False):
+    def _force_N(self, t_s, points):
+        """The loads' resultant (N) and the current switch at the sample: evaluated afresh at the
+        load points (x, v) when given, on copies of the loads' state (the run is not touched; an
+        explicit solver's last load call is at a predicted stage, not the sampled state), else
+        the last evaluation's forces."""
+        loads = self.loads
+        if loads is None or not getattr(loads, "active", False):
             return np.zeros(3), 1.0
-        return np.sum(self.loads.forces, axis=0), float(self.loads.state[S_CURRENT_ON])
+        if points is None:
+            return np.sum(loads.forces, axis=0), float(loads.state[S_CURRENT_ON])
+        forces = np.zeros_like(loads.forces)
+        tether_loads(t_s, np.ascontiguousarray(points[0]), np.ascontiguousarray(points[1]), loads.blocks, loads.nodes,
+                     loads.receivers, loads.receiver_xi, loads.mass, loads.params, loads.state.copy(), forces,
+                     np.zeros_like(loads.diag), np.zeros_like(loads.oml_solution), False)
+        return np.sum(forces, axis=0), float(loads.state[S_CURRENT_ON])
 
     def _anchor(self, t_s, r, v, force, current_on):
         radius, speed2 = float(np.linalg.norm(r)), float(np.dot(v, v))
@@ -132,10 +144,12 @@ class ComConsistency:
         return self.tolerance_m + float(np.sum(eps * length * cw_position_from_velocity_norm(t_s - mid,
                                                                                              self.mean_motion)))
 
-    def check(self, sample_time_s, cm_position_m, cm_velocity_m_s):
+    def check(self, sample_time_s, cm_position_m, cm_velocity_m_s, load_points=None):
+        """None, or (STATUS_INCONSISTENT, message); load_points (x, v) (n, 3): the loads' points
+        at the sample (tether/model.FlexibleLoads.points), for the loads' resultant."""
         r = np.asarray(cm_position_m, dtype=float)
         v = np.asarray(cm_velocity_m_s, dtype=float)
-        force, current_on = self._force_N()
+        force, current_on = self._force_N(sample_time_s, load_points)
         if self.anchor is None:
             self._anchor(sample_time_s, r, v, force, current_on)
             return None

@@ -188,7 +188,7 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
                                  "(simulation.flex_step_s)")
             return True
         if com_check is not None:
-            log["inconsistent"] = com_check.check(sample.time_s, sample.cm_position_m, sample.cm_velocity_m_s)
+            log["inconsistent"] = com_check.check(sample.time_s, sample.cm_position_m, sample.cm_velocity_m_s, (x, v))
             if log["inconsistent"] is not None:
                 return True
         theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * sample.time_s
