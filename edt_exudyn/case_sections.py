@@ -241,8 +241,11 @@ class SimulationSection:
     flex_solver: str
     # flexible tether: step (0: 0.5 s implicit, the stable explicit step)
     flex_step_s: float
-    # flexible tether: generalized-alpha's rho_inf
-    flex_spectral_radius: float
+    # flexible tether: generalized-alpha's rho_inf (unset: 0.6 chain, 1.0 ANCF)
+    flex_spectral_radius: float | None
+    # flexible tether: stop when the centre of mass departs from its point-mass orbit by more than
+    # this plus the gravity-gradient allowance, per orbit (0: no check)
+    flex_com_tolerance_m: float
     # wall time between checkpoints of a CLI run (0: none)
     checkpoint_every_s: float
     # time series: csv (timeseries.csv) | parquet (timeseries.parquet)

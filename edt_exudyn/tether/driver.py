@@ -10,7 +10,7 @@ and returns a :class:`~edt_exudyn.status.Trajectory` (``t_s``, ``y`` the centre-
 
 Solver (``simulation.flex_solver``, default ``generalized_alpha``): implicit at
 ``simulation.flex_step_s`` (0: 0.5 s; explicit solvers: 0 is the stable step) with spectral radius
-``simulation.flex_spectral_radius`` (0.6), full Newton; the chain is tension-only under every
+``simulation.flex_spectral_radius`` (unset: 0.6 for the chain, 1.0 for ANCF, solve.py), full Newton; the chain is tension-only under every
 solver (tension.py). The run is sampled every ``simulation.output_step_s``, shortened if needed so
 that the samples end at the duration; ``simulation.stop_altitude_km`` (and the models' floor) is
 checked on the centre of mass at every output step (``FlexibleStepper.checks``). Ctrl-C ends the
@@ -54,6 +54,7 @@ from ..run_driver import StopAltitude, drive
 from ..kernels.tether_loads import D_IAV, D_LSTAR, L_ENERGY, L_MEAN_MOTION, S_CURRENT_ON
 from ..status import Trajectory, message as status_message
 from .columns import flexible_columns, node_arrays
+from .consistency import ComConsistency
 from .control import LibrationSwitch, amplitude_of_energy_deg
 from .model import build_case_system
 from .solve import TetherStepper
@@ -63,8 +64,12 @@ FLUSH_WALL_S = 1.0       # wall time between streamed chunks of rows
 SWITCH_FIELDS = ("factor", "t_prev", "sums", "state", "measure", "_last")
 
 
+@dataclasses.dataclass
 class FlexibleTrajectory(Trajectory):
-    """status.Trajectory with ``run`` (the solve.TetherRun, also ``details``)."""
+    """status.Trajectory with ``run`` (the solve.TetherRun, also ``details``) and ``consistency``
+    (the consistency.ComConsistency that checked the run, None when off: its max_deviation_m)."""
+
+    consistency: object = None
 
     @property
     def run(self):
@@ -142,7 +147,8 @@ def _solve_options(sim, solver, step_s, duration_s, output_step_s, options):
     if step_s is None:
         step_s = sim.flex_step_s if sim.flex_step_s > 0.0 else None
     options["step_s"] = step_s
-    options.setdefault("spectral_radius", sim.flex_spectral_radius)
+    if sim.flex_spectral_radius is not None:       # unset: solve.TetherStepper's per discretisation
+        options.setdefault("spectral_radius", sim.flex_spectral_radius)
     duration_s = sim.duration_s if duration_s is None else duration_s
     output_step_s = sim.output_step_s if output_step_s is None else output_step_s
     # uniform samples that end at the duration: the step shrinks to duration / ceil(duration / step)
@@ -186,7 +192,9 @@ class FlexibleStepper(TetherStepper):
         self.log = {"current_on": [], "duty": [], "energy": []}
         super().__init__(mbs, handles, duration_s, self.dt, step_hooks=(switch,) if switch.enabled else (),
                          resume=solver_resume, stop_on_error=True, **options)
-        self.checks = [self.measure, self.check_oml, self.check_energy, self.check_altitude]
+        tolerance_m = case.simulation.flex_com_tolerance_m
+        self.com_check = ComConsistency(blocks, self.model, loads, tolerance_m) if tolerance_m > 0 else None
+        self.checks = [self.measure, self.check_oml, self.check_energy, self.check_consistency, self.check_altitude]
 
     def _restore(self, resume):
         """The loads and the switch as they were at the checkpoint; the solver's part of it."""
@@ -242,6 +250,13 @@ class FlexibleStepper(TetherStepper):
                                        "the centre of mass plus elastic): the step is probably too large for the "
                                        "dynamics (simulation.flex_step_s)")
         return None
+
+    def check_consistency(self, sample):
+        """The centre of mass against an independently integrated point-mass orbit (consistency.py)."""
+        if self.com_check is None:
+            return None
+        x, v, _ = self.measured
+        return self.com_check.check(sample.time_s, sample.cm_position_m, sample.cm_velocity_m_s, (x, v))
 
     def check_altitude(self, sample):
         theta = self.fb[FORCE_GMST0] + self.fb[FORCE_OMEGA] * sample.time_s
@@ -315,4 +330,4 @@ class FlexibleStepper(TetherStepper):
                 run = _rows(run, 1, n_out)      # this call's rows: the first one was the checkpoint's
         y = np.hstack([run.cm_position_m, run.cm_velocity_m_s])
         return FlexibleTrajectory(run.time_s, y, status, message, run.load_calls + self.resumed_calls, wall_s,
-                                  columns, arrays, run)
+                                  columns, arrays, run, self.com_check)

@@ -21,9 +21,12 @@ and at 0.0625 s modified Newton with relative tolerance 1e-8 or 1e-9 drifted by 
 (Newton's residual cannot get much below ~1e-9 relative at coordinates of 7e6 m). The later
 iterations of a step reuse the first one's OML solution (model.FlexibleLoads). Steps below ~0.1 s with
 generalized-alpha are not advised; use an explicit solver there. Its spectral radius at infinity
-is 0.6 (exudyn's default 0.9): on EM1-tape's uncontrolled 41-point chain at 0.5 s, 0.9 let Newton
-need 50-115 iterations per step from t = 10 h on (the run slowed 40-fold), 0.6 kept 4 load calls
-per step; the orbit, libration and string modes (omega h < 0.01) are not damped by either.
+is 0.6 for the chain (exudyn's default 0.9): on EM1-tape's uncontrolled 41-point chain at 0.5 s, 0.9
+let Newton need 50-115 iterations per step from t = 10 h on (the run slowed 40-fold), 0.6 kept 4
+load calls per step; the orbit, libration and string modes (omega h < 0.01) are not damped by
+either. ANCF takes 1.0 (no numerical damping): at 0.6 the 20-element EM1-tape tether's centre of
+mass took ~0.2 m/s kicks with every step converged, 240 m off the chain after 600 s (0.9: 78 m,
+1.0: 0.06 m; docs/flexible-convergence.md).
 
 Every output step is checked: Velocity Verlet past its stability limit can report success with
 a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
@@ -60,11 +63,15 @@ STABILITY_LIMIT = {"verlet": 2.0, "rk44": 2.0 * np.sqrt(2.0)}
 STEP_SAFETY = 0.8
 IMPLICIT_STEP_S = 0.5
 SPECTRAL_RADIUS = 0.6    # generalized-alpha's numerical damping at infinity (exudyn's default: 0.9)
+ANCF_SPECTRAL_RADIUS = 1.0   # ANCF: no numerical damping (module docstring: 0.6 let the orbit drift by km)
 DESTROYED_LENGTH_RATIO = 1.5
 # no tether material survives a strain of 5 %: metals yield near 0.4 % (aluminium: 300 MPa at
 # E = 70 GPa), high-strength fibres (Kevlar, Dyneema) break at 3-4 % (manufacturers' data sheets)
 MAX_STRAIN = 0.05
 MAX_STRETCH = 0.05
+# every stop names its cause (issue 23, item 5): exudyn's SolveSteps can fail with an empty error string
+NO_REASON = ("exudyn gave no error text (with generalized-alpha possibly a step whose Newton iteration did not "
+             "converge: try a smaller simulation.flex_step_s)")
 
 
 class TetherDestroyedError(RuntimeError):
@@ -300,7 +307,8 @@ class TetherStepper(Stepper):
 
     ``solver``: {"verlet", "rk44", "generalized_alpha"}; ``step_s``: the integration step (default
     ``stable_step_s`` explicit, 0.5 s generalized-alpha), shortened so that ``output_step_s`` is
-    a whole number of steps; ``spectral_radius`` generalized-alpha's at infinity (default 0.6);
+    a whole number of steps; ``spectral_radius`` generalized-alpha's at infinity (default 0.6 for the
+    chain, ``ANCF_SPECTRAL_RADIUS`` 1.0 for ANCF);
     ``modified_newton``: a Jacobian at every step (default) or exudyn's modified Newton (module
     docstring); ``newton_tolerance``: Newton's relative residual tolerance (exudyn's 1e-8);
     ``step_hooks``: ``hook(mbs, t_s, q, q_t)`` before every step with the nodes' coordinates and
@@ -321,6 +329,8 @@ class TetherStepper(Stepper):
         self.step_s, self.output_step_s = output_step_s / self.per_output, output_step_s
         self.n_out = int(np.floor(duration_s / output_step_s + 1e-9))
         self.end_s = self.n_out * output_step_s
+        if spectral_radius is None:
+            spectral_radius = ANCF_SPECTRAL_RADIUS if handles.model.discretisation == "ancf" else SPECTRAL_RADIUS
         self.settings = _settings(solver, self.n_out * self.per_output, self.end_s, spectral_radius,
                                   modified_newton, newton_tolerance)
         self.mbs, self.handles, self.solver, self.stop_on_error = mbs, handles, solver, stop_on_error
@@ -439,7 +449,7 @@ class TetherStepper(Stepper):
         if not self.integrator.SolveSteps(self.mbs, self.settings):
             raise SolverFailedError(
                 f"exudyn's {self.solver} solver failed before t = {(self.k + 1) * self.output_step_s:.6g} s "
-                f"(step {self.step_s:.4g} s): {self.integrator.GetErrorString()}")
+                f"(step {self.step_s:.4g} s): {self.integrator.GetErrorString() or NO_REASON}")
 
     def _sampled(self, raw):
         """The per-sample checks on the sample just read (class docstring); the stop's status or None."""
