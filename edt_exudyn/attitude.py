@@ -80,6 +80,10 @@ class AttitudeModel:
     # () -> ((name, kernel), ...): the kernels a run calls from Python besides a compiled model's
     # integration loop (compilation.py asks numba's cache whether they are compiled)
     entry_kernels: Callable = _no_kernels
+    flexible: bool = False                    # the flexible tether: force terms act by their distributed forms (forces.py)
+    librates: bool = False                    # has a libration state (libration control, libration maps)
+    segment_wise_current: bool = False        # solves the OML current segment by segment (a curved or torqued tether)
+    label: str = ""                           # short name in figure legends (libration_map), "" : the registry name
 
     @property
     def compiled(self) -> bool:
@@ -88,13 +92,16 @@ class AttitudeModel:
 
 ATTITUDES: dict[str, AttitudeModel] = {
     "alv": AttitudeModel("point mass, tether along the local vertical", 6, orbit_state, local_vertical_directions,
-                         _no_columns, derivative=attitude_alv.derivative),
+                         _no_columns, derivative=attitude_alv.derivative, label="ALV (tether on the local vertical)"),
     "lumped_mass": AttitudeModel("flexible tether on exudyn: a chain of mass points", 6, orbit_state,
                                  local_vertical_directions, _model_columns, run=_run_flexible,
-                                 electrical_columns=True, needs_tether=True, entry_kernels=_flexible_kernels),
+                                 electrical_columns=True, needs_tether=True, entry_kernels=_flexible_kernels,
+                                 flexible=True, librates=True, segment_wise_current=True,
+                                 label="flexible tether (mass points)"),
     "ancf": AttitudeModel("flexible tether on exudyn: ANCF cable elements", 6, orbit_state,
                           local_vertical_directions, _model_columns, run=_run_flexible,
-                          electrical_columns=True, needs_tether=True, entry_kernels=_flexible_kernels),
+                          electrical_columns=True, needs_tether=True, entry_kernels=_flexible_kernels,
+                          flexible=True, librates=True, segment_wise_current=True, label="flexible tether (ANCF)"),
     "spinning": AttitudeModel("point mass, tether spinning in the orbital plane at tether.spin_rate_deg_s", 6,
                               orbit_state, rigid_bar.spinning_directions, rigid_bar.spinning_columns,
                               derivative=attitude_spinning.derivative, parameters=rigid_bar.attitude_block),
@@ -102,7 +109,8 @@ ATTITUDES: dict[str, AttitudeModel] = {
                                rigid_bar.rigid_bar_initial_state, rigid_bar.rigid_bar_directions,
                                rigid_bar.rigid_bar_columns, derivative=attitude_rigid_bar.derivative,
                                parameters=rigid_bar.attitude_block, summary=rigid_bar.rigid_bar_summary,
-                               event=attitude_rigid_bar.tumbled, needs_tether=True),
+                               event=attitude_rigid_bar.tumbled, needs_tether=True, librates=True,
+                               segment_wise_current=True, label="rigid bar"),
 }
 
 

@@ -485,9 +485,9 @@ class Case:
 
     @property
     def needs_environment(self) -> bool:
-        """B, N0 and rho are needed: for the outputs, the Lorentz force or drag."""
-        p = self.perturbations
-        return self.environment.enabled or p.lorentz or p.drag or p.tether_drag
+        """B, N0 and rho are needed: for the outputs or a switched-on force term that declares it
+        (forces.ForceTerm.needs_environment)."""
+        return _needs_environment(self.values)
 
     def to_dict(self) -> dict:
         return copy.deepcopy(self.values)
@@ -604,15 +604,19 @@ def _check_bounds(path, values: dict):
             raise CaseError(path, "simulation.step_s", f"{steps:.3g} fixed steps over the duration (at most "
                             f"{MAX_RK4_STEPS:.0e}; a step below the time's resolution never advances): use a larger step")
     env = values["environment"]
-    p = values["perturbations"]
-    if (env["enabled"] or p["lorentz"] or p["drag"] or p["tether_drag"]) and env["magnetic"] in ("igrf", "dipole",
-                                                                                               "eccentric_dipole"):
+    if _needs_environment(values) and env["magnetic"] in ("igrf", "dipole", "eccentric_dipole"):
         from .magnetic import igrf_coefficients
         times = igrf_coefficients()[0]
         jd = julian_date(_parse_epoch(path, values["case"]["epoch"]))
         if not times[0] <= jd <= times[-1]:
             raise CaseError(path, "case.epoch", f"{values['case']['epoch']} is outside the IGRF coefficients "
                             f"(JD {times[0]:.1f} to {times[-1]:.1f}, 1900 to 2030), which every magnetic model uses")
+
+
+def _needs_environment(values: dict) -> bool:
+    """The environment tables are needed: environment.enabled, or a switched-on force term declares it."""
+    from .forces import needs_environment
+    return values["environment"]["enabled"] or needs_environment(values["perturbations"])
 
 
 def _check_flexible(path, values: dict):
@@ -646,13 +650,17 @@ def _check_current_law(path, values: dict):
                         "electric.control = 'constant_power', or tether.type = 'bpt')")
     if e["mode"] == "passive" and law == "station_keeping":
         raise CaseError(path, "electric.mode", "'station_keeping' thrusts: it needs electric.mode = 'active'")
-    if law == "libration_suppression" and t["attitude"] in ("alv", "spinning"):
+    from .attitude import ATTITUDES
+    model = ATTITUDES[t["attitude"]]          # what the attitude model declares
+    if law == "libration_suppression" and not model.librates:
         raise CaseError(path, "electric.control", f"'libration_suppression' needs a libration state "
-                        f"(tether.attitude = rigid_bar | lumped_mass | ancf), got {t['attitude']!r}")
-    if t["type"] == "lwt" and t["attitude"] not in ("alv", "spinning"):
+                        f"(tether.attitude = {' | '.join(n for n, m in ATTITUDES.items() if m.librates)}), "
+                        f"got {t['attitude']!r}")
+    if t["type"] == "lwt" and model.segment_wise_current:
         # the straight LWT has a closed form; on a curved tether the short-circuit plateau of a
         # long emitting tether is not resolvable by shooting (docs/electrical.md, "Curved tether")
-        raise CaseError(path, "tether.type", "'lwt' runs with tether.attitude = alv | spinning, got "
+        straight = " | ".join(n for n, m in ATTITUDES.items() if not m.segment_wise_current)
+        raise CaseError(path, "tether.type", f"'lwt' runs with tether.attitude = {straight}, got "
                         f"{t['attitude']!r}: the flexible tether and the rigid bar's torque use the segment-wise "
                         "solver, which cannot resolve the short-circuit plateau of a long emitting tether (its tip "
                         "bias is 1 to round-off)")
@@ -744,10 +752,9 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     if values["simulation"]["stop_altitude_km"] < 0.0:
         raise CaseError(path, "simulation.stop_altitude_km", "must be >= 0")
     _check_stop_altitude(path, values)
-    if (p["lorentz"] or p["tether_drag"]) and not values["tether"]["enabled"]:
-        key = "perturbations.lorentz" if p["lorentz"] else "perturbations.tether_drag"
-        raise CaseError(path, key, "needs a tether (tether.enabled = true or tether.model)")
     from .attitude import ATTITUDES
+    from .forces import check_terms
+    check_terms(path, values, ATTITUDES[values["tether"]["attitude"]].flexible)   # what each term declares
     if ATTITUDES[values["tether"]["attitude"]].needs_tether and not values["tether"]["enabled"]:
         raise CaseError(path, "tether.attitude", f"{values['tether']['attitude']!r} needs a tether (tether.model)")
     if values["tether"]["attitude"] == "rigid_bar":

@@ -5,7 +5,9 @@ side reaches their kernels through two generated modules, committed beside the k
 
 - ``kernels/_generated_terms.py``: ``total_accel`` (the sum of the switched-on terms, in
   registry order, each kernel called by name behind its switch in ``blocks[BLK_TERMS]``),
-  ``term_accel`` (one term by its index) and ``TERM_<NAME>`` indices;
+  ``term_accel`` (one term by its index), ``TERM_<NAME>`` indices, and ``flexible_loads``
+  (the switched-on terms' distributed forms on the flexible tether's load points, in
+  ``forces.flexible_order``, called by kernels/tether_loads.tether_loads);
 - ``kernels/_generated_attitudes.py``: ``derivative`` and ``stop_event``, a plain ``if`` chain
   over the compiled models' indices (``blocks[BLK_FORCE][FORCE_ATTITUDE]``).
 
@@ -52,20 +54,30 @@ def _imports(kernels: dict) -> list:
 
 
 def terms_source() -> str:
-    from .forces import FORCES
+    from .forces import FORCES, PER_MASS, flexible_order
 
     names = list(FORCES)
     aliases = {f"_{name}": FORCES[name].kernel for name in names}
+    flexible = flexible_order()
+    loads = {f"_{name}_loads": FORCES[name].flexible for name in flexible if FORCES[name].flexible != PER_MASS}
+    per_mass = any(FORCES[name].flexible == PER_MASS for name in flexible)
     out = [HEADER.format(registry="forces.FORCES"),
-           '"""The registered force terms, each called by name behind its switch (edt_exudyn/dispatch.py)."""\n',
+           '"""The registered force terms, each called by name behind its switch (edt_exudyn/dispatch.py):\n'
+           'their sum on the point mass and their distributed forms on the flexible tether."""\n',
            "import numpy as np\n\n"]
-    out += _imports(aliases)
-    out += ["from edt_exudyn.kernels.jit import njit\n",
-            "from edt_exudyn.kernels.layout import BLK_TERMS\n\n",
+    imports = _imports({**aliases, **loads}) + ["from edt_exudyn.kernels.jit import njit\n",
+                                                "from edt_exudyn.kernels.layout import BLK_TERMS\n"]
+    if per_mass:
+        imports += ["from edt_exudyn.kernels.forces import force_context\n",
+                    "from edt_exudyn.kernels.tether_forces import chord_direction\n"]
+    out += sorted(imports)
+    out += ["\n",
             f"TERM_NAMES = {tuple(names)!r}\n",
             f"TERM_KERNELS = ({', '.join(aliases)},)\n",
             f"N_TERMS = {len(names)}\n"]
     out += [f"TERM_{name.upper()} = {i}\n" for i, name in enumerate(names)]
+    out += [f"FLEXIBLE_NAMES = {tuple(flexible)!r}\n",
+            f"FLEXIBLE_TERMS = {tuple(names.index(n) for n in flexible)!r}   # their indices in blocks[BLK_TERMS]\n"]
     out += ["\n\n@njit(inline=\"always\")\n",
             "def total_accel(t, r, v, ctx, blocks):\n",
             '    """Sum of the switched-on terms\' accelerations (m/s^2), as (ax, ay, az), in registry order."""\n',
@@ -82,7 +94,37 @@ def terms_source() -> str:
     for i, alias in enumerate(aliases):
         out.append(f"    {'if' if i == 0 else 'elif'} i == {i}:\n        return {alias}(t, r, v, ctx, blocks)\n")
     out.append("    return np.zeros(3)\n")
+    out += _flexible_source(FORCES, flexible, PER_MASS)
     return "".join(out)
+
+
+def _flexible_source(forces, flexible, per_mass) -> list:
+    """``flexible_loads``: the switched-on terms' distributed forms added into the load points'
+    forces, in forces.flexible_order (a PER_MASS term: its point kernel at every load point, u_t
+    the tether's chord, times the point's mass)."""
+    names = list(forces)
+    out = ["\n\n@njit(inline=\"always\")\n",
+           "def flexible_loads(t, x, v, P, V, blocks, receivers, receiver_xi, mass, params, state, forces, diag,\n"
+           "                   electrics, reuse):\n",
+           '    """Add the switched-on terms\' distributed forms (N) on the load points x, v into forces\n'
+           '    (kernels/tether_loads.tether_loads), in forces.flexible_order."""\n',
+           "    on = blocks[BLK_TERMS]\n"]
+    for name in flexible:
+        out.append(f"    if on[{names.index(name)}] != 0.0:\n")
+        if forces[name].flexible == per_mass:
+            out += ["        u = chord_direction(P)\n",
+                    "        for k in range(x.shape[0]):\n",
+                    "            ctx = force_context(t, x[k], u[0], u[1], u[2], blocks)\n",
+                    f"            a = _{name}(t, x[k], v[k], ctx, blocks)\n",
+                    "            forces[k, 0] += mass[k] * a[0]\n",
+                    "            forces[k, 1] += mass[k] * a[1]\n",
+                    "            forces[k, 2] += mass[k] * a[2]\n"]
+        else:
+            out.append(f"        _{name}_loads(t, x, v, P, V, blocks, receivers, receiver_xi, mass, params, state, "
+                       "forces, diag, electrics,\n"
+                       f"        {' ' * len(name)}        reuse)\n")
+    out.append("    return\n")
+    return out
 
 
 def attitudes_source() -> str:

@@ -19,7 +19,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-LIBRATING = ("rigid_bar", "lumped_mass", "ancf")
+from .attitude import ATTITUDES
+
+
+def librates(attitude: str) -> bool:
+    """The attitude model declares a libration state (attitude.AttitudeModel.librates)."""
+    model = ATTITUDES.get(attitude)
+    return model is not None and model.librates
 
 
 def sweep_settings(sweep_dir) -> dict:
@@ -39,20 +45,22 @@ def sweep_label(sweep_dir) -> tuple[str, str]:
     s = sweep_settings(sweep_dir)
     attitude = s.get("tether.attitude", "alv")
     limit = float(s.get("electric.libration_limit_deg", "0") or 0.0)
-    if s.get("electric.control", "standard") != "libration_suppression" and attitude == "rigid_bar":
+    model = ATTITUDES.get(attitude)
+    # a compiled librating model (the rigid bar) takes the limit only through libration_suppression
+    compiled = model is not None and not model.flexible
+    if s.get("electric.control", "standard") != "libration_suppression" and compiled:
         limit = 0.0
-    names = {"alv": "ALV (tether on the local vertical)", "rigid_bar": "rigid bar",
-             "lumped_mass": "flexible tether (mass points)", "ancf": "flexible tether (ANCF)"}
-    label = names.get(attitude, attitude)
-    if attitude in LIBRATING:
+    label = (model.label if model is not None else "") or attitude
+    if librates(attitude):
         label += f", libration control at {limit:g} deg" if limit > 0 else ", no libration control"
-        if attitude == "rigid_bar" and s.get("simulation.stop_on_tumble", "true") != "false":
+        # a model with a stop event (the rigid bar's tumble) ends there unless told not to
+        if model.event is not None and s.get("simulation.stop_on_tumble", "true") != "false":
             label += ", run ends if it tumbles"
     return attitude, label
 
 
 def is_libration_map(sweep_dirs) -> bool:
-    return any(sweep_label(d)[0] in LIBRATING for d in sweep_dirs)
+    return any(librates(sweep_label(d)[0]) for d in sweep_dirs)
 
 
 def _rows(sweep_dir):
@@ -84,7 +92,7 @@ def plot_libration_map(sweep_dirs, out_path=None) -> Path:
         rows = _rows(d)
         color = f"C{i}"
         n_tumbled = sum(t for _, _, t, _ in rows)
-        tag = f" (tumbled in {n_tumbled} of {len(rows)})" if attitude in LIBRATING else ""
+        tag = f" (tumbled in {n_tumbled} of {len(rows)})" if librates(attitude) else ""
         pts = [(inc, days) for inc, days, _, _ in rows if days is not None]
         if pts:
             ax.plot(*zip(*pts), "o-", color=color, lw=1.2, ms=5, label=label + tag)
@@ -96,7 +104,7 @@ def plot_libration_map(sweep_dirs, out_path=None) -> Path:
         for inc, days, t, _ in rows:
             if days is None and not t:
                 ax.axvline(inc, color=color, lw=0.6, ls=":")
-        if attitude in LIBRATING:
+        if librates(attitude):
             names.append(label.replace(", ", "\n", 1))
             fractions.append(n_tumbled / len(rows) if rows else 0.0)
             colors.append(color)

@@ -94,7 +94,7 @@ def preflight(case):
     sim = case.simulation
     rows = sim.duration_s / sim.output_step_s + 2.0
     t = case.tether
-    per_row = 64 + (0 if t.attitude == "alv" else 8 * 3 * (t.elements + 1) + t.elements)
+    per_row = 64 + (8 * 3 * (t.elements + 1) + t.elements if ATTITUDES[t.attitude].flexible else 0)
     need = rows * per_row * BYTES_PER_VALUE
     try:
         memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")

@@ -10,10 +10,9 @@ allocation costs about as much as a Kepler acceleration.
 import math
 
 from ._generated_terms import N_TERMS, TERM_KERNELS, TERM_LORENTZ, term_accel, total_accel  # noqa: F401
-from .forces import geodetic_position, tether_state_at
+from .forces import force_context, tether_state_at  # noqa: F401
 from .jit import njit
-from .layout import (BLK_FORCE, BLK_TERMS, CTX_HEIGHT, CTX_LAT, CTX_LON, CTX_THETA, CTX_U, FORCE_GMST0,
-                     FORCE_NEEDS_GEODETIC, FORCE_OMEGA)
+from .layout import BLK_TERMS, CTX_HEIGHT, CTX_LAT, CTX_LON, CTX_THETA, CTX_U
 from .status import STATUS_NOT_FINITE_FORCE, STATUS_OML_FAILED
 
 FORCE_FINITE = 0         # a derivative's status: its acceleration is finite (failures are negative)
@@ -39,20 +38,6 @@ def force_status(t, r, v, ctx, blocks, ax, ay, az):
     if math.isfinite(ax) and math.isfinite(ay) and math.isfinite(az):
         return FORCE_FINITE
     return force_failure(t, r, v, ctx, blocks)
-
-
-@njit(inline="always")
-def force_context(t, r, ux, uy, uz, blocks):
-    """The context of the force terms at (t, r) for a tether along (ux, uy, uz): the Earth
-    angle, the geodetic position (one conversion per evaluation, only when a switched-on
-    term reads it) and u_t."""
-    fb = blocks[BLK_FORCE]
-    theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * t
-    if fb[FORCE_NEEDS_GEODETIC] != 0.0:
-        lat, lon, h = geodetic_position(r, theta, fb)
-    else:
-        lat, lon, h = 0.0, 0.0, math.nan
-    return (theta, lat, lon, h, ux, uy, uz)
 
 
 @njit(inline="always")

@@ -15,7 +15,7 @@ from .gravity_sh import gravity_accel_eci
 from .jit import njit
 from .layout import (BLK_ATMOSPHERE, BLK_ELECTRICAL, BLK_FORCE, BLK_GRAVITY, BLK_IONOSPHERE, BLK_MAGNETIC,
                      CTX_HEIGHT, CTX_LAT, CTX_LON, CTX_THETA, CTX_U, FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_GMST0,
-                     FORCE_OMEGA, FORCE_SYSTEM_MASS, FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON,
+                     FORCE_NEEDS_GEODETIC, FORCE_OMEGA, FORCE_SYSTEM_MASS, FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON,
                      FORCE_TETHER_SIGN, FORCE_WGS84_A, FORCE_WGS84_F)
 from .frames import geodetic_from_ecef
 from .magnetic_sh import field_eci_T
@@ -44,6 +44,20 @@ def geodetic_position(r, theta, fb):
     c = math.cos(theta)
     s = math.sin(theta)
     return geodetic_from_ecef(c * r[0] + s * r[1], -s * r[0] + c * r[1], r[2], fb[FORCE_WGS84_A], fb[FORCE_WGS84_F])
+
+
+@njit(inline="always")
+def force_context(t, r, ux, uy, uz, blocks):
+    """The context of the force terms at (t, r) for a tether along (ux, uy, uz): the Earth
+    angle, the geodetic position (one conversion per evaluation, only when a switched-on
+    term reads it) and u_t (kernels/force_sum.py and the flexible loads' per-mass terms)."""
+    fb = blocks[BLK_FORCE]
+    theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * t
+    if fb[FORCE_NEEDS_GEODETIC] != 0.0:
+        lat, lon, h = geodetic_position(r, theta, fb)
+    else:
+        lat, lon, h = 0.0, 0.0, math.nan
+    return (theta, lat, lon, h, ux, uy, uz)
 
 
 @njit

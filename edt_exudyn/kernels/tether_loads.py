@@ -2,8 +2,9 @@
 
 ``generalized_loads`` is the whole load path of a case in one compiled call: exudyn's node
 coordinates -> load points (a sparse interpolation) -> non-central gravity (J2 or harmonics),
-segment-wise Lorentz force, satellite and tether drag, lateral damping -> generalized forces
-(the transpose of the interpolation, virtual work). The per-step kernels of the solver side
+the distributed forms of the switched-on force terms (edt_exudyn/forces.py FORCES: the
+segment-wise Lorentz force and drag of kernels/tether_forces.py, a per-mass term at every
+point), lateral damping -> generalized forces (the transpose of the interpolation, virtual work). The per-step kernels of the solver side
 (tension-only set, libration measure and current switch, gravity-gradient torque on the
 end bodies) are here too, so that no per-segment or per-point work runs in Python.
 
@@ -17,30 +18,19 @@ import math
 
 import numpy as np
 
-from . import oml as K
-from .env_tables import electron_density_table_m3, neutral_density_table_kg_m3
-from .forces import geodetic_position, relative_velocity
+from ._generated_terms import flexible_loads
+from .forces import relative_velocity
 from .gravity_sh import gravity_accel_eci
 from .jit import njit
-from .layout import (BLK_ATMOSPHERE, BLK_ELECTRICAL, BLK_FORCE, BLK_IONOSPHERE, BLK_MAGNETIC, FORCE_GMST0,
-                     FORCE_OMEGA)
+from .layout import BLK_FORCE, BLK_MAGNETIC, FORCE_GMST0, FORCE_OMEGA
 from .magnetic_sh import field_eci_T
+from .tether_forces import (D_EREF, D_FEASIBLE, D_FX, D_FY, D_FZ, D_IAV, D_IAV_A, D_IC, D_LSTAR, D_NREF,  # noqa: F401
+                            D_PHARVEST, D_PHI0, D_PLORENTZ, D_R_OHM, D_SIZE, D_STATUS, D_WE, EXPANSION_MIN_SEGMENTS,
+                            FIELD_STEP_M, P_EXACT_FIELDS, P_LATERAL_RATE, P_RAMP_S, P_RTOL, P_SAT_CDA, P_SIZE,
+                            P_TETHER_CDW, S_CURRENT_ON, S_PHI0, S_SIZE, centre_of_mass, current_factor,
+                            scale_current, segment_electrics, segment_electrics_at)
 
-FIELD_STEP_M = 100.0         # central-difference step of the B and N0 expansions
 GRADIENT_STEP_M = 100.0      # central-difference step of the gravity expansion
-EXPANSION_MIN_SEGMENTS = 8   # fewer segments: B and N0 exactly at every midpoint (as cheap)
-
-# params of tether_loads
-(P_LORENTZ, P_DRAG, P_TETHER_DRAG, P_SAT_CDA, P_TETHER_CDW, P_RTOL, P_EXACT_FIELDS, P_RAMP_S,
- P_LATERAL_RATE) = range(9)
-P_SIZE = 9
-# state of tether_loads (written by the kernel and by the current switch)
-S_PHI0, S_CURRENT_ON = range(2)
-S_SIZE = 2
-# diagnostics of segment_electrics (D_R_OHM..D_FEASIBLE: the current law's, kernels/oml_laws.py)
-(D_IAV, D_IC, D_IAV_A, D_EREF, D_LSTAR, D_NREF, D_FX, D_FY, D_FZ, D_STATUS, D_PHI0, D_R_OHM, D_WE, D_PHARVEST,
- D_PLORENTZ, D_FEASIBLE) = range(16)
-D_SIZE = 16
 # gravity modes of generalized_loads
 GRAVITY_NONE, GRAVITY_EXACT, GRAVITY_LINEAR = 0, 1, 2
 # libration measure (libration_measure's output)
@@ -164,171 +154,7 @@ def gravity_load(q, q_t, ptr, cols, vals, reference, mass_kg, theta_rad, block, 
     return x, v, generalized
 
 
-# ---- segment-wise electrics --------------------------------------------------------------------
-@njit
-def _log_density(t_s, r, theta, fb, iblk):
-    lat, lon, h = geodetic_position(r, theta, fb)
-    return math.log(electron_density_table_m3(t_s, lat, lon, h, iblk))
-
-
-@njit
-def _field_expansion(t_s, mid, theta, blocks, B, N0):
-    """B and N0 at the segment midpoints from first-order expansions about their centroid:
-    B linear, ln N0 linear, gradients by central differences (7 evaluations of each)."""
-    fb = blocks[BLK_FORCE]
-    mblk = blocks[BLK_MAGNETIC]
-    iblk = blocks[BLK_IONOSPHERE]
-    n = mid.shape[0]
-    c = np.zeros(3)
-    for k in range(n):
-        for j in range(3):
-            c[j] += mid[k, j] / n
-    b0 = field_eci_T(t_s, c, theta, mblk)
-    l0 = _log_density(t_s, c, theta, fb, iblk)
-    grad = np.empty((3, 3))
-    lgrad = np.empty(3)
-    for j in range(3):
-        c[j] += FIELD_STEP_M
-        bp = field_eci_T(t_s, c, theta, mblk)
-        lp = _log_density(t_s, c, theta, fb, iblk)
-        c[j] -= 2.0 * FIELD_STEP_M
-        bm = field_eci_T(t_s, c, theta, mblk)
-        lm = _log_density(t_s, c, theta, fb, iblk)
-        c[j] += FIELD_STEP_M
-        for i in range(3):
-            grad[i, j] = (bp[i] - bm[i]) / (2.0 * FIELD_STEP_M)
-        lgrad[j] = (lp - lm) / (2.0 * FIELD_STEP_M)
-    for k in range(n):
-        d0 = mid[k, 0] - c[0]
-        d1 = mid[k, 1] - c[1]
-        d2 = mid[k, 2] - c[2]
-        for i in range(3):
-            B[k, i] = b0[i] + grad[i, 0] * d0 + grad[i, 1] * d1 + grad[i, 2] * d2
-        N0[k] = math.exp(l0 + lgrad[0] * d0 + lgrad[1] * d1 + lgrad[2] * d2)
-
-
-@njit
-def segment_electrics(t_s, P, V, blocks, rtol, exact_fields, guess, B, N0, vrel, J0, J1, Ek, diag):
-    """segment_electrics_at with the current law's context taken at the emitter end (P[0], V[0])."""
-    return segment_electrics_at(t_s, P, V, P[0], V[0], blocks, rtol, exact_fields, guess, B, N0, vrel, J0, J1, Ek,
-                                diag)
-
-
-@njit
-def segment_electrics_at(t_s, P, V, r_law, v_law, blocks, rtol, exact_fields, guess, B, N0, vrel, J0, J1, Ek, diag):
-    """Segment-wise OML state of the polyline P (n+1, 3) (node 0 at the emitter) moving with V, the
-    current law's context (kernels/oml_laws.law_context: sunlight, energy semi-major axis) taken
-    at the inertial state r_law, v_law (the centre of mass: the emitter end's energy semi-major
-    axis differs from the system's by about -4 times its distance from the centre of mass).
-
-    Fills B (n, 3), N0 (n,), vrel (n, 3) at the segment midpoints, J0, J1 (n,) (oml_segments),
-    Ek (n,) = (v_rel,k x B_k) . u_k and diag (D_*): i_av, I_C (A), I_av (A), E_ref (length-weighted
-    mean E_k, V/m), L* (m) and N0_ref of the normalisation, the Lorentz force (N), the solver's
-    status and tip bias, the current law's series resistance (ohm), supply power (W), harvested
-    power (W) and feasibility flag, and the Lorentz power (W) on the tether moving with the
-    inertial V (oml_segments.lorentz_power). guess: the previous tip bias (NaN: none). With 8
-    segments or more, B and N0 come from first-order expansions about the polyline's centre
-    unless ``exact_fields``.
-    """
-    fb = blocks[BLK_FORCE]
-    omega = fb[FORCE_OMEGA]
-    theta = fb[FORCE_GMST0] + omega * t_s
-    n = P.shape[0] - 1
-    mid = np.empty((n, 3))
-    for k in range(n):
-        for j in range(3):
-            mid[k, j] = 0.5 * (P[k, j] + P[k + 1, j])
-        vm = 0.5 * (V[k] + V[k + 1])
-        vr = relative_velocity(mid[k], vm, omega)
-        for j in range(3):
-            vrel[k, j] = vr[j]
-    if exact_fields or n < EXPANSION_MIN_SEGMENTS:
-        for k in range(n):
-            b = field_eci_T(t_s, mid[k], theta, blocks[BLK_MAGNETIC])
-            for j in range(3):
-                B[k, j] = b[j]
-            lat, lon, h = geodetic_position(mid[k], theta, fb)
-            N0[k] = electron_density_table_m3(t_s, lat, lon, h, blocks[BLK_IONOSPHERE])
-    else:
-        _field_expansion(t_s, mid, theta, blocks, B, N0)
-    F = np.zeros(3)
-    T = np.zeros(3)
-    eb = blocks[BLK_ELECTRICAL]
-    sunlit, a_m = K.law_context(t_s, r_law, v_law, eb)
-    sol = K.oml_segments_law(P, vrel, B, N0, eb, P[0], guess, rtol, J0, J1, F, T, sunlit, a_m)
-    i_av, i_c, i_av_a, phi0, status = sol[0], sol[1], sol[2], sol[3], sol[4]
-    ltot = 0.0
-    esum = 0.0
-    nsum = 0.0
-    for k in range(n):
-        d = P[k + 1] - P[k]
-        lk = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        cx = vrel[k, 1] * B[k, 2] - vrel[k, 2] * B[k, 1]
-        cy = vrel[k, 2] * B[k, 0] - vrel[k, 0] * B[k, 2]
-        cz = vrel[k, 0] * B[k, 1] - vrel[k, 1] * B[k, 0]
-        Ek[k] = (cx * d[0] + cy * d[1] + cz * d[2]) / lk
-        ltot += lk
-        esum += Ek[k] * lk
-        nsum += N0[k] * lk
-    eref = esum / ltot
-    nref = nsum / ltot
-    diag[D_IAV] = i_av
-    diag[D_IC] = i_c
-    diag[D_IAV_A] = i_av_a
-    diag[D_EREF] = eref
-    diag[D_LSTAR] = eb[K.H_KSTAR] * (abs(eref) / (nref * nref)) ** (1.0 / 3.0) if nref > 0.0 else math.inf
-    diag[D_NREF] = nref
-    diag[D_FX] = F[0]
-    diag[D_FY] = F[1]
-    diag[D_FZ] = F[2]
-    diag[D_STATUS] = status
-    diag[D_PHI0] = phi0
-    diag[D_R_OHM] = sol[5]
-    diag[D_WE] = sol[6]
-    diag[D_PHARVEST] = sol[7]
-    diag[D_PLORENTZ] = K.lorentz_power(P, V, B, J0, J1)
-    diag[D_FEASIBLE] = sol[8]
-    return phi0
-
-
-@njit
-def scale_current(diag, scale):
-    """diag (D_*) of a current scaled by ``scale`` (current_factor): currents, force, Lorentz and
-    supply power linearly, the harvested power R I^2 quadratically."""
-    for j in (D_IAV, D_IC, D_IAV_A, D_FX, D_FY, D_FZ, D_PLORENTZ, D_WE):
-        diag[j] *= scale
-    diag[D_PHARVEST] *= scale * scale
-
-
-@njit
-def current_factor(t_s, params, state):
-    """Scale of the tether current: the switch (S_CURRENT_ON, 0 or 1) times the start ramp
-    min(1, t / P_RAMP_S) (a start device: the current grows from zero instead of jumping)."""
-    f = state[S_CURRENT_ON]
-    ramp = params[P_RAMP_S]
-    if ramp > 0.0 and t_s < ramp:
-        f *= max(t_s, 0.0) / ramp
-    return f
-
-
 # ---- lateral damping and the rigid mode --------------------------------------------------------
-@njit
-def centre_of_mass(x, v, mass):
-    """Centre of mass and its velocity of the points x, v (n, 3) with masses mass (n,)."""
-    c = np.zeros(3)
-    vc = np.zeros(3)
-    total = 0.0
-    for i in range(x.shape[0]):
-        total += mass[i]
-        for j in range(3):
-            c[j] += mass[i] * x[i, j]
-            vc[j] += mass[i] * v[i, j]
-    for j in range(3):
-        c[j] /= total
-        vc[j] /= total
-    return c, vc
-
-
 @njit
 def rigid_motion(x, v, mass):
     """Centre of mass c, its velocity w_c and the angular velocity w of the best rigid motion
@@ -376,7 +202,9 @@ def add_lateral_damping(x, v, mass, rate, forces):
 @njit
 def tether_loads(t_s, x, v, blocks, nodes, receivers, receiver_xi, mass, params, state, forces, diag, electrics,
                  reuse):
-    """Lorentz, drag and lateral damping forces (N) on the load points x (n_points, 3) moving with v.
+    """The switched-on force terms' distributed forms (edt_exudyn/forces.py FORCES, ``flexible``;
+    the generated ``flexible_loads``) and the lateral damping: forces (N) on the load points x
+    (n_points, 3) moving with v.
 
     Written into ``forces``. mass (n_points,): the mass each load point stands for. params (P_*),
     state (S_*: tip-bias seed, current switch). The electrical state lands in diag (D_*), scaled
@@ -386,9 +214,6 @@ def tether_loads(t_s, x, v, blocks, nodes, receivers, receiver_xi, mass, params,
     same time and a state that differs from the first one by the Newton correction (tether/model.py
     FlexibleLoads). The segment directions, hence the force directions, are always the current ones.
     """
-    fb = blocks[BLK_FORCE]
-    omega = fb[FORCE_OMEGA]
-    theta = fb[FORCE_GMST0] + omega * t_s
     n = nodes.shape[0] - 1
     for i in range(forces.shape[0]):
         for j in range(3):
@@ -402,74 +227,8 @@ def tether_loads(t_s, x, v, blocks, nodes, receivers, receiver_xi, mass, params,
         for j in range(3):
             P[k, j] = x[nodes[k], j]
             V[k, j] = v[nodes[k], j]
-    xa = receiver_xi[0]
-    xb = receiver_xi[1]
-    scale = current_factor(t_s, params, state)
-    if params[P_LORENTZ] != 0.0 and scale != 0.0:
-        if not reuse:
-            B = np.empty((n, 3))
-            N0 = np.empty(n)
-            vrel = np.empty((n, 3))
-            J0 = np.empty(n)
-            J1 = np.empty(n)
-            Ek = np.empty(n)
-            c, vc = centre_of_mass(x, v, mass)
-            phi0 = segment_electrics_at(t_s, P, V, c, vc, blocks, params[P_RTOL], params[P_EXACT_FIELDS] != 0.0,
-                                        state[S_PHI0], B, N0, vrel, J0, J1, Ek, diag)
-            if phi0 == phi0:
-                state[S_PHI0] = phi0
-            scale_current(diag, scale)
-            for k in range(n):
-                electrics[k, 0] = J0[k]
-                electrics[k, 1] = J1[k]
-                for j in range(3):
-                    electrics[k, 2 + j] = B[k, j]
-        for k in range(n):
-            d = P[k + 1] - P[k]
-            lk = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            j0 = electrics[k, 0]
-            bx = electrics[k, 2]
-            by = electrics[k, 3]
-            bz = electrics[k, 4]
-            fx = (d[1] * bz - d[2] * by) / lk
-            fy = (d[2] * bx - d[0] * bz) / lk
-            fz = (d[0] * by - d[1] * bx) / lk
-            # point weights with the segment's total J0 and first moment J1 (lever rule)
-            wb = scale * (electrics[k, 1] - j0 * xa * lk) / ((xb - xa) * lk)
-            wa = scale * j0 - wb
-            ia = receivers[k, 0]
-            ib = receivers[k, 1]
-            forces[ia, 0] += wa * fx
-            forces[ia, 1] += wa * fy
-            forces[ia, 2] += wa * fz
-            forces[ib, 0] += wb * fx
-            forces[ib, 1] += wb * fy
-            forces[ib, 2] += wb * fz
-    if params[P_DRAG] != 0.0:
-        lat, lon, h = geodetic_position(x[0], theta, fb)
-        rho = neutral_density_table_kg_m3(t_s, lat, lon, h, blocks[BLK_ATMOSPHERE])
-        vr = relative_velocity(x[0], v[0], omega)
-        speed = math.sqrt(vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2])
-        c = -0.5 * rho * params[P_SAT_CDA] * speed
-        for j in range(3):
-            forces[0, j] += c * vr[j]
-    if params[P_TETHER_DRAG] != 0.0:
-        for k in range(n):
-            m = 0.5 * (P[k] + P[k + 1])
-            vr = relative_velocity(m, 0.5 * (V[k] + V[k + 1]), omega)
-            speed = math.sqrt(vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2])
-            if speed == 0.0:
-                continue
-            d = P[k + 1] - P[k]
-            lk = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            cos_a = (d[0] * vr[0] + d[1] * vr[1] + d[2] * vr[2]) / (lk * speed)
-            l_perp = lk * math.sqrt(max(0.0, 1.0 - cos_a * cos_a))
-            lat, lon, h = geodetic_position(m, theta, fb)
-            rho = neutral_density_table_kg_m3(t_s, lat, lon, h, blocks[BLK_ATMOSPHERE])
-            c = -0.25 * rho * params[P_TETHER_CDW] * l_perp * speed     # half on each receiver
-            for j in range(3):
-                forces[receivers[k, 0], j] += c * vr[j]
-                forces[receivers[k, 1], j] += c * vr[j]
+    flexible_loads(t_s, x, v, P, V, blocks, receivers, receiver_xi, mass, params, state, forces, diag, electrics,
+                   reuse)
     if params[P_LATERAL_RATE] != 0.0:
         add_lateral_damping(x, v, mass, params[P_LATERAL_RATE], forces)
 

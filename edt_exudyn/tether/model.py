@@ -24,6 +24,9 @@ Loads (``FlexibleLoads``: one compiled call per right-hand-side evaluation, kern
 ``generalized_loads``)
 - Central gravity in C++ (builder.py); J2 or the harmonics (``perturbations.gravity``) expanded to
   first order about the centre of mass (exact total force, relative error ~(L/r)^2 across it).
+- The force terms of forces.FORCES that the case switches on, each by its distributed form
+  (kernels/tether_forces.py; generated dispatch ``flexible_loads``); a term with none is refused
+  at case load (forces.check_terms). Of the shipped ones:
 - Lorentz force (``perturbations.lorentz``): the tether's polyline (lumped: the chain points; ANCF:
   the cable nodes) goes to the segment-wise OML solver with each segment's own direction, relative
   velocity, field B_k and density N0_k (expansions about the centre with 8 segments or more);
@@ -46,8 +49,9 @@ import numpy as np
 
 from ..errors import CaseError
 from ..kernels import tether_loads as TL
+from ..kernels._generated_terms import FLEXIBLE_TERMS
 from ..kernels.gravity_sh import KIND_KEPLER
-from ..kernels.layout import BLK_FORCE, BLK_GRAVITY, BLK_IONOSPHERE, BLK_MAGNETIC, FORCE_GMST0, GRAVITY_KIND
+from ..kernels.layout import BLK_FORCE, BLK_GRAVITY, BLK_IONOSPHERE, BLK_MAGNETIC, BLK_TERMS, FORCE_GMST0, GRAVITY_KIND
 from .builder import FlexibleTetherModel, build
 from .statics import StaticsError, equilibrium_shape
 
@@ -118,13 +122,10 @@ class FlexibleLoads:
     """
 
     def __init__(self, case, blocks, *, exact_fields=False, rtol=OML_RTOL, lateral_rate=0.0, tables=None):
-        p, sat = case.perturbations, case.satellite
+        sat = case.satellite
         self.blocks = blocks
         self.tables = tables        # environment.DensityTables whose windows ``blocks`` hold, or None
         self.params = np.zeros(TL.P_SIZE)
-        self.params[TL.P_LORENTZ] = float(p.lorentz)
-        self.params[TL.P_DRAG] = float(p.drag)
-        self.params[TL.P_TETHER_DRAG] = float(p.tether_drag)
         self.params[TL.P_SAT_CDA] = sat.drag_coefficient * sat.mass_kg / sat.ballistic_coefficient_kg_m2
         self.params[TL.P_TETHER_CDW] = sat.drag_coefficient * case.tether_drag_width_m
         self.params[TL.P_RTOL] = rtol
@@ -136,7 +137,8 @@ class FlexibleLoads:
         self.calls = 0
         self.record = False
         self.times = []
-        self.active = bool(any(self.params[[TL.P_LORENTZ, TL.P_DRAG, TL.P_TETHER_DRAG, TL.P_LATERAL_RATE]]))
+        # the switched-on force terms' distributed forms (forces.FORCES, blocks[BLK_TERMS]) or the damping
+        self.active = any(blocks[BLK_TERMS][i] != 0.0 for i in FLEXIBLE_TERMS) or lateral_rate != 0.0
         # the electrical outputs need the field and plasma blocks (the environment tables)
         self.has_environment = blocks[BLK_MAGNETIC].size > 1 and blocks[BLK_IONOSPHERE].size > 1
         self.geometry = None
