@@ -18,6 +18,7 @@ from edt_exudyn.case import load_case
 from edt_exudyn.crosscheck import curved_tether_crosscheck
 from edt_exudyn.electrical import solve_segments
 from edt_exudyn.environment import electrical_hardware
+from edt_exudyn.forces import terms_block
 from dataclasses import replace
 
 from edt_exudyn.context import build_context
@@ -233,7 +234,10 @@ def test_current_law_switches_the_current_off_above_the_libration_limit(em1):
         case = load_case("EM1-tape", ["tether.attitude=lumped_mass", "tether.elements=5",
                                       "simulation.duration_days=0.01", "simulation.flex_solver=generalized_alpha",
                                       "tether.libration_inplane_deg=4", *extra])
-        return R.run_flexible(replace(em1[1], case=case), em1[2])
+        # the force terms' switches are the case's (forces.terms_block), the tables EM1's
+        blocks = list(em1[1].blocks)
+        blocks[L.BLK_TERMS] = terms_block(case)
+        return R.run_flexible(replace(em1[1], case=case, blocks=tuple(blocks)), em1[2])
     off, free, on = run("electric.libration_limit_deg=3"), run("perturbations.lorentz=false"), \
         run("electric.libration_limit_deg=6")
     c = off.columns

@@ -132,8 +132,9 @@ def test_a_force_term_from_one_module_acts_on_every_attitude_model():
         n = math.sqrt(C.MU_EARTH_M3_S2 / run["a0_m"] ** 3)
         expected = 2.0 * ALONG_TRACK_M_S2 / n * run["t_s"]        # Gauss, circular orbit: da/dt = 2 A / n
         got = run["da_m"] - without[attitude]["da_m"]
-        rel = 1e-3 if attitude in ("alv", "rigid_bar") else 1e-2
-        assert got == pytest.approx(expected, rel=rel), (attitude, got, expected, without[attitude]["da_m"])
+        print(f"{attitude}: da {got:.6g} m with the term (less {without[attitude]['da_m']:.3g} m without), "
+              f"Gauss {expected:.6g} m")
+        assert got == pytest.approx(expected, rel=1e-3), (attitude, got, expected, without[attitude]["da_m"])
 
 
 def test_a_point_mass_only_term_is_refused_on_the_flexible_tether(monkeypatch):
