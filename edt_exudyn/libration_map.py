@@ -54,7 +54,7 @@ def sweep_label(sweep_dir) -> tuple[str, str]:
     if librates(attitude):
         label += f", libration control at {limit:g} deg" if limit > 0 else ", no libration control"
         # a model with a stop event (the rigid bar's tumble) ends there unless told not to
-        if model.event is not None and s.get("simulation.stop_on_tumble", "true") != "false":
+        if model is not None and model.event is not None and s.get("simulation.stop_on_tumble", "true") != "false":
             label += ", run ends if it tumbles"
     return attitude, label
 
