@@ -696,10 +696,25 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     Raises :class:`~edt_exudyn.errors.CaseError` naming the file, the key and the reason.
     """
     path = resolve_case_path(case)
-    raw = _read_toml(path)
+    raw = _hoist_top_level(path, _read_toml(path))
     values: dict[str, dict[str, Any]] = {s: {k: copy.deepcopy(spec.default) for k, spec in keys.items()}
                                          for s, keys in SCHEMA.items()}
+    items = _override_items(overrides)
+    # a model named by an override takes the place of the case's model (its values, then the
+    # case's own keys, then the other overrides): recorded and never merged, it would describe
+    # hardware that never ran
+    chosen = {dotted.split(".", 1)[0]: value for dotted, value in items
+              if dotted.count(".") == 1 and dotted.endswith(".model") and dotted.split(".", 1)[0] in MODEL_SECTIONS}
+    _merge_models(path, raw, chosen, values)        # first, so that the case's own keys override them
+    for section, given in raw.items():
+        _merge_section(path, section, given, values)
+    _apply_overrides(items, values)
+    _check_values(path, values)
+    return Case(name=path.stem, path=path, values=values, overrides=tuple(f"{k}={v}" for k, v in items))
 
+
+def _hoist_top_level(path, raw: dict) -> dict:
+    """The case file's top-level keys (description, epoch) moved into its [case] section."""
     for top in list(raw):
         if top in SCHEMA["case"]:
             raw.setdefault("case", {})
@@ -708,39 +723,40 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
             raw["case"][top] = raw.pop(top)
         elif top not in SCHEMA:
             raise CaseError(path, top, f"unknown section (known: {', '.join(SCHEMA)})")
+    return raw
 
+
+def _override_items(overrides) -> list:
+    """(dotted key, value) pairs of a mapping, a "section.key=value" string or a list of them."""
     if isinstance(overrides, str):
         overrides = [overrides]      # one "section.key=value", not a sequence of characters
     if isinstance(overrides, dict):
-        items = [_override_item(o) for o in overrides.items()]
-    elif isinstance(overrides, (list, tuple)):
-        items = [_override_item(o) for o in overrides]
-    else:
-        raise CaseError("overrides", repr(overrides)[:80], "must be a mapping, a \"section.key=value\" string "
-                        "or a list of them")
-    # a model named by an override takes the place of the case's model (its values, then the
-    # case's own keys, then the other overrides): recorded and never merged, it would describe
-    # hardware that never ran
-    chosen = {dotted.split(".", 1)[0]: value for dotted, value in items
-              if dotted.count(".") == 1 and dotted.endswith(".model") and dotted.split(".", 1)[0] in MODEL_SECTIONS}
+        return [_override_item(o) for o in overrides.items()]
+    if isinstance(overrides, (list, tuple)):
+        return [_override_item(o) for o in overrides]
+    raise CaseError("overrides", repr(overrides)[:80], "must be a mapping, a \"section.key=value\" string "
+                    "or a list of them")
 
-    # model files first, so that the case's own keys override them
+
+def _merge_models(path, raw: dict, chosen: dict, values: dict):
+    """Merge the model file each model section names (or the override ``chosen`` for it)."""
     for section in MODEL_SECTIONS:
         name = raw.get(section, {}).get("model", "") if isinstance(raw.get(section), dict) else ""
         source: str | Path = path
         if section in chosen:
             name, source = chosen[section], "--set"
-        if name:
-            _coerce(source, f"{section}.model", SCHEMA[section]["model"], name)
-            mpath = _find_model(name, path, f"{section}.model", source)
-            mraw = _read_toml(mpath)
-            for msec, mvals in mraw.items():
-                if msec not in MODEL_SECTIONS:
-                    raise CaseError(mpath, msec, f"a model file may only hold [{'], ['.join(MODEL_SECTIONS)}]")
-                _merge_section(mpath, msec, mvals, values)
-    for section, given in raw.items():
-        _merge_section(path, section, given, values)
+        if not name:
+            continue
+        _coerce(source, f"{section}.model", SCHEMA[section]["model"], name)
+        mpath = _find_model(name, path, f"{section}.model", source)
+        for msec, mvals in _read_toml(mpath).items():
+            if msec not in MODEL_SECTIONS:
+                raise CaseError(mpath, msec, f"a model file may only hold [{'], ['.join(MODEL_SECTIONS)}]")
+            _merge_section(mpath, msec, mvals, values)
 
+
+def _apply_overrides(items: list, values: dict):
+    """Merge the ``--set`` pairs; one that sizes the orbit replaces the file's other size keys."""
     size_keys = ("altitude_km", "semi_major_axis_km", "perigee_altitude_km", "apogee_altitude_km")
     for dotted, value in items:
         if dotted.startswith("orbit.") and dotted[6:] in size_keys:
@@ -756,6 +772,9 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
             raise CaseError("--set", dotted, f"unknown section (known: {', '.join(SCHEMA)})")
         _merge_section("--set", section, {key: value}, values)
 
+
+def _check_values(path, values: dict):
+    """The cross-key checks of a merged case (each key's own check ran as it was merged)."""
     _check_orbit(path, values["orbit"])
     _parse_epoch(path, values["case"]["epoch"])
     if len(values["environment"]["ap_3h"]) != 8:
@@ -775,18 +794,22 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
     if ATTITUDES[values["tether"]["attitude"]].needs_tether and not values["tether"]["enabled"]:
         raise CaseError(path, "tether.attitude", f"{values['tether']['attitude']!r} needs a tether (tether.model)")
     if values["tether"]["attitude"] == "rigid_bar":
-        t = values["tether"]
-        area = t["width_m"] * t["thickness_m"] if t["cross_section"] == "tape" else math.pi * t["radius_m"] ** 2
-        m_tether = t["density_kg_m3"] * area * (t["length_m"] + values["electric"]["insulated_length_m"])
-        if not values["satellite"]["mass_kg"] > m_tether + t["end_mass_kg"]:
-            raise CaseError(path, "tether.end_mass_kg", f"satellite.mass_kg ({values['satellite']['mass_kg']:g} kg, the "
-                            f"whole system) must exceed the tether ({m_tether:.3g} kg) plus the end mass")
-        e = values["electric"]
-        if e["libration_limit_deg"] > 0.0 and e["control"] != "libration_suppression":
-            raise CaseError(path, "electric.libration_limit_deg", "on the rigid bar the libration law is "
-                            "electric.control = \"libration_suppression\" (the on/off law with hysteresis needs the "
-                            "flexible tether's controller state)")
+        _check_rigid_bar(path, values)
     _check_current_law(path, values)
     _check_flexible(path, values)
     _check_bounds(path, values)
-    return Case(name=path.stem, path=path, values=values, overrides=tuple(f"{k}={v}" for k, v in items))
+
+
+def _check_rigid_bar(path, values: dict):
+    """The rigid bar's mass split and its libration law."""
+    t = values["tether"]
+    area = t["width_m"] * t["thickness_m"] if t["cross_section"] == "tape" else math.pi * t["radius_m"] ** 2
+    m_tether = t["density_kg_m3"] * area * (t["length_m"] + values["electric"]["insulated_length_m"])
+    if not values["satellite"]["mass_kg"] > m_tether + t["end_mass_kg"]:
+        raise CaseError(path, "tether.end_mass_kg", f"satellite.mass_kg ({values['satellite']['mass_kg']:g} kg, the "
+                        f"whole system) must exceed the tether ({m_tether:.3g} kg) plus the end mass")
+    e = values["electric"]
+    if e["libration_limit_deg"] > 0.0 and e["control"] != "libration_suppression":
+        raise CaseError(path, "electric.libration_limit_deg", "on the rigid bar the libration law is "
+                        "electric.control = \"libration_suppression\" (the on/off law with hysteresis needs the "
+                        "flexible tether's controller state)")
