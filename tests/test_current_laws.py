@@ -440,7 +440,7 @@ def test_the_case_checks_what_each_law_declares():
     from edt_exudyn.current_laws import LAWS
     from edt_exudyn.errors import CaseError
     base = {"tether.attitude": "rigid_bar", "electric.mode": "active", "electric.supply_power_W": 50.0,
-            "electric.sk_target_km": 600.0}
+            "electric.sk_target_km": 6978.0}      # a semi-major axis: 600 km up
     checked = 0
     for name, law in LAWS.items():
         for key in law.positive:

@@ -72,7 +72,7 @@ for attitude, span in json.loads(sys.argv[2]).items():
             "environment.enabled": False, "orbit.eccentricity": 0.0, "simulation.duration_days": span / 86400.0,
             "simulation.output_step_s": 20.0, "tether.elements": 4}
     r = run_case("EM1-tape", base)
-    assert r.summary["status"] == STATUS_DONE, (attitude, r.summary["status"])
+    assert r.summary["status_code"] == STATUS_DONE, (attitude, r.summary["status"], r.summary["stop_reason"])
     a = r.columns["a_m"]
     out[attitude] = {"t_s": float(r.columns["t_s"][-1]), "da_m": float(a[-1] - a[0]), "a0_m": float(a[0])}
 print(json.dumps(out))
