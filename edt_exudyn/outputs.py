@@ -66,6 +66,11 @@ def _as_table(names, columns):
     return pa.Table.from_arrays(arrays, names=list(names))
 
 
+def _columns_of(table) -> dict:
+    """Column name -> float64 array of an Arrow table."""
+    return {n: table.column(n).to_numpy().astype(np.float64, copy=False) for n in table.column_names}
+
+
 class TimeseriesWriter:
     """Streaming writer of one time series: ``append(columns)`` (a dict of equal-length
     arrays, the same names as the first) then ``close()``. Usable as a context manager."""
@@ -304,7 +309,7 @@ class ParquetWriter(TimeseriesWriter):
             if stale.exists():
                 stale.unlink()
         pq.write_table(rows, cls._segment(path, 0), compression="zstd")
-        return {n: rows.column(n).to_numpy().astype(np.float64, copy=False) for n in rows.column_names}
+        return _columns_of(rows)
 
 
 WRITERS = {"csv": CsvWriter, "parquet": ParquetWriter}
@@ -380,8 +385,7 @@ def read_timeseries(path, *, require=("t_s",), min_rows=1) -> dict:
         raise CaseError(found, "", f"not a readable time series ({str(exc).splitlines()[0][:200]})") from None
     if table is None and (require or min_rows):
         raise CaseError(found, "", "is empty: the run wrote no output")
-    columns = {} if table is None else {n: table.column(n).to_numpy().astype(np.float64, copy=False)
-                                        for n in table.column_names}
+    columns = {} if table is None else _columns_of(table)
     missing = [n for n in require if n not in columns]
     if missing:
         raise CaseError(found, "", f"not a run's time series: no column {', '.join(missing)}")

@@ -63,35 +63,24 @@ def run_dir(tmp_path_factory):
     return out / "OPE1"
 
 
-@pytest.mark.parametrize("how", ["truncated", "empty", "header_only", "edited_text", "time_reversed",
-                                 "column_dropped"])
-def test_a_damaged_time_series_is_refused_by_plot_and_read_run(how, run_dir, tmp_path, capsys):
+DAMAGES = ([("timeseries.csv", _damage_csv, how) for how in ("truncated", "empty", "header_only", "edited_text",
+                                                             "time_reversed", "column_dropped")]
+           + [("summary.json", _damage_json, how) for how in ("truncated", "empty", "binary", "a_list", "no_inputs")])
+
+
+@pytest.mark.parametrize("name, damage, how", DAMAGES, ids=[f"{n}-{h}" for n, _, h in DAMAGES])
+def test_a_damaged_run_file_is_refused_by_plot_and_read_run(name, damage, how, run_dir, tmp_path, capsys):
     import shutil
     from edt_exudyn import read_run
     from edt_exudyn.errors import CaseError
     d = tmp_path / "OPE1"
     shutil.copytree(run_dir, d)
-    _damage_csv(d / "timeseries.csv", how)
+    damage(d / name, how)
     before = _snapshot(d)
-    _assert_one_line_exit_2(["plot", str(d)], capsys, d / "timeseries.csv")
+    _assert_one_line_exit_2(["plot", str(d)], capsys, d / name)
     if how != "column_dropped":        # read_run returns whatever columns a run wrote
-        with pytest.raises(CaseError, match="timeseries.csv"):
+        with pytest.raises(CaseError, match=name):
             read_run(d)
-    assert _snapshot(d) == before
-
-
-@pytest.mark.parametrize("how", ["truncated", "empty", "binary", "a_list", "no_inputs"])
-def test_a_damaged_summary_is_refused_by_plot_and_read_run(how, run_dir, tmp_path, capsys):
-    import shutil
-    from edt_exudyn import read_run
-    from edt_exudyn.errors import CaseError
-    d = tmp_path / "OPE1"
-    shutil.copytree(run_dir, d)
-    _damage_json(d / "summary.json", how)
-    before = _snapshot(d)
-    _assert_one_line_exit_2(["plot", str(d)], capsys, d / "summary.json")
-    with pytest.raises(CaseError, match="summary.json"):
-        read_run(d)
     assert _snapshot(d) == before
 
 
