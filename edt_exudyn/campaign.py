@@ -223,6 +223,17 @@ def _job_done(d: Path, job: Job) -> bool:
         return False
 
 
+def _crosscheck_done(cc_file: Path, cc_options) -> bool:
+    """The curved-tether check was run with these options (a damaged crosscheck.json, like a
+    damaged job.json, is work to do again)."""
+    try:
+        record = json.loads(cc_file.read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(record, dict) and record.get("options") == _jsonable(cc_options) \
+        and isinstance(record.get("table"), list)
+
+
 def _write_job(runs: Path, job: Job, data: dict):
     from .simulation import Result
 
@@ -255,7 +266,7 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
     tasks = [("job", j) for j in job_list if not _job_done(runs / j.name, j)]
     cc_dir = work / "crosscheck"
     cc_file = cc_dir / "crosscheck.json"
-    cc_done = cc_file.exists() and json.loads(cc_file.read_text()).get("options") == _jsonable(cc_options)
+    cc_done = _crosscheck_done(cc_file, cc_options)
     if not cc_done:
         tasks.insert(0, ("crosscheck", cc_options))
     # longest first, so the pool does not end on one long job
@@ -322,9 +333,12 @@ def _overlays(spec: dict) -> dict:
             raise CaseError("--overlay", kind, "unknown simulator (known: tempest)")
         from .case import shipped_cases
         from .tempest import find_runs
+        from .tempest import read_table
         found = find_runs(directory, list(shipped_cases()))
         if not found["runs"] and not found["maps"]:
             raise CaseError(directory, "--overlay", "no TeMPEST tables named after a case (e.g. OPE1.out, PER2_i60.out)")
+        for path in [*found["runs"].values(), *(p for m in found["maps"].values() for p in m.values())]:
+            read_table(path)         # checked now, before any run, not when the report draws it
         out[kind] = found
     return out
 
@@ -596,7 +610,29 @@ def load_campaign(path) -> dict:
         raise CaseError(path, "--against", f"not JSON ({exc})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT_VERSION or "cases" not in data:
         raise CaseError(path, "format", f"not a campaign.json of format {FORMAT_VERSION}")
+    _check_campaign_record(path, data)
     return data
+
+
+def _check_campaign_record(path, data: dict):
+    """What compare() reads of an old campaign.json: cases with numeric metrics, checks with a
+    name and a verdict; an edited or damaged one is one CaseError naming the key."""
+    if data.get("mode") not in ("quick", "full"):
+        raise CaseError(path, "mode", f"{data.get('mode')!r} is not quick or full (edited?)")
+    if not isinstance(data["cases"], dict):
+        raise CaseError(path, "cases", "not a table of cases (edited?)")
+    for case, entry in data["cases"].items():
+        metrics = entry.get("metrics") if isinstance(entry, dict) else None
+        if not isinstance(metrics, dict):
+            raise CaseError(path, f"cases.{case}", "has no table of metrics (edited?)")
+        for metric, value in metrics.items():
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                      or not math.isfinite(value)):
+                raise CaseError(path, f"cases.{case}.metrics.{metric}", f"{value!r} is not a number (edited?)")
+    checks = data.get("checks", [])
+    if not isinstance(checks, list) or not all(isinstance(c, dict) and isinstance(c.get("name"), str)
+                                               and c.get("passed") in (True, False, None) for c in checks):
+        raise CaseError(path, "checks", "not a list of checks with a name and passed true/false/null (edited?)")
 
 
 def compare(old: dict, new: dict) -> dict:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import datetime as _dt
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -297,10 +298,21 @@ def resolve_case_path(case: str | Path) -> Path:
     return cases[str(case)]
 
 
+_TOML_READS: dict = {}      # (path, mtime_ns, size) -> parsed table: a sweep loads one case per grid point
+
+
 def _read_toml(path: Path) -> dict:
+    """The parsed TOML file (a fresh copy: the caller may change it), parsed once per content
+    stamp (mtime and size), so that checking a sweep's grid does not parse its files per point."""
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
+        stat = os.stat(path)
+        stamp = (str(path), stat.st_mtime_ns, stat.st_size)
+        if stamp not in _TOML_READS:
+            if len(_TOML_READS) > 256:
+                _TOML_READS.clear()
+            with open(path, "rb") as fh:
+                _TOML_READS[stamp] = tomllib.load(fh)
+        return copy.deepcopy(_TOML_READS[stamp])
     except FileNotFoundError:
         raise CaseError(path, "", "file does not exist") from None
     except IsADirectoryError:
@@ -349,6 +361,10 @@ def _as_float(path, dotted, value) -> float:
 
 
 def _coerce(path, dotted, spec: Key, value):
+    if spec.type is str and isinstance(value, (_dt.date, _dt.time)):
+        # an unquoted TOML date-time (--set case.epoch=2024-01-01T00:00:00Z, a case file's
+        # epoch = 2024-01-01T00:00:00Z) is the ISO text the key holds
+        value = value.isoformat()
     if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
         value = _as_float(path, dotted, value)
     if spec.type is list:
@@ -597,6 +613,13 @@ def _check_bounds(path, values: dict):
     if a * (1.0 + e) >= MOON_DISTANCE_M:
         raise CaseError(path, size_key, f"apogee radius {a * (1 + e) / 1e3:.6g} km is beyond the Moon "
                         f"({MOON_DISTANCE_M / 1e3:.0f} km): not an Earth orbit this model describes")
+    # the highest geodetic altitude the orbit can reach: its apogee over a pole
+    apogee_alt_m = a * (1.0 + e) - C.WGS84_A_M * (1.0 - C.WGS84_F)
+    if _needs_environment(values) and apogee_alt_m > C.ENVIRONMENT_TOP_M:
+        raise CaseError(path, size_key, f"apogee altitude {apogee_alt_m / 1e3:.6g} km (over a pole) is above "
+                        f"{C.ENVIRONMENT_TOP_M / 1e3:g} km, the top of IRI's documented range: the environment "
+                        "models (B, N0, rho) are outside their validity there (switch off environment.enabled "
+                        "and the force terms that read them, or lower the orbit)")
     if t["enabled"]:
         length = t["length_m"] + values["electric"]["insulated_length_m"]
         perigee_alt = a * (1.0 - e) - C.R_EARTH_M

@@ -331,10 +331,31 @@ def _stdout_gone() -> int:
     return 128 + int(getattr(signal, "SIGPIPE", 13))
 
 
+def _end_now(code: int):
+    """End the program a signal stopped, now. Its files are written and closed by here; Python's
+    own teardown (finalising PyIRI's, numba's and exudyn's modules) took 3-5 s at load 9-11 after
+    the "interrupted" line (docs/performance.md), so the signal would wait for it. What the exit
+    handlers do that matters is done first: the cache's pins released, the streams flushed."""
+    cache = sys.modules.get("edt_exudyn.cache")
+    if cache is not None:
+        cache._unpin_all()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
+SIGNAL_EXIT_CODES = tuple(128 + int(s) for s in (signal.SIGINT, signal.SIGTERM))
+
+
 def main(argv=None):
     try:
         code = _main(argv)
         sys.stdout.flush()          # a reader that went away is met here, not at the interpreter's exit
+        if argv is None and code in SIGNAL_EXIT_CODES:
+            _end_now(code)          # the program, not a caller's cli.main([...]): it ends within the second
         return code
     except BrokenPipeError:
         return _stdout_gone()

@@ -21,3 +21,7 @@ OXYGEN_ION_MASS_KG = 16.0 * ATOMIC_MASS_KG
 
 SECONDS_PER_DAY = 86400.0
 JD_J2000 = 2451545.0               # 2000-01-01T12:00:00 TT (used here as UT1)
+
+# Model validity: the top of IRI's documented altitude range (the ionosphere; the MSIS table of
+# atmosphere.py ends above it, at 2100 km). A run with the environment models stays below it.
+ENVIRONMENT_TOP_M = 2000e3

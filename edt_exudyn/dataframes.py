@@ -80,11 +80,11 @@ def read_sweep(directory, *, index=False):
     meta_path = path.with_name("sweep.json")
     if not path.is_file():
         raise CaseError(path, "", "no sweep.csv here")
-    keys = []
-    if meta_path.is_file():
-        keys = list(json.loads(meta_path.read_text()).get("vary", []))
-    frame = pd.read_csv(path, dtype=str, keep_default_na=False)
-    keys = keys or [c for c in frame.columns[:list(frame.columns).index("status")]]
+    from .outputs import read_sweep_record, read_sweep_rows
+    keys = read_sweep_record(meta_path)["vary"] if meta_path.is_file() else None
+    header, rows = read_sweep_rows(path, keys)        # checked: one CaseError naming the file and the problem
+    frame = pd.DataFrame(rows, columns=header, dtype=str)
+    keys = keys or header[:header.index("status")]
     for key in keys:                 # grid labels are Python literals (sweep._label): 'zero', 20.0, True
         frame[key] = pd.Series([_grid_value(v) for v in frame[key]], index=frame.index)
     for column in frame.columns:

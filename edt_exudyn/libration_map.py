@@ -16,7 +16,6 @@ the sweep's ``tumbled`` column; edt_exudyn/rigid_bar.py).
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from .attitude import ATTITUDES
@@ -34,7 +33,8 @@ def sweep_settings(sweep_dir) -> dict:
     if not meta.exists():
         return {}
     out = {}
-    for item in json.loads(meta.read_text()).get("set", []):
+    from .outputs import read_sweep_record
+    for item in read_sweep_record(meta)["set"]:
         key, _, value = item.partition("=")
         out[key.strip()] = value.strip().strip("'\"")
     return out

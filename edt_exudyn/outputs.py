@@ -458,3 +458,100 @@ def write_summary(path: Path, summary: dict):
     except OSError as exc:
         tmp.unlink(missing_ok=True)
         raise WriteError(path, exc, "the time series written so far is kept") from None
+
+
+# ---- sweeps read back (issue 27 item 3): sweep.json and sweep.csv, checked ---------------------
+SWEEP_STATUSES = ("ok", "stopped", "failed")       # a sweep row's status (sweep.py: an interrupted run is no row)
+SWEEP_NUMBER_COLUMNS = ("deorbit_days", "simulated_days", "final_alt_m", "wall_time_s", "libration_max_deg",
+                        "status_code")
+
+
+def read_sweep_record(path) -> dict:
+    """A sweep's sweep.json (sweep.fingerprint), checked: a JSON object whose ``vary`` and
+    ``set`` are lists of text and whose ``case_file_sha256`` is text, else one CaseError naming
+    the file and the problem."""
+    from .errors import CaseError
+    path = Path(path)
+    try:
+        record = json.loads(path.read_text())
+    except OSError as exc:
+        raise CaseError(path, "", f"cannot be read ({exc.strerror or exc})") from None
+    except ValueError as exc:
+        raise CaseError(path, "", f"not a readable sweep record: not JSON ({str(exc)[:120]})") from None
+    if not isinstance(record, dict):
+        raise CaseError(path, "", f"not a sweep record: a JSON {type(record).__name__}, not an object")
+    for key in ("vary", "set"):
+        value = record.get(key)
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise CaseError(path, key, "missing or not a list of text: not a sweep record (edited?)")
+    if not record["vary"] or len(set(record["vary"])) != len(record["vary"]):
+        raise CaseError(path, "vary", f"{record['vary']!r} is not a list of distinct keys: not a sweep record")
+    if not isinstance(record.get("case_file_sha256"), str):
+        raise CaseError(path, "case_file_sha256", "missing or not text: not a sweep record (edited?)")
+    return record
+
+
+def _sweep_cell_problem(field: str, value: str, keys) -> str | None:
+    import ast
+    if field in keys:
+        try:
+            ast.literal_eval(value)          # grid labels are Python literals (sweep._label)
+        except (ValueError, SyntaxError, MemoryError, RecursionError):
+            return f"grid label {value[:40]!r} of {field} is not a value"
+    elif field == "status" and value not in SWEEP_STATUSES:
+        return f"status {value[:40]!r} is not one of {', '.join(SWEEP_STATUSES)}"
+    elif field in SWEEP_NUMBER_COLUMNS and value != "":
+        try:
+            float(value)
+        except ValueError:
+            return f"{field} {value[:40]!r} is not a number"
+    elif field == "tumbled" and value not in ("", "True", "False"):
+        return f"tumbled {value[:40]!r} is not True, False or empty"
+    return None
+
+
+def read_sweep_rows(path, keys=None, *, torn_last_row_ok=False, min_rows=1) -> tuple[list, list]:
+    """(header, rows as lists of text) of a sweep.csv, checked: UTF-8 CSV whose header is the
+    varied keys (``keys``, from sweep.json, when given) then the result columns, every row as long
+    as the header with a grid label, a status word and numbers where numbers belong; at least
+    ``min_rows`` rows. A torn last row (no final newline: the sweep was killed while writing it)
+    is refused unless ``torn_last_row_ok`` (then dropped: the restart runs it again). Anything
+    else is one CaseError naming the file and the problem."""
+    import csv
+    import io
+    from .errors import CaseError
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise CaseError(path, "", f"cannot be read ({exc.strerror or exc})") from None
+    if raw and not raw.endswith(b"\n"):
+        if not torn_last_row_ok:
+            raise CaseError(path, "", "its last row is torn (the sweep was stopped while writing it); "
+                            "the same sweep command drops it and runs that point again")
+        raw = raw[:raw.rfind(b"\n") + 1]
+    try:
+        rows = list(csv.reader(io.StringIO(raw.decode("utf-8"), newline="")))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise CaseError(path, "", f"not a sweep table ({str(exc)[:120]})") from None
+    if not rows:
+        if min_rows:
+            raise CaseError(path, "", "is empty: the sweep recorded no run")
+        return [], []
+    header = rows[0]
+    if "status" not in header or any(c not in header for c in ("stop_reason", "message")):
+        raise CaseError(path, "", f"its header {','.join(header)[:80]!r} is not a sweep's: no status column")
+    n_keys = header.index("status")
+    if n_keys == 0 or (keys is not None and header[:n_keys] != list(keys)):
+        raise CaseError(path, "", f"its grid columns {header[:n_keys]} are not the varied keys "
+                        f"{list(keys) if keys is not None else '(none)'} (edited, or another sweep's file)")
+    for number, row in enumerate(rows[1:], 2):
+        if len(row) != len(header):
+            raise CaseError(path, f"line {number}", f"{len(row)} values for {len(header)} columns: not a sweep row")
+        for field, value in zip(header, row):
+            problem = _sweep_cell_problem(field, value, header[:n_keys])
+            if problem:
+                raise CaseError(path, f"line {number}", f"{problem} (edited?)")
+    if len(rows) - 1 < min_rows:
+        raise CaseError(path, "", f"holds {len(rows) - 1} rows (a header at most): the sweep finished no run")
+    return header, rows[1:]

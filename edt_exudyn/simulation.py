@@ -110,6 +110,42 @@ def preflight(case):
                         f"than {MEMORY_FRACTION:g} of this machine's {memory / 2**30:.3g} GiB: use a larger step")
 
 
+ENVIRONMENT_COLUMNS = (("ne_m3", "electron density", True), ("rho_kg_m3", "neutral density", True),
+                       ("Bx_T", "magnetic field", False), ("By_T", "magnetic field", False),
+                       ("Bz_T", "magnetic field", False))
+
+
+def check_environment(ctx, traj, cols):
+    """A run that would end as a success is failed (STATUS_ENVIRONMENT, the rows kept) when a
+    recorded environment value is not finite (densities: and positive), or the orbit rose above
+    the environment models' range (constants.ENVIRONMENT_TOP_M), naming the first such row."""
+    import dataclasses
+    from .kernels.status import STATUS_ENVIRONMENT
+    if not traj.success or not ctx.case.needs_environment:
+        return traj
+    problems = []
+    for name, what, positive in ENVIRONMENT_COLUMNS:
+        if name in cols:
+            v = np.asarray(cols[name], dtype=float)
+            bad = ~np.isfinite(v) | (v <= 0.0) if positive else ~np.isfinite(v)
+            if bad.any():
+                k = int(np.argmax(bad))
+                problems.append((k, f"{name} ({what}) is {v[k]:.6g}, not finite{' and positive' if positive else ''}"))
+    if "alt_m" in cols:
+        above = np.asarray(cols["alt_m"], dtype=float) > C.ENVIRONMENT_TOP_M
+        if above.any():
+            k = int(np.argmax(above))
+            problems.append((k, f"the orbit rose to {cols['alt_m'][k] / 1e3:.6g} km, above "
+                                f"{C.ENVIRONMENT_TOP_M / 1e3:g} km, the top of the environment models' range"))
+    if not problems:
+        return traj
+    k, why = min(problems)
+    t_k = float(cols["t_s"][k])
+    return dataclasses.replace(traj, status=STATUS_ENVIRONMENT,
+                               message=f"error: {why} at t = {t_k:.6g} s; the rows are kept, those from there on "
+                                       "outside the models' validity")
+
+
 def _overrides_list(overrides):
     if isinstance(overrides, str):
         return [overrides]
@@ -156,6 +192,7 @@ def run_case(case, overrides=(), *, progress=None, stream=None) -> Result:
         cols = record(ctx, traj)
         if stream is not None:
             stream.rows(cols)
+    traj = check_environment(ctx, traj, cols)
     wall = time.perf_counter() - wall0
     deorbit_days = traj.t_s[-1] / C.SECONDS_PER_DAY if traj.status == STATUS_ALTITUDE else None
     summary = {

@@ -11,9 +11,11 @@ import numpy as np
 
 from .kernels.status import (STATUS_ALTITUDE, STATUS_DONE, STATUS_ERROR, STATUS_IMPACT,  # noqa: F401
                              STATUS_INTERRUPTED, STATUS_NOT_FINITE, STATUS_OML_FAILED, STATUS_STEP_TOO_SMALL,
-                             STATUS_UNPHYSICAL, STATUS_NOT_FINITE_FORCE, STATUS_TUMBLED, STATUS_INCONSISTENT)
+                             STATUS_UNPHYSICAL, STATUS_NOT_FINITE_FORCE, STATUS_TUMBLED, STATUS_INCONSISTENT,
+                             STATUS_ENVIRONMENT)
 
 MESSAGES = {
+    STATUS_ENVIRONMENT: "error: an environment value left its model's range",
     STATUS_DONE: "duration: reached simulation.duration_days",
     STATUS_ALTITUDE: "altitude: fell below simulation.stop_altitude_km",
     STATUS_INTERRUPTED: "interrupted: stopped by a signal (Ctrl-C or SIGTERM); the output holds what was computed",

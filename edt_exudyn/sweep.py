@@ -47,7 +47,13 @@ RESULT_COLUMNS = ("status", "deorbit_days", "stop_reason", "simulated_days", "fi
 # that raised; an interrupted run is no row. Files written before schema version 2 lack status_code.
 STATUSES = ("ok", "stopped", "failed")
 WORKER_DIED = "worker died"        # stop_reason of a row whose worker process died: run again on restart
-MAX_GRID_POINTS = 1_000_000
+# every point's case is checked before any run (load_case, ~2 ms a point at load 5: 40 s for the
+# largest grid, with a bar from the start); a run takes seconds to hours, so a larger grid is
+# split into sweeps of their own (each its -o)
+MAX_GRID_POINTS = 20_000
+CHECK_BAR_POINTS = 500              # a grid this large shows its check's progress
+TOO_LARGE = ("every point is checked before any run; split the grid into sweeps of their own, "
+             "each with its -o")
 WATCH_PERIOD_S = 0.25
 
 
@@ -62,8 +68,8 @@ def _range_values(key, spec):
         raise CaseError("--vary", key, f"needs STEP > 0 and STOP >= START, got {spec!r}")
     n = math.floor((stop - start) / step + 1e-9) + 1
     if n > MAX_GRID_POINTS:
-        raise CaseError("--vary", key, f"{spec!r} gives {n:.3g} values, more than the {MAX_GRID_POINTS:,} runs "
-                        "a sweep takes")
+        raise CaseError("--vary", key, f"{spec!r} gives {n:,} values, more than the {MAX_GRID_POINTS:,} runs "
+                        f"a sweep takes ({TOO_LARGE})")
     # 15 significant digits: 0.1 * 3 is labelled 0.3, not 0.30000000000000004
     values = [float(f"{start + k * step:.15g}") for k in range(n)]
     if len(set(values)) != len(values):
@@ -113,12 +119,24 @@ def _checked_values(key, entry, values, spec):
     from .case import _coerce
     if not values:
         raise CaseError("--vary", key, "no values given")
-    for v in values:
-        _coerce("--vary", key, entry, v)
+    # canonical values (a float key's 0 is 0.0): one label per point, so 0 and 0.0 are one point
+    values = [_coerce("--vary", key, entry, v) for v in values]
+    if key == "case.epoch":          # epochs, one point per instant (not a range: a time holds colons)
+        values = [_epoch_value(v, spec) for v in values]
     labels = [_label(v) for v in values]
     if len(set(labels)) != len(labels):
         raise CaseError("--vary", key, f"a value is given twice in {spec!r}")
     return values
+
+
+def _epoch_value(text: str, spec) -> str:
+    import datetime as dt
+    from .case import _parse_epoch
+    try:
+        return _parse_epoch("--vary", text).astimezone(dt.timezone.utc).isoformat()
+    except CaseError:
+        raise CaseError("--vary", "case.epoch", f"{text!r} is not an ISO 8601 time: case.epoch takes epochs "
+                        f"(V1,V2,..., e.g. 2024-01-01T00:00:00Z,2024-07-01T00:00:00Z), not a range") from None
 
 
 def varies_of(vary) -> list[tuple[str, list]]:
@@ -158,13 +176,30 @@ def grid(varies: list[tuple[str, list]]) -> list[dict]:
     size = math.prod(len(v) for _, v in varies)
     if size > MAX_GRID_POINTS:
         raise CaseError("--vary", ", ".join(keys), f"the grid has {size:,} points, more than the "
-                        f"{MAX_GRID_POINTS:,} runs a sweep takes")
+                        f"{MAX_GRID_POINTS:,} runs a sweep takes ({TOO_LARGE})")
     return [dict(zip(keys, combo)) for combo in itertools.product(*(v for _, v in varies))]
 
 
 def _label(value) -> str:
-    # repr keeps every bit of a float (the shortest string that reads back to the same value)
-    return repr(value) if isinstance(value, (str, float)) else str(value)
+    # repr keeps every bit of a float (the shortest string that reads back to the same value);
+    # -0.0 is the point 0.0
+    if isinstance(value, float):
+        return repr(value + 0.0)
+    return repr(value) if isinstance(value, str) else str(value)
+
+
+def canonical_label(key: str, label: str) -> str:
+    """A grid label read from sweep.csv as this sweep writes it: a float key's ``0`` (a file
+    written before labels were canonical) is ``0.0``."""
+    import ast
+    try:
+        value = ast.literal_eval(label)
+    except (ValueError, SyntaxError):
+        return label
+    entry = _schema_key(key)
+    if entry.type is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    return _label(value)
 
 
 def _worker_init(parent_pid):
@@ -176,11 +211,26 @@ def _worker_init(parent_pid):
     watch_parent(parent_pid)
 
 
+def resolved_case_sha256(base) -> str:
+    """The hash of what the sweep's runs read: the resolved case (every key, the model files'
+    values merged in) and the bytes of the data files it names (the space-weather file), so an
+    edited model or data file is another sweep even when the case file is the same."""
+    import hashlib
+    from .checkpoint import file_sha256
+    resolved = {"case": base.to_dict()}
+    data_file = base.values["environment"].get("space_weather_file")
+    if data_file:
+        resolved["space_weather_file_sha256"] = file_sha256(Path(data_file))
+    return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=str).encode()).hexdigest()
+
+
 def fingerprint(base, base_overrides, keys) -> dict:
-    """What makes two sweeps the same: the case file's content, every --set, the varied keys."""
+    """What makes two sweeps the same: the case file's content, the resolved case with its model
+    and data files (resolved_case_sha256), every --set, the varied keys."""
     from .checkpoint import file_sha256
     from .summary_schema import SCHEMA_VERSION
     return {"schema_version": SCHEMA_VERSION, "case": base.name, "case_file": str(base.path), "case_file_sha256": file_sha256(base.path),
+            "case_fingerprint": resolved_case_sha256(base),
             "set": [f"{k}={_label(v)}" for k, v in base_overrides], "vary": list(keys)}
 
 
@@ -189,14 +239,15 @@ class SweepFile:
     (module docstring); ``done`` holds the labels of the finished points."""
 
     def __init__(self, path: Path, fields: list[str], keys: list[str], print_: dict):
+        from .outputs import read_sweep_record
         self.path, self.fields, self.keys = path, fields, keys
         meta = path.with_name("sweep.json")
         if meta.exists():
-            try:
-                recorded = json.loads(meta.read_text())
-            except (OSError, ValueError) as exc:
-                raise CaseError(meta, "", f"not a readable sweep record ({exc})") from None
-            for what, option in (("case_file_sha256", "CASE"), ("set", "--set"), ("vary", "--vary")):
+            recorded = read_sweep_record(meta)
+            for what, option in (("case_fingerprint", "CASE"), ("case_file_sha256", "CASE"), ("set", "--set"),
+                                 ("vary", "--vary")):
+                if what == "case_fingerprint" and what not in recorded:
+                    continue                # a sweep begun before it was recorded: the case file's hash decides
                 if recorded.get(what) != print_[what]:
                     raise CaseError(path, option, f"the rows there come from another sweep ({what}: "
                                     f"{recorded.get(what)!r} there, {print_[what]!r} now); use another -o")
@@ -212,29 +263,27 @@ class SweepFile:
             os.replace(tmp, meta)
 
     def _read_existing(self) -> set:
+        """The finished points' labels; every row checked (outputs.read_sweep_rows) before a torn
+        last row is cut off (its run is done again), so a damaged file is refused untouched."""
+        from .outputs import read_sweep_rows
         if not self.path.exists() or self.path.stat().st_size == 0:
             return set()
-        raw = self.path.read_bytes()
-        if not raw.endswith(b"\n"):
-            # a torn last row: drop it (its run is done again)
-            with open(self.path, "r+b") as fh:
-                fh.truncate(raw.rfind(b"\n") + 1)
-            raw = raw[:raw.rfind(b"\n") + 1]
-        rows = list(csv.reader(io.StringIO(raw.decode("utf-8", errors="replace"))))
-        if not rows:
-            return set()
-        if rows[0] == [f for f in self.fields if f != "status_code"]:
-            self.fields = rows[0]            # a sweep begun before schema version 2: continued in its layout
-        if rows[0] != self.fields:
-            raise CaseError(self.path, "--vary", f"its columns are {rows[0]}, this sweep writes {self.fields}; "
+        header, rows = read_sweep_rows(self.path, self.keys, torn_last_row_ok=True, min_rows=0)
+        if header == [f for f in self.fields if f != "status_code"]:
+            self.fields = header            # a sweep begun before schema version 2: continued in its layout
+        if header != self.fields:
+            raise CaseError(self.path, "--vary", f"its columns are {header}, this sweep writes {self.fields}; "
                             "use another -o")
+        size = self.path.stat().st_size
+        raw_end = self.path.read_bytes().rfind(b"\n") + 1
+        if raw_end < size:
+            with open(self.path, "r+b") as fh:      # the torn last row
+                fh.truncate(raw_end)
         done = set()
-        for r in rows[1:]:
-            if len(r) != len(self.fields) or r[len(self.keys)] not in STATUSES:
-                raise CaseError(self.path, "", f"a row is not a sweep row ({','.join(r)[:80]!r})")
+        for r in rows:
             row = dict(zip(self.fields, r))
             if row["stop_reason"] != WORKER_DIED and not row["message"].startswith("worker process died"):
-                done.add(tuple(r[:len(self.keys)]))      # a dead worker's point runs again
+                done.add(tuple(canonical_label(k, v) for k, v in zip(self.keys, r)))   # a dead worker's point runs again
         return done
 
     def _write_line(self, values):
@@ -274,8 +323,7 @@ def run_sweep(case, varies, *, outdir="results", base_overrides=(), jobs=None, s
     base_overrides = [parse_override(o) if isinstance(o, str) else tuple(o) for o in base_overrides]
     base = load_case(case, list(base_overrides))  # fails early on a bad case or override
     points = grid(varies)
-    for p in points:  # and on a bad varied key, before anything runs
-        load_case(base.path, list(base_overrides) + list(p.items()))
+    _check_points(base, base_overrides, points, progress)      # and on a bad grid point, before anything runs
     keys = [k for k, _ in varies]
     out = check_output_dir(outdir, base.name)
     path = out / "sweep.csv"
@@ -325,6 +373,25 @@ def run_sweep(case, varies, *, outdir="results", base_overrides=(), jobs=None, s
     return path
 
 
+def _check_points(base, base_overrides, points, progress):
+    """Every point's case loaded (CaseError naming the bad one), with a bar from the first
+    second on a large grid (the check takes ~2 ms a point); Ctrl-C ends it at once."""
+    bar = None
+    if progress is True and len(points) >= CHECK_BAR_POINTS:
+        import sys
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(points), unit="point", desc=f"{base.name}: checking the grid", file=sys.stderr,
+                   mininterval=0.5)
+    try:
+        for i, p in enumerate(points):
+            load_case(base.path, list(base_overrides) + list(p.items()))
+            if bar is not None and i % 100 == 99:
+                bar.update(100)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def _died_row(point, why) -> dict:
     return dict(point, status="failed", status_code=None, deorbit_days=None, stop_reason=WORKER_DIED,
                 simulated_days=None, final_alt_m=None, wall_time_s=None, message=why)
@@ -365,10 +432,11 @@ def _run_dask(scheduler, args, record, stop):
 def read_sweep(path) -> list[dict]:
     """The rows of sweep.csv as strings, one per grid point: a point run again (its worker
     died) is its last row."""
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    keys = list(rows[0])[:list(rows[0]).index("status")] if rows else []
-    last = {tuple(r[k] for k in keys): r for r in rows}
+    from .outputs import read_sweep_record, read_sweep_rows
+    meta = Path(path).with_name("sweep.json")
+    header, rows = read_sweep_rows(path, read_sweep_record(meta)["vary"] if meta.is_file() else None)
+    keys = header[:header.index("status")]
+    last = {tuple(canonical_label(k, v) for k, v in zip(keys, r)): dict(zip(header, r)) for r in rows}
     return list(last.values())
 
 

@@ -12,7 +12,6 @@ directory or handed over as the DataFrame itself (``edt.plot_sweep(edt.sweep(...
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +26,8 @@ def _label(key: str) -> str:
 def varied_keys(directory: Path, frame) -> list:
     meta = directory / "sweep.json"
     if meta.is_file():
-        keys = json.loads(meta.read_text()).get("vary", [])
-        if keys:
-            return list(keys)
+        from .outputs import read_sweep_record
+        return list(read_sweep_record(meta)["vary"])
     return list(frame.columns[:list(frame.columns).index("status")])
 
 

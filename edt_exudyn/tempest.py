@@ -136,14 +136,40 @@ def read_table(path) -> TempestTable:
             column = np.array(values)
         seen[label] = seen.get(label, 0) + 1
         raw[label if seen[label] == 1 else f"{label}#{seen[label]}"] = column
-    columns = {}
-    for label, (name, factor) in COLUMNS.items():
-        if label in raw and name not in columns and raw[label].dtype.kind == "f":
-            columns[name] = raw[label] * factor
+    columns = _known_columns(path, rows, raw)
     if "t_s" in columns and np.any(np.diff(columns["t_s"]) <= 0):
         k = int(np.argmax(np.diff(columns["t_s"]) <= 0))
         raise CaseError(path, f"line {rows[k + 1][0]}", "mission elapsed time does not increase")
     return TempestTable(path, labels, raw, columns, comments)
+
+
+def _known_columns(path, rows, raw) -> dict:
+    """The columns of known labels in SI: each must be numbers, all finite (a word or a NaN in one
+    is an edited or damaged table, refused naming its line), and the table needs its time."""
+    columns: dict = {}
+    for label, (name, factor) in COLUMNS.items():
+        if label not in raw or name in columns:
+            continue
+        column = raw[label]
+        if column.dtype.kind != "f":
+            k = next(i for i, v in enumerate(column) if not _is_number(v))
+            raise CaseError(path, f"line {rows[k][0]}", f"{label} is {column[k]!r}, not a number")
+        if not np.all(np.isfinite(column)):
+            k = int(np.argmin(np.isfinite(column)))
+            raise CaseError(path, f"line {rows[k][0]}", f"{label} is {column[k]}, not a finite number")
+        columns[name] = column * factor
+    if "t_s" not in columns:
+        raise CaseError(path, "header", "no MET_(days|hours|minutes|seconds) column: not a TeMPEST run table "
+                        "(its times are needed to draw it)")
+    return columns
+
+
+def _is_number(text) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def derive_electrics(table: TempestTable, case) -> dict:

@@ -135,7 +135,13 @@ def test_ctrl_c_writes_what_was_computed(tmp_path):
                           "--set", "environment.enabled=false"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     summary = tmp_path / "OPE9" / "summary.json"
-    _time.sleep(5.0)
+    # the signal lands once the integration has streamed rows (an observable event, not a fixed
+    # sleep: at load average 4+ the start-up alone can take longer than any fixed wait)
+    series = tmp_path / "OPE9" / "timeseries.csv"
+    deadline = _time.monotonic() + 300.0
+    while not (series.exists() and series.read_bytes().count(b"\n") >= 3):
+        assert p.poll() is None and _time.monotonic() < deadline, "the run streamed no rows"
+        _time.sleep(0.05)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=600)
     assert p.returncode == 130, err

@@ -81,3 +81,41 @@ def test_motional_field_sign_and_magnitude_prograde_equatorial():
     # and it is the definition, recomputed here from the output columns
     em = np.sum(np.cross(v_rel, B) * r / np.linalg.norm(r, axis=1)[:, None], axis=1)
     np.testing.assert_allclose(res["Em_V_m"], em, rtol=1e-9)
+
+
+# ---- issue 27 item 2: each model's validity range bounds its inputs, derived values checked ------
+def test_an_orbit_above_the_environment_models_range_is_refused():
+    """IRI's documented range ends at 2000 km (geodetic): an orbit whose apogee can pass it (over
+    a pole) with the environment in the run is refused, the same orbit without it is not."""
+    import pytest
+    from edt_exudyn.case import load_case
+    from edt_exudyn.errors import CaseError
+    with pytest.raises(CaseError, match=r"orbit.altitude_km: apogee altitude .* above 2000 km, the top of IRI"):
+        load_case("EM1-tape", {"orbit.altitude_km": 5000.0})
+    assert load_case("EM1-tape", {"orbit.altitude_km": 1800.0})["orbit.altitude_km"] == 1800.0
+    bare = {"environment.enabled": False, "perturbations.lorentz": False, "perturbations.drag": False}
+    assert load_case("OPE1", dict(bare, **{"orbit.altitude_km": 5000.0}))["orbit.altitude_km"] == 5000.0
+
+
+def test_a_recorded_environment_value_that_is_not_finite_and_positive_fails_the_run():
+    """The contract: a success whose recorded densities are not finite and positive, or whose
+    orbit rose above 2000 km, is failed naming the first such row; the rows are kept."""
+    from types import SimpleNamespace
+    from edt_exudyn.kernels.status import STATUS_DONE, STATUS_ENVIRONMENT
+    from edt_exudyn.simulation import check_environment
+    from edt_exudyn.status import Trajectory
+    ctx = SimpleNamespace(case=SimpleNamespace(needs_environment=True))
+    t = np.array([0.0, 60.0, 120.0])
+    good = {"t_s": t, "ne_m3": np.full(3, 1e11), "rho_kg_m3": np.full(3, 1e-13), "Bx_T": np.zeros(3),
+            "alt_m": np.full(3, 6e5)}
+    traj = Trajectory(t, np.zeros((3, 6)), STATUS_DONE, "duration", 10, 0.1)
+    assert check_environment(ctx, traj, good) is traj
+    for name, value, needle in (("ne_m3", 0.0, "ne_m3 (electron density) is 0"),
+                                ("rho_kg_m3", np.nan, "rho_kg_m3 (neutral density) is nan"),
+                                ("Bx_T", np.inf, "Bx_T (magnetic field) is inf"),
+                                ("alt_m", 2.1e6, "rose to 2100 km, above 2000 km")):
+        cols = {k: v.copy() for k, v in good.items()}
+        cols[name][1] = value
+        out = check_environment(ctx, traj, cols)
+        assert out.status == STATUS_ENVIRONMENT and needle in out.message and "t = 60 s" in out.message, out.message
+        assert not out.success and out.t_s.size == 3

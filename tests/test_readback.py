@@ -3,6 +3,7 @@ header-only, corrupted or edited time series, summary.json or checkpoint.npz giv
 naming the file and the problem, exit code 2, and leaves every file as it was. The reference
 is that contract; each damaged file is made from a real run's file."""
 import json
+import re
 import zipfile
 
 import numpy as np
@@ -120,3 +121,143 @@ def test_a_damaged_checkpoint_is_refused_by_resume_and_nothing_is_overwritten(ho
     before = _snapshot(d)
     _assert_one_line_exit_2(["run", "OPE1", "-o", str(tmp_path), *SHORT, "--resume"], capsys, path)
     assert _snapshot(d) == before
+
+
+# ---- sweeps, campaigns and TeMPEST tables (issue 27 item 3, the rest) ---------------------------
+SWEEP = ["sweep", "OPE1", "--vary", "orbit.inclination_deg=10,20", "--jobs", "1", *SHORT]
+
+
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweeps")
+    assert cli.main([*SWEEP, "-o", str(out)]) == 0
+    return out / "OPE1"
+
+
+def _damage_sweep_csv(path, how):
+    data = path.read_bytes()
+    lines = data.split(b"\n")
+    if how == "truncated":
+        path.write_bytes(data[:-20])                       # the last row torn
+    elif how == "empty":
+        path.write_bytes(b"")
+    elif how == "header_only":
+        path.write_bytes(lines[0] + b"\n")
+    elif how == "binary":
+        path.write_bytes(bytes(range(256)))
+    elif how == "edited_status":
+        path.write_bytes(data.replace(b",ok,", b",fine,", 1))
+    elif how == "edited_number":
+        cells = lines[1].split(b",")
+        cells[5] = b"many"                                 # simulated_days
+        path.write_bytes(b"\n".join([lines[0], b",".join(cells), *lines[2:]]))
+    elif how == "edited_label":
+        path.write_bytes(b"\n".join([lines[0], b"ten" + lines[1][lines[1].index(b","):], *lines[2:]]))
+    elif how == "short_row":
+        path.write_bytes(b"\n".join([lines[0], lines[1].rsplit(b",", 2)[0], *lines[2:]]))
+    elif how == "other_keys":
+        path.write_bytes(data.replace(b"orbit.inclination_deg", b"orbit.raan_deg", 1))
+
+
+def _damage_sweep_json(path, how):
+    if how in ("truncated", "empty", "binary", "a_list"):
+        _damage_json(path, how)
+    elif how == "no_vary":
+        record = json.loads(path.read_text())
+        del record["vary"]
+        path.write_text(json.dumps(record))
+    elif how == "vary_not_keys":
+        record = json.loads(path.read_text())
+        record["vary"] = [5]
+        path.write_text(json.dumps(record))
+
+
+SWEEP_DAMAGES = ([("sweep.csv", _damage_sweep_csv, how) for how in
+                  ("truncated", "empty", "header_only", "binary", "edited_status", "edited_number", "edited_label",
+                   "short_row", "other_keys")]
+                 + [("sweep.json", _damage_sweep_json, how) for how in
+                    ("truncated", "empty", "binary", "a_list", "no_vary", "vary_not_keys")])
+# what the same sweep command does again: a torn last row is cut off and its point run again, an
+# empty or header-only file is a sweep with no row yet (the documented restart); the rest are refused
+RESTART_CONTINUES = {"truncated", "empty", "header_only"}
+
+
+@pytest.mark.parametrize("name, damage, how", SWEEP_DAMAGES, ids=[f"{n}-{h}" for n, _, h in SWEEP_DAMAGES])
+def test_a_damaged_sweep_file_is_refused_by_plot_read_sweep_and_the_restart(name, damage, how, sweep_dir, tmp_path,
+                                                                          capsys):
+    import shutil
+    from edt_exudyn import read_sweep
+    from edt_exudyn.errors import CaseError
+    d = tmp_path / "OPE1"
+    shutil.copytree(sweep_dir, d)
+    damage(d / name, how)
+    before = _snapshot(d)
+    _assert_one_line_exit_2(["plot", str(d)], capsys, d / name)
+    with pytest.raises(CaseError, match=name):
+        read_sweep(d)
+    if name == "sweep.json" or how not in RESTART_CONTINUES:
+        _assert_one_line_exit_2([*SWEEP, "-o", str(tmp_path)], capsys, d / name)
+    assert _snapshot(d) == before
+
+
+def test_a_sweep_restarted_after_a_torn_row_runs_that_point_again(sweep_dir, tmp_path):
+    """The recovery the refusal names: the torn row is dropped and its point run once more, so the
+    file is whole again with one row per point (grid labels as the sweep wrote them)."""
+    import shutil
+    from edt_exudyn import read_sweep
+    d = tmp_path / "OPE1"
+    shutil.copytree(sweep_dir, d)
+    _damage_sweep_csv(d / "sweep.csv", "truncated")
+    assert cli.main([*SWEEP, "-o", str(tmp_path)]) == 0
+    frame = read_sweep(d)
+    assert list(frame["orbit.inclination_deg"]) == [10.0, 20.0] and list(frame["status"]) == ["ok", "ok"]
+
+
+def _campaign_damage(path, how):
+    good = {"format": 1, "mode": "quick", "cases": {"OPE1": {"metrics": {"a_rate": 1.0}}}, "checks": []}
+    from edt_exudyn.campaign import FORMAT_VERSION
+    good["format"] = FORMAT_VERSION
+    text = json.dumps(good)
+    edits = {"truncated": text[:30], "empty": "", "binary": bytes(range(256)).decode("latin-1"), "a_list": "[1]",
+             "cases_a_list": text.replace('{"OPE1": {"metrics": {"a_rate": 1.0}}}', "[]"),
+             "metric_text": text.replace("1.0", '"fast"'), "no_metrics": text.replace('"metrics"', '"m"'),
+             "checks_edited": text.replace('"checks": []', '"checks": [{"name": 3}]'),
+             "mode_edited": text.replace('"quick"', '"slow"')}
+    path.write_text(edits[how], encoding="latin-1")
+
+
+@pytest.mark.parametrize("how", ["truncated", "empty", "binary", "a_list", "cases_a_list", "metric_text",
+                                 "no_metrics", "checks_edited", "mode_edited"])
+def test_a_damaged_campaign_json_is_refused_before_any_work(how, tmp_path, capsys):
+    old = tmp_path / "campaign.json"
+    _campaign_damage(old, how)
+    out = tmp_path / "new"
+    _assert_one_line_exit_2(["campaign", "--quick", "-o", str(out), "--against", str(old)], capsys, old)
+    assert not out.exists()
+
+
+TEMPEST_GOOD = "# MET_(days)  Alt_J2_(km)  Ne_(#/m^3)\n0.0 600.0 1e11\n0.5 599.0 1e11\n1.0 598.0 1e11\n"
+
+
+@pytest.mark.parametrize("how, problem", [
+    ("truncated", "values for 3 header labels"), ("empty", "no '#' header"), ("header_only", "no data rows"),
+    ("binary", "not a text file"), ("edited_word", "not a number"), ("edited_nan", "not a finite number"),
+    ("no_time", "no MET_"), ("time_edited", "does not increase")])
+def test_a_damaged_tempest_table_is_refused_before_any_run(how, problem, tmp_path, capsys):
+    """--overlay tempest=DIR reads every table it finds before the campaign runs anything."""
+    text = {"truncated": TEMPEST_GOOD[:-9], "empty": "", "header_only": TEMPEST_GOOD.split("\n")[0] + "\n",
+            "binary": None, "edited_word": TEMPEST_GOOD.replace("599.0", "abc"),
+            "edited_nan": TEMPEST_GOOD.replace("599.0", "nan"),
+            "no_time": TEMPEST_GOOD.replace("MET_(days)", "Elapsed"),
+            "time_edited": TEMPEST_GOOD.replace("0.5 599", "1.5 599")}[how]
+    tables = tmp_path / "tempest"
+    tables.mkdir()
+    path = tables / "OPE1.out"
+    path.write_bytes(b"\xff\xfe\x00binary" if text is None else text.encode())
+    out = tmp_path / "new"
+    _assert_one_line_exit_2(["campaign", "--quick", "-o", str(out), "--overlay", f"tempest={tables}"], capsys, path)
+    from edt_exudyn.errors import CaseError
+    from edt_exudyn.tempest import read_table
+    with pytest.raises(CaseError, match=re.escape(problem)):
+        read_table(path)
+    assert not out.exists()

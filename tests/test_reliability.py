@@ -173,7 +173,7 @@ def test_bad_inputs_exit_2_in_one_line(tmp_path):
         (["sweep", c, "--vary", "orbit.inclination_deg=0,1", "--jobs", "-3", "-o", out], "--jobs"),
         (["sweep", c, "--vary", "orbit.inclination_deg=0,1", "--vary", "orbit.inclination_deg=2", "-o", out],
          "more than once"),
-        (["sweep", c, "--vary", "orbit.inclination_deg=0:1e9:1e-9", "-o", out], "1,000,000"),
+        (["sweep", c, "--vary", "orbit.inclination_deg=0:1e9:1e-9", "-o", out], "20,000 runs a sweep takes"),
     ]
     for args, needle in cases:
         res = cli(*args)
@@ -249,7 +249,9 @@ def test_signal_keeps_rows_and_acts_within_a_second(tmp_path, sig):
     _, err = p.communicate(timeout=60)
     reaction = time.monotonic() - t0
     assert p.returncode == 128 + sig, err
-    assert reaction < 3.0, reaction       # within a second of the chunk plus the write and exit
+    # within a second of the chunk plus the write; the exit no longer waits for Python's
+    # teardown (cli._end_now: 3-5 s at load 9-11 before), so 3 s is a wide margin at load 4+
+    assert reaction < 3.0, reaction
     s, ts = _rows_consistent(tmp_path / "o" / "long")
     assert s["stop_reason"].startswith("interrupted") and ts["t_s"].size > 1
     assert (tmp_path / "o" / "long" / "checkpoint.npz").exists()
@@ -343,10 +345,10 @@ def test_killed_sweep_parent_leaves_no_worker(tmp_path, sig):
         # the sweep's local workers: python -m edt_exudyn.workers (workers.py)
         workers = [w for w in _children(p.pid) if "edt_exudyn.workers" in Path(f"/proc/{w}/cmdline").read_text()]
     assert len(workers) == 2
-    time.sleep(1.0)
     p.send_signal(sig)
     p.communicate(timeout=60)
-    deadline = time.monotonic() + 5.0
+    # a wait for the event (the workers gone), bounded for a loaded machine: it ends when they are
+    deadline = time.monotonic() + 30.0
     while any(_alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(_alive(w) for w in workers)
@@ -401,14 +403,13 @@ def test_killed_sweep_parent_ends_its_dask_tasks(tmp_path):
         while executing() == 0 and time.monotonic() - t0 < 120:
             time.sleep(0.2)
         assert executing() == 1
-        time.sleep(1.0)
         p.send_signal(signal.SIGKILL)
         p.wait()
         # the scheduler drops the dead client, releases the task, the task's watcher sees it
         # (every WATCH_PERIOD_S) and the run stops at its next chunk: on an idle machine about a
         # second; the bound leaves room for a 2-core machine at load average 4 (10 s failed there)
         t0 = time.monotonic()
-        while executing() and time.monotonic() - t0 < 45.0:
+        while executing() and time.monotonic() - t0 < 120.0:      # an event wait: ends when the task does
             time.sleep(0.1)
         assert executing() == 0
 
