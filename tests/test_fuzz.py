@@ -201,3 +201,115 @@ def test_tiny_generated_runs_finish_or_stop_with_a_reason(values):
         assert s["stop_reason"].startswith(("impact", "error")), s["stop_reason"]
         # the rows kept are the last good states
         assert np.all(np.isfinite(cols[:, :7]))
+
+
+# ---- the CLI's --set and --vary texts, and every file reader (issue 27 item 11) -----------------
+# default: a few hundred examples (seconds); EDT_FUZZ_PROFILE=slow: over a thousand each
+N_TEXT, N_FILE = {"default": (150, 25), "slow": (1500, 250)}[os.environ.get("EDT_FUZZ_PROFILE", "default")]
+KEYS = [f"{s}.{k}" for s in SCHEMA for k in SCHEMA[s]]
+value_texts = st.one_of(st.sampled_from(["0", "0.0", "-0.0", "1e300", "1e-300", "inf", "nan", "-1", "true", "'x'",
+                                         '"2024-01-01T00:00:00Z"', "2024-01-01T00:00:00Z", "[1, 2]", "[]", "{}",
+                                         "'hardware_em4'", "tether_round_2km", "1:2:3", "0:90:5", "5:1:1",
+                                         "0:1:0", "a,b", "1,1.0", ",", ""]),
+                        scalars.map(repr), text)
+key_texts = st.one_of(st.sampled_from(KEYS), st.sampled_from(["", "orbit", ".x", "orbit.", "a.b.c", "Orbit.Inc"]),
+                      text)
+
+
+def _one_line_case_error(call):
+    try:
+        return call()
+    except CaseError as exc:
+        assert str(exc) and "\n" not in str(exc) and exc.reason, str(exc)
+        return None
+
+
+@settings(max_examples=N_TEXT, **COMMON)
+@given(key=key_texts, value=value_texts, sep=st.sampled_from(["=", " = ", "==", ""]))
+def test_cli_set_texts_load_or_are_refused(key, value, sep):
+    """A --set text as the shell hands it: parsed and loaded onto a shipped case, or one CaseError."""
+    from edt_exudyn.case import load_case
+    _one_line_case_error(lambda: load_case("OPE1", [f"{key}{sep}{value}"]))
+
+
+@settings(max_examples=N_TEXT, **COMMON)
+@given(key=key_texts, values=st.lists(value_texts, min_size=1, max_size=4),
+       joiner=st.sampled_from([",", ":", ", "]))
+def test_cli_vary_texts_parse_or_are_refused(key, values, joiner):
+    """A --vary text: (key, canonical values of the key's type, no label twice) or one CaseError."""
+    from edt_exudyn.sweep import _label, _schema_key, parse_vary
+    parsed = _one_line_case_error(lambda: parse_vary(f"{key}={joiner.join(values)}"))
+    if parsed is not None:
+        name, vals = parsed
+        entry = _schema_key(name)
+        labels = [_label(v) for v in vals]
+        assert vals and len(set(labels)) == len(labels)
+        assert all(isinstance(v, entry.type) for v in vals), (name, vals)
+
+
+def _sample_files(d):
+    """One good file of each kind a reader takes back, made by the package's own writers."""
+    from edt_exudyn.campaign import FORMAT_VERSION
+    from edt_exudyn.outputs import write_summary, write_timeseries
+    d.mkdir(parents=True, exist_ok=True)
+    write_timeseries(d / "timeseries.csv", {"t_s": np.array([0.0, 60.0, 120.0]), "a_m": np.array([7e6, 7e6, 7e6])})
+    write_summary(d / "summary.json", {"case": "OPE1", "inputs": edt.load_case("OPE1").to_dict(), "status": "ok"})
+    (d / "sweep.json").write_text(json.dumps({"case_file_sha256": "ab", "set": [], "vary": ["orbit.inclination_deg"]}))
+    (d / "sweep.csv").write_text("orbit.inclination_deg,status,deorbit_days,stop_reason,simulated_days,final_alt_m,"
+                                 "wall_time_s,message,tumbled,libration_max_deg,status_code\n"
+                                 "10.0,ok,,duration,0.02,590000.0,1.5,,,,0\n20.0,failed,,error,,,0.1,boom,,,\n")
+    (d / "campaign.json").write_text(json.dumps({"format": FORMAT_VERSION, "mode": "quick", "checks": [],
+                                                 "cases": {"OPE1": {"metrics": {"a_rate": 1.0, "b": None}}}}))
+    (d / "OPE1.out").write_text("# MET_(days)  Alt_J2_(km)\n0.0 600.0\n0.5 599.0\n1.0 598.0\n")
+    return d
+
+
+def _readers():
+    from edt_exudyn import outputs
+    from edt_exudyn.campaign import load_campaign
+    from edt_exudyn.dataframes import read_sweep
+    from edt_exudyn.tempest import read_table
+    return {"timeseries.csv": outputs.read_timeseries, "summary.json": outputs.read_summary,
+            "sweep.json": outputs.read_sweep_record, "sweep.csv": lambda p: read_sweep(p.parent),
+            "campaign.json": load_campaign, "OPE1.out": read_table}
+
+
+edits = st.one_of(st.tuples(st.just("cut"), st.floats(0.0, 1.0)),
+                  st.tuples(st.just("flip"), st.floats(0.0, 1.0), st.integers(0, 255)),
+                  st.tuples(st.just("insert"), st.floats(0.0, 1.0), st.sampled_from([b",", b"\n", b"nan", b"abc", b'"',
+                                                                                    b"\x00", b"\xff", b"{", b"1e999"])))
+
+
+def _edited(data: bytes, edit) -> bytes:
+    at = int(edit[1] * len(data))
+    if edit[0] == "cut":
+        return data[:at]
+    if edit[0] == "flip":
+        return data[:at] + bytes([edit[2]]) + data[at + 1:]
+    return data[:at] + edit[2] + data[at:]
+
+
+@pytest.mark.parametrize("name", ["timeseries.csv", "summary.json", "sweep.json", "sweep.csv", "campaign.json",
+                                  "OPE1.out"])
+def test_every_reader_reads_or_refuses_an_edited_file(name, tmp_path_factory):
+    """Each reader given its good file with byte edits (cut, changed, inserted): it reads it or
+    raises one CaseError naming the file, never another exception, and never changes the file."""
+    good = _sample_files(tmp_path_factory.mktemp("good"))
+    reader = _readers()[name]
+    assert reader(good / name) is not None             # the unedited file reads
+    work = _sample_files(tmp_path_factory.mktemp("work"))
+
+    @settings(max_examples=N_FILE, **COMMON)
+    @given(edit_list=st.lists(edits, min_size=1, max_size=3))
+    def check(edit_list):
+        data = (good / name).read_bytes()
+        for edit in edit_list:
+            data = _edited(data, edit)
+        (work / name).write_bytes(data)
+        try:
+            reader(work / name)
+        except CaseError as exc:
+            assert "\n" not in str(exc) and exc.reason and name in str(exc), str(exc)
+        assert (work / name).read_bytes() == data
+
+    check()

@@ -544,3 +544,34 @@ def test_failed_oml_solve_is_the_compiled_loops_status_and_writes_no_block():
         assert traj.message.startswith(edt.status.MESSAGES[S.STATUS_OML_FAILED])
     for a, b in zip(before, blocks):
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_signal_during_the_cold_table_build_ends_the_program_within_a_second(tmp_path, sig=signal.SIGTERM):
+    """Issue 27 item 5. The tables are built cold (an empty table cache; the compiled kernels
+    shared through a link to this suite's numba cache, so nothing compiles twice); the signal
+    lands once the build has said so on stderr. Before cli._end_now the "interrupted" line came
+    at 0.2 s but Python's teardown kept the process 3-5 s more at load 9-11; after it, 0.1-0.3 s
+    there. The bound, 2.5 s, is a wide margin for a 2-core machine at load average 4+. SIGTERM
+    only: SIGINT takes the same path (interrupt.abandonable, cli._end_now), ~10 s a run here."""
+    import os
+    from edt_exudyn.cache import cache_dir
+    edt.run_case("PER1", {"simulation.duration_days": 0.001})        # the kernels compiled (or loaded)
+    cold = tmp_path / "cache"
+    cold.mkdir()
+    (cold / "numba").symlink_to(cache_dir() / "numba")
+    env = dict(os.environ, EDT_EXUDYN_CACHE=str(cold), PYTHONUNBUFFERED="1")
+    p = subprocess.Popen([sys.executable, "-m", "edt_exudyn", "run", "PER1", "-o", str(tmp_path / "o"), "--set",
+                          "simulation.duration_days=2"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    seen = b""
+    while b"table" not in seen:              # the build is under way (its bar's label)
+        chunk = p.stderr.read1(256)
+        assert chunk, seen.decode(errors="replace")[-500:]
+        seen += chunk
+    t0 = time.monotonic()
+    p.send_signal(sig)
+    err = p.stderr.read().decode(errors="replace")
+    p.wait(timeout=60)
+    reaction = time.monotonic() - t0
+    assert p.returncode == 128 + sig and "interrupted" in err and "Traceback" not in err, err[-500:]
+    assert reaction < 2.5, reaction
+    assert not list(cold.glob("*.inuse.*"))      # the cache's pins released although atexit did not run

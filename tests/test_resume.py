@@ -51,6 +51,11 @@ def _kill_mid_run(case, outdir, rows_before_kill=200):
     return rundir
 
 
+# docs/user-guide.md, run: the run's own cost and history; function_evaluations counts the few
+# evaluations the restart repeats from the checkpoint (measured: 9 more in 2.09 million)
+RESUME_MAY_DIFFER = ("wall_time_s", "integration_wall_time_s", "resumed", "function_evaluations")
+
+
 def test_sigkill_then_resume_equals_uninterrupted_run(tmp_path):
     case = tmp_path / "resume.toml"
     case.write_text(CASE.format(days=400.0))
@@ -70,6 +75,9 @@ def test_sigkill_then_resume_equals_uninterrupted_run(tmp_path):
     a, b = (json.loads((d / "summary.json").read_text()) for d in (rundir, ref))
     assert a["resumed"] and not b["resumed"]
     assert a["final_state"] == b["final_state"] and a["stop_reason"] == b["stop_reason"]
+    # the user guide's claim: the same files, summary.json included, but for the fields it names
+    assert {k: v for k, v in a.items() if k not in RESUME_MAY_DIFFER} == \
+        {k: v for k, v in b.items() if k not in RESUME_MAY_DIFFER}
 
 
 def test_parquet_run_streams_natively_and_resumes_after_sigkill(tmp_path):
