@@ -1,6 +1,11 @@
 """The error types a user sees: bad input (exit 2) and a run stopped by a signal."""
 
 
+def _one_line(text) -> str:
+    text = str(text)
+    return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class CaseError(ValueError):
     """Bad case or model input. ``str(err)`` is the message the CLI prints before exiting with 2."""
 
@@ -8,8 +13,10 @@ class CaseError(ValueError):
         self.path = str(path)
         self.key = key
         self.reason = reason
-        where = f"{self.path}: {key}" if key else self.path
-        super().__init__(f"{where}: {reason}")
+        # one line whatever the input held: a key, path or reason with a line break or another
+        # control character (a --set text, a file name) is shown escaped
+        where = f"{_one_line(self.path)}: {_one_line(key)}" if key else _one_line(self.path)
+        super().__init__(f"{where}: {_one_line(str(reason))}")
 
 
 class Interrupted(Exception):

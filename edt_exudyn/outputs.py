@@ -525,22 +525,26 @@ def read_sweep_rows(path, keys=None, *, torn_last_row_ok=False, min_rows=1) -> t
         raw = path.read_bytes()
     except OSError as exc:
         raise CaseError(path, "", f"cannot be read ({exc.strerror or exc})") from None
-    if raw and not raw.endswith(b"\n"):
-        if not torn_last_row_ok:
-            raise CaseError(path, "", "its last row is torn (the sweep was stopped while writing it); "
-                            "the same sweep command drops it and runs that point again")
-        raw = raw[:raw.rfind(b"\n") + 1]
     try:
-        rows = list(csv.reader(io.StringIO(raw.decode("utf-8"), newline="")))
+        text = raw.decode("utf-8")
+        header = next(csv.reader([text.split("\n", 1)[0]]), [])
     except (UnicodeDecodeError, csv.Error) as exc:
         raise CaseError(path, "", f"not a sweep table ({str(exc)[:120]})") from None
-    if not rows:
+    if not raw:
         if min_rows:
             raise CaseError(path, "", "is empty: the sweep recorded no run")
         return [], []
-    header = rows[0]
     if "status" not in header or any(c not in header for c in ("stop_reason", "message")):
         raise CaseError(path, "", f"its header {','.join(header)[:80]!r} is not a sweep's: no status column")
+    if not raw.endswith(b"\n"):
+        if not torn_last_row_ok:
+            raise CaseError(path, "", "its last row is torn (the sweep was stopped while writing it); "
+                            "the same sweep command drops it and runs that point again")
+        text = text[:text.rfind("\n") + 1]
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise CaseError(path, "", f"not a sweep table ({str(exc)[:120]})") from None
     n_keys = header.index("status")
     if n_keys == 0 or (keys is not None and header[:n_keys] != list(keys)):
         raise CaseError(path, "", f"its grid columns {header[:n_keys]} are not the varied keys "

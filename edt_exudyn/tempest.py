@@ -152,8 +152,9 @@ def _known_columns(path, rows, raw) -> dict:
             continue
         column = raw[label]
         if column.dtype.kind != "f":
-            k = next(i for i, v in enumerate(column) if not _is_number(v))
-            raise CaseError(path, f"line {rows[k][0]}", f"{label} is {column[k]!r}, not a number")
+            # (numpy drops a value's trailing NULs, so the word may read as a number here: then row 1)
+            k = next((i for i, v in enumerate(column) if not _is_number(v)), 0)
+            raise CaseError(path, f"line {rows[k][0]}", f"{label} is {str(column[k])!r}, not a number")
         if not np.all(np.isfinite(column)):
             k = int(np.argmin(np.isfinite(column)))
             raise CaseError(path, f"line {rows[k][0]}", f"{label} is {column[k]}, not a finite number")
