@@ -244,8 +244,9 @@ class SweepFile:
         meta = path.with_name("sweep.json")
         if meta.exists():
             recorded = read_sweep_record(meta)
-            for what, option in (("case_fingerprint", "CASE"), ("case_file_sha256", "CASE"), ("set", "--set"),
-                                 ("vary", "--vary")):
+            # the most specific difference first: an other --set also changes the resolved case
+            for what, option in (("set", "--set"), ("vary", "--vary"), ("case_file_sha256", "CASE"),
+                                 ("case_fingerprint", "CASE")):
                 if what == "case_fingerprint" and what not in recorded:
                     continue                # a sweep begun before it was recorded: the case file's hash decides
                 if recorded.get(what) != print_[what]:

@@ -286,7 +286,8 @@ def test_sweep_torn_row_empty_file_and_fingerprint(tmp_path):
     path.write_bytes(raw[:-25])
     run_sweep(c, vary, outdir=tmp_path, base_overrides=SHORT, jobs=1, progress=False)
     again = read_sweep(path)
-    assert again[:2] == rows[:2] and [r["orbit.inclination_deg"] for r in again] == ["10", "20", "30"]
+    # (labels canonical, issue 27 item 4: a float key's 10 is the point 10.0)
+    assert again[:2] == rows[:2] and [r["orbit.inclination_deg"] for r in again] == ["10.0", "20.0", "30.0"]
     physics = ("status", "final_alt_m", "simulated_days", "stop_reason")
     assert [again[2][k] for k in physics] == [rows[2][k] for k in physics]
     # an empty file gets its header back
