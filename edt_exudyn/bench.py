@@ -653,8 +653,16 @@ SECTION_TITLES = tuple(title for title, _ in SECTIONS)
 
 def main(args):
     repeat = max(1, args.repeat)
+    if getattr(args, "against", None):
+        from .bench_ab import bench_against
+        sections = [(f"A/B against {args.against}", lambda: bench_against(args.against, repeat))]
+        return _print_sections(sections, [])
     sections = [(title, lambda fn=fn: fn(repeat, args.quick)) for title, fn in SECTIONS]
     only = [o.lower() for o in (getattr(args, "only", None) or [])]
+    return _print_sections(sections, only)
+
+
+def _print_sections(sections, only):
     for title, fn in sections:
         if only and not any(o in title.lower() for o in only):
             continue

@@ -280,6 +280,10 @@ def build_parser():
     b.add_argument("--quick", action="store_true", help="shorter spans")
     b.add_argument("--only", action="append", metavar="SECTION",
                    help="run only the sections whose title holds SECTION (e.g. deorbit, 'cold start'); repeatable")
+    b.add_argument("--against", metavar="REV",
+                   help="instead: the engine's speed against another revision (a git revision of this checkout or a "
+                        "source directory), OPE1, OPE9, PER1, EM1-tape, the rigid bar and the 20-element chain as an "
+                        "interleaved A/B in alternating processes, --repeat rounds")
     b.set_defaults(func=cmd_bench)
     pl = sub.add_parser("plot", help="draw the figures of a run directory")
     pl.add_argument("rundir", nargs="+", help="OUTDIR/NAME of a run, or of sweeps (one map panel each)")

@@ -180,6 +180,7 @@ def test_vary_errors_name_vary_and_the_reason(capsys, tmp_path):
 
 @pytest.mark.parametrize("argv, key", [(["bench", "--only", "nosuchsection"], "--only"),
                                        (["bench", "--repeat", "0"], "--repeat"),
+                                       (["bench", "--against", "no-such-revision"], "--against"),
                                        (["campaign", "--quick", "--jobs", "0"], "--jobs")])
 def test_bad_arguments_are_refused_before_any_work(argv, key, capsys, tmp_path):
     import time as _time
@@ -202,3 +203,20 @@ def test_bench_start_up_runs_twice_and_writes_only_into_its_own_temporary_direct
         assert res.returncode == 0, res.stderr[-2000:]
         assert "second `edt-exudyn run`" in res.stdout
     assert not [p for p in tmp_path.iterdir() if p.is_dir()]
+
+
+def test_bench_against_its_own_tree_times_both_sides_alike(monkeypatch):
+    # Reference: an A/B of the package against itself runs the same physics on both sides (the same
+    # simulated span to the last digit) and at the same speed to within the machine's noise.
+    from pathlib import Path
+
+    import edt_exudyn
+    from edt_exudyn import bench_ab
+    monkeypatch.setattr(bench_ab, "WORKLOADS", (("OPE9, 0.5 days", "OPE9", {"simulation.duration_days": 0.5}),))
+    rows = bench_ab.bench_against(str(Path(edt_exudyn.__file__).parent.parent), rounds=1)
+    assert len(rows) == 2 and rows[-1][1] == "1"
+    for label, figure in rows[:1]:
+        span_a, span_b = (float(x.split(" over ")[1].split()[0].rstrip(")")) for x in label.split(" (B: "))
+        assert span_a == span_b > 0.0, label
+        ratio = float(figure.split()[-1])
+        assert 0.3 < ratio < 3.0, (label, figure)           # wide: two processes on a loaded machine
