@@ -241,6 +241,28 @@ def cmd_campaign(args):
     return 1 if failed or campaign["failures"] or (comparison and comparison["flagged"]) else 0
 
 
+def cmd_stability(args):
+    from .case import load_case
+    from .stability import parse_values, write_stability
+    inclinations = parse_values(args.inclination, "--inclination")
+    currents = parse_values(args.current, "--current")
+    if any(not 0.0 <= i <= 180.0 for i in inclinations):
+        raise CaseError("--inclination", args.inclination, "inclinations lie in [0, 180] deg")
+    if any(c < 0.0 for c in currents):
+        raise CaseError("--current", args.current, "currents are >= 0 A")
+    if not 0.0 <= args.centroid_fraction <= 1.0:
+        raise CaseError("--centroid-fraction", str(args.centroid_fraction), "is a fraction of the tether, in [0, 1]")
+    case = load_case(args.case or DEFAULT_CASE, args.set or [])
+    outdir = Path(args.outdir) / case.name
+    table, figure, rows = write_stability(case, inclinations, currents, outdir, args.centroid_fraction)
+    print(f"{'incl deg':>8s} {'current A':>9s} {'max|mu|':>10s} {'growth/orbit':>12s} {'e-fold days':>11s}")
+    for r in rows:
+        print(f"{r['inclination_deg']:8.1f} {r['current_A']:9.3g} {r['max_multiplier']:10.6f} "
+              f"{r['growth_per_orbit']:12.3e} {r['e_folding_days']:11.3g}")
+    print(f"wrote {table} and {figure}")
+    return 0
+
+
 def build_parser():
     from . import __version__
     p = argparse.ArgumentParser(prog="edt-exudyn", description="Electrodynamic tether simulator")
@@ -294,6 +316,18 @@ def build_parser():
                     help="drag: run (or reuse) the case without the Lorentz force beside the run and draw it, "
                          "with the deorbit-time gain")
     pl.set_defaults(func=cmd_plot)
+    st = sub.add_parser("stability", help="rigid-bar libration: Floquet multipliers and growth rate against "
+                                          "inclination and current; writes OUTDIR/NAME/stability.csv and .png")
+    st.add_argument("case", nargs="?", help=f"case name or TOML path; default {DEFAULT_CASE}")
+    st.add_argument("--inclination", default="0:90:15", metavar="START:STOP:STEP|V1,V2,...",
+                    help="orbit inclinations, deg (default 0:90:15)")
+    st.add_argument("--current", default="0.1,0.3,1", metavar="V1,V2,...",
+                    help="mean tether currents held fixed, A (default 0.1,0.3,1)")
+    st.add_argument("--centroid-fraction", type=float, default=0.5,
+                    help="the current's centroid from the emitter, fraction of L (0.5: uniform current)")
+    st.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case key, as for `run`")
+    st.add_argument("-o", "--outdir", default="results", help="output directory (default results/)")
+    st.set_defaults(func=cmd_stability)
     cp = sub.add_parser("campaign", help="run every benchmark case of the paper; writes OUTDIR/report.html and campaign.json")
     cp.add_argument("-o", "--outdir", default="results/campaign", help="output directory (default results/campaign/)")
     cp.add_argument("--quick", action="store_true", help="shortened spans: the whole campaign in a few minutes")

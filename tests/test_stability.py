@@ -1,0 +1,68 @@
+"""The rigid bar's libration stability (issue 22 item 5): Floquet multipliers of the periodic
+libration on a circular orbit with the electrodynamic forcing held fixed."""
+import math
+
+import numpy as np
+import pytest
+
+import edt_exudyn as edt
+from edt_exudyn import cli
+from edt_exudyn import stability as S
+
+
+def test_without_current_the_multipliers_are_the_classic_small_librations():
+    # Reference: the dumbbell's small librations on a circular orbit, sqrt(3) n in the plane and
+    # 2 n out of it (Beletsky & Levin 1993): |mu| = 1, in-plane mu = exp(+-i 2 pi sqrt 3), out of
+    # plane mu = exp(+-i 4 pi) = 1
+    result = S.floquet(0.0, math.radians(60.0))
+    np.testing.assert_allclose(np.abs(result.multipliers), 1.0, atol=1e-6)
+    angles = sorted(np.angle(result.multipliers))
+    in_plane = math.remainder(2.0 * math.pi * math.sqrt(3.0), 2.0 * math.pi)
+    np.testing.assert_allclose([angles[0], angles[-1]], [-abs(in_plane), abs(in_plane)], atol=1e-5)
+    np.testing.assert_allclose(angles[1:3], 0.0, atol=1e-5)
+    np.testing.assert_allclose(result.periodic_state, 0.0, atol=1e-10)     # the local vertical
+
+
+def test_the_libration_equations_conserve_the_jacobi_integral_without_current():
+    # Reference: with no current the torque is the gravity gradient's, conservative in the
+    # orbital frame: the Jacobi integral holds along a large libration (theta 30 deg, phi 20 deg)
+    x0 = [math.radians(30.0), math.radians(20.0), 0.1, -0.2]
+    sol = S.flow(x0, 0.0, 0.7, tau_end=5 * 2.0 * math.pi, t_eval=np.linspace(0.0, 10 * math.pi, 200))
+    energy = [S.jacobi_integral(sol.y[:, k]) for k in range(sol.y.shape[1])]
+    assert np.ptp(energy) < 1e-9 * abs(energy[0])
+    assert np.ptp(sol.y[1]) > 0.5                   # a large motion, out of the plane too
+
+
+def test_the_floquet_growth_rate_is_the_simulated_growth_of_a_small_perturbation():
+    # Reference: the nonlinear flow from the periodic solution plus a 1e-7 rad perturbation:
+    # the perturbation grows by the largest multiplier's modulus per orbit while it stays linear
+    inclination = math.radians(60.0)
+    eps = S.bar_orbit(edt.load_case("PER1")).epsilon(1.0)
+    result = S.floquet(eps, inclination)
+    assert result.growth_per_orbit > 0.005 and result.residual < 1e-10
+    orbits = 80             # the unstable pair turns by 0.04 rad an orbit: the fit spans 60 orbits
+    start = result.periodic_state + 1e-7 * np.array([1.0, -0.5, 0.3, 0.8])
+    sol = S.flow(start, eps, inclination, tau_end=orbits * 2.0 * math.pi,
+                 t_eval=2.0 * math.pi * np.arange(orbits + 1))
+    # the periodic solution returns to itself every orbit, so the deviation is x(kT) - x*
+    size = np.log(np.linalg.norm(sol.y - result.periodic_state[:, None], axis=0))
+    simulated = np.polyfit(np.arange(20, orbits + 1), size[20:], 1)[0]
+    assert simulated == pytest.approx(result.growth_per_orbit, rel=0.10), (simulated, result.growth_per_orbit)
+    assert np.exp(size[-1]) < 1e-4                  # still linear
+
+
+def test_stability_command_writes_the_table_and_refuses_bad_input(tmp_path, capsys):
+    assert cli.main(["stability", "PER1", "--inclination", "0,60", "--current", "0.5", "-o", str(tmp_path)]) == 0
+    rows = (tmp_path / "PER1" / "stability.csv").read_text().splitlines()
+    assert rows[0].split(",") == list(S.COLUMNS) and len(rows) == 3
+    assert (tmp_path / "PER1" / "stability.png").stat().st_size > 0
+    equatorial, inclined = (dict(zip(S.COLUMNS, map(float, r.split(",")))) for r in rows[1:])
+    # an equatorial orbit's libration stays in the plane and neutral; an inclined one is pumped
+    assert abs(equatorial["growth_per_orbit"]) < 1e-6 < inclined["growth_per_orbit"]
+    capsys.readouterr()
+    for argv, key in ((["--current", "-1"], "--current"), (["--inclination", "0:90:0"], "--inclination"),
+                      (["--centroid-fraction", "2"], "--centroid-fraction")):
+        assert cli.main(["stability", "PER1", *argv, "-o", str(tmp_path / "bad")]) == 2
+        err = capsys.readouterr().err
+        assert key in err and err.count("\n") == 1, err
+    assert not (tmp_path / "bad").exists()
