@@ -710,7 +710,9 @@ def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
         _merge_section(path, section, given, values)
     _apply_overrides(items, values)
     _check_values(path, values)
-    return Case(name=path.stem, path=path, values=values, overrides=tuple(f"{k}={v}" for k, v in items))
+    # recorded as --set text that reads back to the same value (a bool's str is not TOML)
+    return Case(name=path.stem, path=path, values=values,
+                overrides=tuple(f"{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in items))
 
 
 def _hoist_top_level(path, raw: dict) -> dict:

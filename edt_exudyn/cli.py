@@ -252,9 +252,10 @@ def cmd_stability(args):
         raise CaseError("--current", args.current, "currents are >= 0 A")
     if not 0.0 <= args.centroid_fraction <= 1.0:
         raise CaseError("--centroid-fraction", str(args.centroid_fraction), "is a fraction of the tether, in [0, 1]")
-    case = load_case(args.case or DEFAULT_CASE, args.set or [])
-    outdir = Path(args.outdir) / case.name
-    table, figure, rows = write_stability(case, inclinations, currents, outdir, args.centroid_fraction)
+    spec, overrides = args.case or DEFAULT_CASE, args.set or []
+    outdir = Path(args.outdir) / load_case(spec, overrides).name
+    table, figure, rows = write_stability(spec, overrides, inclinations, currents, outdir, args.forcing,
+                                          args.centroid_fraction)
     print(f"{'incl deg':>8s} {'current A':>9s} {'max|mu|':>10s} {'growth/orbit':>12s} {'e-fold days':>11s}")
     for r in rows:
         print(f"{r['inclination_deg']:8.1f} {r['current_A']:9.3g} {r['max_multiplier']:10.6f} "
@@ -322,9 +323,13 @@ def build_parser():
     st.add_argument("--inclination", default="0:90:15", metavar="START:STOP:STEP|V1,V2,...",
                     help="orbit inclinations, deg (default 0:90:15)")
     st.add_argument("--current", default="0.1,0.3,1", metavar="V1,V2,...",
-                    help="mean tether currents held fixed, A (default 0.1,0.3,1)")
+                    help="reference: emitter current caps (electric.control = current_limit); dipole: mean "
+                         "currents, A (default 0.1,0.3,1)")
+    st.add_argument("--forcing", choices=("reference", "dipole"), default="reference",
+                    help="reference: one orbit of the case's own field, plasma and OML current; dipole: an "
+                         "aligned dipole and a fixed current (default reference)")
     st.add_argument("--centroid-fraction", type=float, default=0.5,
-                    help="the current's centroid from the emitter, fraction of L (0.5: uniform current)")
+                    help="dipole forcing: the current's centroid from the emitter, fraction of L (0.5: uniform)")
     st.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case key, as for `run`")
     st.add_argument("-o", "--outdir", default="results", help="output directory (default results/)")
     st.set_defaults(func=cmd_stability)

@@ -2,36 +2,40 @@
 periodic solution that the electrodynamic torque forces on a circular orbit, and from them the
 growth rate against inclination and current (``edt-exudyn stability CASE``).
 
-The model is the rigid bar of ``kernels/attitude_rigid_bar.py`` reduced to a periodic system:
-- a circular Keplerian orbit of the case's semi-major axis a and inclination i (mean motion n,
-  period T = 2 pi / n);
-- the field of a centred dipole along the Earth's axis with the strength of the case epoch's IGRF
-  dipole, B0 = sqrt(g10^2 + g11^2 + h11^2) R_E^3 / a^3. In the orbital frame (e_r, e_t, e_n) at
-  argument of latitude u = n t:  B = B0 (-2 sin i sin u, sin i cos u, cos i). The dipole's tilt
-  and the Earth's rotation are left out: they make the forcing quasi-periodic, and the libration
-  sees them averaged over a day;
-- the electrodynamic forcing held fixed at its orbit average: a mean current I along the
-  tether (from the emitter, the direction in which a passive tether's current flows on a prograde
-  orbit), acting at its centroid s_I from the emitter. The force I L (u_t x B) has the first
-  moment Q = (s_I - s_cm) I L (d x B) about the centre of mass (the deployment's sign cancels),
-  and the torque d x Q;
-- the gravity-gradient torque of the central field, 3 n^2 J (d . e_r) (d x e_r).
+The model is the rigid bar of ``kernels/attitude_rigid_bar.py`` made periodic:
+- a circular Keplerian orbit of the case's semi-major axis and inclination (mean motion n,
+  period T = 2 pi / n; the argument of latitude u = n t is the scaled time);
+- the gravity-gradient torque of the central field, 3 n^2 J (d . e_r) (d x e_r);
+- the electrodynamic torque held fixed along the orbit: the current I(u), its centroid s_I(u)
+  from the emitter and the field B(u) as functions of u alone, so that the first moment of the
+  force I L (u_t x B) about the centre of mass is (s_I - s_cm) I L (d x B) (the deployment's
+  sign cancels) and the torque d x (d x k(u)) J n^2 with k = (s_I - s_cm) I L B / (J n^2).
+  Two forcings:
+  - ``reference``: k(u) from one orbit of the case's own models (an ALV run with the environment
+    on: the field model, IRI's plasma, the OML current under a current cap, the rigid bar's
+    current-centroid table), as a Fourier series in u. The Earth's rotation and the Sun move
+    the real forcing from orbit to orbit; this holds the first orbit's;
+  - ``dipole``: a centred dipole along the Earth's axis with the epoch's IGRF dipole strength
+    B0 = sqrt(g10^2 + g11^2 + h11^2) (R_E / a)^3 and a fixed mean current at a fixed centroid:
+    B = B0 (-2 sin i sin u, sin i cos u, cos i) in the orbital frame (e_r, e_t, e_n).
 
 The bar (slender: transverse moment of inertia J, no spin about d) obeys d' = w x d, J w' = M
-(Kane & Levinson 1983, ch. 2), written here in the angles of the package (theta in the plane
-towards the flight direction, phi out of it towards the orbit normal) relative to the orbital
-frame, which turns at n about e_n. Time is scaled by n and the torque by J n^2, so the electro-
-dynamic torque enters through one number, epsilon = (s_I - s_cm) I L B0 / (J n^2).
+(Kane & Levinson 1983, ch. 2), written in the package's angles (theta in the plane towards the
+flight direction, phi out of it towards the orbit normal) relative to the orbital frame, which
+turns at n about e_n.
 
 The periodic solution x* = Phi_T(x*) is found by Newton's method on the flow over one period
-(scipy.optimize.root), and the monodromy matrix dPhi_T/dx by central differences of the flow at
-x*. Its eigenvalues mu are the Floquet multipliers: the libration's perturbations grow by
-max |mu| each orbit, at the rate ln(max |mu|) / T. With no current the small librations are the
-classic ones, sqrt(3) n in the plane and 2 n out of it (Beletsky & Levin 1993), all |mu| = 1;
-an inclined orbit with current pumps the out-of-plane motion (Pelaez, Lorenzini, Lopez-Rebollal
-& Ruiz 2000, "A new kind of dynamic instability in electrodynamic tethers", J. Astronaut. Sci.
-48(4), whose own growth-rate values are not reachable offline: the comparison with the package's
-simulation is in docs/libration-stability.md).
+(scipy.optimize.root), the monodromy matrix dPhi_T/dx by central differences of the flow at x*.
+Its eigenvalues mu are the Floquet multipliers: perturbations of the periodic libration grow by
+max |mu| an orbit, at the rate ln(max |mu|) / T. With no current the small librations are the
+classic ones, sqrt(3) n in the plane and 2 n out of it (Beletsky & Levin 1993), |mu| = 1.
+The periodic solution's own amplitude is reported too: a forcing at 2 n meets the out-of-plane
+libration at its own frequency, and the resonant response, bounded only by the libration's
+nonlinearity, can dwarf the growth of perturbations (docs/libration-stability.md). Peláez,
+Lorenzini, López-Rebollal & Ruiz 2000 ("A new kind of dynamic instability in electrodynamic
+tethers", J. Astronaut. Sci. 48(4)) analyse the same instability; their figures are not
+reachable offline, so the checks stand on the classic limits, the Jacobi integral and the
+simulated growth of a perturbation.
 """
 from __future__ import annotations
 
@@ -48,41 +52,126 @@ RTOL = 1e-11                 # flow integration (DOP853), relative
 ATOL = 1e-13                 # flow integration, absolute (rad, rad per scaled time)
 MONODROMY_STEP = 1e-6        # central-difference step of the monodromy matrix (rad)
 PERIODIC_TOL = 1e-10         # Newton on x(T) - x(0), scaled units
+# damping ratios on the way to the periodic solution: the out-of-plane libration's frequency,
+# 2 n, makes every free out-of-plane oscillation periodic too at small amplitude, so Newton on
+# the undamped flow alone may stop anywhere on that family; the damped problems' solutions are
+# unique and lead to the forced one
+DAMPING_PATH = (0.1, 0.01, 1e-3, 1e-4, 0.0)
+SQRT3 = math.sqrt(3.0)
 
 
 @dataclass(frozen=True)
-class BarOrbit:
-    """What the libration sees: the orbit, the field's strength there and the bar."""
+class Bar:
+    """The rigid bar on its orbit: what the libration's scaling needs."""
     semi_major_axis_m: float
     inclination_rad: float
-    field_T: float                   # B0 at the orbit radius
     inertia_kg_m2: float             # J, transverse, about the centre of mass
-    lever_m: float                   # s_I - s_cm, the current centroid's distance from the centre of mass
+    cm_from_emitter_m: float         # s_cm
     length_m: float
 
     @property
     def mean_motion_rad_s(self) -> float:
         return math.sqrt(C.MU_EARTH_M3_S2 / self.semi_major_axis_m ** 3)
 
-    def epsilon(self, current_A: float) -> float:
-        """The electrodynamic torque over J n^2 (the model's one forcing number)."""
-        n = self.mean_motion_rad_s
-        return self.lever_m * current_A * self.length_m * self.field_T / (self.inertia_kg_m2 * n * n)
 
-
-def bar_orbit(case, centroid_fraction: float = 0.5) -> BarOrbit:
-    """The case's orbit and rigid bar (rigid_bar.mass_properties), with the current's centroid at
-    ``centroid_fraction`` of the tether from the emitter (0.5: a uniform current)."""
-    from .magnetic import _igrf_at
+def bar_of(case) -> Bar:
+    """The case's orbit and rigid bar (rigid_bar.mass_properties)."""
     from .rigid_bar import mass_properties
-
     _, s_cm, inertia = mass_properties(case)
-    length = case.tether_total_length_m
+    return Bar(case.orbit.semi_major_axis_m, case.orbit.inclination_rad, inertia, s_cm, case.tether_total_length_m)
+
+
+@dataclass(frozen=True)
+class Forcing:
+    """The electrodynamic forcing held fixed along the orbit, as a Fourier series in the argument
+    of latitude u: k(u) = (s_I - s_cm) I L B(u) / (J n^2), orbital-frame components (r, t, n),
+    so that the torque per J n^2 on the bar's axis d is d x (d x k)."""
+    cos: np.ndarray                  # (harmonics + 1, 3)
+    sin: np.ndarray                  # (harmonics + 1, 3), row 0 unused
+
+    def at(self, u: float):
+        k0 = k1 = k2 = 0.0
+        for m in range(self.cos.shape[0]):
+            c, s = math.cos(m * u), math.sin(m * u)
+            k0 += self.cos[m, 0] * c + self.sin[m, 0] * s
+            k1 += self.cos[m, 1] * c + self.sin[m, 1] * s
+            k2 += self.cos[m, 2] * c + self.sin[m, 2] * s
+        return k0, k1, k2
+
+    @property
+    def size(self) -> float:
+        """The orbit-mean |k|, the forcing's size (the aligned dipole's epsilon)."""
+        us = np.linspace(0.0, 2.0 * math.pi, 64, endpoint=False)
+        return float(np.mean([math.sqrt(sum(c * c for c in self.at(u))) for u in us]))
+
+
+def dipole_forcing(epsilon: float, inclination_rad: float) -> Forcing:
+    """A centred dipole along the Earth's axis and a current held fixed: B over B0 in the orbital
+    frame is (-2 sin i sin u, sin i cos u, cos i), and k = epsilon B / B0 with
+    epsilon = (s_I - s_cm) I L B0 / (J n^2)."""
+    cos, sin = np.zeros((2, 3)), np.zeros((2, 3))
+    si = math.sin(inclination_rad)
+    sin[1, 0] = -2.0 * epsilon * si
+    cos[1, 1] = epsilon * si
+    cos[0, 2] = epsilon * math.cos(inclination_rad)
+    return Forcing(cos, sin)
+
+
+def dipole_epsilon(case, current_A: float, centroid_fraction: float = 0.5) -> float:
+    """epsilon of ``dipole_forcing`` for the case: the epoch's IGRF dipole strength
+    sqrt(g10^2 + g11^2 + h11^2) at the orbit's radius, a mean current, its centroid."""
+    from .magnetic import _igrf_at
+    bar = bar_of(case)
     g, h, _, _ = _igrf_at(case.epoch_jd)
-    b0_surface_T = 1e-9 * math.sqrt(g[0] ** 2 + g[1] ** 2 + h[1] ** 2)
-    a = case.orbit.semi_major_axis_m
-    return BarOrbit(a, case.orbit.inclination_rad, b0_surface_T * (C.R_EARTH_M / a) ** 3, inertia,
-                    centroid_fraction * length - s_cm, length)
+    b0_T = 1e-9 * math.sqrt(g[1] ** 2 + g[2] ** 2 + h[2] ** 2) * (C.R_EARTH_M / bar.semi_major_axis_m) ** 3
+    n = bar.mean_motion_rad_s
+    lever = centroid_fraction * bar.length_m - bar.cm_from_emitter_m
+    return lever * current_A * bar.length_m * b0_T / (bar.inertia_kg_m2 * n * n)
+
+
+def reference_forcing(case_spec, overrides=(), harmonics: int = 8, samples: int = 240) -> Forcing:
+    """The forcing the case's own models give along one orbit with the tether on the local vertical
+    (an ALV run of one period with the environment on: the field, the plasma, the OML current
+    under the case's current law, and the current's centroid from the rigid bar's table), fitted
+    by least squares with ``harmonics`` harmonics of u. The Earth's rotation and the Sun make the
+    real forcing drift from orbit to orbit; this holds the first orbit's."""
+    from . import rigid_bar as RB
+    from .case import load_case
+    from .forces import compose
+    from .kernels.attitude_rigid_bar import current_centroid
+    from .simulation import run_case
+
+    base = list(overrides) + ["tether.attitude=rigid_bar"]
+    bar_case = load_case(case_spec, base)
+    bar = bar_of(bar_case)
+    n = bar.mean_motion_rad_s
+    period_s = 2.0 * math.pi / n
+    run = run_case(case_spec, base + ["tether.attitude=alv", "environment.enabled=true",
+                                      f"simulation.duration_days={period_s / 86400.0!r}",
+                                      f"simulation.output_step_s={period_s / samples!r}"])
+    c = run.columns
+    ab = RB.attitude_block(bar_case, compose(bar_case))
+    sign = 1.0 if bar_case.tether.deployment == "up" else -1.0
+    r = np.stack([c["x_m"], c["y_m"], c["z_m"]], 1)
+    v = np.stack([c["vx_m_s"], c["vy_m_s"], c["vz_m_s"]], 1)
+    B = np.stack([c["Bx_T"], c["By_T"], c["Bz_T"]], 1)
+    F = np.stack([c["Fx_N"], c["Fy_N"], c["Fz_N"]], 1)
+    e_r = r / np.linalg.norm(r, axis=1)[:, None]
+    e_n = np.cross(r, v)
+    e_n /= np.linalg.norm(e_n, axis=1)[:, None]
+    e_t = np.cross(e_n, e_r)
+    uxb = np.cross(sign * e_r, B)
+    current = np.einsum("ij,ij->i", F, uxb) / (bar.length_m * np.maximum(np.einsum("ij,ij->i", uxb, uxb), 1e-300))
+    centroid = np.array([current_centroid(em, n0, ab) for em, n0 in zip(c["Em_V_m"], c["ne_m3"])])
+    scale = (centroid * bar.length_m - bar.cm_from_emitter_m) * current * bar.length_m / (bar.inertia_kg_m2 * n * n)
+    k = scale[:, None] * np.stack([np.einsum("ij,ij->i", B, e) for e in (e_r, e_t, e_n)], 1)
+    u = np.radians(c["argp_deg"] + c["ta_deg"])[:-1]            # one period: the last row repeats the first
+    basis = [np.ones_like(u)] + [f(m * u) for m in range(1, harmonics + 1) for f in (np.cos, np.sin)]
+    coef = np.linalg.lstsq(np.stack(basis, 1), k[:-1], rcond=None)[0]
+    cos, sin = np.zeros((harmonics + 1, 3)), np.zeros((harmonics + 1, 3))
+    cos[0] = coef[0]
+    cos[1:], sin[1:] = coef[1::2], coef[2::2]
+    return Forcing(cos, sin)
 
 
 def _frame_vectors(theta, phi):
@@ -95,10 +184,12 @@ def _frame_vectors(theta, phi):
     return d, d_theta, d_phi, d_theta_theta, d_theta_phi
 
 
-def libration_rhs(tau, x, epsilon, inclination_rad):
-    """d/dtau of x = (theta, phi, dtheta/dtau, dphi/dtau), tau = n t, in the orbital frame
-    (rotating at 1 about e_n in scaled time). Torque per J n^2: gravity gradient plus
-    epsilon d x (d x b), b the field over B0. Written out in components (a hot loop of the flow)."""
+def libration_rhs(tau, x, forcing, damping=0.0):
+    """d/dtau of x = (theta, phi, dtheta/dtau, dphi/dtau), tau = n t = u, in the orbital frame
+    (rotating at 1 about e_n in scaled time). Torque per J n^2: the gravity gradient's plus
+    d x (d x k(u)), k the ``Forcing``; ``damping`` (a ratio of the small librations' frequencies,
+    sqrt 3 and 2) only to single out the forced periodic solution (``floquet``). Written out in
+    components (the flow's hot loop)."""
     theta, phi, wt, wp = x
     ct, st, cp, sp = math.cos(theta), math.sin(theta), math.cos(phi), math.sin(phi)
     d0, d1, d2 = cp * ct, cp * st, sp                                  # d
@@ -107,13 +198,12 @@ def libration_rhs(tau, x, epsilon, inclination_rad):
     v0, v1, v2 = t0 * wt + p0 * wp, t1 * wt + p1 * wp, p2 * wp         # v_rel
     g0, g1, g2 = v0 - d1, v1 + d0, v2                                  # v_rel + Omega x d, Omega = e_n
     w0, w1, w2 = d1 * g2 - d2 * g1, d2 * g0 - d0 * g2, d0 * g1 - d1 * g0   # w = d x d'_inertial
-    si = math.sin(inclination_rad)
-    b0, b1, b2 = -2.0 * si * math.sin(tau), si * math.cos(tau), math.cos(inclination_rad)
+    b0, b1, b2 = forcing.at(tau)
     db = d0 * b0 + d1 * b1 + d2 * b2
-    # torque: 3 (d . e_r) d x e_r + epsilon d x (d x b) = 3 d0 (0, d2, -d1) + epsilon ((d.b) d - b)
-    m0 = epsilon * (db * d0 - b0)
-    m1 = 3.0 * d0 * d2 + epsilon * (db * d1 - b1)
-    m2 = -3.0 * d0 * d1 + epsilon * (db * d2 - b2)
+    # torque: 3 (d . e_r) d x e_r + d x (d x k) = 3 d0 (0, d2, -d1) + (d.k) d - k
+    m0 = db * d0 - b0
+    m1 = 3.0 * d0 * d2 + db * d1 - b1
+    m2 = -3.0 * d0 * d1 + db * d2 - b2
     ww = w0 * w0 + w1 * w1 + w2 * w2
     # d'' inertial = M x d - |w|^2 d; less the transport terms 2 Omega x v_rel + Omega x (Omega x d)
     # and the chart's velocity terms d_tt wt^2 + 2 d_tp wt wp - d wp^2
@@ -123,19 +213,20 @@ def libration_rhs(tau, x, epsilon, inclination_rad):
     a0 = (m1 * d2 - m2 * d1) - ww * d0 + 2.0 * v1 + d0 - c0
     a1 = (m2 * d0 - m0 * d2) - ww * d1 - 2.0 * v0 + d1 - c1
     a2 = (m0 * d1 - m1 * d0) - ww * d2 - c2
-    return [wt, wp, (a0 * t0 + a1 * t1) / (cp * cp), a0 * p0 + a1 * p1 + a2 * p2]
+    return [wt, wp, (a0 * t0 + a1 * t1) / (cp * cp) - 2.0 * damping * SQRT3 * wt,
+            a0 * p0 + a1 * p1 + a2 * p2 - 4.0 * damping * wp]
 
 
-def flow(x0, epsilon, inclination_rad, tau_end=2.0 * math.pi, tau_start=0.0, **kw):
+def flow(x0, forcing: Forcing, tau_end=2.0 * math.pi, tau_start=0.0, damping=0.0, **kw):
     """The libration state after tau_end - tau_start (scaled time) from x0 at tau_start."""
     sol = solve_ivp(libration_rhs, (tau_start, tau_end), np.asarray(x0, float), method="DOP853", rtol=RTOL,
-                    atol=ATOL, args=(epsilon, inclination_rad), **kw)
+                    atol=ATOL, args=(forcing, damping), **kw)
     if not sol.success:
         raise RuntimeError(f"libration flow failed: {sol.message}")
     return sol
 
 
-def jacobi_integral(x, inclination_rad=0.0):
+def jacobi_integral(x):
     """With no current, the energy of the relative motion in the orbital frame (per J n^2) is
     conserved: 1/2 |v_rel|^2 - 1/2 |Omega x d|^2 - 3/2 (d . e_r)^2."""
     d, d_t, d_p, _, _ = _frame_vectors(x[0], x[1])
@@ -156,40 +247,62 @@ class Floquet:
         return math.log(abs(self.multipliers[0]))
 
 
-def floquet(epsilon: float, inclination_rad: float, guess=None) -> Floquet:
+def floquet(forcing: Forcing, guess=None) -> Floquet:
     """The periodic libration and its Floquet multipliers for one forcing."""
     period = 2.0 * math.pi
-    x0 = np.zeros(4) if guess is None else np.asarray(guess, float)
-    found = root(lambda x: flow(x, epsilon, inclination_rad).y[:, -1] - x, x0, method="hybr",
-                 options={"xtol": PERIODIC_TOL})
-    x_star = found.x
-    orbit = flow(x_star, epsilon, inclination_rad, period, t_eval=np.linspace(0.0, period, 129))
+    x_star = np.zeros(4) if guess is None else np.asarray(guess, float)
+    for damping in DAMPING_PATH if guess is None else (0.0,):
+        found = root(lambda x: flow(x, forcing, damping=damping).y[:, -1] - x, x_star, method="hybr",
+                     options={"xtol": PERIODIC_TOL})
+        x_star = found.x
+    orbit = flow(x_star, forcing, period, t_eval=np.linspace(0.0, period, 129))
     residual = float(np.linalg.norm(orbit.y[:, -1] - x_star))
     monodromy = np.empty((4, 4))
     for k in range(4):
         step = np.zeros(4)
         step[k] = MONODROMY_STEP
-        plus = flow(x_star + step, epsilon, inclination_rad).y[:, -1]
-        minus = flow(x_star - step, epsilon, inclination_rad).y[:, -1]
+        plus = flow(x_star + step, forcing).y[:, -1]
+        minus = flow(x_star - step, forcing).y[:, -1]
         monodromy[:, k] = (plus - minus) / (2.0 * MONODROMY_STEP)
     mu = np.linalg.eigvals(monodromy)
     amplitude = (float(np.max(np.abs(orbit.y[0]))), float(np.max(np.abs(orbit.y[1]))))
     return Floquet(x_star, mu[np.argsort(-np.abs(mu))], residual, amplitude)
 
 
-def stability_table(orbit: BarOrbit, inclinations_deg, currents_A) -> list[dict]:
+FORCINGS = ("reference", "dipole")
+
+
+def case_forcing(case_spec, overrides, inclination_deg: float, current_A: float, kind: str = "reference",
+                 centroid_fraction: float = 0.5) -> tuple[Forcing, float]:
+    """(forcing, orbital period s) of the case at an inclination and current: ``reference`` runs the
+    case's own models for one orbit with the emitter current capped at ``current_A``
+    (electric.control = current_limit); ``dipole`` holds a mean current ``current_A`` in the
+    aligned dipole's field."""
+    from .case import load_case
+    sets = list(overrides) + [f"orbit.inclination_deg={inclination_deg!r}"]
+    if kind == "reference":
+        sets += ["electric.control=current_limit", f"electric.current_limit_A={current_A!r}"]
+        forcing = reference_forcing(case_spec, sets)
+    else:
+        case = load_case(case_spec, sets)
+        forcing = dipole_forcing(dipole_epsilon(case, current_A, centroid_fraction), case.orbit.inclination_rad)
+    bar = bar_of(load_case(case_spec, sets))
+    return forcing, 2.0 * math.pi / bar.mean_motion_rad_s
+
+
+def stability_table(case_spec, overrides, inclinations_deg, currents_A, kind="reference",
+                    centroid_fraction=0.5) -> list[dict]:
     """Rows of the growth rate against inclination and current (units in the keys)."""
     rows = []
-    period_s = 2.0 * math.pi / orbit.mean_motion_rad_s
     for current in currents_A:
         guess = None
         for inc_deg in inclinations_deg:
-            eps = orbit.epsilon(current)
-            result = floquet(eps, math.radians(inc_deg), guess)
+            forcing, period_s = case_forcing(case_spec, overrides, inc_deg, current, kind, centroid_fraction)
+            result = floquet(forcing, guess)
             guess = result.periodic_state if result.residual < 1e-6 else None
             growth = result.growth_per_orbit
             rows.append({
-                "inclination_deg": float(inc_deg), "current_A": float(current), "epsilon": eps,
+                "inclination_deg": float(inc_deg), "current_A": float(current), "forcing_size": forcing.size,
                 "max_multiplier": float(abs(result.multipliers[0])),
                 "growth_per_orbit": growth, "growth_rate_1_s": growth / period_s,
                 "e_folding_days": (period_s / growth / 86400.0) if growth > 1e-9 else math.inf,
@@ -200,7 +313,7 @@ def stability_table(orbit: BarOrbit, inclinations_deg, currents_A) -> list[dict]
     return rows
 
 
-COLUMNS = ("inclination_deg", "current_A", "epsilon", "max_multiplier", "growth_per_orbit", "growth_rate_1_s",
+COLUMNS = ("inclination_deg", "current_A", "forcing_size", "max_multiplier", "growth_per_orbit", "growth_rate_1_s",
            "e_folding_days", "theta_periodic_amplitude_deg", "phi_periodic_amplitude_deg", "periodic_residual")
 
 
@@ -223,15 +336,18 @@ def parse_values(spec: str, option: str) -> list[float]:
     return values
 
 
-def write_stability(case, inclinations_deg, currents_A, outdir, centroid_fraction=0.5):
-    """stability.csv (one row per inclination and current) and stability.png (growth per orbit
-    against inclination, one line per current) in ``outdir``; returns the two paths."""
+def write_stability(case_spec, overrides, inclinations_deg, currents_A, outdir, kind="reference",
+                    centroid_fraction=0.5):
+    """stability.csv (one row per inclination and current) and stability.png (growth per orbit and
+    the periodic libration's amplitude against inclination, one line per current) in ``outdir``;
+    returns the two paths and the rows."""
     import csv
     from pathlib import Path
 
     from .figure_style import pyplot, save
-    orbit = bar_orbit(case, centroid_fraction)
-    rows = stability_table(orbit, inclinations_deg, currents_A)
+    from .case import load_case
+    case = load_case(case_spec, overrides)
+    rows = stability_table(case_spec, overrides, inclinations_deg, currents_A, kind, centroid_fraction)
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     table = out / "stability.csv"
@@ -239,16 +355,22 @@ def write_stability(case, inclinations_deg, currents_A, outdir, centroid_fractio
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
-    fig, ax = pyplot().subplots(layout="constrained")
+    fig, (ax, amp) = pyplot().subplots(2, 1, sharex=True, layout="constrained")
     for current in currents_A:
         mine = [r for r in rows if r["current_A"] == current]
-        ax.plot([r["inclination_deg"] for r in mine], [r["growth_per_orbit"] for r in mine], marker="o",
-                label=f"{current:g} A")
-    ax.set_xlabel("inclination (deg)")
-    ax.set_ylabel("libration growth, ln max|multiplier| per orbit")
-    ax.set_title(f"{case.name}: rigid-bar libration, Floquet (current centroid at {centroid_fraction:g} L)")
+        inc = [r["inclination_deg"] for r in mine]
+        ax.plot(inc, [r["growth_per_orbit"] for r in mine], marker="o", label=f"{current:g} A")
+        amp.plot(inc, [r["phi_periodic_amplitude_deg"] for r in mine], marker="o", label=f"{current:g} A, out of plane")
+        amp.plot(inc, [r["theta_periodic_amplitude_deg"] for r in mine], marker="x", ls="--", color=amp.lines[-1].get_color(),
+                 label=f"{current:g} A, in plane")
+    ax.set_ylabel("growth, ln max|multiplier| per orbit")
+    what = "emitter current capped at" if kind == "reference" else "mean current (aligned dipole)"
+    ax.set_title(f"{case.name}: rigid-bar libration about its periodic solution (Floquet); {what}")
     ax.axhline(0.0, color="0.5", lw=0.8)
-    ax.legend(title="mean current")
+    ax.legend(title="current")
+    amp.set_ylabel("periodic libration amplitude (deg)")
+    amp.set_xlabel("inclination (deg)")
+    amp.legend(ncol=2)
     figure = out / "stability.png"
     save(fig, figure)
     return table, figure, rows

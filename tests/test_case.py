@@ -185,3 +185,13 @@ def test_targets_without_physical_sense_are_refused(key, value, reason):
     with pytest.raises(CaseError, match=reason) as err:
         load_case("EM1-tape", {key: value})
     assert key in str(err.value)
+
+
+def test_a_case_loads_again_from_its_recorded_overrides():
+    # Reference: the case itself: its recorded --set text read back gives the same values
+    # (a bool override was recorded as Python's "False", which is not TOML, and refused)
+    case = load_case("PER1", ["perturbations.drag=false", ("environment.enabled", True), "orbit.eccentricity=0",
+                              "tether.attitude=rigid_bar"])
+    again = load_case(case.path, list(case.overrides))
+    assert again.values == case.values and again.overrides == case.overrides
+    assert edt.run_case(case, ["simulation.duration_days=0.001"]).summary["simulated_days"] == pytest.approx(0.001)

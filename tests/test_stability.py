@@ -14,7 +14,7 @@ def test_without_current_the_multipliers_are_the_classic_small_librations():
     # Reference: the dumbbell's small librations on a circular orbit, sqrt(3) n in the plane and
     # 2 n out of it (Beletsky & Levin 1993): |mu| = 1, in-plane mu = exp(+-i 2 pi sqrt 3), out of
     # plane mu = exp(+-i 4 pi) = 1
-    result = S.floquet(0.0, math.radians(60.0))
+    result = S.floquet(S.dipole_forcing(0.0, math.radians(60.0)))
     np.testing.assert_allclose(np.abs(result.multipliers), 1.0, atol=1e-6)
     angles = sorted(np.angle(result.multipliers))
     in_plane = math.remainder(2.0 * math.pi * math.sqrt(3.0), 2.0 * math.pi)
@@ -27,7 +27,7 @@ def test_the_libration_equations_conserve_the_jacobi_integral_without_current():
     # Reference: with no current the torque is the gravity gradient's, conservative in the
     # orbital frame: the Jacobi integral holds along a large libration (theta 30 deg, phi 20 deg)
     x0 = [math.radians(30.0), math.radians(20.0), 0.1, -0.2]
-    sol = S.flow(x0, 0.0, 0.7, tau_end=5 * 2.0 * math.pi, t_eval=np.linspace(0.0, 10 * math.pi, 200))
+    sol = S.flow(x0, S.dipole_forcing(0.0, 0.7), tau_end=5 * 2.0 * math.pi, t_eval=np.linspace(0.0, 10 * math.pi, 200))
     energy = [S.jacobi_integral(sol.y[:, k]) for k in range(sol.y.shape[1])]
     assert np.ptp(energy) < 1e-9 * abs(energy[0])
     assert np.ptp(sol.y[1]) > 0.5                   # a large motion, out of the plane too
@@ -37,12 +37,12 @@ def test_the_floquet_growth_rate_is_the_simulated_growth_of_a_small_perturbation
     # Reference: the nonlinear flow from the periodic solution plus a 1e-7 rad perturbation:
     # the perturbation grows by the largest multiplier's modulus per orbit while it stays linear
     inclination = math.radians(60.0)
-    eps = S.bar_orbit(edt.load_case("PER1")).epsilon(1.0)
-    result = S.floquet(eps, inclination)
+    forcing = S.dipole_forcing(S.dipole_epsilon(edt.load_case("PER1"), 1.0), inclination)
+    result = S.floquet(forcing)
     assert result.growth_per_orbit > 0.005 and result.residual < 1e-10
     orbits = 80             # the unstable pair turns by 0.04 rad an orbit: the fit spans 60 orbits
     start = result.periodic_state + 1e-7 * np.array([1.0, -0.5, 0.3, 0.8])
-    sol = S.flow(start, eps, inclination, tau_end=orbits * 2.0 * math.pi,
+    sol = S.flow(start, forcing, tau_end=orbits * 2.0 * math.pi,
                  t_eval=2.0 * math.pi * np.arange(orbits + 1))
     # the periodic solution returns to itself every orbit, so the deviation is x(kT) - x*
     size = np.log(np.linalg.norm(sol.y - result.periodic_state[:, None], axis=0))
@@ -51,8 +51,56 @@ def test_the_floquet_growth_rate_is_the_simulated_growth_of_a_small_perturbation
     assert np.exp(size[-1]) < 1e-4                  # still linear
 
 
+def test_the_periodic_libration_is_the_linear_forced_response_for_a_small_torque():
+    # Reference: linear theory. For d near e_r the aligned dipole's torque is -eps (b_t e_t + b_n e_n),
+    # which turns d by (M x d): theta'' + 3 theta = -eps cos i (a constant offset) and
+    # phi'' + 4 phi = eps sin i cos u, so theta* = -eps cos i / 3 and phi* = eps sin i cos u / 3
+    # (the damped path of floquet singles this one out of the 2 n free oscillations, also periodic)
+    eps, inclination = 1e-3, math.radians(50.0)
+    result = S.floquet(S.dipole_forcing(eps, inclination))
+    assert result.amplitude_rad[0] == pytest.approx(eps * math.cos(inclination) / 3.0, rel=2e-3)
+    assert result.amplitude_rad[1] == pytest.approx(eps * math.sin(inclination) / 3.0, rel=2e-3)
+    assert result.periodic_state[1] == pytest.approx(eps * math.sin(inclination) / 3.0, rel=2e-3)
+    assert result.periodic_state[0] == pytest.approx(-eps * math.cos(inclination) / 3.0, rel=2e-3)
+
+
+def test_the_reference_forcing_is_the_rigid_bar_torque_of_the_case_along_its_orbit():
+    # Reference: the rigid bar's compiled right-hand side (kernels/attitude_rigid_bar.evaluate), fed
+    # the reference run's own orbit with the bar on the local vertical and turning with the orbital
+    # frame (theta = phi = 0, inertial rates p = 0, q = n). There the angular accelerations are
+    # theta'' = q' and phi'' = -p' (circular orbit, no gravity-gradient torque on the vertical), and
+    # the Floquet model's, from the fitted forcing, must be the same torque
+    from edt_exudyn import simulation
+    from edt_exudyn.context import build_context
+    from edt_exudyn.kernels import layout as L
+    from edt_exudyn.kernels.attitude_rigid_bar import evaluate
+    sets = ["electric.control=current_limit", "electric.current_limit_A=0.3", "perturbations.drag=false",
+            "perturbations.gravity=kepler", "orbit.eccentricity=0"]
+    # the plasma's day-night edge is sharp: 24 harmonics follow it within the 3 % below (the default 8: ~7 %)
+    forcing = S.reference_forcing("PER1", sets, harmonics=24)
+    case = edt.load_case("PER1", sets + ["tether.attitude=rigid_bar"])
+    n = S.bar_of(case).mean_motion_rad_s
+    alv = simulation.run_case("PER1", sets + ["simulation.duration_days=0.06", "simulation.output_step_s=240"])
+    ctx = build_context(case)
+    scale = ctx.blocks[L.BLK_ATTITUDE][L.ATT_STATE_SCALE]
+    c = alv.columns
+    package, model = [], []
+    for k in range(c["t_s"].size):
+        y = np.array([c["x_m"][k], c["y_m"][k], c["z_m"][k], c["vx_m_s"][k], c["vy_m_s"][k], c["vz_m_s"][k],
+                      0.0, 0.0, 0.0, scale * n])
+        dy = np.empty(10)
+        evaluate(float(c["t_s"][k]), y, ctx.blocks, dy)
+        package.append((dy[9] / scale, -dy[8] / scale))
+        u = math.radians(c["argp_deg"][k] + c["ta_deg"][k])
+        model.append(tuple(n * n * a for a in S.libration_rhs(u, [0.0, 0.0, 0.0, 0.0], forcing)[2:]))
+    package, model = np.array(package), np.array(model)
+    assert np.abs(package[:, 1]).max() > 1e-9                     # an out-of-plane torque, rad/s^2
+    np.testing.assert_allclose(model, package, atol=0.03 * np.abs(package).max())
+
+
 def test_stability_command_writes_the_table_and_refuses_bad_input(tmp_path, capsys):
-    assert cli.main(["stability", "PER1", "--inclination", "0,60", "--current", "0.5", "-o", str(tmp_path)]) == 0
+    assert cli.main(["stability", "PER1", "--inclination", "0,60", "--current", "0.5", "--forcing", "dipole",
+                     "-o", str(tmp_path)]) == 0
     rows = (tmp_path / "PER1" / "stability.csv").read_text().splitlines()
     assert rows[0].split(",") == list(S.COLUMNS) and len(rows) == 3
     assert (tmp_path / "PER1" / "stability.png").stat().st_size > 0
