@@ -28,7 +28,7 @@ from pathlib import Path
 from .errors import CaseError
 
 # (label, case, overrides): spans chosen for ~0.5-2 s of CPU time a run on a 2-core machine
-WORKLOADS = (
+WORKLOADS: tuple[tuple[str, str, dict], ...] = (
     ("OPE1, 100 days", "OPE1", {"simulation.duration_days": 100.0}),
     ("OPE9, 30 days", "OPE9", {"simulation.duration_days": 30.0}),
     ("PER1, the whole deorbit", "PER1", {}),
@@ -110,7 +110,7 @@ def bench_against(revision: str, rounds: int):
     cache_root.mkdir(parents=True, exist_ok=True)
     other_tree = source_tree(revision, cache_root)
     sides = {"A": (this_tree, cache_root), "B": (other_tree, _cache_of(other_tree, this_tree, cache_root))}
-    cpu = {"A": [], "B": []}
+    cpu: dict[str, list] = {"A": [], "B": []}
     for i in range(max(1, rounds)):
         for side in ("AB" if i % 2 == 0 else "BA"):
             tree, cache = sides[side]

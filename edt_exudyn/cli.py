@@ -241,6 +241,29 @@ def cmd_campaign(args):
     return 1 if failed or campaign["failures"] or (comparison and comparison["flagged"]) else 0
 
 
+def cmd_space_weather(args):
+    import numpy as np
+
+    from . import space_weather as spw
+    from .case import _parse_epoch, julian_date
+    if not args.days > 0 or not np.isfinite(args.days):
+        raise CaseError("DAYS", str(args.days), "must be a number of days > 0")
+    jd0 = julian_date(_parse_epoch("EPOCH", args.epoch))
+    try:
+        sw = spw.from_celestrak_csv(args.file) if args.file else spw.shipped_record()
+        sw.check_covers(jd0, jd0 + args.days)
+    except spw.SpaceWeatherError as exc:
+        raise CaseError(args.file or "environment.space_weather", args.epoch, str(exc)) from None
+    print(f"space weather from {sw.path}")
+    print(f"{'date (UTC)':10s} {'F10.7 prev-day sfu':>18s} {'F10.7 81-day sfu':>16s} {'Ap':>5s}  ap 3-hourly (00-03 UT first)  source")
+    for day in range(int(spw.day_number(jd0)), int(spw.day_number(jd0 + args.days - 1e-9)) + 1):
+        v = sw.at(day + spw.JD_UNIX_EPOCH)
+        source = spw.SOURCES[int(sw.source[day - sw.first_day])]
+        print(f"{spw._day_str(day):10s} {v.f107_daily_sfu:18.1f} {v.f107_81day_sfu:16.1f} {v.ap_daily:5.0f}  "
+              f"{' '.join(f'{a:3.0f}' for a in v.ap_3h or ())}  {source}")
+    return 0
+
+
 def cmd_stability(args):
     from .case import load_case
     from .stability import parse_values, write_stability
@@ -317,6 +340,12 @@ def build_parser():
                     help="drag: run (or reuse) the case without the Lorentz force beside the run and draw it, "
                          "with the deorbit-time gain")
     pl.set_defaults(func=cmd_plot)
+    swp = sub.add_parser("space-weather", help="print the space-weather indices a run would use, day by day "
+                                               "(the shipped CelesTrak record and its predictions, or a file)")
+    swp.add_argument("epoch", metavar="EPOCH", help="UTC start, ISO 8601 (e.g. 2027-01-01T00:00:00Z)")
+    swp.add_argument("days", metavar="DAYS", nargs="?", type=float, default=1.0, help="days to print (default 1)")
+    swp.add_argument("--file", default=None, help="a CelesTrak-format CSV instead of the shipped record")
+    swp.set_defaults(func=cmd_space_weather)
     st = sub.add_parser("stability", help="rigid-bar libration: Floquet multipliers and growth rate against "
                                           "inclination and current; writes OUTDIR/NAME/stability.csv and .png")
     st.add_argument("case", nargs="?", help=f"case name or TOML path; default {DEFAULT_CASE}")

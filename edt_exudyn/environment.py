@@ -21,14 +21,38 @@ import numpy as np
 from . import space_weather as spw
 from .errors import CaseError
 
+def space_weather_source(case) -> str:
+    """constant, record or file (a file given with the default constant is read as file)."""
+    env = case.environment
+    return "file" if env.space_weather == "constant" and env.space_weather_file else env.space_weather
+
+
+def space_weather_key(case) -> str:
+    """The case key an error in the space weather names."""
+    return "environment.space_weather_file" if space_weather_source(case) == "file" else "environment.space_weather"
+
+
 def space_weather(case):
     env = case.environment
-    if env.space_weather_file:
-        try:
+    source = space_weather_source(case)
+    try:
+        if source == "file":
             return spw.from_celestrak_csv(env.space_weather_file)
-        except spw.SpaceWeatherError as exc:
-            raise CaseError(case.path, "environment.space_weather_file", str(exc)) from None
+        if source == "record":
+            return spw.shipped_record()
+    except spw.SpaceWeatherError as exc:
+        raise CaseError(case.path, space_weather_key(case), str(exc)) from None
     return spw.SpaceWeather(env.f107_sfu, env.f107_81day_sfu, env.ap, tuple(env.ap_3h))
+
+
+def space_weather_summary(case, sw, jd_start: float, jd_end: float) -> dict:
+    """summary.json's space_weather: the source, and for a record or file the days each kind of
+    value covered (observed, daily or monthly predicted)."""
+    out: dict = {"source": space_weather_source(case)}
+    if isinstance(sw, spw.SpaceWeatherHistory):
+        out["file"] = sw.path
+        out["days"] = sw.sources_over(jd_start, jd_end)
+    return out
 
 
 def _span_jd(case):
@@ -67,7 +91,8 @@ class DensityTables:
         try:        # a file that does not cover the run is an input error before anything runs
             self.sw.check_covers(jd0, jd1)
         except spw.SpaceWeatherError as exc:
-            raise CaseError(case.path, "environment.space_weather_file", str(exc)) from None
+            raise CaseError(case.path, space_weather_key(case), str(exc)) from None
+        self.space_weather_key = space_weather_key(case)
         self.iono = ElectronDensityTable(jd0, self.sw, jd_end=jd1)
         self.atmo = (NeutralDensityTable(jd0, self.sw, version=self.msis_version, jd_end=jd1)
                      if (p.drag or p.tether_drag) else None)
@@ -84,7 +109,7 @@ class DensityTables:
             iono = self.iono.window(t0_s, t1_s, stop)
             atmo = self.atmo.window(t0_s, t1_s, stop) if self.atmo is not None else self._zero_rho
         except spw.SpaceWeatherError as exc:
-            key = "environment.space_weather_file" if isinstance(self.sw, spw.SpaceWeatherHistory) else "environment"
+            key = self.space_weather_key if isinstance(self.sw, spw.SpaceWeatherHistory) else "environment"
             raise CaseError(self.case_path, key, str(exc)) from None
         valid = min(t.bracket(t0_s, t1_s)[1] for t in self.tables)
         return iono, atmo, valid

@@ -176,6 +176,10 @@ def run_case(case, overrides=(), *, progress=None, stream=None) -> Result:
         "final_state": {k: float(v[-1]) for k, v in cols.items()},
         "resumed": stream is not None and stream.resume_state is not None,
     }
+    from .environment import DensityTables, space_weather_summary
+    if isinstance(ctx.tables, DensityTables):
+        summary["space_weather"] = space_weather_summary(case, ctx.tables.sw, case.epoch_jd,
+                                                         case.epoch_jd + float(traj.t_s[-1]) / C.SECONDS_PER_DAY)
     if model.summary is not None:
         summary.update(model.summary(cols))
     return Result(case, cols, summary, traj.arrays)

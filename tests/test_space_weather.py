@@ -156,3 +156,84 @@ def test_a_table_anchor_with_non_finite_values_is_refused(monkeypatch):
     monkeypatch.setattr(table, "anchor_source", lambda day: (inputs, lambda stop: np.array([0.0, -np.inf, np.nan])))
     with pytest.raises(spw.SpaceWeatherError, match="non-finite or non-positive"):
         table.window(0.0, 60.0)
+
+
+# ------------------------------------------------------------ the shipped CelesTrak record (issue 25)
+def _record_lines(block):
+    """The record's data lines of one block, split on whitespace (an independent reading of the
+    CelesTrak text format: observed and daily-predicted lines end with F10.7 obs, Ctr81 obs, Lst81 obs)."""
+    lines, inside = [], False
+    for line in spw.record_path().read_text().splitlines():
+        if line.startswith(f"BEGIN {block}"):
+            inside = True
+        elif line.startswith(f"END {block}"):
+            break
+        elif inside:
+            lines.append(line.split())
+    return lines
+
+
+def _csv_of_record(path, first, last):
+    """The record's observed days first..last written in the CSV format a user would give."""
+    rows = []
+    for t in _record_lines("OBSERVED"):
+        date = f"{t[0]}-{t[1]}-{t[2]}"
+        if first <= date <= last:
+            aps = ",".join(t[14:22])
+            rows.append(f"{date},{t[3]},{t[4]},{','.join(t[5:13])},{t[13]},{aps},{t[22]},{t[23]},{t[24]},{t[25]},"
+                        f"{t[-3]},{t[26]},OBS,{t[-2]},{t[-1]},{t[28]},{t[29]}")
+    path.write_text("\n".join([HEADER] + rows) + "\n")
+    return path
+
+
+def test_the_record_reads_celestrak_s_observed_and_predicted_values():
+    # Reference: the record's own lines read independently (whitespace split), and the benchmark's
+    # indices, which are CelesTrak's 2000-01-01
+    record = spw.shipped_record()
+    assert record.at(JD_2000 + 0.5) == spw.BENCHMARK_2000
+    observed = {f"{t[0]}-{t[1]}-{t[2]}": t for t in _record_lines("OBSERVED")}
+    for date in ("1989-03-13", "2003-10-29", "2024-05-10"):             # storms and quiet days alike
+        t = observed[date]
+        day = spw.to_jd(np.datetime64(date)) + 0.5
+        v = record.at(day)
+        assert v.ap_3h == tuple(float(a) for a in t[14:22]) and v.ap_daily == float(t[22])
+        assert v.f107_81day_sfu == float(t[-2])
+        assert record.source[int(spw.day_number(day)) - record.first_day] == spw.SOURCES.index("observed")
+    # a predicted month: every day takes its F10.7 and 81-day mean, source monthly_predicted
+    month = next(t for t in _record_lines("MONTHLY_PREDICTED") if t[0] == "2027" and t[1] == "03")
+    for d in ("2027-03-02", "2027-03-31"):
+        day = spw.to_jd(np.datetime64(d)) + 0.5
+        v = record.at(day)
+        assert (v.f107_daily_sfu, v.f107_81day_sfu) == (float(month[-3]), float(month[-2]))
+        assert spw.SOURCES[record.source[int(spw.day_number(day)) - record.first_day]] == "monthly_predicted"
+        # the daily ap profile: the median observed Ap at this 81-day F10.7 (+-10 sfu), flat in the day
+        near = [float(t[22]) for t in observed.values() if abs(float(t[-2]) - v.f107_81day_sfu) <= 10.0]
+        assert v.ap_daily == np.median(near) and set(v.ap_3h) == {v.ap_daily}
+
+
+def test_the_record_at_a_past_epoch_equals_the_same_days_given_as_a_file(tmp_path):
+    # Reference: the same CelesTrak days as a user's CSV file: a run bit for bit equal
+    from edt_exudyn.simulation import run_case
+    csv_path = _csv_of_record(tmp_path / "SW-2003.csv", "2003-10-25", "2003-11-02")
+    common = {"case.epoch": "2003-10-28T06:00:00Z", "simulation.duration_days": 0.05,
+              "simulation.output_step_s": 120.0}
+    by_record = run_case("OPE9", dict(common, **{"environment.space_weather": "record"}))
+    by_file = run_case("OPE9", dict(common, **{"environment.space_weather": "file",
+                                               "environment.space_weather_file": str(csv_path)}))
+    assert by_record.summary["space_weather"]["source"] == "record"
+    assert by_record.summary["space_weather"]["days"] == {"observed": 2}     # MSIS's previous day too
+    assert by_file.summary["space_weather"]["source"] == "file"
+    for k in by_file.columns:
+        np.testing.assert_array_equal(by_record.columns[k], by_file.columns[k], err_msg=k)
+
+
+def test_an_epoch_outside_the_record_is_refused_naming_its_span(capsys):
+    from edt_exudyn import cli
+    assert cli.main(["run", "DEORBIT-2027", "--set", "case.epoch=1950-01-01T00:00:00Z", "-o", "/nonexistent"]) == 2
+    err = capsys.readouterr().err
+    assert "environment.space_weather" in err and "1957-10-01 to 2041-10-31" in err and err.count("\n") == 1, err
+    assert cli.main(["space-weather", "2045-01-01T00:00:00Z"]) == 2
+    assert "2041-10-31" in capsys.readouterr().err
+    assert cli.main(["space-weather", "2027-03-01T00:00:00Z", "2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[2].startswith("2027-03-01") and out[3].startswith("2027-03-02") and out[3].endswith("monthly_predicted")
