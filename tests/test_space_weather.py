@@ -237,3 +237,16 @@ def test_an_epoch_outside_the_record_is_refused_naming_its_span(capsys):
     assert cli.main(["space-weather", "2027-03-01T00:00:00Z", "2"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[2].startswith("2027-03-01") and out[3].startswith("2027-03-02") and out[3].endswith("monthly_predicted")
+
+
+def test_the_2027_deorbit_case_runs_on_the_monthly_predictions():
+    # Reference: the record's own 2027 months (read as text) and the summary's count of days
+    from edt_exudyn.simulation import run_case
+    result = run_case("DEORBIT-2027", {"simulation.duration_days": 0.02, "simulation.output_step_s": 300.0})
+    assert result.summary["space_weather"] == {"source": "record", "file": str(spw.record_path()),
+                                               "days": {"monthly_predicted": 2}}
+    january = next(t for t in _record_lines("MONTHLY_PREDICTED") if t[0] == "2027" and t[1] == "01")
+    v = spw.shipped_record().at(spw.to_jd(np.datetime64("2027-01-01")) + 0.01)
+    assert v.f107_81day_sfu == float(january[-2])
+    december = next(t for t in _record_lines("MONTHLY_PREDICTED") if t[0] == "2026" and t[1] == "12")
+    assert v.f107_daily_sfu == float(december[-3])          # MSIS's previous day: 2026-12-31
