@@ -7,7 +7,8 @@ children alternate, A B, B A, A B, ..., so a change of the machine's load falls 
 alike. A child first runs every workload once untimed (kernels and tables loaded), then times
 one run of each with ``time.process_time`` (CPU time of one thread: less noisy than wall time
 on a shared machine). The figure is the median, over the rounds, of each round's CPU-time
-ratio B / A: above 1 means this package is faster than REV.
+ratio B / A: above 1 means this package is faster than REV. The ratio of the two sides' fastest
+runs is printed beside it (on a loaded machine the least disturbed runs).
 
 The workloads are those the one-engine issue names: OPE1, OPE9, PER1, EM1-tape, the rigid bar
 and the 20-element chain, each over a short span through the public ``edt.run_case``, which
@@ -121,7 +122,8 @@ def bench_against(revision: str, rounds: int):
         b = [r[k][0] for r in cpu["B"]]
         days_a, days_b = cpu["A"][0][k][1], cpu["B"][0][k][1]
         ratio = statistics.median(bk / ak for ak, bk in zip(a, b))
+        best = min(b) / min(a)          # the fastest runs: the least disturbed by the machine's load
         rows.append((f"{label}: {days_a / statistics.median(a):,.3g} sim days per CPU s over {days_a:.4g} days (B: "
-                     f"{days_b / statistics.median(b):,.3g} over {days_b:.4g})", f"B/A CPU-time ratio {ratio:.3f}"))
+                     f"{days_b / statistics.median(b):,.3g} over {days_b:.4g})", f"B/A CPU-time ratio {ratio:.3f} (of the fastest runs {best:.3f})"))
     rows.append((f"rounds of alternating child processes (A this package, B {revision})", f"{rounds}"))
     return rows
