@@ -218,5 +218,5 @@ def test_bench_against_its_own_tree_times_both_sides_alike(monkeypatch):
     for label, figure in rows[:1]:
         span_a, span_b = (float(x.split(" over ")[1].split()[0].rstrip(")")) for x in label.split(" (B: "))
         assert span_a == span_b > 0.0, label
-        ratio = float(figure.split()[4])
+        ratio = float(figure.split()[3])
         assert 0.3 < ratio < 3.0, (label, figure)           # wide: two processes on a loaded machine
