@@ -241,6 +241,52 @@ def cmd_campaign(args):
     return 1 if failed or campaign["failures"] or (comparison and comparison["flagged"]) else 0
 
 
+def cmd_space_weather(args):
+    import numpy as np
+
+    from . import space_weather as spw
+    from .case import _parse_epoch, julian_date
+    if not args.days > 0 or not np.isfinite(args.days):
+        raise CaseError("DAYS", str(args.days), "must be a number of days > 0")
+    jd0 = julian_date(_parse_epoch("EPOCH", args.epoch))
+    try:
+        sw = spw.from_celestrak_csv(args.file) if args.file else spw.shipped_record()
+        sw.check_covers(jd0, jd0 + args.days)
+    except spw.SpaceWeatherError as exc:
+        raise CaseError(args.file or "environment.space_weather", args.epoch, str(exc)) from None
+    print(f"space weather from {sw.path}")
+    print(f"{'date (UTC)':10s} {'F10.7 prev-day sfu':>18s} {'F10.7 81-day sfu':>16s} {'Ap':>5s}  ap 3-hourly (00-03 UT first)  source")
+    for day in range(int(spw.day_number(jd0)), int(spw.day_number(jd0 + args.days - 1e-9)) + 1):
+        v = sw.at(day + spw.JD_UNIX_EPOCH)
+        source = spw.SOURCES[int(sw.source[day - sw.first_day])]
+        print(f"{spw._day_str(day):10s} {v.f107_daily_sfu:18.1f} {v.f107_81day_sfu:16.1f} {v.ap_daily:5.0f}  "
+              f"{' '.join(f'{a:3.0f}' for a in v.ap_3h or ())}  {source}")
+    return 0
+
+
+def cmd_stability(args):
+    from .case import load_case
+    from .stability import parse_values, write_stability
+    inclinations = parse_values(args.inclination, "--inclination")
+    currents = parse_values(args.current, "--current")
+    if any(not 0.0 <= i <= 180.0 for i in inclinations):
+        raise CaseError("--inclination", args.inclination, "inclinations lie in [0, 180] deg")
+    if any(c < 0.0 for c in currents):
+        raise CaseError("--current", args.current, "currents are >= 0 A")
+    if not 0.0 <= args.centroid_fraction <= 1.0:
+        raise CaseError("--centroid-fraction", str(args.centroid_fraction), "is a fraction of the tether, in [0, 1]")
+    spec, overrides = args.case or DEFAULT_CASE, args.set or []
+    outdir = Path(args.outdir) / load_case(spec, overrides).name
+    table, figure, rows = write_stability(spec, overrides, inclinations, currents, outdir, args.forcing,
+                                          args.centroid_fraction)
+    print(f"{'incl deg':>8s} {'current A':>9s} {'max|mu|':>10s} {'growth/orbit':>12s} {'e-fold days':>11s}")
+    for r in rows:
+        print(f"{r['inclination_deg']:8.1f} {r['current_A']:9.3g} {r['max_multiplier']:10.6f} "
+              f"{r['growth_per_orbit']:12.3e} {r['e_folding_days']:11.3g}")
+    print(f"wrote {table} and {figure}")
+    return 0
+
+
 def build_parser():
     from . import __version__
     p = argparse.ArgumentParser(prog="edt-exudyn", description="Electrodynamic tether simulator")
@@ -280,6 +326,10 @@ def build_parser():
     b.add_argument("--quick", action="store_true", help="shorter spans")
     b.add_argument("--only", action="append", metavar="SECTION",
                    help="run only the sections whose title holds SECTION (e.g. deorbit, 'cold start'); repeatable")
+    b.add_argument("--against", metavar="REV",
+                   help="instead: the engine's speed against another revision (a git revision of this checkout or a "
+                        "source directory), OPE1, OPE9, PER1, EM1-tape, the rigid bar and the 20-element chain as an "
+                        "interleaved A/B in alternating processes, --repeat rounds")
     b.set_defaults(func=cmd_bench)
     pl = sub.add_parser("plot", help="draw the figures of a run directory")
     pl.add_argument("rundir", nargs="+", help="OUTDIR/NAME of a run, or of sweeps (one map panel each)")
@@ -290,6 +340,28 @@ def build_parser():
                     help="drag: run (or reuse) the case without the Lorentz force beside the run and draw it, "
                          "with the deorbit-time gain")
     pl.set_defaults(func=cmd_plot)
+    swp = sub.add_parser("space-weather", help="print the space-weather indices a run would use, day by day "
+                                               "(the shipped CelesTrak record and its predictions, or a file)")
+    swp.add_argument("epoch", metavar="EPOCH", help="UTC start, ISO 8601 (e.g. 2027-01-01T00:00:00Z)")
+    swp.add_argument("days", metavar="DAYS", nargs="?", type=float, default=1.0, help="days to print (default 1)")
+    swp.add_argument("--file", default=None, help="a CelesTrak-format CSV instead of the shipped record")
+    swp.set_defaults(func=cmd_space_weather)
+    st = sub.add_parser("stability", help="rigid-bar libration: Floquet multipliers and growth rate against "
+                                          "inclination and current; writes OUTDIR/NAME/stability.csv and .png")
+    st.add_argument("case", nargs="?", help=f"case name or TOML path; default {DEFAULT_CASE}")
+    st.add_argument("--inclination", default="0:90:15", metavar="START:STOP:STEP|V1,V2,...",
+                    help="orbit inclinations, deg (default 0:90:15)")
+    st.add_argument("--current", default="0.1,0.3,1", metavar="V1,V2,...",
+                    help="reference: emitter current caps (electric.control = current_limit); dipole: mean "
+                         "currents, A (default 0.1,0.3,1)")
+    st.add_argument("--forcing", choices=("reference", "dipole"), default="reference",
+                    help="reference: one orbit of the case's own field, plasma and OML current; dipole: an "
+                         "aligned dipole and a fixed current (default reference)")
+    st.add_argument("--centroid-fraction", type=float, default=0.5,
+                    help="dipole forcing: the current's centroid from the emitter, fraction of L (0.5: uniform)")
+    st.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case key, as for `run`")
+    st.add_argument("-o", "--outdir", default="results", help="output directory (default results/)")
+    st.set_defaults(func=cmd_stability)
     cp = sub.add_parser("campaign", help="run every benchmark case of the paper; writes OUTDIR/report.html and campaign.json")
     cp.add_argument("-o", "--outdir", default="results/campaign", help="output directory (default results/campaign/)")
     cp.add_argument("--quick", action="store_true", help="shortened spans: the whole campaign in a few minutes")
