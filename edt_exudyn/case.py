@@ -354,8 +354,6 @@ def parse_override(text: str) -> tuple[str, object]:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
-    if isinstance(value, (_dt.date, _dt.time)):     # a TOML date-time: the epoch key keeps its ISO text
-        value = raw.strip()
     return key, value
 
 
