@@ -16,6 +16,12 @@ from .simulation import Result, read_run, run_case  # noqa: E402
 from .dataframes import read_sweep  # noqa: E402
 from .plotting import plot_sweep  # noqa: E402
 from . import sweep  # noqa: E402  (a callable module: edt.sweep(case, vary=...) is sweep.sweep)
+from .kernels import _generated_attitudes, _generated_laws, _generated_terms  # noqa: E402
+
+# the modules of registry entries registered from their own modules, which import the package:
+# the generated dispatch (edt_exudyn/dispatch.py) calls their kernels, and imports them only now
+for _generated in (_generated_terms, _generated_attitudes, _generated_laws):
+    getattr(_generated, "bind_entry_modules", lambda: None)()     # a stale file has none: runs refuse it
 
 __all__ = ["load_case", "run_case", "shipped_cases", "Result", "CaseError", "read_run", "read_sweep", "sweep",
            "plot_sweep", "__version__"]

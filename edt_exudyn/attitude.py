@@ -11,8 +11,9 @@ columns), its own output columns, and how it runs. Two families:
 - exudyn models (``run`` set): the flexible tether of edt_exudyn/tether, run by its own
   solver and returning the same :class:`~edt_exudyn.status.Trajectory`.
 
-Adding a model is one entry here (and, for a compiled one, its kernel module) plus tests;
-the integrators, the recorder and the CLI do not change.
+Adding a model is one entry here, or :func:`register` from the model's own module (and, for
+a compiled one, the regenerated dispatch: ``python -m edt_exudyn.dispatch``) plus tests; the
+integrators, the recorder, the case checks and the CLI do not change (docs/extending.md).
 """
 from __future__ import annotations
 
@@ -51,6 +52,20 @@ def _model_columns(traj, case, blocks) -> dict:
     return dict(traj.columns)
 
 
+def _ancf_rigid_ends(path, values: dict):
+    """ANCF's end bodies: an attachment offset joins a rigid body to the cable with a constraint,
+    which only the generalized_alpha solver solves."""
+    from .errors import CaseError
+    if values["simulation"]["flex_solver"] == "generalized_alpha":
+        return
+    for key, offset in (("satellite.tether_attachment_m", values["satellite"]["tether_attachment_m"]),
+                        ("tether.end_attachment_m", values["tether"]["end_attachment_m"])):
+        if any(offset):
+            raise CaseError(path, key, "must be [0, 0, 0] with tether.attitude = 'ancf' and an explicit "
+                            "simulation.flex_solver (the offset joins a rigid body to the cable with a "
+                            "constraint, which only generalized_alpha solves)")
+
+
 def _run_compiled(ctx, y0, progress, **hooks):
     # imported by a run, not by the registry: loading the registry does not load the integrators
     from .propagator import run_compiled
@@ -84,6 +99,7 @@ class AttitudeModel:
     librates: bool = False                    # has a libration state (libration control, libration maps)
     segment_wise_current: bool = False        # solves the OML current segment by segment (a curved or torqued tether)
     label: str = ""                           # short name in figure legends (libration_map), "" : the registry name
+    check: Callable | None = None             # (path, values) -> None: its own cross-key checks at case load (CaseError)
 
     @property
     def compiled(self) -> bool:
@@ -101,7 +117,8 @@ ATTITUDES: dict[str, AttitudeModel] = {
     "ancf": AttitudeModel("flexible tether on exudyn: ANCF cable elements", 6, orbit_state,
                           local_vertical_directions, _model_columns, run=_run_flexible,
                           electrical_columns=True, needs_tether=True, entry_kernels=_flexible_kernels,
-                          flexible=True, librates=True, segment_wise_current=True, label="flexible tether (ANCF)"),
+                          flexible=True, librates=True, segment_wise_current=True, label="flexible tether (ANCF)",
+                          check=_ancf_rigid_ends),
     "spinning": AttitudeModel("point mass, tether spinning in the orbital plane at tether.spin_rate_deg_s", 6,
                               orbit_state, rigid_bar.spinning_directions, rigid_bar.spinning_columns,
                               derivative=attitude_spinning.derivative, parameters=rigid_bar.attitude_block),
@@ -110,8 +127,18 @@ ATTITUDES: dict[str, AttitudeModel] = {
                                rigid_bar.rigid_bar_columns, derivative=attitude_rigid_bar.derivative,
                                parameters=rigid_bar.attitude_block, summary=rigid_bar.rigid_bar_summary,
                                event=attitude_rigid_bar.tumbled, needs_tether=True, librates=True,
-                               segment_wise_current=True, label="rigid bar"),
+                               segment_wise_current=True, label="rigid bar", check=rigid_bar.check_case),
 }
+
+
+def register(name: str, model: AttitudeModel):
+    """Add an attitude model from its own module (then ``python -m edt_exudyn.dispatch`` for a
+    compiled one, as for an entry written here: every run refuses stale generated dispatch)."""
+    if not name.isidentifier() or name in ATTITUDES:
+        raise ValueError(f"attitude model name {name!r}: must be a new Python identifier (have {', '.join(ATTITUDES)})")
+    if (model.derivative is None) == (model.run is _run_compiled):
+        raise ValueError(f"attitude model {name!r}: give a compiled derivative or a run of its own, not both or neither")
+    ATTITUDES[name] = model
 
 
 def compiled_derivatives() -> tuple:

@@ -23,7 +23,7 @@ from typing import Any
 from . import constants as C
 from .case_sections import SECTION_TYPES, CaseSections
 from .errors import CaseError
-from .current_laws import LAW_NAMES, LAWS, TETHER_TYPES
+from .current_laws import LAWS, TETHER_TYPES
 
 
 class Check:
@@ -222,7 +222,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "current_ramp_s": Key(float, 0.0, _num(0.0),
                               "flexible tether: the current goes from off to on over this time (start, libration switch)"),
         # current laws (current_laws.py; docs/electrical.md)
-        "control": Key(str, "standard", _choice(*LAW_NAMES), "current law: " + " | ".join(LAW_NAMES)),
+        "control": Key(str, "standard", _registry_choice(lambda: LAWS), "current law: " + " | ".join(LAWS)),
         "current_limit_A": Key(float, 0.0, _num(0.0), "current_limit: emitter current cap"),
         "load_resistance_ohm": Key(float, 0.0, _num(0.0), "harvest: load resistor in series"),
         "harvest_max_W": Key(float, 0.0, _num(0.0), "harvest_optimal: cap on harvested power (0: none)"),
@@ -577,7 +577,6 @@ def _check_stop_altitude(path, values: dict):
 
 
 MOON_DISTANCE_M = 384_400e3     # mean Earth-Moon distance: no geocentric orbit of this model reaches it
-MAX_RK4_STEPS = 1e10            # fixed steps in one run: beyond this a run would take days
 
 
 def _override_item(o):
@@ -603,13 +602,8 @@ def _check_bounds(path, values: dict):
         if length >= perigee_alt:
             raise CaseError(path, "tether.length_m", f"the tether ({length:.6g} m with the insulated part) reaches "
                             f"below the surface from the perigee altitude ({perigee_alt:.6g} m)")
-    duration_s = sim["duration_days"] * C.SECONDS_PER_DAY
     # an output step longer than the run is fine: the series holds the start and the final row
-    if sim["integrator"] == "rk4":
-        steps = duration_s / sim["step_s"]
-        if steps > MAX_RK4_STEPS or duration_s + sim["step_s"] == duration_s:
-            raise CaseError(path, "simulation.step_s", f"{steps:.3g} fixed steps over the duration (at most "
-                            f"{MAX_RK4_STEPS:.0e}; a step below the time's resolution never advances): use a larger step")
+    _integrators()[sim["integrator"]].check_case(path, values)      # what the integrator declares
     env = values["environment"]
     if _needs_environment(values) and env["magnetic"] in ("igrf", "dipole", "eccentric_dipole"):
         from .magnetic import igrf_coefficients
@@ -635,38 +629,33 @@ def _check_flexible(path, values: dict):
         if math.hypot(*offset) >= 0.5 * t["length_m"]:
             raise CaseError(path, key, f"|{offset}| m must be below half the tether length "
                             f"({0.5 * t['length_m']:g} m): an attachment point on the body, not beyond it")
-    if t["attitude"] == "ancf" and values["simulation"]["flex_solver"] != "generalized_alpha":
-        for key, offset in (("satellite.tether_attachment_m", values["satellite"]["tether_attachment_m"]),
-                            ("tether.end_attachment_m", t["end_attachment_m"])):
-            if any(offset):
-                raise CaseError(path, key, "must be [0, 0, 0] with tether.attitude = 'ancf' and an explicit "
-                                "simulation.flex_solver (the offset joins a rigid body to the cable with a "
-                                "constraint, which only generalized_alpha solves)")
 
 
 def _check_current_law(path, values: dict):
     """Cross-key checks of electric.control and tether.type (current_laws.py)."""
     e, t = values["electric"], values["tether"]
     law = e["control"]
-    for key in LAWS[law].positive:      # what the law's registry entry declares
+    entry = LAWS[law]                   # what the law's registry entry declares
+    for key in entry.positive:
         # a bare-photovoltaic tether's own cells are the station-keeping supply
         if not e[key] > 0.0 and not (key == "supply_power_W" and t["type"] == "bpt"):
             raise CaseError(path, f"electric.{key}", f"must be > 0 with electric.control = {law!r}")
-    for key in LAWS[law].required:
+    for key in entry.required:
         if e[key] is None:
             raise CaseError(path, f"electric.{key}", f"must be set with electric.control = {law!r}")
     # electric.mode is what the hardware does: active drives the current against the motional
     # EMF with a power supply (thrust), which a passive system cannot
-    supplied = e["supply_power_W"] > 0.0 or law == "constant_power" or t["type"] == "bpt"
+    supplied = e["supply_power_W"] > 0.0 or entry.supplies or t["type"] == "bpt"
     if e["mode"] == "active" and not supplied:
-        raise CaseError(path, "electric.mode", "'active' needs a power supply (electric.supply_power_W > 0, "
-                        "electric.control = 'constant_power', or tether.type = 'bpt')")
-    if e["mode"] == "passive" and law == "station_keeping":
-        raise CaseError(path, "electric.mode", "'station_keeping' thrusts: it needs electric.mode = 'active'")
+        supplies = " or ".join(f"electric.control = {n!r}" for n, w in LAWS.items() if w.supplies)
+        raise CaseError(path, "electric.mode", f"'active' needs a power supply (electric.supply_power_W > 0, "
+                        f"{supplies}, or tether.type = 'bpt')")
+    if e["mode"] == "passive" and entry.thrusts:
+        raise CaseError(path, "electric.mode", f"{law!r} thrusts: it needs electric.mode = 'active'")
     from .attitude import ATTITUDES
     model = ATTITUDES[t["attitude"]]          # what the attitude model declares
-    if law == "libration_suppression" and not model.librates:
-        raise CaseError(path, "electric.control", f"'libration_suppression' needs a libration state "
+    if entry.needs_libration and not model.librates:
+        raise CaseError(path, "electric.control", f"{law!r} needs a libration state "
                         f"(tether.attitude = {' | '.join(n for n, m in ATTITUDES.items() if m.librates)}), "
                         f"got {t['attitude']!r}")
     if t["type"] == "lwt" and model.segment_wise_current:
@@ -677,15 +666,16 @@ def _check_current_law(path, values: dict):
                         f"{t['attitude']!r}: the flexible tether and the rigid bar's torque use the segment-wise "
                         "solver, which cannot resolve the short-circuit plateau of a long emitting tether (its tip "
                         "bias is 1 to round-off)")
-    if t["type"] == "lwt" and law != "standard":
-        raise CaseError(path, "electric.control", "a low-work-function tether has no emitter to control: "
-                        f"only 'standard', got {law!r}")
-    if t["type"] == "bpt":
-        if not t["pv_power_W"] > 0.0:
-            raise CaseError(path, "tether.pv_power_W", "must be > 0 with tether.type = 'bpt'")
-        if law not in ("standard", "constant_current", "station_keeping"):
-            raise CaseError(path, "electric.control", "a bare-photovoltaic tether takes 'standard', "
-                            f"'constant_current' or 'station_keeping', got {law!r}")
+    if t["type"] == "bpt" and not t["pv_power_W"] > 0.0:
+        raise CaseError(path, "tether.pv_power_W", "must be > 0 with tether.type = 'bpt'")
+    if t["type"] not in entry.tether_types:
+        takes = " or ".join(repr(n) for n, w in LAWS.items() if t["type"] in w.tether_types)
+        raise CaseError(path, "electric.control", f"{TETHER_KINDS[t['type']]} takes {takes}, got {law!r}")
+
+
+# tether.type in the current-law checks' messages
+TETHER_KINDS = {"bare": "a bare tether", "lwt": "a low-work-function tether (no emitter to control)",
+                "bpt": "a bare-photovoltaic tether"}
 
 
 def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
@@ -793,23 +783,9 @@ def _check_values(path, values: dict):
     check_terms(path, values, ATTITUDES[values["tether"]["attitude"]].flexible)   # what each term declares
     if ATTITUDES[values["tether"]["attitude"]].needs_tether and not values["tether"]["enabled"]:
         raise CaseError(path, "tether.attitude", f"{values['tether']['attitude']!r} needs a tether (tether.model)")
-    if values["tether"]["attitude"] == "rigid_bar":
-        _check_rigid_bar(path, values)
+    own_check = ATTITUDES[values["tether"]["attitude"]].check
+    if own_check is not None:
+        own_check(path, values)         # the model's own cross-key checks
     _check_current_law(path, values)
     _check_flexible(path, values)
     _check_bounds(path, values)
-
-
-def _check_rigid_bar(path, values: dict):
-    """The rigid bar's mass split and its libration law."""
-    t = values["tether"]
-    area = t["width_m"] * t["thickness_m"] if t["cross_section"] == "tape" else math.pi * t["radius_m"] ** 2
-    m_tether = t["density_kg_m3"] * area * (t["length_m"] + values["electric"]["insulated_length_m"])
-    if not values["satellite"]["mass_kg"] > m_tether + t["end_mass_kg"]:
-        raise CaseError(path, "tether.end_mass_kg", f"satellite.mass_kg ({values['satellite']['mass_kg']:g} kg, the "
-                        f"whole system) must exceed the tether ({m_tether:.3g} kg) plus the end mass")
-    e = values["electric"]
-    if e["libration_limit_deg"] > 0.0 and e["control"] != "libration_suppression":
-        raise CaseError(path, "electric.libration_limit_deg", "on the rigid bar the libration law is "
-                        "electric.control = \"libration_suppression\" (the on/off law with hysteresis needs the "
-                        "flexible tether's controller state)")

@@ -39,6 +39,8 @@ def model_floor_m(case) -> float:
 
 def build_context(case) -> RunContext:
     """The blocks, the environment tables and the floor of a run of ``case``."""
+    from .dispatch import check_current
     from .forces import compose_with_tables
+    check_current()              # the generated dispatch is the registries' text
     blocks, tables = compose_with_tables(case)
     return RunContext(case, blocks, tables, model_floor_m(case))

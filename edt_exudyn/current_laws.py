@@ -1,14 +1,19 @@
 """Current-control laws (``electric.control``) and tether types (``tether.type``): the
 registry the engine reads (docs/electrical.md, "Current laws", "Tether types").
 
-A law is one ``CurrentLaw`` entry: its compiled kind (kernels/oml_layout.py, LAW_*), the
-case keys it reads, and ``configure(case, hardware) -> (hardware, header)``, which returns
-the hardware whose fast-path tables the law solves with (a fixed load resistor or a fixed
-supply is simply part of it) and the header entries (kernels/oml_layout.py, H_*) the
-compiled law reads. The compiled side is one branch of ``kernels/oml_laws.apply_law``; a law
-that only changes the hardware (``harvest``, ``constant_power``) needs no kernel at all.
-Adding a law: one entry here, its branch in apply_law if its emitter condition is new, its
-tests (tests/test_current_laws.py), and its row of the README's capability table.
+A law is one ``CurrentLaw`` entry: ``configure(case, hardware) -> (hardware, header)``, which
+returns the hardware whose fast-path tables the law solves with (a fixed load resistor or a
+fixed supply is simply part of it) and the header entries (kernels/oml_layout.py, H_*) the
+compiled law reads, and its declarations, which case.py and the kernels read: the case keys it
+needs (``positive``, ``required``), the tether types it runs with, whether it is fixed hardware
+(the tables answer it), supplies power, thrusts or reads a libration state. Its kind (H_LAW) is
+its index here. The built-in laws' emitter conditions are branches of
+``kernels/oml_laws.apply_law``; a law that only changes the hardware (``harvest``,
+``constant_power``) needs no kernel at all; a law registered from its own module
+(:func:`register`) gives a compiled ``fraction`` of the natural current, which
+kernels/_generated_laws.py dispatches (``python -m edt_exudyn.dispatch``). Adding a law: its
+entry (or module), its tests (tests/test_current_laws.py), and its row of the README's
+capability table.
 
 ``electrical_block(case)`` builds the float64 block of the right-hand side from the case's
 hardware, tether type and law; every path (point mass, rigid bar, flexible) reads it.
@@ -36,10 +41,23 @@ LIGHT_M_S = 299792458.0
 @dataclass(frozen=True)
 class CurrentLaw:
     name: str
-    kind: int                  # kernels/oml_layout.py LAW_*
-    positive: tuple            # electric.* keys that must be > 0 with this law (case.py checks them)
     configure: Callable        # (case, hardware) -> (hardware, {H_*: value})
+    positive: tuple = ()       # electric.* keys that must be > 0 with this law (case.py checks them)
     required: tuple = ()       # electric.* keys that must be set (not None) with this law
+    # a registered law's compiled emitter condition: fraction(blk, sunlit, a_m) -> the share of
+    # the natural (fixed-hardware) current it holds, by a variable resistor (passive) or the
+    # supply (active); kernels/_generated_laws.py dispatches it (built-in laws: apply_law's branches)
+    fraction: object = None
+    fixed_hardware: bool = False  # it only changes the hardware (configure): the bare tether's tables answer it
+    tether_types: tuple = ("bare",)  # the tether.type values it runs with
+    supplies: bool = False     # it is a power supply itself (electric.mode = "active" needs one)
+    thrusts: bool = False      # it drives the current against the motional EMF: needs electric.mode = "active"
+    needs_libration: bool = False  # reads a libration state (attitude.AttitudeModel.librates)
+
+    @property
+    def kind(self) -> int:
+        """blocks' H_LAW: the law's index in LAWS (kernels/oml_layout.py LAW_* for the built-in ones)."""
+        return list(LAWS).index(self.name)
 
 
 def _standard(case, hw):
@@ -82,29 +100,48 @@ def _libration_suppression(case, hw):
 # each law: what it does, and the test that backs its capability row (docs/electrical.md)
 LAWS = {law.name: law for law in (
     # fixed V_C, R and W_e (passive, active, wrong polarity); test_electrical.py
-    CurrentLaw("standard", oml_layout.LAW_STANDARD, (), _standard),
+    CurrentLaw("standard", _standard, fixed_hardware=True, tether_types=("bare", "lwt", "bpt")),
     # a variable resistor caps the emitter current at current_limit_A;
     # test_current_laws.py::test_current_limit_never_exceeded
-    CurrentLaw("current_limit", oml_layout.LAW_CURRENT_LIMIT, ("current_limit_A",), _current_limit),
+    CurrentLaw("current_limit", _current_limit, ("current_limit_A",)),
     # a load resistor in series harvests R_L I_C^2; test_current_laws.py::test_harvest_is_series_load
-    CurrentLaw("harvest", oml_layout.LAW_HARVEST, ("load_resistance_ohm",), _harvest),
+    CurrentLaw("harvest", _harvest, ("load_resistance_ohm",), fixed_hardware=True),
     # the load that maximises harvested power at each instant (capped at harvest_max_W; 0: no cap);
     # test_current_laws.py::test_harvest_optimal_against_scan
-    CurrentLaw("harvest_optimal", oml_layout.LAW_HARVEST_OPTIMAL, (), _harvest_optimal),
+    CurrentLaw("harvest_optimal", _harvest_optimal),
     # R(t) (passive) or W_e(t) (active) holds current_set_A where feasible;
     # test_current_laws.py::test_constant_current
-    CurrentLaw("constant_current", oml_layout.LAW_CONSTANT_CURRENT, ("current_set_A",), _constant_current),
+    CurrentLaw("constant_current", _constant_current, ("current_set_A",), tether_types=("bare", "bpt")),
     # the supply delivers power_set_W (active, or passive with a supply);
     # test_current_laws.py::test_constant_power_energy_balance
-    CurrentLaw("constant_power", oml_layout.LAW_CONSTANT_POWER, ("power_set_W",), _constant_power),
+    CurrentLaw("constant_power", _constant_power, ("power_set_W",), fixed_hardware=True, supplies=True),
     # throttled thrust holds the energy semi-major axis in the band (active); test_current_laws.py::test_station_keeping
-    CurrentLaw("station_keeping", oml_layout.LAW_STATION_KEEPING, ("supply_power_W",), _station_keeping,
-               required=("sk_target_km",)),
+    CurrentLaw("station_keeping", _station_keeping, ("supply_power_W",), required=("sk_target_km",),
+               tether_types=("bare", "bpt"), thrusts=True),
     # a resistor law cuts the current while the Lorentz torque pumps libration; test_current_laws.py::test_libration_law
-    CurrentLaw("libration_suppression", oml_layout.LAW_LIBRATION_SUPPRESSION, ("libration_limit_deg",),
-               _libration_suppression),
+    CurrentLaw("libration_suppression", _libration_suppression, ("libration_limit_deg",), needs_libration=True),
 )}
-LAW_NAMES = tuple(LAWS)
+# the built-in laws' kinds are the LAW_<NAME> constants that apply_law's branches read
+if [getattr(oml_layout, f"LAW_{name.upper()}") for name in LAWS] != list(range(len(LAWS))):
+    raise RuntimeError("current_laws.LAWS is out of the order of kernels/oml_layout.py LAW_*")
+LAW_NAMES = tuple(LAWS)      # the built-in laws (the registry is LAWS)
+
+
+def register(law: CurrentLaw):
+    """Add a current law from its own module: its ``fraction`` kernel, unless it only changes the
+    hardware (``fixed_hardware``); then ``python -m edt_exudyn.dispatch`` (kernels/_generated_laws.py)."""
+    if not law.name.isidentifier() or law.name in LAWS:
+        raise ValueError(f"current law name {law.name!r}: must be a new Python identifier (have {', '.join(LAWS)})")
+    if (law.fraction is None) != law.fixed_hardware:
+        raise ValueError(f"current law {law.name!r}: give its compiled fraction, or declare it fixed_hardware")
+    LAWS[law.name] = law
+
+
+def compiled_fractions() -> dict:
+    """{kind: fraction kernel} of the laws with a compiled fraction (kernels/_generated_laws.py)."""
+    return {law.kind: law.fraction for law in LAWS.values() if law.fraction is not None}
+
+
 TETHER_TYPES = ("bare", "lwt", "bpt")
 
 
@@ -161,7 +198,8 @@ def electrical_block(case):
     geom = case.tether_geometry
     law = LAWS[case.electric.control]
     hw_law, header = law.configure(case, hw)
-    header = {oml_layout.H_LAW: float(law.kind), **tether_type_header(case), **header}
+    header = {oml_layout.H_LAW: float(law.kind), oml_layout.H_LAW_SOLVED: 0.0 if law.fixed_hardware else 1.0,
+              **tether_type_header(case), **header}
     if case.tether.type == "lwt":
         # no emitter: tables of the emitting floating tether, the compiled solver off them
         return _with_header(lwt_block(hw_law, geom), header)

@@ -148,22 +148,6 @@ def force_block(case) -> np.ndarray:
     return fb
 
 
-def check_dispatch():
-    """Refuse to run with generated dispatch (kernels/_generated_*.py, written by
-    edt_exudyn/dispatch.py) that does not match the registries, a registry entry added or removed
-    without regenerating: the kernels they call, in registry order."""
-    from .attitude import ATTITUDES, compiled_derivatives, compiled_events
-    from .kernels import _generated_attitudes as GA
-    from .kernels import _generated_terms as GT
-
-    if (GT.TERM_NAMES != tuple(FORCES) or GT.TERM_KERNELS != tuple(t.kernel for t in FORCES.values())
-            or GT.FLEXIBLE_NAMES != tuple(flexible_order())
-            or GA.COMPILED_NAMES != tuple(n for n, m in ATTITUDES.items() if m.compiled)
-            or GA.DERIVATIVES != compiled_derivatives() or GA.EVENTS != compiled_events()):
-        raise RuntimeError("the generated kernel dispatch does not match forces.FORCES / attitude.ATTITUDES: "
-                           "run `python -m edt_exudyn.dispatch` (docs/extending.md)")
-
-
 def compose(case) -> tuple:
     """The tuple of parameter blocks the right-hand side reads (kernels/layout.py), their
     environment tables at their first window (a run whose tables grow with it takes them
@@ -175,8 +159,6 @@ def compose_with_tables(case) -> tuple:
     """(blocks as :func:`compose`, the environment.DensityTables that made their table windows,
     or None when the case needs no environment)."""
     from .gravity import gravity_block
-
-    check_dispatch()
 
     p = case.perturbations
     blocks = [EMPTY] * L.N_BLOCKS

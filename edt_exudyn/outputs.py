@@ -315,6 +315,18 @@ class ParquetWriter(TimeseriesWriter):
 WRITERS = {"csv": CsvWriter, "parquet": ParquetWriter}
 
 
+def register(name: str, writer: type):
+    """Add a time-series format from its own module: a :class:`TimeseriesWriter` subclass with its
+    file ``suffix`` (``simulation.output_format`` then accepts ``name``; read_timeseries reads it)."""
+    if not name.isidentifier() or name in WRITERS:
+        raise ValueError(f"output format name {name!r}: must be a new Python identifier (have {', '.join(WRITERS)})")
+    if not (isinstance(writer, type) and issubclass(writer, TimeseriesWriter) and writer.suffix):
+        raise ValueError(f"output format {name!r}: must be a TimeseriesWriter subclass with its file suffix")
+    if any(w.suffix == writer.suffix for w in WRITERS.values()):
+        raise ValueError(f"output format {name!r}: suffix {writer.suffix!r} is already taken")
+    WRITERS[name] = writer
+
+
 def timeseries_name(fmt: str = DEFAULT_FORMAT) -> str:
     """The time-series file name of a run directory in format ``fmt`` (timeseries.csv, ...)."""
     return TIMESERIES_STEM + WRITERS[fmt].suffix

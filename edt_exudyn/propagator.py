@@ -13,7 +13,9 @@ import functools
 
 import numpy as np
 
+from . import constants as C
 from . import status as S
+from .errors import CaseError
 from .kernels import integrators as K
 from .kernels.loops import loop_kernel
 from .run_driver import LOCATED, Stepper, StopAltitude, drive
@@ -44,6 +46,10 @@ class Integrator:
     of ``blocks`` alone when first called."""
 
     loop = ""
+
+    @classmethod
+    def check_case(cls, path, values: dict):
+        """The method's own cross-key checks at case load (CaseError): none by default."""
 
     def __init__(self, t0, y0, blocks, sim, attitude=None):
         self.kernel = loop_kernel(attitude or attitude_of(blocks), self.loop)
@@ -93,6 +99,16 @@ class RK4(Integrator):
     """Classic fixed-step Runge-Kutta of order 4 (step_s)."""
 
     loop = "integrators.rk4"
+    MAX_STEPS = 1e10            # fixed steps in one run: beyond this a run would take days
+
+    @classmethod
+    def check_case(cls, path, values):
+        sim = values["simulation"]
+        duration_s = sim["duration_days"] * C.SECONDS_PER_DAY
+        steps = duration_s / sim["step_s"]
+        if steps > cls.MAX_STEPS or duration_s + sim["step_s"] == duration_s:
+            raise CaseError(path, "simulation.step_s", f"{steps:.3g} fixed steps over the duration (at most "
+                            f"{cls.MAX_STEPS:.0e}; a step below the time's resolution never advances): use a larger step")
 
     def _args(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
         return (self.t, self.y, self.sim.step_s, t_end, out_t, out_y, i_out, stop_alt_m, max_steps, self.blocks)
@@ -123,6 +139,17 @@ class Radau(_Adaptive):
 
 
 INTEGRATORS = {"dop853": Dop853, "rk4": RK4, "rk45": RK45, "radau": Radau}
+
+
+def register(name: str, method: type):
+    """Add an integrator from its own module: an :class:`Integrator` subclass whose ``loop`` names
+    its compiled loop, ``module.function`` (a loop of kernels/ or of the method's own module:
+    kernels/loops.loop_kernel compiles it for each attitude model)."""
+    if not name.isidentifier() or name in INTEGRATORS:
+        raise ValueError(f"integrator name {name!r}: must be a new Python identifier (have {', '.join(INTEGRATORS)})")
+    if not (isinstance(method, type) and issubclass(method, Integrator) and method.loop):
+        raise ValueError(f"integrator {name!r}: must be an Integrator subclass naming its compiled loop")
+    INTEGRATORS[name] = method
 
 
 def output_times(duration_s, output_step_s):

@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .errors import CaseError
 from .kernels import attitude_rigid_bar as KB
 from .kernels import attitude_spinning as KS
 from .kernels import layout as L
@@ -62,6 +63,22 @@ def _centroid_tables(eb_bytes: bytes) -> tuple:
         KB.tabulate_centroid(xs, ys, sign, eb, CENTROID_RTOL, out)
         tables.append(out)
     return xs, ys, tables[0], tables[1]
+
+
+def check_case(path, values: dict):
+    """The rigid bar's cross-key checks at case load (attitude.AttitudeModel.check): its mass
+    split and its libration law."""
+    t = values["tether"]
+    area = t["width_m"] * t["thickness_m"] if t["cross_section"] == "tape" else math.pi * t["radius_m"] ** 2
+    m_tether = t["density_kg_m3"] * area * (t["length_m"] + values["electric"]["insulated_length_m"])
+    if not values["satellite"]["mass_kg"] > m_tether + t["end_mass_kg"]:
+        raise CaseError(path, "tether.end_mass_kg", f"satellite.mass_kg ({values['satellite']['mass_kg']:g} kg, the "
+                        f"whole system) must exceed the tether ({m_tether:.3g} kg) plus the end mass")
+    e = values["electric"]
+    if e["libration_limit_deg"] > 0.0 and e["control"] != "libration_suppression":
+        raise CaseError(path, "electric.libration_limit_deg", "on the rigid bar the libration law is "
+                        "electric.control = \"libration_suppression\" (the on/off law with hysteresis needs the "
+                        "flexible tether's controller state)")
 
 
 def attitude_block(case, blocks) -> np.ndarray:

@@ -77,6 +77,7 @@ def test_attitude_registry_indexes_the_compiled_dispatch():
 def test_generated_dispatch_is_the_registries_text(monkeypatch):
     # Reference: the generator run on the registries now; the committed files must be its output
     from edt_exudyn import dispatch
+    from edt_exudyn.context import build_context
     for path, source in dispatch.GENERATED.items():
         assert path.read_text() == source(), f"{path.name} is stale: run python -m edt_exudyn.dispatch"
     # and a run refuses files that no longer match the registries (an entry added, not regenerated)
@@ -85,7 +86,7 @@ def test_generated_dispatch_is_the_registries_text(monkeypatch):
     monkeypatch.setattr(forces, "FORCES", extra)
     assert "extra" in dispatch.terms_source()
     with pytest.raises(RuntimeError, match="python -m edt_exudyn.dispatch"):
-        forces.compose(edt.load_case("OPE1"))
+        build_context(edt.load_case("OPE1"))
 
 
 def test_recorder_refuses_a_column_with_two_producers():

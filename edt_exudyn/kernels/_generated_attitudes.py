@@ -7,6 +7,12 @@ from edt_exudyn.kernels.attitude_spinning import derivative as _spinning_derivat
 from edt_exudyn.kernels.jit import njit
 from edt_exudyn.kernels.layout import BLK_FORCE, FORCE_ATTITUDE
 
+
+def bind_entry_modules():
+    """Import the registered entries' own modules (dispatch.bind_entry_modules)."""
+    return
+
+
 COMPILED_NAMES = ('alv', 'spinning', 'rigid_bar')
 DERIVATIVES = (_alv_derivative, _spinning_derivative, _rigid_bar_derivative,)
 EVENTS = (None, None, _rigid_bar_event,)

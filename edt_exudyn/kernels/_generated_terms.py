@@ -11,6 +11,12 @@ from edt_exudyn.kernels.layout import BLK_TERMS
 from edt_exudyn.kernels.tether_forces import drag_loads as _drag_loads
 from edt_exudyn.kernels.tether_forces import lorentz_loads as _lorentz_loads
 
+
+def bind_entry_modules():
+    """Import the registered entries' own modules (dispatch.bind_entry_modules)."""
+    return
+
+
 TERM_NAMES = ('gravity', 'drag', 'lorentz')
 TERM_KERNELS = (_gravity, _drag, _lorentz,)
 N_TERMS = 3

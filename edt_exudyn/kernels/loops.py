@@ -75,6 +75,43 @@ def loops_for(attitude: str) -> types.SimpleNamespace:
 
 
 def loop_kernel(attitude: str, qualified_name: str):
-    """The loop ``module.function`` (e.g. ``"integrators.dop853"``) of the model ``attitude``."""
-    module, function = qualified_name.split(".")
-    return getattr(getattr(loops_for(attitude), module), function)
+    """The loop ``module.function`` of the model ``attitude``: a loop of kernels/ (e.g.
+    ``"integrators.dop853"``) or of a registered integrator's own module (``"my_package.my_rk.loop"``,
+    :func:`own_loop`)."""
+    module, function = qualified_name.rsplit(".", 1)
+    if module in LOOP_MODULES:
+        return getattr(getattr(loops_for(attitude), module), function)
+    return own_loop(attitude, module, function)
+
+
+@functools.lru_cache(maxsize=None)
+def own_loop(attitude: str, module: str, function: str):
+    """The compiled loop ``function`` of ``module`` (outside kernels/, a registered integrator's
+    own) for the model ``attitude`` alone: the same code over its globals with the generic
+    right-hand side (kernels/rhs.py ``derivative``, ``stop_event``) and the shared loop pieces
+    (functions of integrators, rk45, radau and those modules themselves) taken from
+    :func:`loops_for`'s package of that model, compiled into that model's cache directory."""
+    from . import rhs as generic_rhs
+
+    # the integrator's module registered it, so it is loaded
+    loop = getattr(sys.modules[module], function)
+    source = getattr(loop, "py_func", loop)
+    own = loops_for(attitude)
+    package = f"{__package__}._loops_{attitude}"
+    generic = {f"{__package__}.{name}": getattr(own, name) for name in LOOP_MODULES}
+    generic[generic_rhs.__name__] = sys.modules[f"{package}.rhs"]
+    rebound = dict(source.__globals__)
+    for name, value in source.__globals__.items():
+        origin = getattr(getattr(value, "py_func", value), "__module__", None)
+        if value is generic_rhs.derivative or value is generic_rhs.stop_event:
+            rebound[name] = getattr(sys.modules[f"{package}.rhs"], "derivative" if value is generic_rhs.derivative
+                                    else "stop_event")
+        elif isinstance(value, types.ModuleType) and value.__name__ in generic:
+            rebound[name] = generic[value.__name__]
+        elif origin in generic and callable(value):
+            rebound[name] = getattr(generic[origin], getattr(value, "py_func", value).__name__)
+    body = types.FunctionType(source.__code__, rebound, source.__name__, source.__defaults__, source.__closure__)
+    body.__qualname__ = source.__qualname__
+    body.__module__ = source.__module__
+    with cache_subdir(f"loops_{attitude}"):
+        return njit(body)

@@ -24,13 +24,14 @@ import math
 import numpy as np
 
 from ..constants import SECONDS_PER_DAY
+from ._generated_laws import law_fraction
 from .jit import njit
 from .oml_closed import crossing_current_set, lwt_floating, oml_solve, segments_solve
 from .oml_layout import (EMIT_CURRENT, EMIT_FIXED, EMIT_FLOATING, H_C_NEG, H_CTRL_FRACTION, H_ECLIPSE_BLOCK,
                          H_GM, H_HARVEST_MAX, H_I_LIMIT, H_I_SET, H_J_PHOTO, H_J_THERMIONIC, H_JD0, H_KSTAR,
-                         H_LAW, H_LB, H_LINS, H_MU, H_PERIMETER, H_PV_POWER, H_R, H_R_HARDWARE, H_RTOL,
+                         H_LAW, H_LAW_SOLVED, H_LB, H_LINS, H_MU, H_PERIMETER, H_PV_POWER, H_R, H_R_HARDWARE, H_RTOL,
                          H_S_NEG, H_SHADOW, H_SIGMA_A, H_T_NEG, H_T_POS, H_SK_BAND, H_SK_J2, H_SK_TARGET, H_TYPE, H_VC, H_W_MAX, T_DY, T_NY, T_X0, T_Y0,
-                         H_WE, H_WRONG, LAW_CONSTANT_CURRENT, LAW_CONSTANT_POWER, LAW_CURRENT_LIMIT, LAW_HARVEST,
+                         H_WE, H_WRONG, LAW_CONSTANT_CURRENT, LAW_CURRENT_LIMIT,
                          LAW_HARVEST_OPTIMAL,
                          LAW_LIBRATION_SUPPRESSION, LAW_STANDARD, LAW_STATION_KEEPING, STATUS_EMITTING,
                          STATUS_FLOATING, STATUS_ZERO, TYPE_BARE, TYPE_BPT, TYPE_LWT)
@@ -379,20 +380,32 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
         r = r0 + p_opt / (i_opt * i_opt) if i_opt > 0.0 else r0
         return (EMIT_CURRENT, phi_C, r0, w, i_opt), q, i_opt, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
     if law == LAW_LIBRATION_SUPPRESSION:
-        f = blk[H_CTRL_FRACTION]
-        if f >= 1.0 or status != STATUS_EMITTING:
-            return natural
-        if f <= 0.0:
-            return (EMIT_FIXED, phi_C, r0, 0.0, 0.0), 0.0, 0.0, math.nan, STATUS_ZERO, R0, 0.0, 1.0
-        i_t = f * iC
-        if s > 0.0:
-            q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_t, mu, rtol, phi0, tblk)
-            r = (phi_C + w / i_t - phiE) / i_t
-            return (EMIT_CURRENT, phi_C, r, w, i_t), q, i_t, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
-        q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, 0.0, i_t, mu, rtol, phi0, tblk)
-        w_need = max(0.0, i_t * (phiE + r0 * i_t - phi_C))
-        return (EMIT_CURRENT, phi_C, r0, w_need, i_t), q, i_t, phi0, STATUS_EMITTING, R0, w_need * Punit, 1.0
+        return _hold_fraction(blk[H_CTRL_FRACTION], natural, path, pieces, xi_b, xi_ins, s, phi_C, r0, w, mu, rtol,
+                              tblk, Rscale, Punit)
+    f = law_fraction(law, blk, sunlit, a_m)       # a registered law (current_laws.register), else NaN
+    if f == f:
+        return _hold_fraction(f, natural, path, pieces, xi_b, xi_ins, s, phi_C, r0, w, mu, rtol, tblk, Rscale, Punit)
     return natural
+
+
+@njit
+def _hold_fraction(f, natural, path, pieces, xi_b, xi_ins, s, phi_C, r0, w, mu, rtol, tblk, Rscale, Punit):
+    """The emitter current held at f times the natural one (apply_law's ``natural`` solution): by a
+    variable resistor when passive, by the supply when active (libration_suppression and the
+    registered laws' fractions); the natural solution at f >= 1 or when it does not emit."""
+    fixed, q, iC, phi0, status, R0, W, feasible = natural
+    if f >= 1.0 or status != STATUS_EMITTING:
+        return natural
+    if f <= 0.0:
+        return (EMIT_FIXED, phi_C, r0, 0.0, 0.0), 0.0, 0.0, math.nan, STATUS_ZERO, R0, 0.0, 1.0
+    i_t = f * iC
+    if s > 0.0:
+        q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_t, mu, rtol, phi0, tblk)
+        r = (phi_C + w / i_t - phiE) / i_t
+        return (EMIT_CURRENT, phi_C, r, w, i_t), q, i_t, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
+    q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, 0.0, i_t, mu, rtol, phi0, tblk)
+    w_need = max(0.0, i_t * (phiE + r0 * i_t - phi_C))
+    return (EMIT_CURRENT, phi_C, r0, w_need, i_t), q, i_t, phi0, STATUS_EMITTING, R0, w_need * Punit, 1.0
 
 
 @njit
@@ -422,9 +435,8 @@ def oml_law_fast(Em, N0, blk, sunlit, a_m):
     supply power in use, the power dissipated in the resistance above the hardware's own
     (the harvested power), and 0.0 where the law's set point was infeasible.
     """
-    law = blk[H_LAW]
-    if blk[H_TYPE] == TYPE_BARE and (law == LAW_STANDARD or law == LAW_HARVEST or law == LAW_CONSTANT_POWER):
-        # laws that are fixed hardware: the tables, nothing else
+    if blk[H_TYPE] == TYPE_BARE and blk[H_LAW_SOLVED] == 0.0:
+        # laws that are fixed hardware (current_laws.CurrentLaw.fixed_hardware): the tables, nothing else
         i_av, iC, phi_C, xi_t, Lstar = oml_fast(Em, N0, blk)
         I_C = iC * blk[H_SIGMA_A] * abs(Em)
         return (i_av, iC, phi_C, xi_t, Lstar, blk[H_R], blk[H_WE] if iC > 0.0 else 0.0,

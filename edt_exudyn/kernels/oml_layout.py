@@ -59,6 +59,8 @@ H_CTRL_FRACTION = 33  # controller state: current fraction set by a libration co
 H_GM = 34          # station_keeping: mu of the energy semi-major axis (m^3/s^2)
 H_SK_J2 = 35       # station_keeping: J2 of the energy semi-major axis (0: Kepler)
 H_R_HARDWARE = 36  # the hardware's own series resistor (ohm): H_R minus a fixed load
+H_LAW_SOLVED = 37  # 1: the law sets R, W_e or i_C at each instant (apply_law); 0: fixed hardware, the
+                   # bare tether's tables answer it (current_laws.CurrentLaw.fixed_hardware)
 H_SIZE = 40
 H_TABLE_SLOTS = (H_T_POS, H_T_NEG, H_F_POS, H_F_NEG, H_C_NEG, H_S_NEG, H_ECLIPSE_BLOCK)   # -1 when absent
 BLOCK_MAGIC = 4242.0
@@ -92,6 +94,9 @@ Y_SQRT_TIP = 3      # shooting-map table: X = ln xi_b, Y = P = sqrt(phi0/xi_b) (
 Y_LOG_EMISSION = 4  # LWT table: X = ln xi_b, Y = ln em (normalised emission); q0 = ln |i_av|, q1 = ln |phi_E|, q2 = phi0
 
 # ---- tether types and current laws (current_laws.py is the registry) -------------------------
+# a law's kind (H_LAW) is its index in current_laws.LAWS; the built-in laws' branches of
+# oml_laws.apply_law name theirs here, a registered law's compiled fraction is dispatched by
+# kernels/_generated_laws.py
 TYPE_BARE = 0
 TYPE_LWT = 1
 TYPE_BPT = 2
@@ -117,6 +122,3 @@ EMIT_FIXED = 0.0
 EMIT_FLOATING = 2.0
 EMIT_CURRENT = 3.0
 E_KIND, E_PHI_C, E_R, E_W, E_ISET = range(5)
-
-# ---- result of a current law (oml_laws): one tuple, these positions ------------------------
-R_IAV, R_IC, R_PHI_C, R_XI_T, R_LSTAR, R_R_OHM, R_W_E, R_P_HARVEST, R_FEASIBLE = range(9)
