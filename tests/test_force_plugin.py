@@ -20,6 +20,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import edt_exudyn as edt
@@ -28,31 +29,170 @@ from edt_exudyn import forces
 from edt_exudyn.errors import CaseError
 
 PACKAGE = Path(edt.__file__).parent
-GENERATED = Path("kernels") / "_generated_terms.py"
+GENERATED = tuple(Path("kernels") / f"_generated_{kind}.py" for kind in ("terms", "attitudes", "laws"))
 ALONG_TRACK_M_S2 = 1e-4
+HELD_FRACTION = 0.5
+MU = C.MU_EARTH_M3_S2
 
-PLUGIN = f'''"""A dummy force term in one module: a uniform acceleration along the inertial velocity."""
+PLUGIN = f'''"""Dummy registry entries of every kind in one module (tests/test_force_plugin.py): a force
+term, an attitude model, a current law, an integrator and a time-series format, each registered
+with its registry's ``register``; ``python -m edt_exudyn.dispatch`` then regenerates the dispatch."""
+import json
 import math
+import os
 
 import numpy as np
 
-from edt_exudyn.forces import PER_MASS, ForceTerm, register
+from edt_exudyn import attitude, current_laws, forces, outputs, propagator
+from edt_exudyn.kernels import force_sum, integrators, rhs
 from edt_exudyn.kernels.jit import njit
 
 ALONG_TRACK_M_S2 = {ALONG_TRACK_M_S2!r}
+HELD_FRACTION = {HELD_FRACTION!r}
 
 
+# ---- a force term: a uniform acceleration along the inertial velocity ----------------------------
 @njit
 def accel_along_track(t_s, r, v, ctx, blocks):
     k = ALONG_TRACK_M_S2 / math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     return np.array([k * v[0], k * v[1], k * v[2]])
 
 
-register("along_track", ForceTerm(accel_along_track, "uniform acceleration along the velocity", flexible=PER_MASS))
+# ---- an attitude model: a point mass whose tether lies along its velocity ------------------------
+@njit(inline="always")
+def along_velocity_derivative(t, y, blocks, dy):
+    r = y[0:3]
+    v = y[3:6]
+    k = 1.0 / math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5])
+    ctx = force_sum.force_context(t, r, k * y[3], k * y[4], k * y[5], blocks)
+    ax, ay, az = force_sum.total_accel(t, r, v, ctx, blocks)
+    force_sum.orbit_derivative(y, ax, ay, az, dy)
+    return force_sum.force_status(t, r, v, ctx, blocks, ax, ay, az)
+
+
+def velocity_directions(traj, case):
+    v = np.asarray(traj.y)[:, 3:6]
+    return np.ascontiguousarray(v / np.linalg.norm(v, axis=1, keepdims=True))
+
+
+def energy_column(traj, case, blocks):
+    y = np.asarray(traj.y)
+    r, v = np.linalg.norm(y[:, 0:3], axis=1), np.linalg.norm(y[:, 3:6], axis=1)
+    return {{"specific_energy_J_kg": 0.5 * v * v - {MU!r} / r}}
+
+
+# ---- a current law: the emitter current held at a fixed fraction of the natural one -------------
+@njit
+def held_fraction(blk, sunlit, a_m):
+    return HELD_FRACTION
+
+
+def _unchanged_hardware(case, hw):
+    return hw, {{}}
+
+
+# ---- an integrator: Kutta's 3/8-rule Runge-Kutta of order 4, fixed step --------------------------
+@njit
+def rk38(t, y0, h_fixed, t_end, out_t, out_y, i_out, stop_alt_m, max_steps, blocks):
+    n = y0.size
+    y = y0.copy()
+    k = np.empty((4, n))
+    ytmp = np.empty(n)
+    nfev = 0
+    eps = 1e-9 * max(1.0, abs(t_end))
+    steps = 0
+    while t < t_end - eps:
+        if steps >= max_steps:
+            return integrators.STATUS_PAUSED, t, y, h_fixed, i_out, nfev
+        steps += 1
+        h = min(h_fixed, t_end - t)
+        if i_out < out_t.size and out_t[i_out] - t < h + eps:
+            h = max(out_t[i_out] - t, eps)
+        status = rhs.derivative(t, y, blocks, k[0])
+        for j in range(n):
+            ytmp[j] = y[j] + h * k[0, j] / 3.0
+        rhs.derivative(t + h / 3.0, ytmp, blocks, k[1])
+        for j in range(n):
+            ytmp[j] = y[j] + h * (k[1, j] - k[0, j] / 3.0)
+        rhs.derivative(t + 2.0 * h / 3.0, ytmp, blocks, k[2])
+        for j in range(n):
+            ytmp[j] = y[j] + h * (k[0, j] - k[1, j] + k[2, j])
+        rhs.derivative(t + h, ytmp, blocks, k[3])
+        nfev += 4
+        if not integrators.all_finite(k[0]):
+            return integrators.force_failure(status), t, y, h_fixed, i_out, nfev
+        for j in range(n):
+            y[j] += h / 8.0 * (k[0, j] + 3.0 * k[1, j] + 3.0 * k[2, j] + k[3, j])
+        if not integrators.all_finite(y):
+            return integrators.STATUS_NOT_FINITE, t, y, h_fixed, i_out, nfev
+        t += h
+        while i_out < out_t.size and out_t[i_out] <= t + eps:
+            out_y[i_out] = y
+            i_out += 1
+        if integrators.stop_reached(y, blocks, stop_alt_m):
+            return integrators.stop_status(y, blocks), t, y, h_fixed, i_out, nfev
+    return integrators.STATUS_DONE, t, y, h_fixed, i_out, nfev
+
+
+class Rk38(propagator.Integrator):
+    """Kutta's 3/8 rule, fixed step simulation.step_s."""
+
+    loop = __name__ + ".rk38"
+
+    def _args(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):
+        return (self.t, self.y, self.sim.step_s, t_end, out_t, out_y, i_out, stop_alt_m, max_steps, self.blocks)
+
+
+# ---- a time-series format: JSON lines, one object per row ----------------------------------------
+class JsonLinesWriter(outputs.TimeseriesWriter):
+    suffix = ".jsonl"
+
+    def __init__(self, path, names=None, *, append=False):
+        super().__init__(path, names, append=append)
+        self.fh = open(self.path, "a" if append else "w")
+
+    def append(self, columns):
+        self._check_names(columns)
+        n = len(columns[self.names[0]])
+        for i in range(n):
+            self.fh.write(json.dumps({{name: float(columns[name][i]) for name in self.names}}) + "\\n")
+        self.fh.flush()
+        self.n_rows += n
+
+    def sync(self):
+        os.fsync(self.fh.fileno())
+
+    def close(self):
+        self.fh.close()
+
+    @staticmethod
+    def read(path):
+        import pyarrow as pa
+        with open(path) as fh:
+            rows = [json.loads(line) for line in fh if line.endswith("\\n")]
+        return pa.table({{name: pa.array([row[name] for row in rows], pa.float64()) for name in rows[0]}}) if rows else None
+
+    @classmethod
+    def resume(cls, path, n_rows):
+        with open(path) as fh:
+            lines = [line for line in fh if line.endswith("\\n")][:n_rows]
+        with open(path, "w") as fh:
+            fh.writelines(lines)
+        return outputs.read_timeseries(path, require=(), min_rows=n_rows)
+
+
+forces.register("along_track", forces.ForceTerm(accel_along_track, "uniform acceleration along the velocity",
+                                                flexible=forces.PER_MASS))
+attitude.register("along_velocity", attitude.AttitudeModel(
+    "point mass, tether along the velocity", 6, attitude.orbit_state, velocity_directions, energy_column,
+    derivative=along_velocity_derivative))
+current_laws.register(current_laws.CurrentLaw("held_fraction", _unchanged_hardware, fraction=held_fraction))
+propagator.register("rk38", Rk38)
+outputs.register("jsonl", JsonLinesWriter)
 '''
 
 REGISTER = '''import sys
-import edt_exudyn_dummy_term                      # registers the term (forces.register)
+import edt_exudyn_dummy_term                      # registers the entries (each registry's register)
 import edt_exudyn
 from edt_exudyn import dispatch
 assert edt_exudyn.__file__.startswith(sys.argv[1]), edt_exudyn.__file__
@@ -82,6 +222,41 @@ print(json.dumps(out))
 SPANS = {"alv": 600.0, "rigid_bar": 600.0, "lumped_mass": 120.0, "ancf": 120.0}
 
 
+RUN_KINDS = """import json
+import sys
+from pathlib import Path
+import numpy as np
+import edt_exudyn
+from edt_exudyn import outputs
+from edt_exudyn.checkpoint import RunStream
+from edt_exudyn.kernels.status import STATUS_DONE
+from edt_exudyn.simulation import run_case
+assert edt_exudyn.__file__.startswith(sys.argv[1])
+spec, out_dir = json.loads(sys.argv[2]), Path(sys.argv[3])
+# the attitude model, the integrator and the format together: one run streamed to a run directory
+case = edt_exudyn.load_case("EM1-tape", spec["point_mass"])
+stream = RunStream(out_dir / "jsonl", case, 1e-9)            # a checkpoint (the writer's sync) every chunk
+r = run_case(case, stream=stream)
+stream.finish()
+assert r.summary["status_code"] == STATUS_DONE, (r.summary["status"], r.summary["stop_reason"])
+assert r.summary["function_evaluations"] == 4 * round(r.columns["t_s"][-1] / case.simulation.step_s), r.summary
+back = outputs.read_timeseries(out_dir / "jsonl")          # the registered format's own reader
+assert list(back) == list(r.columns) and all(np.array_equal(back[k], r.columns[k], equal_nan=True) for k in back)
+outputs.write_timeseries(out_dir / "csv" / "timeseries.csv", r.columns, "csv")
+# the current law on the straight tether of the point mass (electrical columns at the output rows)
+law = run_case("EM1-tape", spec["law"])
+assert law.summary["status_code"] == STATUS_DONE, (law.summary["status"], law.summary["stop_reason"])
+print(json.dumps({k: law.columns[k].tolist() for k in ("Em_V_m", "ne_m3", "I_C_A")}))
+"""
+
+POINT_MASS = {"tether.attitude": "along_velocity", "simulation.integrator": "rk38", "simulation.step_s": 10.0,
+              "simulation.output_format": "jsonl", "perturbations.gravity": "kepler", "perturbations.lorentz": False,
+              "environment.enabled": False, "orbit.eccentricity": 0.0,
+              "simulation.duration_days": 600.0 / 86400.0, "simulation.output_step_s": 20.0}
+LAW = {"electric.control": "held_fraction", "simulation.duration_days": 120.0 / 86400.0,
+       "simulation.output_step_s": 30.0}
+
+
 def _python(tree: Path, script: str, *args) -> str:
     env = dict(os.environ, PYTHONPATH=str(tree))
     done = subprocess.run([sys.executable, "-c", script, str(tree), *args], capture_output=True, text=True, env=env,
@@ -91,10 +266,10 @@ def _python(tree: Path, script: str, *args) -> str:
 
 
 def _plugin_tree() -> Path:
-    """A copy of the package beside the dummy term's module, at a stable place under the kernel
+    """A copy of the package beside the dummy entries' module, at a stable place under the kernel
     cache (numba's cache is per source path: a second test run reuses the first one's machine code)."""
     root = Path(os.environ.get("EDT_EXUDYN_CACHE", Path.home() / ".cache" / "edt_exudyn")) / "force-plugin-tree"
-    shutil.rmtree(root / "edt_exudyn" / GENERATED.parent / "__pycache__", ignore_errors=True)
+    shutil.rmtree(root / "edt_exudyn" / GENERATED[0].parent / "__pycache__", ignore_errors=True)
     shutil.copytree(PACKAGE, root / "edt_exudyn", dirs_exist_ok=True, symlinks=True,
                     ignore=shutil.ignore_patterns("__pycache__"))
     plugin = root / "edt_exudyn_dummy_term.py"
@@ -111,19 +286,32 @@ def _changed_files(tree: Path) -> list:
             copy = tree / "edt_exudyn" / path.relative_to(PACKAGE)
             if not copy.exists() or not filecmp.cmp(path, copy, shallow=False):
                 changed.append(str(path.relative_to(PACKAGE)))
-    return changed
+    return sorted(changed)
 
 
-def test_a_force_term_from_one_module_acts_on_every_attitude_model():
+@pytest.fixture(scope="module")
+def plugin_tree():
+    """The copy with the dummy module registered and the dispatch regenerated (the documented steps)."""
     tree = _plugin_tree()
-    original_time = os.stat(PACKAGE / GENERATED).st_mtime_ns
+    stamps = {g: os.stat(PACKAGE / g).st_mtime_ns for g in GENERATED}
     _python(tree, REGISTER)
-    # the regenerated dispatch keeps one stamp, so numba's cache of it holds across test runs
-    os.utime(tree / "edt_exudyn" / GENERATED, ns=(original_time, original_time))
-    assert _changed_files(tree) == [str(GENERATED)], "registering a term changed more than the generated dispatch"
-    generated = (tree / "edt_exudyn" / GENERATED).read_text()
-    assert "along_track" in generated and "flexible_loads" in generated
+    for g, stamp in stamps.items():
+        # the regenerated dispatch keeps one stamp, so numba's cache of it holds across test runs
+        os.utime(tree / "edt_exudyn" / g, ns=(stamp, stamp))
+    return tree
 
+
+def test_registering_an_entry_of_every_kind_changes_only_the_generated_dispatch(plugin_tree):
+    assert _changed_files(plugin_tree) == sorted(str(g) for g in GENERATED), \
+        "registering the entries changed more than the generated dispatch"
+    generated = {g: (plugin_tree / "edt_exudyn" / g).read_text() for g in GENERATED}
+    assert "along_track" in generated[GENERATED[0]] and "flexible_loads" in generated[GENERATED[0]]
+    assert "along_velocity_derivative" in generated[GENERATED[1]]
+    assert "held_fraction" in generated[GENERATED[2]]
+
+
+def test_a_force_term_from_one_module_acts_on_every_attitude_model(plugin_tree):
+    tree = plugin_tree
     with_term = json.loads(_python(tree, RUN, json.dumps(SPANS)))
     # Reference: the same runs without the term (the package as it is), for the flexible ripple
     without = json.loads(_python(PACKAGE.parent, RUN.replace(' and "along_track" in FORCES', ""),
@@ -135,6 +323,48 @@ def test_a_force_term_from_one_module_acts_on_every_attitude_model():
         print(f"{attitude}: da {got:.6g} m with the term (less {without[attitude]['da_m']:.3g} m without), "
               f"Gauss {expected:.6g} m")
         assert got == pytest.approx(expected, rel=1e-3), (attitude, got, expected, without[attitude]["da_m"])
+
+
+def _read_jsonl(path: Path) -> dict:
+    rows = [json.loads(line) for line in path.read_text().splitlines()]
+    return {k: np.array([row[k] for row in rows]) for k in rows[0]}
+
+
+def _read_csv(path: Path) -> dict:
+    names = path.read_text().splitlines()[0].split(",")
+    values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {k: values[:, j] for j, k in enumerate(names)}
+
+
+def test_an_attitude_model_integrator_format_and_current_law_each_from_the_one_module(plugin_tree, tmp_path):
+    law_run = json.loads(_python(plugin_tree, RUN_KINDS, json.dumps({"point_mass": POINT_MASS, "law": LAW}),
+                                 str(tmp_path)))
+    # the format: its file holds the CSV writer's columns of the same run, read here by neither's code
+    series, csv = _read_jsonl(tmp_path / "jsonl" / "timeseries.jsonl"), _read_csv(tmp_path / "csv" / "timeseries.csv")
+    assert list(series) == list(csv) and all(np.array_equal(series[k], csv[k], equal_nan=True) for k in csv)
+    # the attitude model (point mass) under the along-track term: Gauss, circular orbit da/dt = 2 A / n
+    t, a = series["t_s"], series["a_m"]
+    n = math.sqrt(C.MU_EARTH_M3_S2 / a[0] ** 3)
+    assert a[-1] - a[0] == pytest.approx(2.0 * ALONG_TRACK_M_S2 / n * t[-1], rel=1e-3)
+    # the integrator: work-energy, d(v^2/2 - mu/r)/dt = v . A = A |v| (the model's own energy column)
+    speed = np.sqrt(series["vx_m_s"] ** 2 + series["vy_m_s"] ** 2 + series["vz_m_s"] ** 2)
+    radius = np.sqrt(series["x_m"] ** 2 + series["y_m"] ** 2 + series["z_m"] ** 2)
+    energy = 0.5 * speed ** 2 - C.MU_EARTH_M3_S2 / radius
+    assert np.array_equal(energy, series["specific_energy_J_kg"])
+    work = ALONG_TRACK_M_S2 * np.sum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))
+    print(f"energy gained {energy[-1] - energy[0]:.9g} J/kg, work of the term {work:.9g} J/kg")
+    # RK4 at a 10 s step keeps a LEO orbit's energy to ~1e-11 of |energy| (3e7 J/kg) over these 60
+    # steps; a method of lower order (wrong weights or stages) misses by more than 1e-8 of it
+    assert energy[-1] - energy[0] == pytest.approx(work, abs=1e-10 * abs(energy[0]))
+    # the current law: the emitter current HELD_FRACTION times the natural (standard) OML solution at
+    # the run's E_m and n_e, which the package's tables give (the law is solved by the compiled solver)
+    from edt_exudyn import current_laws
+    from edt_exudyn.kernels import oml
+    std = current_laws.electrical_block(edt.load_case("EM1-tape", dict(LAW, **{"electric.control": "standard"})))
+    for em, ne, i_c in zip(law_run["Em_V_m"], law_run["ne_m3"], law_run["I_C_A"]):
+        natural = oml.oml_law_fast(em, ne, std, 1.0, math.nan)[1] * std[oml.H_SIGMA_A] * abs(em)
+        print(f"E_m {em:.4g} V/m, n_e {ne:.4g} m^-3: I_C {i_c:.6g} A, natural {natural:.6g} A")
+        assert natural > 0.1 and i_c == pytest.approx(HELD_FRACTION * natural, rel=2e-3)
 
 
 def test_a_point_mass_only_term_is_refused_on_the_flexible_tether(monkeypatch):
