@@ -127,11 +127,12 @@ if [getattr(oml_layout, f"LAW_{name.upper()}") for name in LAWS] != list(range(l
 LAW_NAMES = tuple(LAWS)      # the built-in laws (the registry is LAWS)
 
 
-def register(law: CurrentLaw):
+def register(name: str, law: CurrentLaw):
     """Add a current law from its own module: its ``fraction`` kernel, unless it only changes the
     hardware (``fixed_hardware``); then ``python -m edt_exudyn.dispatch`` (kernels/_generated_laws.py)."""
-    if not law.name.isidentifier() or law.name in LAWS:
-        raise ValueError(f"current law name {law.name!r}: must be a new Python identifier (have {', '.join(LAWS)})")
+    if not name.isidentifier() or name in LAWS or law.name != name:
+        raise ValueError(f"current law name {name!r}: must be a new Python identifier and the law's own name "
+                         f"(have {', '.join(LAWS)})")
     if (law.fraction is None) != law.fixed_hardware:
         raise ValueError(f"current law {law.name!r}: give its compiled fraction, or declare it fixed_hardware")
     LAWS[law.name] = law

@@ -1,15 +1,26 @@
-"""A force term is one module (issue 21): registered from its own file with the public API
-(forces.register, then the documented ``python -m edt_exudyn.dispatch``), it acts on every
-attitude model, point mass and flexible tether alike, and no other file of the package changes.
+"""Every registry entry is one module (issue 21): a force term, an attitude model, a current law,
+an integrator and a time-series format, registered from one file with the public API (each
+registry's ``register``, then the documented ``python -m edt_exudyn.dispatch``) in one copy of the
+package (a copy compiles the kernels once: ~3 min cold), change no file of the package but the
+three generated dispatch files, and run cases end to end.
 
-Reference (independent of the code): the orbital energy rate of a perturbing acceleration A
-along the velocity, d(-mu / 2a)/dt = v . A, so da/dt = 2 a^2 |v| A / mu, which on a circular
-orbit is Gauss's da/dt = 2 A / n (n the mean motion). Every load point of the flexible tether
-gets its mass times A along its own velocity: the total force is M A along the centre of
-mass's velocity to (n d / v)^2 ~ 1e-8 for a point d from it, so the centre of mass's
-semi-major axis follows the same law. The flexible runs take the difference of a run with the
-term and one without, which removes the osculating a's gravity-gradient ripple of an extended
-body (the same in both runs).
+References (independent of the code):
+- the force term on every attitude model: the orbital energy rate of a perturbing acceleration A
+  along the velocity, d(-mu / 2a)/dt = v . A, so da/dt = 2 a^2 |v| A / mu, which on a circular
+  orbit is Gauss's da/dt = 2 A / n (n the mean motion). Every load point of the flexible tether
+  gets its mass times A along its own velocity: the total force is M A along the centre of
+  mass's velocity to (n d / v)^2 ~ 1e-8 for a point d from it, so the centre of mass's
+  semi-major axis follows the same law. The flexible runs take the difference of a run with the
+  term and one without, which removes the osculating a's gravity-gradient ripple of an extended
+  body (the same in both runs);
+- the attitude model (a point mass whose tether lies along its velocity): the same Gauss law;
+- the integrator (Kutta's 3/8 rule): the work-energy law d(v^2/2 - mu/r)/dt = A |v| on Kepler
+  gravity, the energy taken from the model's own column;
+- the format (JSON lines): the CSV writer's file of the same columns, both read here by json
+  and numpy alone;
+- the current law (the emitter current held at a fixed fraction of the natural one): that
+  fraction of the standard law's OML solution at the run's E_m and n_e, from the package's
+  tables (the law's run solves it with the compiled solver).
 """
 import filecmp
 import json
@@ -186,7 +197,8 @@ forces.register("along_track", forces.ForceTerm(accel_along_track, "uniform acce
 attitude.register("along_velocity", attitude.AttitudeModel(
     "point mass, tether along the velocity", 6, attitude.orbit_state, velocity_directions, energy_column,
     derivative=along_velocity_derivative))
-current_laws.register(current_laws.CurrentLaw("held_fraction", _unchanged_hardware, fraction=held_fraction))
+current_laws.register("held_fraction", current_laws.CurrentLaw("held_fraction", _unchanged_hardware,
+                                                                fraction=held_fraction))
 propagator.register("rk38", Rk38)
 outputs.register("jsonl", JsonLinesWriter)
 '''
