@@ -69,7 +69,7 @@ def _imports(kernels: dict, arguments: dict) -> tuple:
         wrappers.append(f"\n\n@njit(inline=\"always\")\ndef {alias}({args}):\n"
                         f"    return {_module_alias(module)}.{name}({args})\n")
     binding = ["\n\ndef bind_entry_modules():\n",
-               '    """Import the registered entries\' own modules (dispatch.bind_entry_modules)."""\n']
+               '    """Import the registered entries\' own modules (edt_exudyn/__init__.py calls it)."""\n']
     binding += [f"    global {_module_alias(m)}\n    import {m} as {_module_alias(m)}  # noqa: F811\n"
                 for m in sorted(external)] or ["    return\n"]
     binding.append("\n")

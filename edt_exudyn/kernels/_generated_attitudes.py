@@ -9,7 +9,7 @@ from edt_exudyn.kernels.layout import BLK_FORCE, FORCE_ATTITUDE
 
 
 def bind_entry_modules():
-    """Import the registered entries' own modules (dispatch.bind_entry_modules)."""
+    """Import the registered entries' own modules (edt_exudyn/__init__.py calls it)."""
     return
 
 

@@ -6,7 +6,7 @@ from edt_exudyn.kernels.jit import njit
 
 
 def bind_entry_modules():
-    """Import the registered entries' own modules (dispatch.bind_entry_modules)."""
+    """Import the registered entries' own modules (edt_exudyn/__init__.py calls it)."""
     return
 
 

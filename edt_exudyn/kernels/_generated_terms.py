@@ -13,7 +13,7 @@ from edt_exudyn.kernels.tether_forces import lorentz_loads as _lorentz_loads
 
 
 def bind_entry_modules():
-    """Import the registered entries' own modules (dispatch.bind_entry_modules)."""
+    """Import the registered entries' own modules (edt_exudyn/__init__.py calls it)."""
     return
 
 
