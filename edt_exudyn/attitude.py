@@ -47,6 +47,11 @@ def _no_columns(traj, case, blocks) -> dict:
     return {}
 
 
+def _flexible_summary(columns) -> dict:
+    from .tether.columns import flexible_summary
+    return flexible_summary(columns)
+
+
 def _model_columns(traj, case, blocks) -> dict:
     return dict(traj.columns)
 
@@ -97,11 +102,12 @@ ATTITUDES: dict[str, AttitudeModel] = {
                                  local_vertical_directions, _model_columns, run=_run_flexible,
                                  electrical_columns=True, needs_tether=True, entry_kernels=_flexible_kernels,
                                  flexible=True, librates=True, segment_wise_current=True,
-                                 label="flexible tether (mass points)"),
+                                 summary=_flexible_summary, label="flexible tether (mass points)"),
     "ancf": AttitudeModel("flexible tether on exudyn: ANCF cable elements", 6, orbit_state,
                           local_vertical_directions, _model_columns, run=_run_flexible,
                           electrical_columns=True, needs_tether=True, entry_kernels=_flexible_kernels,
-                          flexible=True, librates=True, segment_wise_current=True, label="flexible tether (ANCF)"),
+                          flexible=True, librates=True, segment_wise_current=True, summary=_flexible_summary,
+                          label="flexible tether (ANCF)"),
     "spinning": AttitudeModel("point mass, tether spinning in the orbital plane at tether.spin_rate_deg_s", 6,
                               orbit_state, rigid_bar.spinning_directions, rigid_bar.spinning_columns,
                               derivative=attitude_spinning.derivative, parameters=rigid_bar.attitude_block),

@@ -423,22 +423,20 @@ def bench_rigid_bar(repeat, quick):
 
     alv, _ = _run_speed("PER1", {}, repeat)
     bar, res = _run_speed("PER1", {"tether.attitude": "rigid_bar"}, repeat)
-    control = {"tether.attitude": "rigid_bar", "electric.control": "libration_suppression",
-               "electric.libration_limit_deg": 20.0}
+    control = {"tether.attitude": "rigid_bar", "electric.libration_limit_deg": 20.0}
     held, res_held = _run_speed("PER1", control, repeat)
     step = "15" if quick else "5"
     rows_out = [
         (f"rigid bar PER1 at 60 deg, free ({res.summary['stop_reason'].split(':')[0]} after "
          f"{res.summary['simulated_days']:.1f} days)", f"{bar:,.1f} sim days/s"),
-        (f"rigid bar PER1 at 60 deg, libration_suppression at 20 deg (deorbit {res_held.summary['deorbit_days']:.1f} "
+        (f"rigid bar PER1 at 60 deg, libration control (energy_rate_smooth) at 20 deg (deorbit {res_held.summary['deorbit_days']:.1f} "
          f"days, current duty {res_held.summary['current_duty']:.2f})",
          f"{held:,.1f} sim days/s"),
         ("  ALV PER1 at 60 deg in the same run", f"{alv:,.1f} sim days/s"),
     ]
     for label, sets in (("free", ["tether.attitude=rigid_bar"]),
-                        ("libration_suppression 20 deg", ["tether.attitude=rigid_bar",
-                                                          "electric.control=libration_suppression",
-                                                          "electric.libration_limit_deg=20"])):
+                        ("libration control 20 deg", ["tether.attitude=rigid_bar",
+                                                      "electric.libration_limit_deg=20"])):
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
             path = run_sweep("PER1", [parse_vary(f"orbit.inclination_deg=0:90:{step}")], outdir=d, base_overrides=sets,

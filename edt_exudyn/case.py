@@ -70,6 +70,23 @@ def _choice(*names):
     return Check(check, " | ".join(names))
 
 
+# electric.control = "libration_suppression" was a current law until the libration control got
+# keys of its own (docs/models.md, "Libration control"): an old case is told what to write
+RETIRED_LAWS = {"libration_suppression": (
+    "is no longer a current law: the libration control has keys of its own and combines with any law. "
+    "Write electric.control = \"standard\" (or \"current_limit\", ...) with electric.libration_limit_deg = "
+    "<the limit>, electric.libration_law = \"energy_rate_smooth\" (the old law's continuous form)")}
+
+
+def _law_choice(*names):
+    """electric.control: one of the registry's laws; a retired law's message says what replaces it."""
+    plain = _choice(*names)
+
+    def check(x):
+        return f"{x!r} {RETIRED_LAWS[x]}" if x in RETIRED_LAWS else plain(x)
+    return Check(check, plain.description)
+
+
 def _vector(*sizes):
     """A list of numbers with one of the given lengths."""
     def check(x):
@@ -180,6 +197,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "elements": Key(int, 10, _num(1, 400), "elements of a flexible tether"),
         "end_mass_kg": Key(float, 15.0, _num(0.0, lo_open=True), "flexible tether and rigid bar: mass at the far tip"),
         "damping_ratio": Key(float, 0.01, _num(0.0, 1.0), "flexible tether: material damping of the first axial mode"),
+        "breaking_load_N": Key(float, 0.0, _num(0.0),
+                               "flexible tether: the run stops as broken above this element tension (0: no limit; "
+                               "the model files give the material's, with its source)"),
         "lateral_damping_ratio": Key(float, 0.0, _num(0.0, 1.0),
                                      "flexible tether: damping ratio of the first string mode (falls as 1/omega above)"),
         "end_inertia_kg_m2": Key(list, [1.0, 1.0, 1.0], _vector(3, 9),
@@ -214,15 +234,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "insulated_length_m": Key(float, 0.0, _num(0.0), "L_ins, between the emitter and the bare part"),
         "wrong_polarity": Key(str, "zero", _choice("zero", "floating"), "current when E_m has the wrong sign"),
         "ion_collection": Key(bool, False, None, "OML ion collection on cathodic segments (off in the paper's eqs. 4-5)"),
-        "libration_limit_deg": Key(float, 0.0, _num(0.0),
-                                   "flexible tether: current off above this libration (with hysteresis); the limit of "
-                                   "electric.control = libration_suppression (flexible and rigid bar) (0: never)"),
+        "libration_limit_deg": Key(float, 0.0, _num(0.0, 90.0),
+                                   "libration control (rigid bar, flexible tether): the in-plane amplitude whose "
+                                   "rigid-mode energy cuts the pumping current (0: no control)"),
         "libration_hysteresis_deg": Key(float, 2.0, _num(0.0),
-                                        "flexible tether: the libration switch stops controlling this far below the limit"),
+                                        "libration control: the switch stops controlling (energy_switch) or the "
+                                        "pumping current is back to full (energy_rate_smooth) this far below the limit"),
+        "libration_law": Key(str, "energy_rate_smooth", _choice("energy_rate_smooth", "energy_switch"),
+                             "libration control: energy_rate_smooth (continuous, every librating model) | "
+                             "energy_switch (on/off with hysteresis, flexible tether)"),
         "current_ramp_s": Key(float, 0.0, _num(0.0),
                               "flexible tether: the current goes from off to on over this time (start, libration switch)"),
         # current laws (current_laws.py; docs/electrical.md)
-        "control": Key(str, "standard", _choice(*LAW_NAMES), "current law: " + " | ".join(LAW_NAMES)),
+        "control": Key(str, "standard", _law_choice(*LAW_NAMES), "current law: " + " | ".join(LAW_NAMES)),
         "current_limit_A": Key(float, 0.0, _num(0.0), "current_limit: emitter current cap"),
         "load_resistance_ohm": Key(float, 0.0, _num(0.0), "harvest: load resistor in series"),
         "harvest_max_W": Key(float, 0.0, _num(0.0), "harvest_optimal: cap on harvested power (0: none)"),
@@ -644,6 +668,21 @@ def _check_flexible(path, values: dict):
                                 "constraint, which only generalized_alpha solves)")
 
 
+def _check_libration_control(path, e: dict, t: dict, attitudes: dict):
+    """The libration control's keys on a model that can honour them (docs/models.md, "Libration control")."""
+    if e["libration_limit_deg"] == 0.0:
+        return
+    model = attitudes[t["attitude"]]
+    if not model.librates:
+        raise CaseError(path, "electric.libration_limit_deg", f"the libration control needs a libration state "
+                        f"(tether.attitude = {' | '.join(n for n, m in attitudes.items() if m.librates)}), "
+                        f"got {t['attitude']!r}: set it to 0")
+    if e["libration_law"] == "energy_switch" and not model.flexible:
+        raise CaseError(path, "electric.libration_law", f"'energy_switch' holds its mode between steps, which "
+                        f"the compiled right-hand side of tether.attitude = {t['attitude']!r} cannot: write "
+                        "\"energy_rate_smooth\" (the same measure and limit, continuous)")
+
+
 def _check_current_law(path, values: dict):
     """Cross-key checks of electric.control and tether.type (current_laws.py)."""
     e, t = values["electric"], values["tether"]
@@ -665,10 +704,7 @@ def _check_current_law(path, values: dict):
         raise CaseError(path, "electric.mode", "'station_keeping' thrusts: it needs electric.mode = 'active'")
     from .attitude import ATTITUDES
     model = ATTITUDES[t["attitude"]]          # what the attitude model declares
-    if law == "libration_suppression" and not model.librates:
-        raise CaseError(path, "electric.control", f"'libration_suppression' needs a libration state "
-                        f"(tether.attitude = {' | '.join(n for n, m in ATTITUDES.items() if m.librates)}), "
-                        f"got {t['attitude']!r}")
+    _check_libration_control(path, e, t, ATTITUDES)
     if t["type"] == "lwt" and model.segment_wise_current:
         # the straight LWT has a closed form; on a curved tether the short-circuit plateau of a
         # long emitting tether is not resolvable by shooting (docs/electrical.md, "Curved tether")
@@ -808,8 +844,3 @@ def _check_rigid_bar(path, values: dict):
     if not values["satellite"]["mass_kg"] > m_tether + t["end_mass_kg"]:
         raise CaseError(path, "tether.end_mass_kg", f"satellite.mass_kg ({values['satellite']['mass_kg']:g} kg, the "
                         f"whole system) must exceed the tether ({m_tether:.3g} kg) plus the end mass")
-    e = values["electric"]
-    if e["libration_limit_deg"] > 0.0 and e["control"] != "libration_suppression":
-        raise CaseError(path, "electric.libration_limit_deg", "on the rigid bar the libration law is "
-                        "electric.control = \"libration_suppression\" (the on/off law with hysteresis needs the "
-                        "flexible tether's controller state)")

@@ -130,6 +130,9 @@ class TetherSection:
     end_mass_kg: float
     # flexible tether: material damping of the first axial mode
     damping_ratio: float
+    # flexible tether: the run stops as broken above this element tension (0: no limit; the model
+    # files give the material's, with its source)
+    breaking_load_N: float
     # flexible tether: damping ratio of the first string mode (falls as 1/omega above)
     lateral_damping_ratio: float
     # flexible tether: end mass's inertia, principal moments (3) or row-major tensor (9)
@@ -186,17 +189,20 @@ class ElectricSection:
     wrong_polarity: str
     # OML ion collection on cathodic segments (off in the paper's eqs. 4-5)
     ion_collection: bool
-    # libration_limit_deg [deg] in the case file; flexible tether: current off above this libration
-    # (with hysteresis); the limit of electric.control = libration_suppression (flexible and rigid
-    # bar) (0: never)
+    # libration_limit_deg [deg] in the case file; libration control (rigid bar, flexible tether):
+    # the in-plane amplitude whose rigid-mode energy cuts the pumping current (0: no control)
     libration_limit_rad: float
-    # libration_hysteresis_deg [deg] in the case file; flexible tether: the libration switch stops
-    # controlling this far below the limit
+    # libration_hysteresis_deg [deg] in the case file; libration control: the switch stops
+    # controlling (energy_switch) or the pumping current is back to full (energy_rate_smooth) this
+    # far below the limit
     libration_hysteresis_rad: float
+    # libration control: energy_rate_smooth (continuous, every librating model) | energy_switch
+    # (on/off with hysteresis, flexible tether)
+    libration_law: str
     # flexible tether: the current goes from off to on over this time (start, libration switch)
     current_ramp_s: float
     # current law: standard | current_limit | harvest | harvest_optimal | constant_current |
-    # constant_power | station_keeping | libration_suppression
+    # constant_power | station_keeping
     control: str
     # current_limit: emitter current cap
     current_limit_A: float

@@ -75,10 +75,6 @@ def _station_keeping(case, hw):
                 oml_layout.H_W_MAX: hw.W_e_W, oml_layout.H_GM: C.MU_EARTH_M3_S2, oml_layout.H_SK_J2: j2}
 
 
-def _libration_suppression(case, hw):
-    return hw, {oml_layout.H_CTRL_FRACTION: 1.0}
-
-
 # each law: what it does, and the test that backs its capability row (docs/electrical.md)
 LAWS = {law.name: law for law in (
     # fixed V_C, R and W_e (passive, active, wrong polarity); test_electrical.py
@@ -100,12 +96,34 @@ LAWS = {law.name: law for law in (
     # throttled thrust holds the energy semi-major axis in the band (active); test_current_laws.py::test_station_keeping
     CurrentLaw("station_keeping", oml_layout.LAW_STATION_KEEPING, ("supply_power_W",), _station_keeping,
                required=("sk_target_km",)),
-    # a resistor law cuts the current while the Lorentz torque pumps libration; test_current_laws.py::test_libration_law
-    CurrentLaw("libration_suppression", oml_layout.LAW_LIBRATION_SUPPRESSION, ("libration_limit_deg",),
-               _libration_suppression),
 )}
 LAW_NAMES = tuple(LAWS)
 TETHER_TYPES = ("bare", "lwt", "bpt")
+
+# ---- the libration control (not a law: its factor multiplies the law's current) -----------------
+LIBRATION_LAWS = {"energy_switch": oml_layout.LIBRATION_ENERGY_SWITCH,
+                  "energy_rate_smooth": oml_layout.LIBRATION_ENERGY_RATE_SMOOTH}
+# width of energy_rate_smooth's switch on the libration power per unit torque over n, as a fraction
+# of the limit (rad): the power is the rate of the tether axis along the torque in units of n, which
+# is ~ the amplitude (rad) at the limit, so the switch is sharp at a tenth of its swing
+LIBRATION_POWER_WIDTH_PER_RAD = 0.1
+
+
+def libration_energy_of_amplitude(amplitude_rad: float) -> float:
+    """Rigid-mode libration energy of a pure in-plane swing of the given amplitude: 3/2 sin^2 A
+    (kernels/oml_laws.rigid_mode_energy at the swing's turning point)."""
+    return 1.5 * math.sin(min(abs(amplitude_rad), math.pi / 2)) ** 2
+
+
+def libration_control(case) -> tuple[float, float, float, float]:
+    """(law kind, energy_off, energy_on, power width) of the case's libration control for
+    kernels/oml_laws.libration_control_factor; law kind LIBRATION_NONE when the limit is 0."""
+    e = case.electric
+    if not e.libration_limit_rad > 0.0:
+        return float(oml_layout.LIBRATION_NONE), 0.0, 0.0, 0.0
+    return (float(LIBRATION_LAWS[e.libration_law]), libration_energy_of_amplitude(e.libration_limit_rad),
+            libration_energy_of_amplitude(max(e.libration_limit_rad - e.libration_hysteresis_rad, 0.0)),
+            LIBRATION_POWER_WIDTH_PER_RAD * e.libration_limit_rad)
 
 
 # ---- tether-type physics -------------------------------------------------------------------------

@@ -168,7 +168,6 @@ def hardware_block(hardware, geometry, *, rtol=1e-6):
     blk[oml.H_W_MAX] = hardware.W_e_W
     blk[oml.H_HARVEST_MAX] = math.inf
     blk[oml.H_PERIMETER] = geometry.perimeter_m
-    blk[oml.H_CTRL_FRACTION] = 1.0
     return blk
 
 

@@ -8,7 +8,7 @@ attitude (read from the sweep's sweep.json: its ``--set`` list):
     edt-exudyn sweep PER1 --vary orbit.inclination_deg=0:90:5 -o results/alv
     edt-exudyn sweep PER1 --vary orbit.inclination_deg=0:90:5 --set tether.attitude=rigid_bar -o results/bar
     edt-exudyn sweep PER1 --vary orbit.inclination_deg=0:90:5 --set tether.attitude=rigid_bar \\
-        --set electric.control=libration_suppression --set electric.libration_limit_deg=20 -o results/bar_control
+        --set electric.libration_limit_deg=20 -o results/bar_control
     edt-exudyn plot results/alv/PER1 results/bar/PER1 results/bar_control/PER1
 
 A run "tumbled" when its bar passed the horizontal at an output row (summary.json ``tumbled``,
@@ -46,13 +46,11 @@ def sweep_label(sweep_dir) -> tuple[str, str]:
     attitude = s.get("tether.attitude", "alv")
     limit = float(s.get("electric.libration_limit_deg", "0") or 0.0)
     model = ATTITUDES.get(attitude)
-    # a compiled librating model (the rigid bar) takes the limit only through libration_suppression
-    compiled = model is not None and not model.flexible
-    if s.get("electric.control", "standard") != "libration_suppression" and compiled:
-        limit = 0.0
     label = (model.label if model is not None else "") or attitude
     if librates(attitude):
-        label += f", libration control at {limit:g} deg" if limit > 0 else ", no libration control"
+        # the same control keys on every librating model (docs/models.md, "Libration control")
+        law = s.get("electric.libration_law", "energy_rate_smooth")
+        label += f", libration control ({law}) at {limit:g} deg" if limit > 0 else ", no libration control"
         # a model with a stop event (the rigid bar's tumble) ends there unless told not to
         if model is not None and model.event is not None and s.get("simulation.stop_on_tumble", "true") != "false":
             label += ", run ends if it tumbles"

@@ -73,6 +73,26 @@ def environment_columns(t_s, y, u_rows, blocks, tether_on: bool, tables=None) ->
     return cols
 
 
+# the straight-tether columns that scale with the libration control's current factor, linearly and
+# quadratically (the flexible path's kernels/tether_forces.scale_current, the same on every model)
+LINEAR_IN_CURRENT = ("i_av", "I_C_A", "Fx_N", "Fy_N", "Fz_N", "P_lorentz_W", "W_e_W")
+QUADRATIC_IN_CURRENT = ("P_harvest_W",)
+
+
+def controlled_current(env: dict, factor) -> dict:
+    """The straight-tether columns of ``env`` with the current the libration control delivers:
+    the current law's profile scaled by ``factor`` (the model's current_on column), as the
+    right-hand side applies it (kernels/attitude_rigid_bar.evaluate)."""
+    out = dict(env)
+    for name in LINEAR_IN_CURRENT:
+        if name in out:
+            out[name] = out[name] * factor
+    for name in QUADRATIC_IN_CURRENT:
+        if name in out:
+            out[name] = out[name] * (factor * factor)
+    return out
+
+
 def _merge(into: dict, new: dict, source: str):
     clash = sorted(set(into) & set(new))
     if clash:
@@ -89,11 +109,14 @@ def record(ctx, traj) -> dict:
 
     case, model, blocks = ctx.case, ctx.model, ctx.blocks
     cols = orbit_columns(traj.t_s, traj.y[:, 0:6], blocks[BLK_FORCE][FORCE_GMST0])
+    own = model.columns(traj, case, blocks)
     if case.needs_environment:
         env = environment_columns(traj.t_s, traj.y, model.tether_directions(traj, case), blocks,
                                   case.tether.enabled and not model.electrical_columns, ctx.tables)
         if model.electrical_columns:
             env = {k: env[k] for k in ENVIRONMENT_COLUMNS if k != "Em_V_m"}
+        elif "current_on" in own:        # I_C_A and the rest: the delivered current, control included
+            env = controlled_current(env, own["current_on"])
         _merge(cols, env, "environment")
-    _merge(cols, model.columns(traj, case, blocks), "attitude model")
+    _merge(cols, own, "attitude model")
     return cols

@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .current_laws import libration_control
 from .kernels import attitude_rigid_bar as KB
 from .kernels import attitude_spinning as KS
 from .kernels import layout as L
@@ -79,8 +80,8 @@ def attitude_block(case, blocks) -> np.ndarray:
     header[L.ATT_INERTIA] = inertia
     header[L.ATT_CM_FROM_EMITTER] = s_cm
     header[L.ATT_GG_STEP] = GG_STEP_M
-    if case.electric.control == "libration_suppression":
-        header[L.ATT_LIMIT_RAD] = case.electric.libration_limit_rad
+    (header[L.ATT_LIBRATION_LAW], header[L.ATT_ENERGY_OFF], header[L.ATT_ENERGY_ON],
+     header[L.ATT_POWER_WIDTH]) = libration_control(case)
     header[L.ATT_STOP_ON_TUMBLE] = float(case.simulation.stop_on_tumble)
     header[L.ATT_STATE_SCALE] = STATE_SCALE_M
     parts = [header]
@@ -135,7 +136,8 @@ def rigid_bar_directions(traj, case) -> np.ndarray:
 def rigid_bar_columns(traj, case, blocks) -> dict:
     """libration_inplane_deg (wrapped to [-180, 180)), libration_outplane_deg,
     libration_amplitude_deg (max of the linear-theory A_in, A_out, as on the flexible tether),
-    current_on (the libration law's current factor, 1 without control), bar_vertical (d . e_r:
+    current_on (the libration control's current factor at the row, 1 without control), current_duty
+    (its mean over the interval ending at the row, ``interval_duty``), bar_vertical (d . e_r:
     below 0 the bar has turned past the horizontal)."""
     rows = _rows(traj, blocks)
     return {
@@ -143,20 +145,37 @@ def rigid_bar_columns(traj, case, blocks) -> dict:
         "libration_outplane_deg": np.degrees(rows[:, 1]),
         "libration_amplitude_deg": np.degrees(np.maximum(rows[:, 4], rows[:, 5])),
         "current_on": rows[:, 6],
+        "current_duty": interval_duty(traj.t_s, rows[:, 6]),
         "bar_vertical": rows[:, 7],
     }
 
 
+def interval_duty(t_s, factor) -> np.ndarray:
+    """The mean current factor over the interval that ends at each row (the trapezoid rule on the
+    rows; the flexible path's current_duty averages it over the integration steps); the first row's
+    is its own factor."""
+    t = np.asarray(t_s, dtype=float)
+    f = np.asarray(factor, dtype=float)
+    out = f.copy()
+    if t.size > 1:
+        out[1:] = 0.5 * (f[1:] + f[:-1])
+    return out
+
+
 def rigid_bar_summary(columns) -> dict:
     """tumbled: the bar passed the horizontal at an output row; libration_max_deg; current_duty
-    (mean current factor over the rows)."""
+    (the time mean of the current factor, as the flexible path's tether/columns.flexible_summary)."""
     amp = columns.get("libration_amplitude_deg")
     vertical = columns.get("bar_vertical")
     if amp is None or vertical is None or not len(amp):
         return {}
     # the tumble stop's last row sits on the event itself, d . e_r = 0 to the bisection's precision
+    t = np.asarray(columns["t_s"], dtype=float)
+    steps = np.diff(t)
+    duty = float(np.sum(columns["current_duty"][1:] * steps) / np.sum(steps)) if t.size > 1 and steps.sum() > 0 \
+        else float(columns["current_on"][0])
     return {"tumbled": bool(np.nanmin(vertical) < TUMBLE_TOLERANCE), "libration_max_deg": float(np.nanmax(amp)),
-            "current_duty": float(np.nanmean(columns["current_on"]))}
+            "current_duty": duty}
 
 
 def _spin_angle_rad(traj, case):

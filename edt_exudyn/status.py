@@ -11,7 +11,8 @@ import numpy as np
 
 from .kernels.status import (STATUS_ALTITUDE, STATUS_DONE, STATUS_ERROR, STATUS_IMPACT,  # noqa: F401
                              STATUS_INTERRUPTED, STATUS_NOT_FINITE, STATUS_OML_FAILED, STATUS_STEP_TOO_SMALL,
-                             STATUS_UNPHYSICAL, STATUS_NOT_FINITE_FORCE, STATUS_TUMBLED, STATUS_INCONSISTENT)
+                             STATUS_UNPHYSICAL, STATUS_NOT_FINITE_FORCE, STATUS_TUMBLED, STATUS_INCONSISTENT,
+                             STATUS_BROKEN)
 
 MESSAGES = {
     STATUS_DONE: "duration: reached simulation.duration_days",
@@ -25,6 +26,7 @@ MESSAGES = {
     STATUS_UNPHYSICAL: "error: the tether left its physical bounds",
     STATUS_NOT_FINITE_FORCE: "error: the force became non-finite",
     STATUS_INCONSISTENT: "error: the flexible tether's centre of mass departed from its point-mass orbit",
+    STATUS_BROKEN: "broken: the tether's tension exceeded tether.breaking_load_N",
     STATUS_TUMBLED: "tumbled: the rigid bar passed the horizontal (simulation.stop_on_tumble)",
 }
 SUCCESS = (STATUS_DONE, STATUS_ALTITUDE, STATUS_TUMBLED)

@@ -7,6 +7,7 @@ schema (case.SCHEMA) and its defaults, tomllib reading the printed TOML, the byt
 series `run CASE --set ...` writes, and the altitude of the first row of a run.
 """
 import os
+from pathlib import Path
 import subprocess
 import sys
 import tomllib
@@ -202,3 +203,15 @@ def test_bench_start_up_runs_twice_and_writes_only_into_its_own_temporary_direct
         assert res.returncode == 0, res.stderr[-2000:]
         assert "second `edt-exudyn run`" in res.stdout
     assert not [p for p in tmp_path.iterdir() if p.is_dir()]
+
+
+def test_an_old_libration_suppression_case_is_told_what_to_write(tmp_path):
+    # electric.control = "libration_suppression" became the libration control's own keys (issue 22)
+    case = tmp_path / "old-control.toml"
+    case.write_text((Path(edt_exudyn.__file__).parent.parent / "cases" / "PER1.toml").read_text()
+                    .replace('[electric]', '[electric]\ncontrol = "libration_suppression"\nlibration_limit_deg = 20.0', 1)
+                    .replace('[tether]', '[tether]\nattitude = "rigid_bar"', 1))
+    p = _cli("run", str(case), "-o", str(tmp_path / "out"))
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert "old-control.toml" in p.stderr and "electric.control" in p.stderr and "Traceback" not in p.stderr
+    assert "electric.libration_limit_deg" in p.stderr and "energy_rate_smooth" in p.stderr

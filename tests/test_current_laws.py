@@ -118,8 +118,8 @@ def test_current_limit_under_the_libration_switch():
     res = run_case(load_case("EM1-tape", {
         "tether.attitude": "lumped_mass", "tether.elements": 4, "simulation.duration_days": 0.02,
         "simulation.output_step_s": 60.0, "tether.libration_inplane_deg": 4.0,
-        "electric.libration_limit_deg": 3.0, "electric.control": "current_limit",
-        "electric.current_limit_A": 0.2}))     # the natural current is ~0.32 A
+        "electric.libration_limit_deg": 3.0, "electric.libration_law": "energy_switch",
+        "electric.control": "current_limit", "electric.current_limit_A": 0.2}))     # the natural current is ~0.32 A
     off = res["current_on"] == 0.0
     assert off.any() and (~off).any()
     assert np.all(res["I_C_A"][off] == 0.0)
@@ -179,7 +179,7 @@ FLEX = {"tether.attitude": "lumped_mass", "tether.elements": 4, "simulation.dura
     ("EM1-tape", {"electric.control": "harvest_optimal"}),
     ("EM5-round", {"electric.control": "constant_power", "electric.power_set_W": 30.0}),
     ("SK-600km", {}),
-    ("EM1-tape", {"electric.control": "libration_suppression", "electric.libration_limit_deg": 20.0}),
+    ("EM1-tape", {"electric.libration_limit_deg": 20.0}),
     ("EM1-tape", {"electric.control": "current_limit", "electric.current_limit_A": 0.5, "tether.attitude": "ancf"})])
 def test_laws_flexible(case, over):
     from edt_exudyn import run_case
@@ -328,41 +328,53 @@ def test_constant_power_energy_balance():
             assert s.I_C_A == pytest.approx(sol[1] * blk[oml.H_SIGMA_A] * 0.15, rel=2e-3)
 
 
-def test_libration_law():
-    # the law of kernels/oml_laws.libration_current_fraction: full current while the torque damps
-    # (negative energy rate) or the amplitude is small; falling to zero at the limit while it pumps
-    f = oml.libration_current_fraction
-    n, lim = 1.1e-3, math.radians(20.0)
-    assert f(0.3, -1e-4, 0.0, 0.0, n, 1.0, 0.0, lim) == 1.0           # damping
-    assert f(0.05, 1e-5, 0.0, 0.0, n, 1.0, 0.0, lim) == 1.0           # small amplitude
-    amps = [f(a, 1e-6, 0.0, 0.0, n, 1.0, 0.0, lim) for a in np.radians([11.0, 14.0, 17.0, 19.9, 25.0])]
-    assert np.all(np.diff(amps) < 0) and amps[-1] == 0.0
-    # the current law realises the fraction exactly through the resistor (reference: accurate solver)
-    blk = CL.electrical_block(load_case("EM1-tape", {"electric.control": "libration_suppression",
-                                                     "electric.libration_limit_deg": 20.0,
-                                                     "tether.attitude": "lumped_mass"}))
-    std = law_block("EM1-tape")
-    blk[oml.H_CTRL_FRACTION] = 0.4
-    sA = blk[oml.H_SIGMA_A]
-    for Em, N0 in zip(E_PASSIVE[:8], N_SAMPLES[:8]):
-        sol = law(blk, Em, N0)
-        nat = law(std, Em, N0)
-        assert sol[1] == pytest.approx(0.4 * nat[1], rel=1e-12)
-        assert accurate(Em, N0, R=sol[5])[0] == pytest.approx(0.4 * nat[1] * sA * Em, rel=2e-3)
-    blk[oml.H_CTRL_FRACTION] = 1.0
-    assert law(blk, 0.1, 1e12) == law(std, 0.1, 1e12)
+def test_libration_energy_is_the_jacobi_integral():
+    # reference: scipy's integration of the planar rigid dumbbell on a circular orbit,
+    # theta'' = -3/2 n^2 sin(2 theta) (Beletsky & Levin 1993), whose Jacobi integral
+    # theta'^2/(2 n^2) + 3/2 sin^2 theta is conserved; at the turning point it is 3/2 sin^2 A
+    from scipy.integrate import solve_ivp
+    n, amp = 1.1e-3, math.radians(35.0)
+    sol = solve_ivp(lambda t, y: [y[1], -1.5 * n * n * math.sin(2.0 * y[0])], (0.0, 3e4), [amp, 0.0],
+                    rtol=1e-11, atol=1e-13, dense_output=True)
+    for t in np.linspace(0.0, 3e4, 17):
+        th, th_dot = sol.sol(t)
+        e = oml.rigid_mode_energy(math.cos(th) ** 2, 1.0, th_dot * th_dot, n)
+        assert e == pytest.approx(CL.libration_energy_of_amplitude(amp), rel=1e-8)
+    # a pure out-of-plane swing of amplitude A at its turning point: 2 sin^2 A
+    assert oml.rigid_mode_energy(1.0, math.cos(amp) ** 2, 0.0, n) == pytest.approx(2.0 * math.sin(amp) ** 2)
+
+
+def test_libration_control_factor():
+    # kernels/oml_laws.libration_control_factor, the one control of every librating model
+    f = oml.libration_control_factor
+    e_off, e_on = CL.libration_energy_of_amplitude(math.radians(20.0)), CL.libration_energy_of_amplitude(
+        math.radians(18.0))
+    switch, smooth = oml.LIBRATION_ENERGY_SWITCH, oml.LIBRATION_ENERGY_RATE_SMOOTH
+    # energy_switch: hysteresis, on while damping
+    assert f(switch, 0.5 * e_on, 1.0, e_off, e_on, 0.0, 0.0) == (1.0, 0.0)        # below: on, even pumping
+    assert f(switch, e_off, 1.0, e_off, e_on, 0.0, 0.0) == (0.0, 1.0)             # the limit: controls, pumping
+    assert f(switch, e_off, -1.0, e_off, e_on, 0.0, 0.0) == (1.0, 1.0)            # damping: on
+    assert f(switch, 0.5 * (e_on + e_off), 1.0, e_off, e_on, 0.0, 1.0) == (0.0, 1.0)  # in the band: still controls
+    assert f(switch, e_on, 1.0, e_off, e_on, 0.0, 1.0) == (1.0, 0.0)              # back at e_on: released
+    # energy_rate_smooth: stateless, continuous, 1 while damping hard, tapering to 0 at the limit while pumping
+    width = 0.1 * math.radians(20.0)
+    g = [f(smooth, e, 10.0, e_off, e_on, width, 0.0)[0] for e in np.linspace(e_on, e_off, 6)]
+    assert g[0] == 1.0 and g[-1] == pytest.approx(0.0, abs=1e-12) and np.all(np.diff(g) < 0)
+    assert f(smooth, e_off, -10.0, e_off, e_on, width, 0.0)[0] == pytest.approx(1.0, abs=1e-12)
+    assert f(smooth, e_off, 0.0, e_off, e_on, width, 0.0)[0] == pytest.approx(0.5)
+    p = np.linspace(-3 * width, 3 * width, 61)
+    vals = np.array([f(smooth, e_off, x, e_off, e_on, width, 0.0)[0] for x in p])
+    assert np.all(np.diff(vals) < 0) and np.max(np.abs(np.diff(vals))) < 0.1      # continuous in the power
+    assert f(oml.LIBRATION_NONE, 10.0, 10.0, e_off, e_on, width, 0.0)[0] == 1.0
 
 
 @pytest.mark.parametrize("control,extra", [
     ("current_limit", {"current_limit_A": 0.4}), ("constant_current", {"current_set_A": 0.3}),
-    ("harvest_optimal", {}), ("libration_suppression", {"libration_limit_deg": 20.0})])
+    ("harvest_optimal", {})])
 def test_laws_segment_wise_equal_straight(control, extra):
     # reference: the straight law on the same uniform tether, cut into 9 segments
     over = {"electric.control": control, **{f"electric.{k}": v for k, v in extra.items()}}
-    if control == "libration_suppression":
-        over["tether.attitude"] = "lumped_mass"
     blk = CL.electrical_block(load_case("EM2-tape", over))
-    blk[oml.H_CTRL_FRACTION] = 0.6
     u = np.array([0.6, 0.0, 0.8])
     nodes = np.array([7e6, 1e5, 0.0]) + np.outer(np.linspace(0.0, 2000.0, 10), u)
     B = np.array([0.0, 2.2e-5, 0.0])
@@ -421,7 +433,9 @@ def test_station_keeping(days):
     ({"electric.control": "constant_current"}, "electric.current_set_A"),
     ({"electric.control": "station_keeping", "electric.supply_power_W": 50.0}, "electric.sk_target_km"),
     ({"electric.control": "libration_suppression", "electric.libration_limit_deg": 20.0}, "electric.control"),
-    ({"electric.control": "pid"}, "electric.control"),
+    ({"electric.libration_limit_deg": 20.0}, "electric.libration_limit_deg"),                  # ALV: no libration
+    ({"electric.libration_limit_deg": 20.0, "electric.libration_law": "energy_switch", "tether.attitude": "rigid_bar"},
+     "electric.libration_law"),    ({"electric.control": "pid"}, "electric.control"),
     ({"tether.type": "bpt"}, "tether.pv_power_W"),
     ({"tether.type": "lwt", "electric.control": "harvest", "electric.load_resistance_ohm": 10.0}, "electric.control"),
     ({"tether.type": "lwt", "tether.attitude": "lumped_mass"}, "tether.type")])

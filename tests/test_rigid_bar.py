@@ -158,21 +158,21 @@ def test_rigid_bar_columns_and_summary():
                 "i_av", "Fx_N"):
         assert np.all(np.isfinite(res[col])), col
     assert res["libration_inplane_deg"][0] == pytest.approx(5.0)
-    assert np.all(res["current_on"] == 1.0)
+    assert np.all(res["current_on"] == 1.0) and np.all(res["current_duty"] == 1.0)
     s = res.summary
+    assert s["current_duty"] == 1.0
     assert s["tumbled"] in (True, False)
     assert s["libration_max_deg"] == pytest.approx(np.max(res["libration_amplitude_deg"]))
 
 
 def test_libration_control_bounds_the_amplitude():
     """EM1 on PER1 for one day: uncontrolled, the Lorentz torque pumps the libration past 30 deg;
-    under the registry's libration_suppression law at 15 deg the amplitude stays near the limit
-    while the current still flows a good part of the time."""
+    under the libration control (energy_rate_smooth, the default law) at 15 deg the amplitude stays
+    near the limit while the current still flows a good part of the time."""
     over = {"simulation.integrator": "dop853", "simulation.duration_days": 1.0, "simulation.output_step_s": 300.0,
             "simulation.stop_on_tumble": False}
     free = run_case(_em1("rigid_bar", **over))
-    held = run_case(_em1("rigid_bar", **dict(over, **{"electric.control": "libration_suppression",
-                                                       "electric.libration_limit_deg": 15.0})))
+    held = run_case(_em1("rigid_bar", **dict(over, **{"electric.libration_limit_deg": 15.0})))
     assert free.summary["libration_max_deg"] > 30.0
     assert held.summary["libration_max_deg"] < 20.0
     assert 0.3 < held.summary["current_duty"] < 1.0
@@ -196,8 +196,10 @@ def test_bad_rigid_bar_mass_is_a_case_error():
         load_case("PER1", {"tether.attitude": "rigid_bar", "tether.end_mass_kg": 600.0})
     with pytest.raises(CaseError, match="tether.attitude"):
         load_case("OPE1", {"tether.attitude": "rigid_bar"})
-    with pytest.raises(CaseError, match="electric.libration_limit_deg"):
-        load_case("PER1", {"tether.attitude": "rigid_bar", "electric.libration_limit_deg": 20.0})
+    # the on/off switch holds a mode between steps, which the bar's compiled right-hand side cannot
+    with pytest.raises(CaseError, match="electric.libration_law"):
+        load_case("PER1", {"tether.attitude": "rigid_bar", "electric.libration_limit_deg": 20.0,
+                           "electric.libration_law": "energy_switch"})
 
 
 @pytest.mark.slow

@@ -45,18 +45,16 @@ Loads on the bar:
 - drag: the satellite's at the mother, the tether's (when on) at the tether's midpoint;
   the end mass has no drag area.
 
-Libration control: ``electric.control = "libration_suppression"`` with ``electric.libration_limit_deg``,
-the current-law registry's law (current_laws.py, kernels/oml_laws.libration_current_fraction: the
-energy-rate switching of Corsi & Iess 2001 made continuous), evaluated inside the right-hand side
-from the bar's state: the same fraction function, inputs and key as on the flexible tether. The
-law's rates are its own estimate, relative to the Keplerian frame (theta' = q / cos(phi) - n,
-phi' = -p); its torque is the bar's Lorentz torque; its switch on the sign of the torque's power
-is a tanh ramp here (``suppression_fraction``: a discontinuous right-hand side makes the adaptive
-step crawl where the state slides along the switch). The fraction multiplies the straight-tether
-current (the OML profile keeps its natural shape; the flexible path instead re-solves the OML
-model with the emitter current held at the fraction, which a fast-path right-hand side cannot
-afford). Being stateless, it needs no controller state; the on/off law with hysteresis of the
-flexible tether does, and is not offered on the rigid bar (case.py refuses it).
+Libration control (``electric.libration_limit_deg``, ``electric.libration_law``; docs/models.md,
+"Libration control"): the one factor of kernels/oml_laws.libration_control_factor, from the same
+measure as on the flexible tether, the rigid mode's libration energy (oml_laws.rigid_mode_energy),
+and the libration power of the bar's Lorentz torque per unit torque. The rates are the law's own
+estimate, relative to the Keplerian frame (theta' = q / cos(phi) - n, phi' = -p). Evaluated inside
+the right-hand side, so only the stateless law (energy_rate_smooth) runs here: a discontinuous
+right-hand side makes the adaptive step crawl where the state slides along the switch, and the
+on/off switch's hysteresis needs a mode held between steps (case.py refuses energy_switch on the
+bar). The factor multiplies the current of the case's current law (cap, harvest, ...): the force,
+its moment and the current columns (rigid_bar.rigid_bar_columns).
 """
 import math
 
@@ -68,19 +66,19 @@ from .force_sum import FORCE_FINITE, N_TERMS, force_context, force_failure, orbi
 from .forces import relative_velocity, tether_state_at
 from .gravity_sh import gravity_accel_eci
 from .jit import njit
-from .layout import (ATT_CM_FROM_EMITTER, ATT_GG_STEP, ATT_INERTIA, ATT_LENGTH, ATT_LIMIT_RAD, ATT_LOCKED,
+from .layout import (ATT_CM_FROM_EMITTER, ATT_GG_STEP, ATT_ENERGY_OFF, ATT_ENERGY_ON, ATT_INERTIA, ATT_LENGTH,
+                     ATT_LIBRATION_LAW, ATT_LOCKED, ATT_POWER_WIDTH,
                      ATT_STATE_SCALE, ATT_STOP_ON_TUMBLE,
                      ATT_Q_DX, ATT_Q_DY, ATT_Q_NEG, ATT_Q_NX, ATT_Q_NY, ATT_Q_POS, ATT_Q_X0, ATT_Q_Y0, BLK_ATMOSPHERE,
                      BLK_ATTITUDE, BLK_ELECTRICAL, BLK_FORCE, BLK_GRAVITY, BLK_TERMS, CTX_HEIGHT, CTX_LAT, CTX_LON,
                      CTX_THETA, FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_OMEGA, FORCE_SYSTEM_MASS,
                      FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON, FORCE_TETHER_SIGN)
 from .oml import H_LB, H_LINS, oml_segments
-from .oml_laws import libration_current_fraction
-from .oml_layout import H_LAW, LAW_LIBRATION_SUPPRESSION
+from .oml_laws import libration_control_factor, rigid_mode_energy
+from .oml_layout import LIBRATION_NONE
 
 SQRT3 = math.sqrt(3.0)
 MIN_COS_PHI = 1e-12       # the chart's pole (bar along the orbit normal)
-POWER_RAMP = 0.1          # width of the libration law's energy-rate switch (suppression_fraction)
 
 
 @njit
@@ -263,24 +261,20 @@ def libration_amplitude2(theta, phi, theta_dot, phi_dot, n):
 
 
 @njit
-def suppression_fraction(theta, theta_dot, phi, phi_dot, n, torque_in, torque_out, limit):
-    """The libration_suppression law's current fraction (kernels/oml_laws.libration_current_fraction)
-    with its switch on the sign of the torque's power P = torque_in theta' + torque_out phi' made a
-    tanh ramp of width POWER_RAMP |torque| n limit: 1 - (1 - f_pump) s(P), f_pump the law's value
-    while the torque pumps. A discontinuous switch lets the state slide along the switching surface
-    (where the Lorentz torque exceeds the gravity gradient's, at low inclinations), and an adaptive
-    step then crawls (docs/performance.md, "The rigid bar's suppression ramp")."""
-    rate2 = theta_dot * theta_dot + phi_dot * phi_dot
-    # the law's value on its pumping branch (torques along the rates: a positive power)
-    f_pump = libration_current_fraction(theta, theta_dot, phi, phi_dot, n, theta_dot, phi_dot, limit) \
-        if rate2 > 0.0 else 1.0
-    if f_pump >= 1.0:
-        return 1.0
-    power = torque_in * theta_dot + torque_out * phi_dot
-    scale = POWER_RAMP * math.sqrt(torque_in * torque_in + torque_out * torque_out) * n * limit
-    if not scale > 0.0:
-        return 1.0
-    return 1.0 - (1.0 - f_pump) * 0.5 * (1.0 + math.tanh(power / scale))
+def control_factor(theta, phi, p, q, n, cp, torque, bt, bp, ab):
+    """The libration control's factor (kernels/oml_laws.libration_control_factor) of the bar at
+    (theta, phi, p, q) under the Lorentz torque ``torque`` (N m) of the uncontrolled current: the
+    rigid mode's energy and the torque's libration power per unit torque over n (module docstring)."""
+    theta_dot = q / cp - n
+    phi_dot = -p
+    torque_in = cp * _dot(torque, bp)
+    torque_out = -_dot(torque, bt)
+    size = math.sqrt(_dot(torque, torque))
+    power = (torque_in * theta_dot + torque_out * phi_dot) / (size * n) if size > 0.0 else 0.0
+    c2t = math.cos(theta) ** 2
+    energy = rigid_mode_energy(c2t, cp * cp, cp * cp * theta_dot * theta_dot + phi_dot * phi_dot, n)
+    return libration_control_factor(ab[ATT_LIBRATION_LAW], energy, power, ab[ATT_ENERGY_OFF], ab[ATT_ENERGY_ON],
+                                    ab[ATT_POWER_WIDTH], 0.0)[0]
 
 
 @njit
@@ -317,11 +311,8 @@ def evaluate(t, y, blocks, dy):
         eb = blocks[BLK_ELECTRICAL]
         arm = sign * (current_centroid(em, n0, ab) * (eb[H_LB] + eb[H_LINS]) - s_cm)
         QL = np.array([arm * F[0], arm * F[1], arm * F[2]])
-        limit = ab[ATT_LIMIT_RAD]
-        if limit > 0.0 and eb[H_LAW] == LAW_LIBRATION_SUPPRESSION:
-            torque = _cross(d, QL)
-            factor = suppression_fraction(wrap_angle(theta), q / cp - n, phi, -p, n, cp * _dot(torque, bp),
-                                          -_dot(torque, bt), limit)
+        if ab[ATT_LIBRATION_LAW] != LIBRATION_NONE:
+            factor = control_factor(theta, phi, p, q, n, cp, _cross(d, QL), bt, bp, ab)
         m = fb[FORCE_SYSTEM_MASS]
         for j in range(3):
             a_lorentz[j] = factor * F[j] / m

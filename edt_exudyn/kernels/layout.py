@@ -57,7 +57,7 @@ ATT_INERTIA = 1           # rigid bar: transverse moment of inertia about the ce
 ATT_CM_FROM_EMITTER = 2   # rigid bar: distance of the centre of mass from the emitter end along u_t (m)
 ATT_GG_STEP = 3           # rigid bar: central-difference step of the gravity gradient (m)
 ATT_LOCKED = 4            # rigid bar: 1.0 holds the libration state (tests: locked at zero = ALV)
-ATT_LIMIT_RAD = 5         # rigid bar: libration limit of the current law (rad; 0: no control)
+ATT_LIBRATION_LAW = 5     # rigid bar: the libration control law (oml_layout.LIBRATION_*; 0: none)
 ATT_SPIN_RATE = 6         # spinning: rate in the orbital frame (rad/s)
 ATT_SPIN_ANGLE0 = 7       # spinning: angle from the local vertical at t = 0 (rad)
 ATT_SPIN_POINTS = 8       # spinning: directions of the spin average (0: the instantaneous force)
@@ -71,7 +71,10 @@ ATT_Q_POS = 15            # offset of the E_m > 0 table (nx * ny values, row-maj
 ATT_Q_NEG = 16            # offset of the E_m < 0 table
 ATT_STOP_ON_TUMBLE = 17   # rigid bar: 1.0 ends the run when the bar passes the horizontal
 ATT_STATE_SCALE = 18      # rigid bar: the attitude state's length scale (m; rigid_bar.STATE_SCALE_M)
-ATT_SIZE = 19             # header size; the tables follow
+ATT_ENERGY_OFF = 19       # rigid bar: libration energy of the control's limit (oml_laws.libration_control_factor)
+ATT_ENERGY_ON = 20        # rigid bar: libration energy of the limit minus the hysteresis
+ATT_POWER_WIDTH = 21      # rigid bar: width of the control's switch on the libration power (units of n)
+ATT_SIZE = 22             # header size; the tables follow
 
 # header of the gravity block (gravity.gravity_block; the tables follow, kernels/gravity_sh.py)
 GRAVITY_KIND = 0          # 0 kepler, 1 j2, 2 harmonics

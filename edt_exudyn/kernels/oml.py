@@ -62,7 +62,7 @@ from .oml_closed import (_K_H, _K_J, SPECIAL_BOUNCE, SPECIAL_CROSSING, SPECIAL_N
                          segments_solve,
                          solve_uniform)
 from .oml_laws import (apply_law, bench_law, energy_semi_major_axis, law_context,  # noqa: F401
-                       libration_current_fraction, oml_law_fast, station_keeping_throttle)
+                       libration_control_factor, oml_law_fast, rigid_mode_energy, station_keeping_throttle)
 from .oml_layout import *  # noqa: F401,F403
 from .oml_segments import (lorentz_power, oml_segments, oml_segments_law, oml_segments_profile,  # noqa: F401
                            segment_pieces)

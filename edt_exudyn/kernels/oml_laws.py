@@ -15,9 +15,9 @@ Laws with state. station_keeping is evaluated on the instantaneous energy semi-m
 a_E = -mu / (2 eps), eps = v^2/2 - U with U the point-mass plus J2 potential: constant under
 the zonal field, so it moves only with drag and thrust and serves as the orbit mean without
 averaging (no controller state). Its throttle is continuous in a_E, so the adaptive
-integrator sees a smooth right-hand side. libration_suppression reads its current fraction
-from the block's controller slot H_CTRL_FRACTION, which the attitude model's controller
-writes from its libration state with ``libration_current_fraction``.
+integrator sees a smooth right-hand side. The libration control is no current law: its factor
+(``libration_control_factor``, one function for every librating model) multiplies the current
+the law delivers.
 """
 import math
 
@@ -26,13 +26,13 @@ import numpy as np
 from ..constants import SECONDS_PER_DAY
 from .jit import njit
 from .oml_closed import crossing_current_set, lwt_floating, oml_solve, segments_solve
-from .oml_layout import (EMIT_CURRENT, EMIT_FIXED, EMIT_FLOATING, H_C_NEG, H_CTRL_FRACTION, H_ECLIPSE_BLOCK,
+from .oml_layout import (EMIT_CURRENT, EMIT_FIXED, EMIT_FLOATING, H_C_NEG, H_ECLIPSE_BLOCK,
                          H_GM, H_HARVEST_MAX, H_I_LIMIT, H_I_SET, H_J_PHOTO, H_J_THERMIONIC, H_JD0, H_KSTAR,
                          H_LAW, H_LB, H_LINS, H_MU, H_PERIMETER, H_PV_POWER, H_R, H_R_HARDWARE, H_RTOL,
                          H_S_NEG, H_SHADOW, H_SIGMA_A, H_T_NEG, H_T_POS, H_SK_BAND, H_SK_J2, H_SK_TARGET, H_TYPE, H_VC, H_W_MAX, T_DY, T_NY, T_X0, T_Y0,
                          H_WE, H_WRONG, LAW_CONSTANT_CURRENT, LAW_CONSTANT_POWER, LAW_CURRENT_LIMIT, LAW_HARVEST,
                          LAW_HARVEST_OPTIMAL,
-                         LAW_LIBRATION_SUPPRESSION, LAW_STANDARD, LAW_STATION_KEEPING, STATUS_EMITTING,
+                         LAW_STANDARD, LIBRATION_ENERGY_RATE_SMOOTH, LIBRATION_ENERGY_SWITCH, LAW_STATION_KEEPING, STATUS_EMITTING,
                          STATUS_FLOATING, STATUS_ZERO, TYPE_BARE, TYPE_BPT, TYPE_LWT)
 from .oml_roots import illinois_point, illinois_update
 from .oml_shooting import solve_floating, solve_pieces, straight_pieces
@@ -84,25 +84,56 @@ def station_keeping_throttle(a_m, target_m, band_m):
 
 
 @njit
-def libration_current_fraction(theta, theta_dot, phi, phi_dot, n, torque_in, torque_out, limit_rad):
-    """Current fraction in [0, 1] of the libration_suppression law from a libration state.
+def rigid_mode_energy(cos2_theta, cos2_phi, rate2, n):
+    """Libration energy of the rigid mode (the measure of the libration control on every model):
+    the Jacobi integral of a rigid dumbbell on a circular orbit, time in units of 1/n, zero at rest
+    on the local vertical, E = |u'|^2/(2 n^2) + (1 - cos^2 phi)/2 + 3 (1 - cos^2 theta cos^2 phi)/2,
+    with u' (|u'|^2 = rate2, rad^2/s^2) the rate of the tether axis relative to the orbital frame,
+    theta, phi the in-plane and out-of-plane angles and n (rad/s) the orbit rate. A pure in-plane
+    swing of amplitude A has E = 3/2 sin^2 A, a pure out-of-plane one 2 sin^2 A."""
+    return 0.5 * rate2 / (n * n) + 0.5 * (1.0 - cos2_phi) + 1.5 * (1.0 - cos2_theta * cos2_phi)
 
-    theta, phi (rad): in-plane and out-of-plane libration angles; theta_dot, phi_dot (rad/s):
-    their rates relative to the orbital frame; n (rad/s): orbital rate; torque_in, torque_out:
-    the Lorentz torque per unit current about the two libration axes (any units, signed so that
-    a positive product with the rate adds libration energy). Linear-theory amplitude
-    A = max(sqrt(theta^2 + (theta_dot/(sqrt(3) n))^2), sqrt(phi^2 + (phi_dot/(2 n))^2)).
-    The full current flows while the Lorentz torque removes libration energy
-    (torque_in theta_dot + torque_out phi_dot <= 0) or while A <= limit/2; while it pumps, the
-    current falls linearly from 1 at A = limit/2 to 0 at A = limit. This is the energy-rate
-    switching of Corsi & Iess (2001, Acta Astronaut. 48, 491) made continuous; the gains are ours.
+
+@njit
+def libration_control_factor(law, energy, power, energy_off, energy_on, power_width, mode):
+    """The libration control (electric.libration_law; docs/models.md, "Libration control"): the
+    factor in [0, 1] that multiplies the current of the current law, and the switch's new mode.
+
+    energy: the rigid mode's libration energy (``rigid_mode_energy``); power: the libration power
+    of the Lorentz torque per unit torque, in units of the orbit rate (the rate of the tether axis
+    along the torque's direction over n; > 0: the current pumps the libration); energy_off,
+    energy_on: the energies of in-plane swings of the limit and of the limit minus the hysteresis;
+    mode: 1 while the switch controls (energy_switch only; the other laws return it unchanged).
+
+    - LIBRATION_ENERGY_SWITCH (Corsi & Iess 2001; Williams 2006): on/off. The current is on below
+      energy_off; from energy_off until the energy is back to energy_on the switch controls: the
+      current is on only while power <= 0. Needs its mode held between steps (a pre-step hook).
+    - LIBRATION_ENERGY_RATE_SMOOTH: stateless and continuous, for a compiled right-hand side:
+      the pumping current tapers from 1 at energy_on to 0 at energy_off (the hysteresis band is the
+      taper), the damping current always flows, and the switch on the power's sign is a tanh ramp
+      of width power_width: f = 1 - (1 - g(E)) (1 + tanh(power / power_width)) / 2.
     """
-    a_in = math.sqrt(theta * theta + (theta_dot / (math.sqrt(3.0) * n)) ** 2)
-    a_out = math.sqrt(phi * phi + (phi_dot / (2.0 * n)) ** 2)
-    amp = max(a_in, a_out)
-    if torque_in * theta_dot + torque_out * phi_dot <= 0.0 or amp <= 0.5 * limit_rad:
-        return 1.0
-    return min(1.0, max(0.0, 2.0 * (limit_rad - amp) / limit_rad))
+    if law == LIBRATION_ENERGY_SWITCH:
+        if mode == 0.0 and energy >= energy_off:
+            mode = 1.0
+        elif mode == 1.0 and energy <= energy_on:
+            mode = 0.0
+        if mode == 1.0 and power > 0.0:
+            return 0.0, mode
+        return 1.0, mode
+    if law == LIBRATION_ENERGY_RATE_SMOOTH:
+        if energy <= energy_on:
+            return 1.0, mode
+        if energy >= energy_off:
+            taper = 0.0
+        else:
+            taper = (energy_off - energy) / (energy_off - energy_on)
+        if not power_width > 0.0:
+            pumping = 1.0 if power > 0.0 else 0.0
+        else:
+            pumping = 0.5 * (1.0 + math.tanh(power / power_width))
+        return 1.0 - (1.0 - taper) * pumping, mode
+    return 1.0, mode
 
 
 @njit
@@ -378,20 +409,6 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
             p_opt, q, phi0 = _harvest(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_opt, mu, rtol, phi0, tblk)
         r = r0 + p_opt / (i_opt * i_opt) if i_opt > 0.0 else r0
         return (EMIT_CURRENT, phi_C, r0, w, i_opt), q, i_opt, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
-    if law == LAW_LIBRATION_SUPPRESSION:
-        f = blk[H_CTRL_FRACTION]
-        if f >= 1.0 or status != STATUS_EMITTING:
-            return natural
-        if f <= 0.0:
-            return (EMIT_FIXED, phi_C, r0, 0.0, 0.0), 0.0, 0.0, math.nan, STATUS_ZERO, R0, 0.0, 1.0
-        i_t = f * iC
-        if s > 0.0:
-            q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, w, i_t, mu, rtol, phi0, tblk)
-            r = (phi_C + w / i_t - phiE) / i_t
-            return (EMIT_CURRENT, phi_C, r, w, i_t), q, i_t, phi0, STATUS_EMITTING, r * Rscale, W, 1.0
-        q, phiE, phi0 = _solve_current(path, pieces, xi_b, xi_ins, s, phi_C, r0, 0.0, i_t, mu, rtol, phi0, tblk)
-        w_need = max(0.0, i_t * (phiE + r0 * i_t - phi_C))
-        return (EMIT_CURRENT, phi_C, r0, w_need, i_t), q, i_t, phi0, STATUS_EMITTING, R0, w_need * Punit, 1.0
     return natural
 
 

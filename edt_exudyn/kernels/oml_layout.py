@@ -55,7 +55,6 @@ H_PV_POWER = 29     # bpt: photovoltaic power in full sunlight (W)
 H_SHADOW = 30       # Earth shadow model, shadow.SHADOW_* (0: always sunlit)
 H_JD0 = 31          # Julian date (UT) of t = 0, for the Sun direction
 H_ECLIPSE_BLOCK = 32  # bpt: offset of the sub-block (same layout) solving the unbiased tether (-1: none)
-H_CTRL_FRACTION = 33  # controller state: current fraction set by a libration controller (1: full)
 H_GM = 34          # station_keeping: mu of the energy semi-major axis (m^3/s^2)
 H_SK_J2 = 35       # station_keeping: J2 of the energy semi-major axis (0: Kepler)
 H_R_HARDWARE = 36  # the hardware's own series resistor (ohm): H_R minus a fixed load
@@ -103,7 +102,11 @@ LAW_HARVEST_OPTIMAL = 3
 LAW_CONSTANT_CURRENT = 4
 LAW_CONSTANT_POWER = 5
 LAW_STATION_KEEPING = 6
-LAW_LIBRATION_SUPPRESSION = 7
+
+# libration control laws (electric.libration_law; kernels/oml_laws.libration_control_factor)
+LIBRATION_NONE = 0
+LIBRATION_ENERGY_SWITCH = 1
+LIBRATION_ENERGY_RATE_SMOOTH = 2
 
 # ---- piece array and emitter entry --------------------------------------------------------
 PIECE_LEN = 0

@@ -16,3 +16,4 @@ STATUS_OML_FAILED = -5      # the electrical (OML) solve did not converge
 STATUS_UNPHYSICAL = -6      # a flexible tether out of physical bounds (stretch, tension, energy)
 STATUS_NOT_FINITE_FORCE = -7  # a non-finite force (derivative) at an accepted state
 STATUS_INCONSISTENT = -8    # a flexible tether's centre of mass left its point-mass orbit (tether/consistency.py)
+STATUS_BROKEN = -9          # a flexible tether's tension exceeded tether.breaking_load_N (its row is kept)

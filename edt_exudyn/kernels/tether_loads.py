@@ -24,6 +24,8 @@ from .gravity_sh import gravity_accel_eci
 from .jit import njit
 from .layout import BLK_FORCE, BLK_MAGNETIC, FORCE_GMST0, FORCE_OMEGA
 from .magnetic_sh import field_eci_T
+from .oml_laws import libration_control_factor, rigid_mode_energy
+from .oml_layout import LIBRATION_NONE
 from .tether_forces import (D_EREF, D_FEASIBLE, D_FX, D_FY, D_FZ, D_IAV, D_IAV_A, D_IC, D_LSTAR, D_NREF,  # noqa: F401
                             D_PHARVEST, D_PHI0, D_PLORENTZ, D_R_OHM, D_SIZE, D_STATUS, D_WE, EXPANSION_MIN_SEGMENTS,
                             FIELD_STEP_M, P_EXACT_FIELDS, P_LATERAL_RATE, P_RAMP_S, P_RTOL, P_SAT_CDA, P_SIZE,
@@ -38,8 +40,8 @@ GRAVITY_NONE, GRAVITY_EXACT, GRAVITY_LINEAR = 0, 1, 2
  L_CZ, L_VCX, L_VCY, L_VCZ) = range(16)
 L_SIZE = 16
 # libration switch: parameters and state
-C_ENERGY_OFF, C_ENERGY_ON, C_ENABLED = range(3)
-C_PARAM_SIZE = 3
+C_ENERGY_OFF, C_ENERGY_ON, C_LAW, C_POWER_WIDTH = range(4)
+C_PARAM_SIZE = 4
 C_MODE, C_ON, C_ENERGY, C_POWER = range(4)
 C_STATE_SIZE = 4
 
@@ -322,10 +324,10 @@ def libration_measure(x, v, mass, out):
     phi = math.asin(cn)
     cos2_phi = 1.0 - cn * cn
     cos2_theta = cr * cr / max(cr * cr + ct * ct, 1e-300)
-    kinetic = 0.5 * (rate[0] * rate[0] + rate[1] * rate[1] + rate[2] * rate[2]) / (n * n)
     out[L_THETA] = theta
     out[L_PHI] = phi
-    out[L_ENERGY] = kinetic + 0.5 * (1.0 - cos2_phi) + 1.5 * (1.0 - cos2_theta * cos2_phi)
+    out[L_ENERGY] = rigid_mode_energy(cos2_theta, cos2_phi, rate[0] * rate[0] + rate[1] * rate[1] + rate[2] * rate[2],
+                                      n)
     for j in range(3):
         out[L_UX + j] = u[j]
         out[L_RATE_X + j] = rate[j]
@@ -336,44 +338,40 @@ def libration_measure(x, v, mass, out):
 
 @njit
 def libration_switch(t_s, x, v, mass, blocks, cparams, cstate, measure):
-    """One step of the libration current switch (tether/control.py): returns the switch (0 or 1).
+    """One step of the libration control (tether/control.py): returns the current factor target,
+    kernels/oml_laws.libration_control_factor of the rigid mode's energy (libration_measure) and of
+    the libration power of the Lorentz torque per unit torque over n.
 
-    Energy-rate feedback with hysteresis: below C_ENERGY_ON the current is on; once the libration
-    energy reaches C_ENERGY_OFF the switch controls until the energy is back below C_ENERGY_ON,
-    and while it controls the current is on only when its torque takes energy out of the
-    libration. That torque is estimated for a straight tether carrying a current whose first
-    moment about the centre of mass has the sign of E_m (true when the centre of mass is near
-    the emitter end): tau ~ sign(E_m) u x (u x B), so its libration power is
-    -sign(E_m) B . (u x u') with B at the centre of mass.
+    That torque is estimated for a straight tether carrying a current whose first moment about the
+    centre of mass has the sign of E_m (true when the centre of mass is near the emitter end):
+    tau ~ sign(E_m) u x (u x B), so its libration power is -sign(E_m) B . (u x u') and its size
+    |u x B|, with B at the centre of mass.
     """
     libration_measure(x, v, mass, measure)
     energy = measure[L_ENERGY]
     cstate[C_ENERGY] = energy
-    if cparams[C_ENABLED] == 0.0:
+    law = cparams[C_LAW]
+    if law == LIBRATION_NONE:
         cstate[C_ON] = 1.0
         return 1.0
-    if cstate[C_MODE] == 0.0 and energy >= cparams[C_ENERGY_OFF]:
-        cstate[C_MODE] = 1.0
-    elif cstate[C_MODE] == 1.0 and energy <= cparams[C_ENERGY_ON]:
-        cstate[C_MODE] = 0.0
-    on = 1.0
-    if cstate[C_MODE] == 1.0:
-        fb = blocks[BLK_FORCE]
-        omega = fb[FORCE_OMEGA]
-        theta = fb[FORCE_GMST0] + omega * t_s
-        c = measure[L_CX:L_CX + 3].copy()
-        u = measure[L_UX:L_UX + 3].copy()
-        rate = measure[L_RATE_X:L_RATE_X + 3].copy()
-        B = field_eci_T(t_s, c, theta, blocks[BLK_MAGNETIC])
-        vr = relative_velocity(c, measure[L_VCX:L_VCX + 3].copy(), omega)
-        em = ((vr[1] * B[2] - vr[2] * B[1]) * u[0] + (vr[2] * B[0] - vr[0] * B[2]) * u[1]
-              + (vr[0] * B[1] - vr[1] * B[0]) * u[2])
-        ur = np.cross(u, rate)
-        power = -(1.0 if em >= 0.0 else -1.0) * (B[0] * ur[0] + B[1] * ur[1] + B[2] * ur[2])
-        cstate[C_POWER] = power
-        on = 1.0 if power <= 0.0 else 0.0
-    else:
-        cstate[C_POWER] = 0.0
+    fb = blocks[BLK_FORCE]
+    omega = fb[FORCE_OMEGA]
+    theta = fb[FORCE_GMST0] + omega * t_s
+    c = measure[L_CX:L_CX + 3].copy()
+    u = measure[L_UX:L_UX + 3].copy()
+    rate = measure[L_RATE_X:L_RATE_X + 3].copy()
+    B = field_eci_T(t_s, c, theta, blocks[BLK_MAGNETIC])
+    vr = relative_velocity(c, measure[L_VCX:L_VCX + 3].copy(), omega)
+    em = ((vr[1] * B[2] - vr[2] * B[1]) * u[0] + (vr[2] * B[0] - vr[0] * B[2]) * u[1]
+          + (vr[0] * B[1] - vr[1] * B[0]) * u[2])
+    ur = np.cross(u, rate)
+    power = -(1.0 if em >= 0.0 else -1.0) * (B[0] * ur[0] + B[1] * ur[1] + B[2] * ur[2])
+    ub = np.cross(u, B)
+    size = math.sqrt(ub[0] * ub[0] + ub[1] * ub[1] + ub[2] * ub[2]) * measure[L_MEAN_MOTION]
+    power = power / size if size > 0.0 else 0.0
+    cstate[C_POWER] = power
+    on, cstate[C_MODE] = libration_control_factor(law, energy, power, cparams[C_ENERGY_OFF], cparams[C_ENERGY_ON],
+                                                  cparams[C_POWER_WIDTH], cstate[C_MODE])
     cstate[C_ON] = on
     return on
 

@@ -96,3 +96,33 @@ def node_arrays(run, model, current_on):
     if run.body_rotations is not None:
         arrays["body_rotations"] = run.body_rotations
     return arrays
+
+
+def _intervals(mask):
+    """(start, stop) row indices of the runs of True in ``mask`` (stop exclusive)."""
+    edges = np.diff(np.r_[0, mask.astype(np.int8), 0])
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def flexible_summary(columns) -> dict:
+    """summary.json fields of a flexible run, the rigid bar's where they mean the same:
+    libration_max_deg, current_duty (the time mean of the current factor over the integration
+    steps), and the slack and snap events at the output rows: slack_intervals (runs of rows with an
+    element at zero tension), slack_time_s (their duration, each counted from its first slack row
+    to the first taut row after it), longest_slack_s, snap_load_N (the largest element tension at a
+    row, the snap load of a slack-taut event or the steady peak) and its time snap_time_s,
+    tension_min_N (the smallest). Sampled at the rows: a shorter event between rows is missed."""
+    t = np.asarray(columns.get("t_s", ()), dtype=float)
+    if not t.size or "tension_max_N" not in columns:
+        return {}
+    slack = np.asarray(columns["slack_fraction"]) > 0.0
+    durations = [t[min(b, t.size - 1)] - t[a] for a, b in _intervals(slack)]
+    peak = np.asarray(columns["tension_max_N"], dtype=float)
+    k = int(np.nanargmax(peak)) if np.isfinite(peak).any() else 0
+    duty = np.asarray(columns["current_duty"], dtype=float)[1:]
+    steps = np.diff(t)
+    return {"libration_max_deg": float(np.nanmax(columns["libration_amplitude_deg"])),
+            "current_duty": float(np.sum(duty * steps) / np.sum(steps)) if steps.size else 1.0,
+            "slack_intervals": len(durations), "slack_time_s": float(np.sum(durations)),
+            "longest_slack_s": float(max(durations, default=0.0)), "snap_load_N": float(peak[k]),
+            "snap_time_s": float(t[k]), "tension_min_N": float(np.nanmin(columns["tension_min_N"]))}

@@ -35,11 +35,7 @@ import math
 import numpy as np
 
 from ..kernels import tether_loads as TL
-
-
-def energy_of_amplitude(amplitude_rad):
-    """Libration energy of a pure in-plane swing of the given amplitude: 3/2 sin^2 A."""
-    return 1.5 * math.sin(min(abs(amplitude_rad), math.pi / 2)) ** 2
+from ..kernels.oml_layout import LIBRATION_NONE
 
 
 def amplitude_of_energy_deg(energy):
@@ -50,18 +46,18 @@ def amplitude_of_energy_deg(energy):
 class LibrationSwitch:
     """Pre-step hook: sets ``loads.state[S_CURRENT_ON]`` from the state at every step."""
 
-    def __init__(self, loads, limit_rad, hysteresis_rad, ramp_s=0.0):
+    def __init__(self, loads, control, ramp_s=0.0):
+        """control: (law kind, energy_off, energy_on, power width), current_laws.libration_control."""
         self.loads = loads
         self.ramp_s = ramp_s
-        if limit_rad > 0.0:     # the switch's own rate limit replaces the kernel's start ramp
+        self.params = np.zeros(TL.C_PARAM_SIZE)
+        (self.params[TL.C_LAW], self.params[TL.C_ENERGY_OFF], self.params[TL.C_ENERGY_ON],
+         self.params[TL.C_POWER_WIDTH]) = control
+        if self.enabled:     # the switch's own rate limit replaces the kernel's start ramp
             loads.params[TL.P_RAMP_S] = 0.0
-        self.factor = 0.0 if (ramp_s > 0.0 and limit_rad > 0.0) else 1.0
+        self.factor = 0.0 if (ramp_s > 0.0 and self.enabled) else 1.0
         self.t_prev = 0.0
         self.sums = np.zeros(2)        # steps, sum of the current factor
-        self.params = np.zeros(TL.C_PARAM_SIZE)
-        self.params[TL.C_ENABLED] = 1.0 if limit_rad > 0.0 else 0.0
-        self.params[TL.C_ENERGY_OFF] = energy_of_amplitude(limit_rad)
-        self.params[TL.C_ENERGY_ON] = energy_of_amplitude(max(limit_rad - hysteresis_rad, 0.0))
         self.state = np.zeros(TL.C_STATE_SIZE)
         self.state[TL.C_ON] = 1.0
         self.measure = np.zeros(TL.L_SIZE)
@@ -72,7 +68,7 @@ class LibrationSwitch:
         x, v = self.loads.points(q, q_t)
         target = TL.libration_switch(t, x, v, self.loads.mass, self.loads.blocks, self.params, self.state,
                                      self.measure)
-        if self.params[TL.C_ENABLED] == 0.0:
+        if not self.enabled:
             self.factor = 1.0
         elif self.ramp_s > 0.0:
             step = max(t - self.t_prev, 0.0) / self.ramp_s
@@ -86,7 +82,7 @@ class LibrationSwitch:
     @property
     def enabled(self):
         """The switch runs at every step only when it controls (a limit is set)."""
-        return self.params[TL.C_ENABLED] != 0.0
+        return self.params[TL.C_LAW] != LIBRATION_NONE
 
     def measure_points(self, x, v):
         """Libration measure (L_*) of load points x, v (outputs)."""

@@ -47,9 +47,10 @@ import math
 
 import numpy as np
 
+from ..current_laws import libration_control
 from ..kernels.forces import geodetic_position
 from ..kernels.layout import BLK_FORCE, FORCE_GMST0, FORCE_OMEGA
-from ..kernels.status import STATUS_ALTITUDE, STATUS_OML_FAILED, STATUS_UNPHYSICAL
+from ..kernels.status import STATUS_ALTITUDE, STATUS_BROKEN, STATUS_OML_FAILED, STATUS_UNPHYSICAL
 from ..run_driver import StopAltitude, drive
 from ..kernels.tether_loads import D_IAV, D_LSTAR, L_ENERGY, L_MEAN_MOTION, S_CURRENT_ON
 from ..status import Trajectory, message as status_message
@@ -161,7 +162,8 @@ class FlexibleStepper(TetherStepper):
 
     Its per-sample ``checks`` (solve.TetherStepper), in order: :meth:`measure` (the libration
     switch's measure and the logged current, duty and energy: never a stop), then the OML solve
-    (:meth:`check_oml`), the internal-energy bound (:meth:`check_energy`) and the stop altitude
+    (:meth:`check_oml`), the breaking load (:meth:`check_breaking`), the internal-energy bound
+    (:meth:`check_energy`), the centre of mass's consistency and the stop altitude
     on the centre of mass (:meth:`check_altitude`). A further check is one more entry in the list.
     Rows are handed on with the model's columns (columns.py) and nodes.npz arrays; a checkpoint
     holds the solver state, the loads' and the switch's state and the arrays so far (module
@@ -180,8 +182,7 @@ class FlexibleStepper(TetherStepper):
         _check_explicit_step(case, handles.model, options["solver"], options["step_s"])
         self.loads, self.threshold_m, self.fb, self.streaming = loads, threshold_m, blocks[BLK_FORCE], streaming
         e = case.electric
-        switch = self.switch = LibrationSwitch(loads, e.libration_limit_rad, e.libration_hysteresis_rad,
-                                               e.current_ramp_s)
+        switch = self.switch = LibrationSwitch(loads, libration_control(case), e.current_ramp_s)
         self.resumed_calls, solver_resume = 0, None
         self.nodes, self.columns, self.snapshot, self.windowed = [], [], None, None
         if resume is not None:
@@ -194,7 +195,9 @@ class FlexibleStepper(TetherStepper):
                          resume=solver_resume, stop_on_error=True, **options)
         tolerance_m = case.simulation.flex_com_tolerance_m
         self.com_check = ComConsistency(blocks, self.model, loads, tolerance_m) if tolerance_m > 0 else None
-        self.checks = [self.measure, self.check_oml, self.check_energy, self.check_consistency, self.check_altitude]
+        self.breaking_load_N = case.tether.breaking_load_N
+        self.checks = [self.measure, self.check_oml, self.check_breaking, self.check_energy, self.check_consistency,
+                       self.check_altitude]
 
     def _restore(self, resume):
         """The loads and the switch as they were at the checkpoint; the solver's part of it."""
@@ -237,6 +240,14 @@ class FlexibleStepper(TetherStepper):
             # scale; the segment solver turns a NaN length scale into zero current, not a result)
             return STATUS_OML_FAILED, (f"{status_message(STATUS_OML_FAILED)} by t = {sample.time_s:.6g} s "
                                        f"(i_av {diag[D_IAV]:.6g}, L* {diag[D_LSTAR]:.6g} m)")
+        return None
+
+    def check_breaking(self, sample):
+        """A tension above tether.breaking_load_N at an output sample breaks the tether (kept row)."""
+        peak = float(np.max(sample.tension_N)) if np.size(sample.tension_N) else 0.0
+        if self.breaking_load_N > 0.0 and peak > self.breaking_load_N:
+            return STATUS_BROKEN, (f"{status_message(STATUS_BROKEN)} at t = {sample.time_s:.6g} s (largest element "
+                                   f"tension {peak:.6g} N, breaking load {self.breaking_load_N:g} N)")
         return None
 
     def check_energy(self, sample):

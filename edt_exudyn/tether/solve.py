@@ -45,7 +45,8 @@ import numpy as np
 import scipy.linalg
 import exudyn as exu
 
-from ..kernels.status import STATUS_DONE, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_PAUSED, STATUS_UNPHYSICAL
+from ..kernels.status import (STATUS_BROKEN, STATUS_DONE, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_PAUSED,
+                              STATUS_UNPHYSICAL)
 from ..run_driver import Stepper, StopAltitude, drive
 
 from .bodies import BodyTorques
@@ -459,8 +460,8 @@ class TetherStepper(Stepper):
             if stop is not None:
                 status, self.stop_detail = stop
                 self.stop_reason = "callback"
-                if status < 0 and len(self.samples) > 1:
-                    self.samples.pop()          # the row that failed the check is not kept
+                if status < 0 and status != STATUS_BROKEN and len(self.samples) > 1:
+                    self.samples.pop()          # the row that failed the check is not kept (a break is a measurement)
                 return status
         return None
 
