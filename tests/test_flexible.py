@@ -235,7 +235,8 @@ def test_current_law_switches_the_current_off_above_the_libration_limit(em1):
     def run(*extra):
         case = load_case("EM1-tape", ["tether.attitude=lumped_mass", "tether.elements=5",
                                       "simulation.duration_days=0.01", "simulation.flex_solver=generalized_alpha",
-                                      "tether.libration_inplane_deg=4", *extra])
+                                      "tether.libration_inplane_deg=4", "electric.libration_law=energy_switch",
+                                      *extra])
         # the force terms' switches are the case's (forces.terms_block), the tables EM1's
         blocks = list(em1[1].blocks)
         blocks[L.BLK_TERMS] = terms_block(case)
@@ -336,3 +337,33 @@ def test_a_steps_later_newton_iterations_reuse_its_oml_solution(em1):
         np.testing.assert_array_equal(loads.generalized(11.0, dq, q_t, theta), loads.generalized(11.0, dq, q_t, theta, True))
         deviation = np.abs(reused - fresh).max() / scale
         assert (deviation < 1e-7) if close else (deviation > 1e-5)
+
+
+def test_a_tension_above_the_breaking_load_breaks_the_tether(em1):
+    # Reference: the same run without a breaking load. Its largest element tension passes a
+    # breaking load set between its first and its largest sampled peak at some row k: the run with
+    # that load stops there as broken (STATUS_BROKEN, a failure naming the load), its rows up to and
+    # including row k those of the unbroken run; the summary reports the snap load and slack events.
+    from edt_exudyn.kernels.status import STATUS_BROKEN
+
+    def run(*extra):
+        case = load_case("EM1-tape", ["tether.attitude=lumped_mass", "tether.elements=4",
+                                      "simulation.duration_days=0.004", "simulation.output_step_s=20",
+                                      "tether.breaking_load_N=0", *extra])
+        blocks = list(em1[1].blocks)
+        blocks[L.BLK_TERMS] = terms_block(case)
+        return run_flexible(replace(em1[1], case=case, blocks=tuple(blocks)), em1[2])
+    whole = run()
+    peak = whole.columns["tension_max_N"]
+    load = float(0.5 * (peak[0] + peak.max()))
+    k = int(np.argmax(peak > load))
+    assert k > 0
+    broken = run(f"tether.breaking_load_N={load!r}")
+    assert broken.status == STATUS_BROKEN and not broken.success
+    assert "breaking_load_N" in broken.message and f"{load:g}" in broken.message
+    assert broken.t_s.size == k + 1
+    np.testing.assert_array_equal(broken.columns["tension_max_N"], peak[:k + 1])
+    from edt_exudyn.tether.columns import flexible_summary
+    s = flexible_summary({"t_s": whole.t_s, **whole.columns})
+    assert s["snap_load_N"] == peak.max() and s["tension_min_N"] == np.min(whole.columns["tension_min_N"])
+    assert s["slack_intervals"] == 0 and s["slack_time_s"] == 0.0

@@ -147,7 +147,7 @@ def test_libration_switch_keeps_the_current_off_while_it_would_pump():
     # the current always on raises it tenfold; the duty cycle is neither 0 nor 1 on some rows
     # (switched between output rows).
     base = ["tether.elements=5", "simulation.duration_days=0.05", "simulation.output_step_s=120",
-            "tether.libration_inplane_deg=4"]
+            "tether.libration_inplane_deg=4", "electric.libration_law=energy_switch"]
     runs = {}
     for name, extra in (("switch", ["electric.libration_limit_deg=3"]), ("free", ["perturbations.lorentz=false"]),
                         ("on", [])):
@@ -247,7 +247,7 @@ def test_libration_switch_controls_a_two_day_run():
     y = np.column_stack([alv[k] for k in ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s")])
     case, ctx, y0 = em1("lumped_mass", "tether.elements=10", "simulation.duration_days=2",
                            "simulation.output_step_s=60", "electric.libration_limit_deg=20",
-                           "electric.current_ramp_s=300", "tether.lateral_damping_ratio=0.2",
+                           "electric.libration_law=energy_switch", "electric.current_ramp_s=300", "tether.lateral_damping_ratio=0.2",
                            "tether.damping_ratio=0.02")
     traj = run_flexible(ctx, y0)
     assert traj.success

@@ -19,8 +19,8 @@ import math
 import numpy as np
 
 from ._generated_terms import flexible_loads
-from .forces import relative_velocity
 from .gravity_sh import gravity_accel_eci
+from .forces import relative_velocity
 from .jit import njit
 from .layout import BLK_FORCE, BLK_MAGNETIC, FORCE_GMST0, FORCE_OMEGA
 from .magnetic_sh import field_eci_T
@@ -337,15 +337,36 @@ def libration_measure(x, v, mass, out):
 
 
 @njit
-def libration_switch(t_s, x, v, mass, blocks, cparams, cstate, measure):
+def current_first_moment(x, nodes, electrics, c, u, em):
+    """First moment (A m^2, signed) about the centre of mass c, along the tether axis u, of the
+    current of the last OML solve held in ``electrics`` (N, 5: J0, J1, B per segment, the current
+    before the control scales it; kernels/tether_forces.lorentz_loads): sum_k (J1_k + s_k J0_k) -
+    s_cm sum_k J0_k, s the arc length from the emitter end (node 0). Before any solve: the sign a
+    uniform current of the polarity of E_m would have, sign(E_m) (L/2 - s_cm)."""
+    s_cm = (c[0] - x[nodes[0], 0]) * u[0] + (c[1] - x[nodes[0], 1]) * u[1] + (c[2] - x[nodes[0], 2]) * u[2]
+    arc = 0.0
+    j0 = 0.0
+    j1 = 0.0
+    for k in range(nodes.shape[0] - 1):
+        d = x[nodes[k + 1]] - x[nodes[k]]
+        lk = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        j0 += electrics[k, 0]
+        j1 += electrics[k, 1] + arc * electrics[k, 0]
+        arc += lk
+    if j0 == 0.0:
+        return (1.0 if em >= 0.0 else -1.0) * (0.5 * arc - s_cm)
+    return j1 - s_cm * j0
+
+
+@njit
+def libration_switch(t_s, x, v, mass, nodes, electrics, blocks, cparams, cstate, measure):
     """One step of the libration control (tether/control.py): returns the current factor target,
     kernels/oml_laws.libration_control_factor of the rigid mode's energy (libration_measure) and of
     the libration power of the Lorentz torque per unit torque over n.
 
-    That torque is estimated for a straight tether carrying a current whose first moment about the
-    centre of mass has the sign of E_m (true when the centre of mass is near the emitter end):
-    tau ~ sign(E_m) u x (u x B), so its libration power is -sign(E_m) B . (u x u') and its size
-    |u x B|, with B at the centre of mass.
+    The torque is that of a straight tether along u carrying the current's first moment about the
+    centre of mass M (current_first_moment): tau = M u x (u x B), B at the centre of mass, so its
+    libration power is -M B . (u x u') and its size |M| |u x B|.
     """
     libration_measure(x, v, mass, measure)
     energy = measure[L_ENERGY]
@@ -364,8 +385,9 @@ def libration_switch(t_s, x, v, mass, blocks, cparams, cstate, measure):
     vr = relative_velocity(c, measure[L_VCX:L_VCX + 3].copy(), omega)
     em = ((vr[1] * B[2] - vr[2] * B[1]) * u[0] + (vr[2] * B[0] - vr[0] * B[2]) * u[1]
           + (vr[0] * B[1] - vr[1] * B[0]) * u[2])
+    moment = current_first_moment(x, nodes, electrics, c, u, em)
     ur = np.cross(u, rate)
-    power = -(1.0 if em >= 0.0 else -1.0) * (B[0] * ur[0] + B[1] * ur[1] + B[2] * ur[2])
+    power = -(1.0 if moment >= 0.0 else -1.0) * (B[0] * ur[0] + B[1] * ur[1] + B[2] * ur[2])
     ub = np.cross(u, B)
     size = math.sqrt(ub[0] * ub[0] + ub[1] * ub[1] + ub[2] * ub[2]) * measure[L_MEAN_MOTION]
     power = power / size if size > 0.0 else 0.0

@@ -1,25 +1,19 @@
-"""Libration control of the flexible tether: an on/off current switch evaluated at every step.
+"""The libration control on the flexible tether: its factor evaluated before every step.
 
-Law ("libration_onoff"; ``electric.libration_limit_deg`` > 0 switches it on): energy-rate
-feedback with hysteresis, after the energy-based switching laws of the EDT literature (Corsi &
-Iess, "Stability and control of electrodynamic tethers for de-orbiting applications", Acta
-Astronautica 48, 2001; Williams, "Energy rate feedback for libration control of electrodynamic
-tethers", J. Guidance, Control and Dynamics 29, 2006). An uncontrolled EDT is dynamically
-unstable: the Lorentz torque pumps the libration (out of plane first on inclined orbits) until
-the tether tumbles.
+The control of every librating model (docs/models.md, "Libration control"; the function is
+kernels/oml_laws.libration_control_factor, the laws energy_switch and energy_rate_smooth after the
+energy-rate switching of Corsi & Iess, Acta Astronautica 48, 2001, and Williams, J. Guidance,
+Control and Dynamics 29, 2006). An uncontrolled EDT is dynamically unstable: the Lorentz torque
+pumps the libration (out of plane first on inclined orbits) until the tether tumbles.
 
 - Measure (kernels/tether_loads.libration_measure): the rigid mode of the whole tether, the
-  principal axis of the mass distribution and the angular velocity of the best rigid motion, so
-  string and axial vibrations hardly enter it. Its libration energy (Jacobi integral of a rigid
-  dumbbell on a circular orbit, in units of the orbit rate) is
-  E = |u'|^2 / (2 n^2) + (1 - cos^2 phi) / 2 + 3 (1 - cos^2 theta cos^2 phi) / 2,
-  conserved without the Lorentz torque; a pure in-plane swing of amplitude A has E = 3/2 sin^2 A.
-- Thresholds: E_off = 3/2 sin^2(limit), E_on = 3/2 sin^2(limit - ``electric.libration_hysteresis_deg``).
-  Below E_off the current is on. From E >= E_off until E <= E_on the switch controls: the current
-  is on only while its torque takes energy out of the libration (its libration power
-  -sign(E_m) B . (u x u') <= 0, kernels/tether_loads.libration_switch), off while it would pump.
-  So the current stays on whenever the libration allows and about half the time while it is
-  being brought down; with the current off the libration energy is conserved, never raised.
+  principal axis of the mass distribution and the angular velocity of the best rigid motion about
+  the centre of mass, so string and axial vibrations hardly enter it; its libration energy is
+  kernels/oml_laws.rigid_mode_energy, as on the rigid bar.
+- Power: the libration power of the Lorentz torque per unit torque, over n, for a straight tether
+  along the axis carrying the first moment of the last OML solve's current about the centre of mass
+  (kernels/tether_loads.current_first_moment: its sign turns when a heavy end mass moves the centre
+  of mass past the current's centroid, which the rigid bar's torque has by construction).
 - The current follows the switch at a limited rate: it goes from off to on (and back) over
   ``electric.current_ramp_s`` (0: at once), the time the start ramp takes too. A step change of
   the Lorentz load (~0.07 N on EM1's tape, against ~0.1 N of gravity-gradient tension) releases
@@ -66,8 +60,8 @@ class LibrationSwitch:
 
     def __call__(self, mbs, t, q, q_t):
         x, v = self.loads.points(q, q_t)
-        target = TL.libration_switch(t, x, v, self.loads.mass, self.loads.blocks, self.params, self.state,
-                                     self.measure)
+        target = TL.libration_switch(t, x, v, self.loads.mass, self.loads.nodes, self.loads.oml_solution,
+                                     self.loads.blocks, self.params, self.state, self.measure)
         if not self.enabled:
             self.factor = 1.0
         elif self.ramp_s > 0.0:
