@@ -137,7 +137,7 @@ def rigid_bar_columns(traj, case, blocks) -> dict:
     """libration_inplane_deg (wrapped to [-180, 180)), libration_outplane_deg,
     libration_amplitude_deg (max of the linear-theory A_in, A_out, as on the flexible tether),
     current_on (the libration control's current factor at the row, 1 without control), current_duty
-    (its mean over the interval ending at the row, ``interval_duty``), bar_vertical (d . e_r:
+    (on the rigid bar the same sampled factor; the flexible path's is the mean over its steps), bar_vertical (d . e_r:
     below 0 the bar has turned past the horizontal)."""
     rows = _rows(traj, blocks)
     return {
@@ -145,21 +145,11 @@ def rigid_bar_columns(traj, case, blocks) -> dict:
         "libration_outplane_deg": np.degrees(rows[:, 1]),
         "libration_amplitude_deg": np.degrees(np.maximum(rows[:, 4], rows[:, 5])),
         "current_on": rows[:, 6],
-        "current_duty": interval_duty(traj.t_s, rows[:, 6]),
+        # the factor at the row: its mean over the interval would need the factor integrated as a
+        # state (the rows of a streamed run are recorded chunk by chunk, without their neighbours)
+        "current_duty": rows[:, 6].copy(),
         "bar_vertical": rows[:, 7],
     }
-
-
-def interval_duty(t_s, factor) -> np.ndarray:
-    """The mean current factor over the interval that ends at each row (the trapezoid rule on the
-    rows; the flexible path's current_duty averages it over the integration steps); the first row's
-    is its own factor."""
-    t = np.asarray(t_s, dtype=float)
-    f = np.asarray(factor, dtype=float)
-    out = f.copy()
-    if t.size > 1:
-        out[1:] = 0.5 * (f[1:] + f[:-1])
-    return out
 
 
 def rigid_bar_summary(columns) -> dict:
@@ -171,9 +161,9 @@ def rigid_bar_summary(columns) -> dict:
         return {}
     # the tumble stop's last row sits on the event itself, d . e_r = 0 to the bisection's precision
     t = np.asarray(columns["t_s"], dtype=float)
-    steps = np.diff(t)
-    duty = float(np.sum(columns["current_duty"][1:] * steps) / np.sum(steps)) if t.size > 1 and steps.sum() > 0 \
-        else float(columns["current_on"][0])
+    f = np.asarray(columns["current_on"], dtype=float)
+    # the time mean by the trapezoid rule on the rows (the flexible path's: over its steps)
+    duty = float(np.trapezoid(f, t) / (t[-1] - t[0])) if t.size > 1 and t[-1] > t[0] else float(f[0])
     return {"tumbled": bool(np.nanmin(vertical) < TUMBLE_TOLERANCE), "libration_max_deg": float(np.nanmax(amp)),
             "current_duty": duty}
 
