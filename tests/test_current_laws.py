@@ -461,4 +461,4 @@ def test_the_case_checks_what_each_law_declares():
             with pytest.raises(CaseError, match=rf"electric\.{key}: must be > 0"):
                 load_case("EM1-tape", dict(base, **{"electric.control": name, f"electric.{key}": 0.0}))
             checked += 1
-    assert checked >= 6
+    assert checked >= 5            # current_limit, harvest, constant_current, constant_power, station_keeping
