@@ -23,7 +23,8 @@ def test_plot_against_overlays_the_other_run(tmp_path, capsys):
     # run's altitude is the dashed line on it, point for point the ALV time series.
     flex, alv = tmp_path / "flex", tmp_path / "alv"
     assert cli.main(["run", "PER1-flexible", "-o", str(flex), *SHORT]) == 0
-    assert cli.main(["run", "PER1-flexible", "-o", str(alv), "--set", "tether.attitude=alv", *SHORT]) == 0
+    assert cli.main(["run", "PER1-flexible", "-o", str(alv), "--set", "tether.attitude=alv",
+                     "--set", "electric.libration_limit_deg=0", *SHORT]) == 0
     capsys.readouterr()
     assert cli.main(["plot", str(flex / "PER1-flexible"), "--against", str(alv / "PER1-flexible")]) == 0
     written = capsys.readouterr().out
