@@ -15,6 +15,7 @@ from functools import lru_cache
 import numpy as np
 
 from .errors import CaseError
+from .current_laws import libration_control
 from .kernels import attitude_rigid_bar as KB
 from .kernels import attitude_spinning as KS
 from .kernels import layout as L
@@ -66,19 +67,14 @@ def _centroid_tables(eb_bytes: bytes) -> tuple:
 
 
 def check_case(path, values: dict):
-    """The rigid bar's cross-key checks at case load (attitude.AttitudeModel.check): its mass
-    split and its libration law."""
+    """The rigid bar's cross-key check at case load (attitude.AttitudeModel.check): its mass split
+    (the libration control's keys are checked with the control, case.py)."""
     t = values["tether"]
     area = t["width_m"] * t["thickness_m"] if t["cross_section"] == "tape" else math.pi * t["radius_m"] ** 2
     m_tether = t["density_kg_m3"] * area * (t["length_m"] + values["electric"]["insulated_length_m"])
     if not values["satellite"]["mass_kg"] > m_tether + t["end_mass_kg"]:
         raise CaseError(path, "tether.end_mass_kg", f"satellite.mass_kg ({values['satellite']['mass_kg']:g} kg, the "
                         f"whole system) must exceed the tether ({m_tether:.3g} kg) plus the end mass")
-    e = values["electric"]
-    if e["libration_limit_deg"] > 0.0 and e["control"] != "libration_suppression":
-        raise CaseError(path, "electric.libration_limit_deg", "on the rigid bar the libration law is "
-                        "electric.control = \"libration_suppression\" (the on/off law with hysteresis needs the "
-                        "flexible tether's controller state)")
 
 
 def attitude_block(case, blocks) -> np.ndarray:
@@ -96,8 +92,8 @@ def attitude_block(case, blocks) -> np.ndarray:
     header[L.ATT_INERTIA] = inertia
     header[L.ATT_CM_FROM_EMITTER] = s_cm
     header[L.ATT_GG_STEP] = GG_STEP_M
-    if case.electric.control == "libration_suppression":
-        header[L.ATT_LIMIT_RAD] = case.electric.libration_limit_rad
+    (header[L.ATT_LIBRATION_LAW], header[L.ATT_ENERGY_OFF], header[L.ATT_ENERGY_ON],
+     header[L.ATT_POWER_WIDTH]) = libration_control(case)
     header[L.ATT_STOP_ON_TUMBLE] = float(case.simulation.stop_on_tumble)
     header[L.ATT_STATE_SCALE] = STATE_SCALE_M
     parts = [header]
@@ -152,7 +148,8 @@ def rigid_bar_directions(traj, case) -> np.ndarray:
 def rigid_bar_columns(traj, case, blocks) -> dict:
     """libration_inplane_deg (wrapped to [-180, 180)), libration_outplane_deg,
     libration_amplitude_deg (max of the linear-theory A_in, A_out, as on the flexible tether),
-    current_on (the libration law's current factor, 1 without control), bar_vertical (d . e_r:
+    current_on (the libration control's current factor at the row, 1 without control), current_duty
+    (on the rigid bar the same sampled factor; the flexible path's is the mean over its steps), bar_vertical (d . e_r:
     below 0 the bar has turned past the horizontal)."""
     rows = _rows(traj, blocks)
     return {
@@ -160,20 +157,27 @@ def rigid_bar_columns(traj, case, blocks) -> dict:
         "libration_outplane_deg": np.degrees(rows[:, 1]),
         "libration_amplitude_deg": np.degrees(np.maximum(rows[:, 4], rows[:, 5])),
         "current_on": rows[:, 6],
+        # the factor at the row: its mean over the interval would need the factor integrated as a
+        # state (the rows of a streamed run are recorded chunk by chunk, without their neighbours)
+        "current_duty": rows[:, 6].copy(),
         "bar_vertical": rows[:, 7],
     }
 
 
 def rigid_bar_summary(columns) -> dict:
     """tumbled: the bar passed the horizontal at an output row; libration_max_deg; current_duty
-    (mean current factor over the rows)."""
+    (the time mean of the current factor, as the flexible path's tether/columns.flexible_summary)."""
     amp = columns.get("libration_amplitude_deg")
     vertical = columns.get("bar_vertical")
     if amp is None or vertical is None or not len(amp):
         return {}
     # the tumble stop's last row sits on the event itself, d . e_r = 0 to the bisection's precision
+    t = np.asarray(columns["t_s"], dtype=float)
+    f = np.asarray(columns["current_on"], dtype=float)
+    # the time mean by the trapezoid rule on the rows (the flexible path's: over its steps)
+    duty = float(np.trapezoid(f, t) / (t[-1] - t[0])) if t.size > 1 and t[-1] > t[0] else float(f[0])
     return {"tumbled": bool(np.nanmin(vertical) < TUMBLE_TOLERANCE), "libration_max_deg": float(np.nanmax(amp)),
-            "current_duty": float(np.nanmean(columns["current_on"]))}
+            "current_duty": duty}
 
 
 def _spin_angle_rad(traj, case):

@@ -18,3 +18,4 @@ STATUS_NOT_FINITE_FORCE = -7  # a non-finite force (derivative) at an accepted s
 STATUS_INCONSISTENT = -8    # a flexible tether's centre of mass left its point-mass orbit (tether/consistency.py)
 STATUS_ENVIRONMENT = -9     # a recorded environment value not finite and positive, or the orbit above the
                             # environment models' range (set by simulation.check_environment, not by a compiled loop)
+STATUS_BROKEN = -10         # a flexible tether's tension exceeded tether.breaking_load_N (its row is kept)
