@@ -14,7 +14,7 @@ from .errors import CaseError  # noqa: E402
 from . import outputs  # noqa: E402
 from .simulation import Result, read_run, run_case  # noqa: E402
 from .dataframes import read_sweep  # noqa: E402
-from .plotting import plot_sweep  # noqa: E402
+from .sweep_plots import plot_sweep  # noqa: E402
 from . import sweep  # noqa: E402  (a callable module: edt.sweep(case, vary=...) is sweep.sweep)
 
 __all__ = ["load_case", "run_case", "shipped_cases", "Result", "CaseError", "read_run", "read_sweep", "sweep",

@@ -186,7 +186,8 @@ def cmd_bench(args):
 
 def cmd_plot(args):
     from .outputs import find_timeseries
-    from .plotting import plot_run, plot_sweep_map, run_overlay
+    from .plotting import plot_run, run_overlay
+    from .sweep_plots import plot_sweep_map
     dirs = [Path(d) for d in args.rundir]
     against = [Path(d) for d in args.against or []]
     for d in dirs + against:

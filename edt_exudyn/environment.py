@@ -131,7 +131,7 @@ class DensityTables:
             return {}
         from .atmosphere import density_kg_m3
         from .kernels.layout import BLK_FORCE, FORCE_GMST0
-        from .recorder import orbit_columns
+        from .orbit import orbit_columns
 
         geo = orbit_columns(t_s, y[:, 0:6], blocks[BLK_FORCE][FORCE_GMST0])
         rho = density_kg_m3(self.epoch_jd + np.asarray(t_s) / 86400.0, geo["lat_deg"], geo["lon_deg"],

@@ -395,29 +395,6 @@ def active_mode_figure(path, em4, em5) -> Path:
     return save(fig, path)
 
 
-def plot_sweep_map(sweep_dirs, out_path=None, *, overlays=None, deorbit_label=None) -> Path:
-    """The figure of one or more sweeps (directories, or read_sweep's DataFrames) (sweep_plots.py: deorbit time against inclination, the
-    paper's Fig. 8, or against any varied key, a heat map for two keys), one panel each, saved
-    as ``out_path`` (default ``deorbit_map.png`` in the first sweep directory). ``overlays``:
-    sweep name -> {label: [(inclination_deg, deorbit_days), ...]} from other simulators;
-    ``deorbit_label``: the axis label of the deorbit time (default "deorbit time (days)")."""
-    from .libration_map import is_libration_map, plot_libration_map
-    from .sweep_plots import sweep_data, sweep_figure
-    sweeps = [d if hasattr(d, "columns") else Path(d) for d in sweep_dirs]
-    if all(isinstance(d, Path) for d in sweeps) and is_libration_map(sweeps):   # ALV, rigid-bar and flexible sweeps
-        return plot_libration_map(sweeps, out_path)
-    fig = sweep_figure(sweeps, overlays=overlays, **({"deorbit_label": deorbit_label} if deorbit_label else {}))
-    path = Path(out_path) if out_path else sweep_data(sweeps[0])[0] / "deorbit_map.png"
-    return save(fig, path)
-
-
-def plot_sweep(sweep, out_path=None, *, overlays=None) -> Path:
-    """``edt.plot_sweep``: the figure ``edt-exudyn plot SWEEP_DIR`` draws, of a sweep directory
-    or of the DataFrame ``edt.sweep`` / ``edt.read_sweep`` returned (no file read for it);
-    saved as ``out_path`` (default: deorbit_map.png in the sweep's directory)."""
-    return plot_sweep_map([sweep], out_path, overlays=overlays)
-
-
 def energy_balance_figure(path, ts, energy_change_J_kg, work_J_kg, label) -> Path:
     """The change of the orbital energy against the work of the Lorentz force, and their
     difference (the work-energy check of the campaign)."""

@@ -123,8 +123,9 @@ def _figures(campaign, work, overlays, map_overrides):
     """Draw the report's figures; returns {section: [(png, caption)]}."""
     from .energy_balance import energy_and_work
     from .plotting import (active_mode_figure, current_law_figure, energy_balance_figure, model_label,
-                           plot_sweep_map, run_case_of, time_panels, ELEMENT_PANELS, INERTIAL_FIELD_PANELS, DENSITY_PANELS,
+                           run_case_of, time_panels, ELEMENT_PANELS, INERTIAL_FIELD_PANELS, DENSITY_PANELS,
                            orbit_period_s, run_series)
+    from .sweep_plots import plot_sweep_map
 
     work = Path(work)
     fig_dir = work / "figures"

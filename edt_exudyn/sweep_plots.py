@@ -126,3 +126,26 @@ def sweep_figure(sweeps, *, overlays=None, model_label="ALV, EGM2008 4x4, IGRF-1
         else:
             _bar_panel(ax, d, frame.assign(**{keys[0]: frame[keys].astype(str).agg(", ".join, axis=1)}), keys[0])
     return fig
+
+
+def plot_sweep_map(sweep_dirs, out_path=None, *, overlays=None, deorbit_label=None) -> Path:
+    """The figure of one or more sweeps (directories, or read_sweep's DataFrames) (sweep_plots.py: deorbit time against inclination, the
+    paper's Fig. 8, or against any varied key, a heat map for two keys), one panel each, saved
+    as ``out_path`` (default ``deorbit_map.png`` in the first sweep directory). ``overlays``:
+    sweep name -> {label: [(inclination_deg, deorbit_days), ...]} from other simulators;
+    ``deorbit_label``: the axis label of the deorbit time (default "deorbit time (days)")."""
+    from .figure_style import save
+    from .libration_map import is_libration_map, plot_libration_map
+    sweeps = [d if hasattr(d, "columns") else Path(d) for d in sweep_dirs]
+    if all(isinstance(d, Path) for d in sweeps) and is_libration_map(sweeps):   # ALV, rigid-bar and flexible sweeps
+        return plot_libration_map(sweeps, out_path)
+    fig = sweep_figure(sweeps, overlays=overlays, **({"deorbit_label": deorbit_label} if deorbit_label else {}))
+    path = Path(out_path) if out_path else sweep_data(sweeps[0])[0] / "deorbit_map.png"
+    return save(fig, path)
+
+
+def plot_sweep(sweep, out_path=None, *, overlays=None) -> Path:
+    """``edt.plot_sweep``: the figure ``edt-exudyn plot SWEEP_DIR`` draws, of a sweep directory
+    or of the DataFrame ``edt.sweep`` / ``edt.read_sweep`` returned (no file read for it);
+    saved as ``out_path`` (default: deorbit_map.png in the sweep's directory)."""
+    return plot_sweep_map([sweep], out_path, overlays=overlays)

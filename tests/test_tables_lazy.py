@@ -178,7 +178,7 @@ def test_integrator_reads_the_grown_tables():
     from edt_exudyn.forces import compose
     from edt_exudyn.kernels.layout import BLK_ATMOSPHERE, BLK_FORCE, BLK_IONOSPHERE, FORCE_GMST0
     from edt_exudyn.propagator import propagate
-    from edt_exudyn.recorder import orbit_columns
+    from edt_exudyn.orbit import orbit_columns
     from edt_exudyn.simulation import initial_state
 
     overrides = {"perturbations.drag": True, "orbit.altitude_km": 400.0, "simulation.duration_days": 40.0,

@@ -16,7 +16,7 @@ What may legitimately separate the two (the bound ``allowed_m``, grown from the 
   first-order terms cancel in the mass sum and the second-order one is at most
   3 mu |d|^2 / r^4 per unit mass at offset d, so the COM's acceleration departs from the point's
   by at most eps_gg = 3 mu I_c / (M r^4), I_c = sum m |d|^2 the polar second moment about the COM
-  (the straight tether with its bodies, stretched by solve.MAX_STRETCH: a bowed tether has a
+  (the straight tether with its bodies, stretched by tension.MAX_STRETCH: a bowed tether has a
   smaller one), times GRADIENT_SAFETY for the harmonics' share. On EM1-tape (I_c / M ~ 1.2e5 m^2)
   eps_gg ~ 4e-8 m/s^2, ~0.3 m over 0.05 days;
 - the loads between samples: the linear interpolation's error, at most |second difference| / 8
@@ -46,7 +46,7 @@ from ..kernels.gravity_sh import gravity_accel_eci
 from ..kernels.layout import BLK_FORCE, BLK_GRAVITY, FORCE_GMST0, FORCE_OMEGA, GRAVITY_MU
 from ..kernels.status import STATUS_INCONSISTENT
 from ..kernels.tether_loads import S_CURRENT_ON, tether_loads
-from .solve import MAX_STRETCH
+from .tension import MAX_STRETCH
 
 DEFAULT_TOLERANCE_M = 10.0   # the solvers' own COM error allowance per window (module docstring)
 GRADIENT_SAFETY = 1.5        # harmonics and body offsets on top of the central-gravity bound

@@ -49,8 +49,8 @@ from ..kernels.status import STATUS_DONE, STATUS_ERROR, STATUS_INTERRUPTED, STAT
 from ..run_driver import Stepper, StopAltitude, drive
 
 from .bodies import BodyTorques
-from .tension import (GAUSS5_W, GAUSS5_XI, MAX_SWITCH_ITERATIONS, ActiveSet, cable_derivative, element_tensions,
-                      gauss_tensions, slack_statistics)
+from .tension import (GAUSS5_W, GAUSS5_XI, MAX_STRETCH, MAX_SWITCH_ITERATIONS, ActiveSet, cable_derivative,
+                      element_tensions, gauss_tensions, slack_statistics)
 
 SOLVERS = {
     "verlet": exu.DynamicSolverType.VelocityVerlet,
@@ -68,7 +68,6 @@ DESTROYED_LENGTH_RATIO = 1.5
 # no tether material survives a strain of 5 %: metals yield near 0.4 % (aluminium: 300 MPa at
 # E = 70 GPa), high-strength fibres (Kevlar, Dyneema) break at 3-4 % (manufacturers' data sheets)
 MAX_STRAIN = 0.05
-MAX_STRETCH = 0.05
 # every stop names its cause (issue 23, item 5): exudyn's SolveSteps can fail with an empty error string
 NO_REASON = ("exudyn gave no error text (with generalized-alpha possibly a step whose Newton iteration did not "
              "converge: try a smaller simulation.flex_step_s)")

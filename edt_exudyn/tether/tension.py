@@ -38,6 +38,9 @@ import numpy as np
 from ..kernels.tether_loads import chain_axial_forces
 
 MAX_SWITCH_ITERATIONS = 6
+# a tether longer than its length by more than this is unphysical (solve._check_physical) and
+# bounds the bowed tether's second moment (consistency.ComConsistency)
+MAX_STRETCH = 0.05
 GAUSS_XI = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
 
 
