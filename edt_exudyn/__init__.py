@@ -14,7 +14,7 @@ from .errors import CaseError  # noqa: E402
 from . import outputs  # noqa: E402
 from .simulation import Result, read_run, run_case  # noqa: E402
 from .dataframes import read_sweep  # noqa: E402
-from .plotting import plot_sweep  # noqa: E402
+from .sweep_plots import plot_sweep  # noqa: E402
 from . import sweep  # noqa: E402  (a callable module: edt.sweep(case, vary=...) is sweep.sweep)
 from .kernels import _generated_attitudes, _generated_laws, _generated_terms  # noqa: E402
 
