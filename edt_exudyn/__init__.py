@@ -9,17 +9,17 @@
 """
 __version__ = "0.1.0"
 
-from .case import load_case, shipped_cases  # noqa: E402
-from .errors import CaseError  # noqa: E402
-from . import outputs  # noqa: E402
-from .simulation import Result, read_run, run_case  # noqa: E402
-from .dataframes import read_sweep  # noqa: E402
-from .sweep_plots import plot_sweep  # noqa: E402
-from . import sweep  # noqa: E402  (a callable module: edt.sweep(case, vary=...) is sweep.sweep)
-from .kernels import _generated_attitudes, _generated_laws, _generated_terms  # noqa: E402
+from edt_exudyn.engine.case import load_case, shipped_cases  # noqa: E402
+from edt_exudyn.errors import CaseError  # noqa: E402
+from edt_exudyn.engine import outputs  # noqa: E402
+from edt_exudyn.engine.simulation import Result, read_run, run_case  # noqa: E402
+from edt_exudyn.engine.dataframes import read_sweep  # noqa: E402
+from edt_exudyn.apps.sweep_plots import plot_sweep  # noqa: E402
+from edt_exudyn.apps import sweep  # noqa: E402  (a callable module: edt.sweep(case, vary=...) is sweep.sweep)
+from edt_exudyn.physics.kernels import _generated_attitudes, _generated_laws, _generated_terms  # noqa: E402
 
 # the modules of registry entries registered from their own modules, which import the package:
-# the generated dispatch (edt_exudyn/dispatch.py) calls their kernels, and imports them only now
+# the generated dispatch (edt_exudyn/engine/dispatch.py) calls their kernels, and imports them only now
 for _generated in (_generated_terms, _generated_attitudes, _generated_laws):
     getattr(_generated, "bind_entry_modules", lambda: None)()     # a stale file has none: runs refuse it
 

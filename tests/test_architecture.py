@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import edt_exudyn as edt
-from edt_exudyn import forces
-from edt_exudyn.attitude import ATTITUDES, compiled_derivatives
-from edt_exudyn.case import SCHEMA, si_name
-from edt_exudyn.kernels import layout as L
+from edt_exudyn.engine import forces
+from edt_exudyn.engine.attitude import ATTITUDES, compiled_derivatives
+from edt_exudyn.engine.case import SCHEMA, si_name
+from edt_exudyn.physics.kernels import layout as L
 
 PACKAGE = Path(edt.__file__).parent
 
@@ -34,8 +34,8 @@ def test_typed_case_is_si_and_frozen():
 
 
 def test_force_registry_drives_the_compiled_sum():
-    from edt_exudyn.kernels.force_sum import TERM_KERNELS, force_context, total_accel
-    from edt_exudyn.kernels.forces import tether_direction
+    from edt_exudyn.physics.kernels.force_sum import TERM_KERNELS, force_context, total_accel
+    from edt_exudyn.physics.kernels.forces import tether_direction
 
     assert TERM_KERNELS == tuple(t.kernel for t in forces.FORCES.values())
     case = edt.load_case("EM1-tape", {"perturbations.drag": True})
@@ -58,7 +58,7 @@ def test_force_registry_drives_the_compiled_sum():
 
 
 def test_attitude_registry_indexes_the_compiled_dispatch():
-    from edt_exudyn.kernels._generated_attitudes import DERIVATIVES, derivative
+    from edt_exudyn.physics.kernels._generated_attitudes import DERIVATIVES, derivative
 
     assert DERIVATIVES == compiled_derivatives()
     case = edt.load_case("OPE1")
@@ -76,21 +76,21 @@ def test_attitude_registry_indexes_the_compiled_dispatch():
 
 def test_generated_dispatch_is_the_registries_text(monkeypatch):
     # Reference: the generator run on the registries now; the committed files must be its output
-    from edt_exudyn import dispatch
-    from edt_exudyn.context import build_context
+    from edt_exudyn.engine import dispatch
+    from edt_exudyn.engine.context import build_context
     for path, source in dispatch.GENERATED.items():
-        assert path.read_text() == source(), f"{path.name} is stale: run python -m edt_exudyn.dispatch"
+        assert path.read_text() == source(), f"{path.name} is stale: run python -m edt_exudyn.engine.dispatch"
     # and a run refuses files that no longer match the registries (an entry added, not regenerated)
     dispatch.check_current()
     extra = dict(forces.FORCES, extra=forces.FORCES["drag"])
     monkeypatch.setattr(forces, "FORCES", extra)
     assert "extra" in dispatch.terms_source()
-    with pytest.raises(RuntimeError, match="python -m edt_exudyn.dispatch"):
+    with pytest.raises(RuntimeError, match="python -m edt_exudyn.engine.dispatch"):
         build_context(edt.load_case("OPE1"))
 
 
 def test_recorder_refuses_a_column_with_two_producers():
-    from edt_exudyn.recorder import _merge
+    from edt_exudyn.engine.recorder import _merge
     cols = {"t_s": np.zeros(2)}
     with pytest.raises(RuntimeError, match="produced twice"):
         _merge(cols, {"t_s": np.ones(2)}, "test")
@@ -116,8 +116,8 @@ def _module_imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]
     ``import a.b.c`` and ``from a.b import c`` both name the module they load: ``a.b.c``
     when it is a module, else ``a.b`` (``c`` is then a name inside ``a.b``). Relative imports
     are resolved against the importing module's package (``from . import y`` in
-    ``edt_exudyn.kernels.x`` is ``edt_exudyn.kernels.y``; ``from ..attitude import A`` is
-    ``edt_exudyn.attitude``). Parent packages that Python initialises on the way are not
+    ``edt_exudyn.physics.kernels.x`` is ``edt_exudyn.physics.kernels.y``; ``from ..attitude import A`` is
+    ``edt_exudyn.engine.attitude``). Parent packages that Python initialises on the way are not
     counted: a package's ``__init__`` is a dependency only when names are taken from it."""
     is_package = path.name == "__init__.py"
     package = name.split(".") if is_package else name.split(".")[:-1]
@@ -283,7 +283,7 @@ def test_shipped_cases_come_from_the_package_not_the_working_directory(tmp_path)
 def test_shipped_dop853_tableau_is_the_published_one():
     # Reference: scipy's copy of the Dormand-Prince 8(5,3) coefficients
     from scipy.integrate._ivp import dop853_coefficients as d
-    from edt_exudyn.propagator import _dop853_tableau
+    from edt_exudyn.engine.propagator import _dop853_tableau
     for ours, ref in zip(_dop853_tableau(), (d.A, d.B, d.C, d.E3, d.E5, d.D)):
         np.testing.assert_array_equal(ours, ref)
 

@@ -15,9 +15,9 @@ import tomllib
 import pytest
 
 import edt_exudyn
-from edt_exudyn import cli
-from edt_exudyn.case import SCHEMA, Check, load_case, shipped_cases, si_name, start_altitude_m, unit_of
-from edt_exudyn.outputs import read_timeseries
+from edt_exudyn.apps import cli
+from edt_exudyn.engine.case import SCHEMA, Check, load_case, shipped_cases, si_name, start_altitude_m, unit_of
+from edt_exudyn.engine.outputs import read_timeseries
 
 EXE = [sys.executable, "-m", "edt_exudyn"]
 
@@ -185,7 +185,7 @@ def test_vary_errors_name_vary_and_the_reason(capsys, tmp_path):
                                        (["campaign", "--quick", "--jobs", "0"], "--jobs")])
 def test_bad_arguments_are_refused_before_any_work(argv, key, capsys, tmp_path):
     import time as _time
-    from edt_exudyn import cli as _cli
+    from edt_exudyn.apps import cli as _cli
     t0 = _time.perf_counter()
     assert _cli.main(argv + (["-o", str(tmp_path / "c")] if argv[0] == "campaign" else [])) == 2
     assert _time.perf_counter() - t0 < 5.0          # refused up front, not after runs
@@ -212,7 +212,7 @@ def test_bench_against_its_own_tree_times_both_sides_alike(monkeypatch):
     from pathlib import Path
 
     import edt_exudyn
-    from edt_exudyn import bench_ab
+    from edt_exudyn.apps import bench_ab
     monkeypatch.setattr(bench_ab, "WORKLOADS", (("OPE9, 0.5 days", "OPE9", {"simulation.duration_days": 0.5}),))
     rows = bench_ab.bench_against(str(Path(edt_exudyn.__file__).parent.parent), rounds=1)
     assert len(rows) == 2 and rows[-1][1] == "1"

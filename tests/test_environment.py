@@ -8,9 +8,9 @@ import pytest
 
 import edt_exudyn as edt
 from edt_exudyn import constants as C
-from edt_exudyn.atmosphere import density_kg_m3
-from edt_exudyn.environment import space_weather
-from edt_exudyn.ionosphere import electron_density_m3
+from edt_exudyn.physics.atmosphere import density_kg_m3
+from edt_exudyn.physics.environment import space_weather
+from edt_exudyn.physics.ionosphere import electron_density_m3
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +88,7 @@ def test_an_orbit_above_the_environment_models_range_is_refused():
     """IRI's documented range ends at 2000 km (geodetic): an orbit whose apogee can pass it (over
     a pole) with the environment in the run is refused, the same orbit without it is not."""
     import pytest
-    from edt_exudyn.case import load_case
+    from edt_exudyn.engine.case import load_case
     from edt_exudyn.errors import CaseError
     with pytest.raises(CaseError, match=r"orbit.altitude_km: apogee altitude .* above 2000 km, the top of IRI"):
         load_case("EM1-tape", {"orbit.altitude_km": 5000.0})
@@ -101,9 +101,9 @@ def test_a_recorded_environment_value_that_is_not_finite_and_positive_fails_the_
     """The contract: a success whose recorded densities are not finite and positive, or whose
     orbit rose above 2000 km, is failed naming the first such row; the rows are kept."""
     from types import SimpleNamespace
-    from edt_exudyn.kernels.status import STATUS_DONE, STATUS_ENVIRONMENT
-    from edt_exudyn.simulation import check_environment
-    from edt_exudyn.status import Trajectory
+    from edt_exudyn.physics.kernels.status import STATUS_DONE, STATUS_ENVIRONMENT
+    from edt_exudyn.engine.simulation import check_environment
+    from edt_exudyn.engine.status import Trajectory
     ctx = SimpleNamespace(case=SimpleNamespace(needs_environment=True))
     t = np.array([0.0, 60.0, 120.0])
     good = {"t_s": t, "ne_m3": np.full(3, 1e11), "rho_kg_m3": np.full(3, 1e-13), "Bx_T": np.zeros(3),

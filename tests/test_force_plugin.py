@@ -1,6 +1,6 @@
 """Every registry entry is one module (issue 21): a force term, an attitude model, a current law,
 an integrator and a time-series format, registered from one file with the public API (each
-registry's ``register``, then the documented ``python -m edt_exudyn.dispatch``) in one copy of the
+registry's ``register``, then the documented ``python -m edt_exudyn.engine.dispatch``) in one copy of the
 package (a copy compiles the kernels once: ~3 min cold), change no file of the package but the
 three generated dispatch files, and run cases end to end.
 
@@ -36,7 +36,7 @@ import pytest
 
 import edt_exudyn as edt
 from edt_exudyn import constants as C
-from edt_exudyn import forces
+from edt_exudyn.engine import forces
 from edt_exudyn.errors import CaseError
 
 PACKAGE = Path(edt.__file__).parent
@@ -47,16 +47,17 @@ MU = C.MU_EARTH_M3_S2
 
 PLUGIN = f'''"""Dummy registry entries of every kind in one module (tests/test_force_plugin.py): a force
 term, an attitude model, a current law, an integrator and a time-series format, each registered
-with its registry's ``register``; ``python -m edt_exudyn.dispatch`` then regenerates the dispatch."""
+with its registry's ``register``; ``python -m edt_exudyn.engine.dispatch`` then regenerates the dispatch."""
 import json
 import math
 import os
 
 import numpy as np
 
-from edt_exudyn import attitude, current_laws, forces, outputs, propagator
-from edt_exudyn.kernels import force_sum, integrators, rhs
-from edt_exudyn.kernels.jit import njit
+from edt_exudyn.engine import attitude, forces, outputs, propagator
+from edt_exudyn.physics import current_laws
+from edt_exudyn.physics.kernels import force_sum, integrators, rhs
+from edt_exudyn.physics.kernels.jit import njit
 
 ALONG_TRACK_M_S2 = {ALONG_TRACK_M_S2!r}
 HELD_FRACTION = {HELD_FRACTION!r}
@@ -206,7 +207,7 @@ outputs.register("jsonl", JsonLinesWriter)
 REGISTER = '''import sys
 import edt_exudyn_dummy_term                      # registers the entries (each registry's register)
 import edt_exudyn
-from edt_exudyn import dispatch
+from edt_exudyn.engine import dispatch
 assert edt_exudyn.__file__.startswith(sys.argv[1]), edt_exudyn.__file__
 print([str(p) for p in dispatch.write()])
 '''
@@ -214,9 +215,9 @@ print([str(p) for p in dispatch.write()])
 RUN = '''import json
 import sys
 import edt_exudyn
-from edt_exudyn.forces import FORCES
-from edt_exudyn.kernels.status import STATUS_DONE
-from edt_exudyn.simulation import run_case
+from edt_exudyn.engine.forces import FORCES
+from edt_exudyn.physics.kernels.status import STATUS_DONE
+from edt_exudyn.engine.simulation import run_case
 assert edt_exudyn.__file__.startswith(sys.argv[1]) and "along_track" in FORCES, (edt_exudyn.__file__, list(FORCES))
 out = {}
 for attitude, span in json.loads(sys.argv[2]).items():
@@ -239,10 +240,10 @@ import sys
 from pathlib import Path
 import numpy as np
 import edt_exudyn
-from edt_exudyn import outputs
-from edt_exudyn.checkpoint import RunStream
-from edt_exudyn.kernels.status import STATUS_DONE
-from edt_exudyn.simulation import run_case
+from edt_exudyn.engine import outputs
+from edt_exudyn.engine.checkpoint import RunStream
+from edt_exudyn.physics.kernels.status import STATUS_DONE
+from edt_exudyn.engine.simulation import run_case
 assert edt_exudyn.__file__.startswith(sys.argv[1])
 spec, out_dir = json.loads(sys.argv[2]), Path(sys.argv[3])
 # the attitude model, the integrator and the format together: one run streamed to a run directory
@@ -370,8 +371,8 @@ def test_an_attitude_model_integrator_format_and_current_law_each_from_the_one_m
     assert energy[-1] - energy[0] == pytest.approx(work, abs=1e-10 * abs(energy[0]))
     # the current law: the emitter current HELD_FRACTION times the natural (standard) OML solution at
     # the run's E_m and n_e, which the package's tables give (the law is solved by the compiled solver)
-    from edt_exudyn import current_laws
-    from edt_exudyn.kernels import oml
+    from edt_exudyn.physics import current_laws
+    from edt_exudyn.physics.kernels import oml
     std = current_laws.electrical_block(edt.load_case("EM1-tape", dict(LAW, **{"electric.control": "standard"})))
     for em, ne, i_c in zip(law_run["Em_V_m"], law_run["ne_m3"], law_run["I_C_A"]):
         natural = oml.oml_law_fast(em, ne, std, 1.0, math.nan)[1] * std[oml.H_SIGMA_A] * abs(em)

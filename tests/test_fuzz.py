@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import edt_exudyn as edt
-from edt_exudyn.case import SCHEMA, shipped_cases
+from edt_exudyn.engine.case import SCHEMA, shipped_cases
 from edt_exudyn.errors import CaseError
 
 PROFILES = {"default": (600, 40), "slow": (5000, 400)}
@@ -228,7 +228,7 @@ def _one_line_case_error(call):
 @given(key=key_texts, value=value_texts, sep=st.sampled_from(["=", " = ", "==", ""]))
 def test_cli_set_texts_load_or_are_refused(key, value, sep):
     """A --set text as the shell hands it: parsed and loaded onto a shipped case, or one CaseError."""
-    from edt_exudyn.case import load_case
+    from edt_exudyn.engine.case import load_case
     _one_line_case_error(lambda: load_case("OPE1", [f"{key}{sep}{value}"]))
 
 
@@ -237,7 +237,7 @@ def test_cli_set_texts_load_or_are_refused(key, value, sep):
        joiner=st.sampled_from([",", ":", ", "]))
 def test_cli_vary_texts_parse_or_are_refused(key, values, joiner):
     """A --vary text: (key, canonical values of the key's type, no label twice) or one CaseError."""
-    from edt_exudyn.sweep import _label, _schema_key, parse_vary
+    from edt_exudyn.apps.sweep import _label, _schema_key, parse_vary
     parsed = _one_line_case_error(lambda: parse_vary(f"{key}={joiner.join(values)}"))
     if parsed is not None:
         name, vals = parsed
@@ -249,8 +249,8 @@ def test_cli_vary_texts_parse_or_are_refused(key, values, joiner):
 
 def _sample_files(d):
     """One good file of each kind a reader takes back, made by the package's own writers."""
-    from edt_exudyn.campaign import FORMAT_VERSION
-    from edt_exudyn.outputs import write_summary, write_timeseries
+    from edt_exudyn.apps.campaign import FORMAT_VERSION
+    from edt_exudyn.engine.outputs import write_summary, write_timeseries
     d.mkdir(parents=True, exist_ok=True)
     write_timeseries(d / "timeseries.csv", {"t_s": np.array([0.0, 60.0, 120.0]), "a_m": np.array([7e6, 7e6, 7e6])})
     write_summary(d / "summary.json", {"case": "OPE1", "inputs": edt.load_case("OPE1").to_dict(), "status": "ok"})
@@ -265,10 +265,10 @@ def _sample_files(d):
 
 
 def _readers():
-    from edt_exudyn import outputs
-    from edt_exudyn.campaign import load_campaign
-    from edt_exudyn.dataframes import read_sweep
-    from edt_exudyn.tempest import read_table
+    from edt_exudyn.engine import outputs
+    from edt_exudyn.apps.campaign import load_campaign
+    from edt_exudyn.engine.dataframes import read_sweep
+    from edt_exudyn.apps.tempest import read_table
     return {"timeseries.csv": outputs.read_timeseries, "summary.json": outputs.read_summary,
             "sweep.json": outputs.read_sweep_record, "sweep.csv": lambda p: read_sweep(p.parent),
             "campaign.json": load_campaign, "OPE1.out": read_table}

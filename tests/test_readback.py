@@ -9,7 +9,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from edt_exudyn import cli
+from edt_exudyn.apps import cli
 
 SHORT = ["--set", "simulation.duration_days=0.02", "--set", "simulation.output_step_s=120"]
 
@@ -96,8 +96,8 @@ def test_a_damaged_parquet_time_series_is_refused(tmp_path, capsys):
 
 @pytest.mark.parametrize("how", ["truncated", "empty", "random", "no_time", "not_an_archive_of_arrays"])
 def test_a_damaged_checkpoint_is_refused_by_resume_and_nothing_is_overwritten(how, tmp_path, capsys):
-    from edt_exudyn.case import load_case
-    from edt_exudyn.checkpoint import CHECKPOINT, RunStream, prepare_run_dir
+    from edt_exudyn.engine.case import load_case
+    from edt_exudyn.engine.checkpoint import CHECKPOINT, RunStream, prepare_run_dir
     case = load_case("OPE1", [s for s in SHORT if s != "--set"])
     d = prepare_run_dir(tmp_path, case.name)
     stream = RunStream(d, case, 0.0)
@@ -215,7 +215,7 @@ def test_a_sweep_restarted_after_a_torn_row_runs_that_point_again(sweep_dir, tmp
 
 def _campaign_damage(path, how):
     good = {"format": 1, "mode": "quick", "cases": {"OPE1": {"metrics": {"a_rate": 1.0}}}, "checks": []}
-    from edt_exudyn.campaign import FORMAT_VERSION
+    from edt_exudyn.apps.campaign import FORMAT_VERSION
     good["format"] = FORMAT_VERSION
     text = json.dumps(good)
     edits = {"truncated": text[:30], "empty": "", "binary": bytes(range(256)).decode("latin-1"), "a_list": "[1]",
@@ -257,7 +257,7 @@ def test_a_damaged_tempest_table_is_refused_before_any_run(how, problem, tmp_pat
     out = tmp_path / "new"
     _assert_one_line_exit_2(["campaign", "--quick", "-o", str(out), "--overlay", f"tempest={tables}"], capsys, path)
     from edt_exudyn.errors import CaseError
-    from edt_exudyn.tempest import read_table
+    from edt_exudyn.apps.tempest import read_table
     with pytest.raises(CaseError, match=re.escape(problem)):
         read_table(path)
     assert not out.exists()

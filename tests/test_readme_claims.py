@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from edt_exudyn import cli
+from edt_exudyn.apps import cli
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()

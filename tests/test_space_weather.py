@@ -3,7 +3,7 @@ import numpy as np
 import pymsis.utils
 import pytest
 
-from edt_exudyn import space_weather as spw
+from edt_exudyn.physics import space_weather as spw
 
 JD_2000 = 2451544.5      # 2000-01-01T00:00 UTC
 
@@ -137,7 +137,7 @@ def test_indices_outside_their_physical_domain_are_refused(key, value):
     from edt_exudyn.errors import CaseError
     # Reference: ap is 0-400 by its definition; F10.7 beyond 50-500 sfu is outside every observed
     # value and the fits (issue 27 item 2: 1e6 gave ne = 1 m^-3 and rho NaN with status ok)
-    from edt_exudyn.case import load_case
+    from edt_exudyn.engine.case import load_case
     with pytest.raises(CaseError, match=key.replace(".", r"\.")):
         load_case("OPE1", {key: value})
     with pytest.raises(CaseError, match="ap_3h"):
@@ -150,7 +150,7 @@ def test_indices_outside_their_physical_domain_are_refused(key, value):
 def test_a_table_anchor_with_non_finite_values_is_refused(monkeypatch):
     # Reference: the tables hold log densities, so a model output of NaN, zero or a negative
     # density is a non-finite anchor; it must stop with the reason, never reach a run
-    from edt_exudyn.ionosphere import ElectronDensityTable
+    from edt_exudyn.physics.ionosphere import ElectronDensityTable
     table = ElectronDensityTable(JD_2000, spw.BENCHMARK_2000, cache=False)
     inputs, _ = table.anchor_source(table.epoch_day)
     monkeypatch.setattr(table, "anchor_source", lambda day: (inputs, lambda stop: np.array([0.0, -np.inf, np.nan])))
@@ -213,7 +213,7 @@ def test_the_record_reads_celestrak_s_observed_and_predicted_values():
 
 def test_the_record_at_a_past_epoch_equals_the_same_days_given_as_a_file(tmp_path):
     # Reference: the same CelesTrak days as a user's CSV file: a run bit for bit equal
-    from edt_exudyn.simulation import run_case
+    from edt_exudyn.engine.simulation import run_case
     csv_path = _csv_of_record(tmp_path / "SW-2003.csv", "2003-10-25", "2003-11-02")
     common = {"case.epoch": "2003-10-28T06:00:00Z", "simulation.duration_days": 0.05,
               "simulation.output_step_s": 120.0}
@@ -228,7 +228,7 @@ def test_the_record_at_a_past_epoch_equals_the_same_days_given_as_a_file(tmp_pat
 
 
 def test_an_epoch_outside_the_record_is_refused_naming_its_span(capsys):
-    from edt_exudyn import cli
+    from edt_exudyn.apps import cli
     assert cli.main(["run", "DEORBIT-2027", "--set", "case.epoch=1950-01-01T00:00:00Z", "-o", "/nonexistent"]) == 2
     err = capsys.readouterr().err
     assert "environment.space_weather" in err and "1957-10-01 to 2041-10-31" in err and err.count("\n") == 1, err
@@ -241,7 +241,7 @@ def test_an_epoch_outside_the_record_is_refused_naming_its_span(capsys):
 
 def test_the_2027_deorbit_case_runs_on_the_monthly_predictions():
     # Reference: the record's own 2027 months (read as text) and the summary's count of days
-    from edt_exudyn.simulation import run_case
+    from edt_exudyn.engine.simulation import run_case
     result = run_case("DEORBIT-2027", {"simulation.duration_days": 0.02, "simulation.output_step_s": 300.0})
     assert result.summary["space_weather"] == {"source": "record", "file": str(spw.record_path()),
                                                "days": {"monthly_predicted": 2}}

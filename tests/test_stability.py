@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import edt_exudyn as edt
-from edt_exudyn import cli
-from edt_exudyn import stability as S
+from edt_exudyn.apps import cli
+from edt_exudyn.apps import stability as S
 
 
 def test_without_current_the_multipliers_are_the_classic_small_librations():
@@ -65,15 +65,15 @@ def test_the_periodic_libration_is_the_linear_forced_response_for_a_small_torque
 
 
 def test_the_reference_forcing_is_the_rigid_bar_torque_of_the_case_along_its_orbit():
-    # Reference: the rigid bar's compiled right-hand side (kernels/attitude_rigid_bar.evaluate), fed
+    # Reference: the rigid bar's compiled right-hand side (physics/kernels/attitude_rigid_bar.evaluate), fed
     # the reference run's own orbit with the bar on the local vertical and turning with the orbital
     # frame (theta = phi = 0, inertial rates p = 0, q = n). There the angular accelerations are
     # theta'' = q' and phi'' = -p' (circular orbit, no gravity-gradient torque on the vertical), and
     # the Floquet model's, from the fitted forcing, must be the same torque
-    from edt_exudyn import simulation
-    from edt_exudyn.context import build_context
-    from edt_exudyn.kernels import layout as L
-    from edt_exudyn.kernels.attitude_rigid_bar import evaluate
+    from edt_exudyn.engine import simulation
+    from edt_exudyn.engine.context import build_context
+    from edt_exudyn.physics.kernels import layout as L
+    from edt_exudyn.physics.kernels.attitude_rigid_bar import evaluate
     sets = ["electric.control=current_limit", "electric.current_limit_A=0.3", "perturbations.drag=false",
             "perturbations.gravity=kepler", "orbit.eccentricity=0"]
     # the plasma's day-night edge is sharp: 24 harmonics follow it within the 3 % below (the default 8: ~7 %)

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from edt_exudyn.errors import CaseError
-from edt_exudyn.sweep import parse_vary, read_sweep, run_sweep
+from edt_exudyn.apps.sweep import parse_vary, read_sweep, run_sweep
 
 SHORT = ["simulation.duration_days=0.05", "simulation.output_step_s=300"]
 
@@ -42,7 +42,7 @@ def test_local_and_dask_rows_identical_and_restart_skips(tmp_path):
 
 def test_failed_run_is_recorded(tmp_path, monkeypatch):
     # a run that raises (here: made to, for one point) becomes a failed row with its message
-    import edt_exudyn.simulation as sim
+    import edt_exudyn.engine.simulation as sim
     real = sim.run_case
 
     def flaky(case, *a, **k):
@@ -95,7 +95,7 @@ def test_script_without_main_guard_runs_a_sweep(tmp_path):
 
 
 def _worker_pids():
-    """Process ids of this process's sweep workers (python -m edt_exudyn.workers), from /proc."""
+    """Process ids of this process's sweep workers (python -m edt_exudyn.apps.workers), from /proc."""
     import os
     out = []
     for entry in Path("/proc").iterdir():
@@ -106,7 +106,7 @@ def _worker_pids():
             cmd = (entry / "cmdline").read_bytes()
         except (OSError, IndexError, ValueError):
             continue
-        if ppid == os.getpid() and b"edt_exudyn.workers" in cmd:
+        if ppid == os.getpid() and b"edt_exudyn.apps.workers" in cmd:
             out.append(int(entry.name))
     return out
 
@@ -120,7 +120,7 @@ def test_killed_worker_is_failed_then_rerun(tmp_path):
     import time
 
     import edt_exudyn as edt
-    from edt_exudyn.sweep import WORKER_DIED
+    from edt_exudyn.apps.sweep import WORKER_DIED
     vary = {"orbit.inclination_deg": [10.0, 50.0, 90.0]}
     overrides = {"simulation.duration_days": 0.3, "simulation.output_step_s": 300.0}
     killed = []
@@ -154,7 +154,7 @@ def test_killed_worker_is_failed_then_rerun(tmp_path):
 
 # ---- issue 27 item 4: sweeps never mix or duplicate rows -----------------------------------------
 def _sheet(directory, case):
-    from edt_exudyn.sweep import RESULT_COLUMNS, SweepFile, fingerprint
+    from edt_exudyn.apps.sweep import RESULT_COLUMNS, SweepFile, fingerprint
     keys = ["orbit.inclination_deg"]
     directory.mkdir(exist_ok=True)
     sheet = SweepFile(directory / "sweep.csv", keys + list(RESULT_COLUMNS), keys, fingerprint(case, [], keys))
@@ -166,9 +166,9 @@ def test_the_fingerprint_covers_the_model_and_data_files_not_only_the_case_file(
     changes what the runs compute, so a restart after it is another sweep (refused), while the
     case file's bytes are the same."""
     import shutil
-    from edt_exudyn.case import load_case, shipped_cases
-    from edt_exudyn.checkpoint import file_sha256
-    from edt_exudyn.sweep import fingerprint, resolved_case_sha256
+    from edt_exudyn.engine.case import load_case, shipped_cases
+    from edt_exudyn.engine.checkpoint import file_sha256
+    from edt_exudyn.apps.sweep import fingerprint, resolved_case_sha256
     case_file = tmp_path / "EM1-tape.toml"
     shutil.copy(shipped_cases()["EM1-tape"], case_file)
     model = tmp_path / "tether_tape_2km.toml"               # beside the case: found before the shipped one
@@ -193,8 +193,8 @@ def test_the_fingerprint_covers_the_model_and_data_files_not_only_the_case_file(
 def test_grid_labels_are_canonical_one_point_for_0_and_0_0(tmp_path):
     """0 and 0.0 of a float key are the same case (load_case coerces both to 0.0): one label,
     given twice is refused, and a file written with the label '0' counts that point as done."""
-    from edt_exudyn.case import load_case
-    from edt_exudyn.sweep import RESULT_COLUMNS, SweepFile, fingerprint
+    from edt_exudyn.engine.case import load_case
+    from edt_exudyn.apps.sweep import RESULT_COLUMNS, SweepFile, fingerprint
     assert parse_vary("orbit.inclination_deg=0,1")[1] == [0.0, 1.0]
     for spec in ("0,0.0", "1,1.0", "-0.0,0.0"):
         with pytest.raises(CaseError, match="given twice"):
@@ -212,7 +212,7 @@ def test_grid_labels_are_canonical_one_point_for_0_and_0_0(tmp_path):
 
 def test_a_900001_point_grid_is_refused_at_once_with_the_reason():
     import time
-    from edt_exudyn.sweep import MAX_GRID_POINTS, grid
+    from edt_exudyn.apps.sweep import MAX_GRID_POINTS, grid
     t0 = time.perf_counter()
     with pytest.raises(CaseError, match=r"900,001 values, more than the 20,000 runs.*checked before any run.*split"):
         parse_vary("orbit.inclination_deg=0:90:0.0001")
@@ -227,7 +227,7 @@ def test_a_large_grid_shows_its_check_within_2_s(tmp_path, monkeypatch):
     import io
     import sys
     import time
-    import edt_exudyn.sweep as sweep_module
+    import edt_exudyn.apps.sweep as sweep_module
     real_load = sweep_module.load_case
     calls = {"n": 0, "t_bar": None}
     err = io.StringIO()

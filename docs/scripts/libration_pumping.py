@@ -5,7 +5,7 @@ each quarter day. About 1 minute."""
 import numpy as np
 
 import edt_exudyn as edt
-from edt_exudyn import stability as S
+from edt_exudyn.apps import stability as S
 
 QUARTERS = np.arange(0.0, 2.0, 0.25)
 
