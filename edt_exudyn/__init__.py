@@ -9,13 +9,13 @@
 """
 __version__ = "0.1.0"
 
-from .case import load_case, shipped_cases  # noqa: E402
-from .errors import CaseError  # noqa: E402
-from . import outputs  # noqa: E402
-from .simulation import Result, read_run, run_case  # noqa: E402
-from .dataframes import read_sweep  # noqa: E402
-from .sweep_plots import plot_sweep  # noqa: E402
-from . import sweep  # noqa: E402  (a callable module: edt.sweep(case, vary=...) is sweep.sweep)
+from edt_exudyn.engine.case import load_case, shipped_cases # noqa: E402
+from edt_exudyn.errors import CaseError # noqa: E402
+from edt_exudyn.engine import outputs # noqa: E402
+from edt_exudyn.engine.simulation import Result, read_run, run_case # noqa: E402
+from edt_exudyn.engine.dataframes import read_sweep # noqa: E402
+from edt_exudyn.apps.sweep_plots import plot_sweep # noqa: E402
+from edt_exudyn.apps import sweep # noqa: E402  (a callable module: edt.sweep(case, vary=...) is sweep.sweep)
 
 __all__ = ["load_case", "run_case", "shipped_cases", "Result", "CaseError", "read_run", "read_sweep", "sweep",
            "plot_sweep", "__version__"]

@@ -1,3 +1,3 @@
-from .cli import main
+from edt_exudyn.apps.cli import main
 import sys
 sys.exit(main())

@@ -12,7 +12,7 @@ import pymsis.msis
 import pytest
 
 from edt_exudyn import constants as C
-from edt_exudyn.kernels.frames import geodetic_from_ecef, gmst_rad
+from edt_exudyn.physics.kernels.frames import geodetic_from_ecef, gmst_rad
 
 _connect = socket.socket.connect
 _connect_ex = socket.socket.connect_ex

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import edt_exudyn as edt
-from edt_exudyn import forces
-from edt_exudyn.attitude import ATTITUDES, compiled_derivatives
-from edt_exudyn.case import SCHEMA, si_name
-from edt_exudyn.kernels import layout as L
+from edt_exudyn.engine import forces
+from edt_exudyn.engine.attitude import ATTITUDES, compiled_derivatives
+from edt_exudyn.engine.case import SCHEMA, si_name
+from edt_exudyn.physics.kernels import layout as L
 
 PACKAGE = Path(edt.__file__).parent
 
@@ -34,8 +34,8 @@ def test_typed_case_is_si_and_frozen():
 
 
 def test_force_registry_drives_the_compiled_sum():
-    from edt_exudyn.kernels.force_sum import TERM_KERNELS, force_context, total_accel
-    from edt_exudyn.kernels.forces import tether_direction
+    from edt_exudyn.physics.kernels.force_sum import TERM_KERNELS, force_context, total_accel
+    from edt_exudyn.physics.kernels.forces import tether_direction
 
     assert TERM_KERNELS == tuple(t.kernel for t in forces.FORCES.values())
     case = edt.load_case("EM1-tape", {"perturbations.drag": True})
@@ -58,7 +58,7 @@ def test_force_registry_drives_the_compiled_sum():
 
 
 def test_attitude_registry_indexes_the_compiled_dispatch():
-    from edt_exudyn.kernels._generated_attitudes import DERIVATIVES, derivative
+    from edt_exudyn.physics.kernels._generated_attitudes import DERIVATIVES, derivative
 
     assert DERIVATIVES == compiled_derivatives()
     case = edt.load_case("OPE1")
@@ -76,20 +76,20 @@ def test_attitude_registry_indexes_the_compiled_dispatch():
 
 def test_generated_dispatch_is_the_registries_text(monkeypatch):
     # Reference: the generator run on the registries now; the committed files must be its output
-    from edt_exudyn import dispatch
+    from edt_exudyn.engine import dispatch
     for path, source in dispatch.GENERATED.items():
-        assert path.read_text() == source(), f"{path.name} is stale: run python -m edt_exudyn.dispatch"
+        assert path.read_text() == source(), f"{path.name} is stale: run python -m edt_exudyn.engine.dispatch"
     # and a run refuses files that no longer match the registries (an entry added, not regenerated)
     dispatch.check_current()
     extra = dict(forces.FORCES, extra=forces.FORCES["drag"])
     monkeypatch.setattr(forces, "FORCES", extra)
     assert "extra" in dispatch.terms_source()
-    with pytest.raises(RuntimeError, match="python -m edt_exudyn.dispatch"):
+    with pytest.raises(RuntimeError, match="python -m edt_exudyn.engine.dispatch"):
         forces.compose(edt.load_case("OPE1"))
 
 
 def test_recorder_refuses_a_column_with_two_producers():
-    from edt_exudyn.recorder import _merge
+    from edt_exudyn.engine.recorder import _merge
     cols = {"t_s": np.zeros(2)}
     with pytest.raises(RuntimeError, match="produced twice"):
         _merge(cols, {"t_s": np.ones(2)}, "test")
@@ -115,8 +115,8 @@ def _module_imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]
     ``import a.b.c`` and ``from a.b import c`` both name the module they load: ``a.b.c``
     when it is a module, else ``a.b`` (``c`` is then a name inside ``a.b``). Relative imports
     are resolved against the importing module's package (``from . import y`` in
-    ``edt_exudyn.kernels.x`` is ``edt_exudyn.kernels.y``; ``from ..attitude import A`` is
-    ``edt_exudyn.attitude``). Parent packages that Python initialises on the way are not
+    ``edt_exudyn.physics.kernels.x`` is ``edt_exudyn.physics.kernels.y``; ``from ..orbit import f`` is
+    ``edt_exudyn.physics.orbit``). Parent packages that Python initialises on the way are not
     counted: a package's ``__init__`` is a dependency only when names are taken from it."""
     is_package = path.name == "__init__.py"
     package = name.split(".") if is_package else name.split(".")[:-1]
@@ -271,6 +271,63 @@ def test_no_import_circle_between_modules():
                                                        for c in unknown)
 
 
+# The layers, bottom up (issue 21 item 4): data flows one way, so a module imports only modules of
+# its own layer or of the layers below it. The foundations (errors, constants, interrupt, the
+# data files) sit at the package top below every layer; the physics models in physics/ (the
+# numba kernels and the exudyn tether model included); the engine in engine/ (the case, the
+# registries, the run driver and context, the recorder, the outputs and the run's figures); the
+# applications in apps/ beside the public API (the package's __init__ and __main__), which
+# they may use.
+LAYERS = ("foundation", "physics", "engine", "apps")
+FOUNDATIONS = ("errors", "constants", "interrupt", "data")
+
+
+def _layer(module: str) -> int:
+    """The rank of ``module``'s layer in LAYERS (the public API ranks with the applications)."""
+    parts = module.split(".")
+    if len(parts) == 1 or parts[1:] == ["__main__"]:
+        return LAYERS.index("apps")
+    if len(parts) == 2 and parts[1] in FOUNDATIONS:
+        return 0
+    if parts[1] in LAYERS[1:]:
+        return LAYERS.index(parts[1])
+    raise AssertionError(f"{module} is in no layer: put it in {', '.join(LAYERS[1:])}/ or among the foundations")
+
+
+def _upward_imports(graph: dict[str, set[str]]) -> list[str]:
+    """``importer -> imported`` for every import of a higher layer than the importer's (every
+    module must be in a layer)."""
+    for m in graph:
+        _layer(m)
+    return [f"{m} ({LAYERS[_layer(m)]}) -> {d} ({LAYERS[_layer(d)]})"
+            for m in sorted(graph) for d in sorted(graph[m]) if _layer(d) > _layer(m)]
+
+
+def test_layer_scan_finds_an_upward_import_anywhere(tmp_path):
+    # Reference: a hand-written package with one import up a layer, hidden in a function
+    root = tmp_path / "pkg"
+    for layer in LAYERS[1:]:
+        (root / layer).mkdir(parents=True)
+        (root / layer / "__init__.py").write_text("")
+    (root / "__init__.py").write_text("from .apps.cli import main\n")
+    (root / "errors.py").write_text("")
+    (root / "physics" / "model.py").write_text("from ..errors import *\ndef f():\n    from ..engine import run\n")
+    (root / "engine" / "run.py").write_text("from pkg.physics import model\nfrom .. import errors\n")
+    (root / "apps" / "cli.py").write_text("import pkg.engine.run\nimport pkg\ndef main():\n    pass\n")
+    graph = _import_graph(root)
+    assert _upward_imports(graph) == ["pkg.physics.model (physics) -> pkg.engine.run (engine)"]
+    (root / "flat.py").write_text("")
+    with pytest.raises(AssertionError, match="pkg.flat is in no layer"):
+        _upward_imports(_import_graph(root))
+
+
+def test_layers_import_only_downwards():
+    # Reference: the graph of every import (module level and inside functions) against the
+    # layer of each module, read from its folder
+    upward = _upward_imports(_import_graph(PACKAGE))
+    assert not upward, "imports up a layer (move the code to the layer it belongs to):\n" + "\n".join(upward)
+
+
 def test_shipped_cases_come_from_the_package_not_the_working_directory(tmp_path):
     (tmp_path / "cases").mkdir()
     (tmp_path / "cases" / "OPE1.toml").write_text('description = "a local impostor"\n[orbit]\naltitude_km = 700.0\n')
@@ -282,7 +339,7 @@ def test_shipped_cases_come_from_the_package_not_the_working_directory(tmp_path)
 def test_shipped_dop853_tableau_is_the_published_one():
     # Reference: scipy's copy of the Dormand-Prince 8(5,3) coefficients
     from scipy.integrate._ivp import dop853_coefficients as d
-    from edt_exudyn.propagator import _dop853_tableau
+    from edt_exudyn.engine.propagator import _dop853_tableau
     for ours, ref in zip(_dop853_tableau(), (d.A, d.B, d.C, d.E3, d.E5, d.D)):
         np.testing.assert_array_equal(ours, ref)
 
@@ -293,6 +350,17 @@ def test_no_symlinks_and_one_version():
     assert "version =" not in (root / "pyproject.toml").read_text().split("[tool.setuptools.dynamic]")[0]
     from importlib import metadata
     assert metadata.version("edt_exudyn") == edt.__version__
+
+
+def test_every_package_folder_is_installed():
+    # Reference: the folders of the source tree that hold an __init__.py; pyproject's explicit
+    # package list must name each one, or `pip install .` ships a package without its layers
+    import tomllib
+    root = PACKAGE.parent
+    listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    folders = {".".join(f.parent.relative_to(root).parts) for f in PACKAGE.rglob("__init__.py")
+               if "__pycache__" not in f.parts}
+    assert folders <= listed, f"packages missing from pyproject.toml: {sorted(folders - listed)}"
 
 
 def test_electric_mode_is_checked_against_the_hardware():

@@ -6,7 +6,7 @@ import numpy as np
 import pymsis
 import pytest
 
-from edt_exudyn import atmosphere, space_weather as spw
+from edt_exudyn.physics import atmosphere, space_weather as spw
 
 JD_2000 = 2451544.5      # 2000-01-01T00:00 UTC
 MSIS21_REFERENCE = Path(pymsis.__file__).parent / "tests" / "msis2.1_test_ref_dp.txt"

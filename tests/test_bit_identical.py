@@ -28,7 +28,7 @@ FLEX_SPAN = {"simulation.duration_days": 60.0 / 86400.0, "simulation.output_step
 def runs() -> dict:
     """{run id: (case, overrides)}: the shipped cases at their own settings, then each attitude
     model and each integrator on a tether case."""
-    from edt_exudyn.case import shipped_cases
+    from edt_exudyn.engine.case import shipped_cases
     out = {}
     for name in shipped_cases():
         span = FLEX_SPAN if "flexible" in name else SPAN
@@ -46,7 +46,7 @@ def runs() -> dict:
 
 
 def column_hashes(case, overrides) -> dict:
-    from edt_exudyn.simulation import run_case
+    from edt_exudyn.engine.simulation import run_case
     result = run_case(case, overrides)
     out = {k: hashlib.sha256(np.ascontiguousarray(v, dtype=np.float64).tobytes()).hexdigest()[:20]
            for k, v in sorted(result.columns.items())}

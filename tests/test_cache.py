@@ -6,7 +6,8 @@ import sys
 import numpy as np
 import pytest
 
-from edt_exudyn import cache, cli
+from edt_exudyn.physics import cache
+from edt_exudyn.apps import cli
 
 
 @pytest.fixture
@@ -88,7 +89,7 @@ def test_cache_command_shows_and_clears(cache_root, capsys):
 @pytest.mark.parametrize("raw", ["garbage", "-5", "nan", "inf"])
 def test_a_bad_cache_cap_is_refused_before_any_work(raw, monkeypatch, capsys):
     # Reference: the contract for bad input (exit 2, one line naming the setting and the reason)
-    from edt_exudyn import cli
+    from edt_exudyn.apps import cli
     monkeypatch.setenv("EDT_EXUDYN_CACHE_MB", raw)
     assert cli.main(["cache"]) == 2
     err = capsys.readouterr().err.strip()

@@ -1,4 +1,4 @@
-"""The campaign (edt_exudyn/campaign.py, report.py): the quick campaign end to end through the
+"""The campaign (edt_exudyn/apps/campaign.py, report.py): the quick campaign end to end through the
 CLI, its report holding every case, figure and check, a restart that runs nothing, and a planted
 regression in campaign.json flagged by ``--against``. The checks' own references (Kepler, J2
 secular theory, the OML laws, the work-energy theorem) are the campaign's; here a fit on a
@@ -13,11 +13,11 @@ from html import escape as html_escape
 import numpy as np
 import pytest
 
-from edt_exudyn import cli
-from edt_exudyn.campaign import (EM, MAPS, OPE, Job, _execute, compare, load_campaign, plan, secular_slope,
+from edt_exudyn.apps import cli
+from edt_exudyn.apps.campaign import (EM, MAPS, OPE, Job, _execute, compare, load_campaign, plan, secular_slope,
                                  tolerance_of)
 from edt_exudyn.errors import CaseError
-from edt_exudyn.report import expected_sections
+from edt_exudyn.apps.report import expected_sections
 
 
 def quick_campaign(tmp_path_factory):
@@ -70,7 +70,7 @@ def test_report_tables_read(campaign_dir):
     # Reference: each case file's eccentricity (no perigee on e = 0), the quick maps' stop
     # altitude (a perigee drop, not the descent to 200 km), and the costs' own columns
     import edt_exudyn as edt
-    from edt_exudyn.report import metric_header
+    from edt_exudyn.apps.report import metric_header
     data = json.loads((campaign_dir / "campaign.json").read_text())
     html = (campaign_dir / "report.html").read_text()
     assert data["schema_version"] == 2
@@ -163,7 +163,7 @@ def test_bad_against_file_exits_2(tmp_path, capsys):
 def test_tempest_overlay_is_drawn_on_the_figures(campaign_dir, tmp_path, capsys):
     # TeMPEST-C tables written here in its format (test_tempest.write_sample) from our own runs:
     # the overlay must reproduce our curves where it is drawn, and the report must list it
-    from edt_exudyn.outputs import read_timeseries
+    from edt_exudyn.engine.outputs import read_timeseries
     from test_tempest import write_sample
     runs = campaign_dir / "quick" / "runs"
     ope1 = read_timeseries(runs / "OPE1")

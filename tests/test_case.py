@@ -9,7 +9,7 @@ import pytest
 
 import edt_exudyn as edt
 from edt_exudyn import constants as C
-from edt_exudyn.case import SCHEMA, load_case, shipped_cases
+from edt_exudyn.engine.case import SCHEMA, load_case, shipped_cases
 from edt_exudyn.errors import CaseError
 
 REQUIRED = ("orbit.inclination_deg", "orbit.eccentricity", "orbit.altitude_km",
@@ -153,7 +153,7 @@ def test_space_weather_file_errors_exit_2(tmp_path):
     p = cli("run", "OPE9", "-o", str(tmp_path), "--set", "simulation.duration_days=0.01",
             "--set", f"environment.space_weather_file='{tmp_path / 'none.csv'}'")
     assert p.returncode == 2 and "environment.space_weather_file" in p.stderr and "Traceback" not in p.stderr
-    from edt_exudyn.space_weather import SAMPLE_FILE
+    from edt_exudyn.physics.space_weather import SAMPLE_FILE
     p = cli("run", "OPE9", "-o", str(tmp_path), "--set", "simulation.duration_days=0.01",
             "--set", "case.epoch='2010-06-01T00:00:00Z'", "--set", f"environment.space_weather_file='{SAMPLE_FILE}'")
     assert p.returncode == 2 and "environment.space_weather_file" in p.stderr and "cover" in p.stderr
@@ -181,7 +181,7 @@ def test_an_epoch_beyond_datetime_in_utc_is_a_case_error(epoch):
 def test_targets_without_physical_sense_are_refused(key, value, reason):
     # Reference: geometry (issue 27 item 2): a semi-major axis below the Earth's radius 6378 km is
     # inside the Earth; an attachment arm of 1e9 m is no body (it ended in an exudyn error at inf)
-    from edt_exudyn.case import load_case
+    from edt_exudyn.engine.case import load_case
     with pytest.raises(CaseError, match=reason) as err:
         load_case("EM1-tape", {key: value})
     assert key in str(err.value)

@@ -14,9 +14,9 @@ import tomllib
 import pytest
 
 import edt_exudyn
-from edt_exudyn import cli
-from edt_exudyn.case import SCHEMA, Check, load_case, shipped_cases, si_name, start_altitude_m, unit_of
-from edt_exudyn.outputs import read_timeseries
+from edt_exudyn.apps import cli
+from edt_exudyn.engine.case import SCHEMA, Check, load_case, shipped_cases, si_name, start_altitude_m, unit_of
+from edt_exudyn.engine.outputs import read_timeseries
 
 EXE = [sys.executable, "-m", "edt_exudyn"]
 
@@ -183,7 +183,7 @@ def test_vary_errors_name_vary_and_the_reason(capsys, tmp_path):
                                        (["campaign", "--quick", "--jobs", "0"], "--jobs")])
 def test_bad_arguments_are_refused_before_any_work(argv, key, capsys, tmp_path):
     import time as _time
-    from edt_exudyn import cli as _cli
+    from edt_exudyn.apps import cli as _cli
     t0 = _time.perf_counter()
     assert _cli.main(argv + (["-o", str(tmp_path / "c")] if argv[0] == "campaign" else [])) == 2
     assert _time.perf_counter() - t0 < 5.0          # refused up front, not after runs

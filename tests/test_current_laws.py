@@ -1,4 +1,4 @@
-"""Current-control laws (current_laws.py, kernels/oml_laws.py; docs/electrical.md).
+"""Current-control laws (current_laws.py, physics/kernels/oml_laws.py; docs/electrical.md).
 
 Each law is checked against an independent reference: the standard solver run with the
 resistor or supply the law reports (the emitter condition closes the loop by another code
@@ -12,10 +12,10 @@ import pytest
 from scipy.integrate import simpson
 
 from edt_exudyn import constants as C
-from edt_exudyn import current_laws as CL
-from edt_exudyn import electrical as el
-from edt_exudyn.case import load_case
-from edt_exudyn.kernels import oml
+from edt_exudyn.physics import current_laws as CL
+from edt_exudyn.physics import electrical as el
+from edt_exudyn.engine.case import load_case
+from edt_exudyn.physics.kernels import oml
 
 TAPE = el.TetherGeometry.tape(0.02, 50e-6, 2000.0)
 RNG = np.random.default_rng(2026)
@@ -329,7 +329,7 @@ def test_constant_power_energy_balance():
 
 
 def test_libration_law():
-    # the law of kernels/oml_laws.libration_current_fraction: full current while the torque damps
+    # the law of physics/kernels/oml_laws.libration_current_fraction: full current while the torque damps
     # (negative energy rate) or the amplitude is small; falling to zero at the limit while it pumps
     f = oml.libration_current_fraction
     n, lim = 1.1e-3, math.radians(20.0)
@@ -436,8 +436,8 @@ def test_law_case_errors(over, key):
 def test_the_case_checks_what_each_law_declares():
     """A law's registry entry declares the electric keys that must be positive or set; the case
     check reads that declaration (a new law is one entry, not an entry and a list in case.py)."""
-    from edt_exudyn.case import load_case
-    from edt_exudyn.current_laws import LAWS
+    from edt_exudyn.engine.case import load_case
+    from edt_exudyn.physics.current_laws import LAWS
     from edt_exudyn.errors import CaseError
     base = {"tether.attitude": "rigid_bar", "electric.mode": "active", "electric.supply_power_W": 50.0,
             "electric.sk_target_km": 6978.0}      # a semi-major axis: 600 km up

@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 import edt_exudyn as edt
-from edt_exudyn import cli
-from edt_exudyn.dataframes import column_unit
+from edt_exudyn.apps import cli
+from edt_exudyn.engine.dataframes import column_unit
 
 SHORT = {"simulation.duration_days": 0.02, "simulation.output_step_s": 120.0}
 
@@ -67,7 +67,7 @@ def test_read_run_returns_the_columns_the_run_wrote_bit_for_bit(tmp_path, fmt):
 
 
 def test_read_sweep_is_typed_and_in_grid_order(tmp_path):
-    from edt_exudyn.sweep import run_sweep
+    from edt_exudyn.apps.sweep import run_sweep
     run_sweep("OPE1", [("orbit.inclination_deg", [40.0, 10.0, 25.0])], outdir=tmp_path,
               base_overrides=["simulation.duration_days=0.01"], jobs=1, progress=False)
     frame = edt.read_sweep(tmp_path / "OPE1")

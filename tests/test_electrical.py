@@ -1,4 +1,4 @@
-"""Tests of edt_exudyn/electrical.py and kernels/oml.py (bare-tether OML model, docs/physics.md).
+"""Tests of edt_exudyn/physics/electrical.py and physics/kernels/oml.py (bare-tether OML model, docs/physics.md).
 
 Each test names its independent reference: the analytic laws of docs/physics.md (paper eqs. 4-5),
 an independent slow solver written here (scipy solve_ivp + brentq, in normalised and in SI
@@ -15,8 +15,8 @@ from scipy.integrate import quad, simpson, solve_ivp
 from scipy.optimize import brentq
 
 from edt_exudyn import constants as C
-from edt_exudyn import electrical as el
-from edt_exudyn.kernels import oml
+from edt_exudyn.physics import electrical as el
+from edt_exudyn.physics.kernels import oml
 
 MU = el.MU_ION
 TAPE = el.TetherGeometry.tape(0.02, 50e-6, 2000.0)

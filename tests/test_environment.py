@@ -8,9 +8,9 @@ import pytest
 
 import edt_exudyn as edt
 from edt_exudyn import constants as C
-from edt_exudyn.atmosphere import density_kg_m3
-from edt_exudyn.environment import space_weather
-from edt_exudyn.ionosphere import electron_density_m3
+from edt_exudyn.physics.atmosphere import density_kg_m3
+from edt_exudyn.physics.environment import space_weather
+from edt_exudyn.physics.ionosphere import electron_density_m3
 
 
 @pytest.fixture(scope="module")

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from edt_exudyn import constants as C
-from edt_exudyn.compilation import is_cached
-from edt_exudyn.progress import RunProgress, descent_fraction, perigee_altitude_m
-from edt_exudyn.simulation import run_case
+from edt_exudyn.engine.compilation import is_cached
+from edt_exudyn.engine.progress import RunProgress, descent_fraction, perigee_altitude_m
+from edt_exudyn.engine.simulation import run_case
 
 CLI = [sys.executable, "-m", "edt_exudyn"]
 
@@ -52,7 +52,7 @@ _PROBE = textwrap.dedent('''
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
-    from edt_exudyn.compilation import is_cached
+    from edt_exudyn.engine.compilation import is_cached
     before = is_cached(mod.twice)
     mod.twice(2.0)
     print(json.dumps({"predicted": before, "numba_loaded": mod.twice.stats.cache_hits.total() > 0}))
@@ -149,12 +149,12 @@ def test_ctrl_c_during_the_first_compile_exits_130_at_once(tmp_path):
                 cmd = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
             except OSError:
                 continue
-            assert not ("edt_exudyn.compilation" in cmd and str(tmp_path) in Path(f"/proc/{pid}/environ")
+            assert not ("edt_exudyn.engine.compilation" in cmd and str(tmp_path) in Path(f"/proc/{pid}/environ")
                         .read_bytes().decode(errors="replace")), "the compile helper outlived its run"
 
 
 def test_perigee_altitude_matches_the_recorded_elements():
-    """Reference: the recorder's osculating a and e (kernels/frames.osculating_elements)."""
+    """Reference: the recorder's osculating a and e (physics/kernels/frames.osculating_elements)."""
     res = run_case("PER1", {"simulation.duration_days": 0.05})
     cols = res.columns
     for k in range(0, cols["t_s"].size, 7):
@@ -174,7 +174,7 @@ def test_descent_fraction_limits():
 def test_deorbit_progress_ends_full_when_the_stop_altitude_comes_first(tmp_path):
     """PER1 reaches 200 km at ~29 of its 400 days: the bar counts the perigee's descent, so it
     ends full (it ended at 7 % counting days)."""
-    from edt_exudyn.case import load_case
+    from edt_exudyn.engine.case import load_case
     case = load_case("PER1", {"simulation.stop_altitude_km": 500.0, "simulation.duration_days": 400.0})
     with open(tmp_path / "bar.txt", "w") as fh:
         bar = RunProgress(case, file=fh, delay_s=0.0)

@@ -1,9 +1,9 @@
-"""Tests of the flexible tether as a run mode (edt_exudyn/tether/: model.py, driver.py, columns.py, plots.py).
+"""Tests of the flexible tether as a run mode (edt_exudyn/physics/tether/: model.py, driver.py, columns.py, plots.py).
 
 Each test names its independent reference: the interface contract (the interface contract check),
 docs/physics.md's passive-mode power law F . v_rel = -E_m integral I ds, the straight-tether ALV kernel
-(kernels/forces.alv_tether_state), the accurate segment-wise shell (electrical.solve_segments) fed
-with fields evaluated here, the straight-tether law (kernels/oml.oml_accurate), the solver's own step
+(physics/kernels/forces.alv_tether_state), the accurate segment-wise shell (electrical.solve_segments) fed
+with fields evaluated here, the straight-tether law (physics/kernels/oml.oml_accurate), the solver's own step
 count, or linear libration theory.
 """
 import math
@@ -13,26 +13,26 @@ import signal
 import numpy as np
 import pytest
 
-from edt_exudyn import cli
-from edt_exudyn.case import load_case
-from edt_exudyn.crosscheck import curved_tether_crosscheck
-from edt_exudyn.electrical import solve_segments
-from edt_exudyn.environment import electrical_hardware
-from edt_exudyn.forces import terms_block
+from edt_exudyn.apps import cli
+from edt_exudyn.engine.case import load_case
+from edt_exudyn.apps.crosscheck import curved_tether_crosscheck
+from edt_exudyn.physics.electrical import solve_segments
+from edt_exudyn.physics.environment import electrical_hardware
+from edt_exudyn.engine.forces import terms_block
 from dataclasses import replace
 
-from edt_exudyn.context import build_context
-from edt_exudyn.kernels import layout as L
-from edt_exudyn.kernels.env_tables import electron_density_table_m3
-from edt_exudyn.kernels.forces import alv_tether_state, geodetic_position, relative_velocity
-from edt_exudyn.kernels.magnetic_sh import field_eci_T
-from edt_exudyn.outputs import read_timeseries
-from edt_exudyn.simulation import initial_state
-from edt_exudyn.kernels.tether_loads import D_SIZE, segment_electrics
-from edt_exudyn.tether.driver import run_flexible
-from edt_exudyn.tether.model import FlexibleLoads, build_case_system, tether_model
-from edt_exudyn.tether.plots import plot_flexible
-from edt_exudyn.tether.solve import simulate
+from edt_exudyn.engine.context import build_context
+from edt_exudyn.physics.kernels import layout as L
+from edt_exudyn.physics.kernels.env_tables import electron_density_table_m3
+from edt_exudyn.physics.kernels.forces import alv_tether_state, geodetic_position, relative_velocity
+from edt_exudyn.physics.kernels.magnetic_sh import field_eci_T
+from edt_exudyn.engine.outputs import read_timeseries
+from edt_exudyn.engine.simulation import initial_state
+from edt_exudyn.physics.kernels.tether_loads import D_SIZE, segment_electrics
+from edt_exudyn.engine.flexible_driver import run_flexible
+from edt_exudyn.physics.tether.model import FlexibleLoads, build_case_system, tether_model
+from edt_exudyn.engine.plotting_flexible import plot_flexible
+from edt_exudyn.engine.flexible_solver import simulate
 
 FLEX = "libration_inplane_deg libration_outplane_deg tension_max_N tether_length_m".split()
 TETHER = "Em_V_m Lstar_m xi_t phi_c i_av I_C_A Fx_N Fy_N Fz_N".split()
@@ -109,7 +109,7 @@ def test_lorentz_power_on_the_tether_is_negative_in_passive_mode(em1):
 
 
 def test_distributed_force_on_a_straight_tether_matches_the_alv_force(em1):
-    # References: (1) kernels/forces.alv_tether_state, the point-mass path's straight tether,
+    # References: (1) physics/kernels/forces.alv_tether_state, the point-mass path's straight tether,
     # evaluated at the tether's midpoint: they differ by the gradients of N0, B and v_rel along
     # the 2 km that the ALV law leaves out (measured 1.5e-3 in size, 3e-6 rad in direction);
     # (2) electrical.solve_segments (the accurate shell) with B, N0 and v_rel evaluated here at
@@ -178,7 +178,7 @@ def test_loads_are_evaluated_at_every_right_hand_side(em1):
 
 
 def test_curved_tether_converges_and_meets_the_straight_law(tmp_path):
-    # Reference: the straight-tether law (kernels/oml.oml_accurate, accurate shooting) at the same
+    # Reference: the straight-tether law (physics/kernels/oml.oml_accurate, accurate shooting) at the same
     # E_ref, N0_ref. On near-straight instants (directional E_m spread < 1e-4): with the centre's
     # environment on every segment the segment-wise solver is the law (directions only, < 1e-5);
     # with each segment's own N0, B, v_rel, i_av converges as N grows (successive differences
@@ -231,7 +231,7 @@ def test_current_law_switches_the_current_off_above_the_libration_limit(em1):
     # libration amplitude of 4 deg: with a 3 deg limit the switch controls from the start and, over
     # this first quarter of a libration period, the Lorentz torque would pump the libration, so the
     # current stays off and the run must be the Lorentz-free one (to roundoff); with a 6 deg limit
-    # the current flows at first (tether/control.py).
+    # the current flows at first (physics/tether/control.py).
     def run(*extra):
         case = load_case("EM1-tape", ["tether.attitude=lumped_mass", "tether.elements=5",
                                       "simulation.duration_days=0.01", "simulation.flex_solver=generalized_alpha",
@@ -269,7 +269,7 @@ def test_plot_flexible_writes_the_figures_and_the_gif(tmp_path):
     assert {"tether_shape.png", "tether_dynamics.png", "tether_shape.gif"} <= names
     assert all(f.stat().st_size > 1000 for f in files)
     # every file the run and its figures wrote is one a new run clears (checkpoint.run_files)
-    from edt_exudyn.checkpoint import prepare_run_dir, run_files
+    from edt_exudyn.engine.checkpoint import prepare_run_dir, run_files
     d = tmp_path / "EM1-tape"
     assert {f.name for f in d.iterdir()} == {f.name for f in run_files(d)}
     prepare_run_dir(tmp_path, "EM1-tape", force=True)
@@ -293,7 +293,7 @@ def test_chain_and_ancf_agree_under_the_lorentz_force(em1):
     # Reference: the other discretisation. 10 chain elements and 10 ANCF elements under the full
     # EM1 loads for 0.02 days (the Lorentz force bows the tether by ~250 m and drives the
     # libration): measured libration within 0.02 deg, bow within 1 %, centre of mass within 0.1 m.
-    from edt_exudyn.tether.plots import chord_deviation_m, orbital_frame_coordinates
+    from edt_exudyn.engine.plotting_flexible import chord_deviation_m, orbital_frame_coordinates
     runs = {}
     for attitude in ("lumped_mass", "ancf"):
         case = load_case("EM1-tape", [f"tether.attitude={attitude}", "tether.elements=10",

@@ -1,5 +1,5 @@
 """Issue 23, items 2 and 5: the flexible run's centre of mass against an independent point-mass
-orbit (tether/consistency.py).
+orbit (physics/tether/consistency.py).
 
 References: the package's compiled point-mass propagator (the ALV run, DOP853) for the guard's
 own orbit; the Clohessy-Wiltshire equations integrated numerically for the transition bound;
@@ -12,15 +12,15 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from edt_exudyn.case import load_case
-from edt_exudyn.context import build_context
+from edt_exudyn.engine.case import load_case
+from edt_exudyn.engine.context import build_context
 from edt_exudyn.errors import CaseError
-from edt_exudyn.kernels.layout import BLK_GRAVITY, GRAVITY_MU
-from edt_exudyn.kernels.status import STATUS_INCONSISTENT
-from edt_exudyn.simulation import initial_state, run_case
-from edt_exudyn.tether.consistency import ComConsistency, cw_position_from_velocity_norm, second_moment_kg_m2
-from edt_exudyn.tether.driver import run_flexible
-from edt_exudyn.tether.model import tether_model
+from edt_exudyn.physics.kernels.layout import BLK_GRAVITY, GRAVITY_MU
+from edt_exudyn.physics.kernels.status import STATUS_INCONSISTENT
+from edt_exudyn.engine.simulation import initial_state, run_case
+from edt_exudyn.physics.tether.consistency import ComConsistency, cw_position_from_velocity_norm, second_moment_kg_m2
+from edt_exudyn.engine.flexible_driver import run_flexible
+from edt_exudyn.physics.tether.model import tether_model
 
 SPAN_S = 600.0            # the 20-element ANCF drift passed 280 m by 360 s on main (issue 23)
 

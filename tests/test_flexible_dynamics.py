@@ -12,13 +12,13 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from edt_exudyn import constants
-from edt_exudyn.attitude import orbit_state
-from edt_exudyn.case import load_case
-from edt_exudyn.context import build_context
-from edt_exudyn.kernels.tether_loads import gravity_gradient_torque, rotation_matrix
-from edt_exudyn.tether.builder import FlexibleTetherModel, build
-from edt_exudyn.tether.driver import run_flexible
-from edt_exudyn.tether.solve import simulate
+from edt_exudyn.engine.attitude import orbit_state
+from edt_exudyn.engine.case import load_case
+from edt_exudyn.engine.context import build_context
+from edt_exudyn.physics.kernels.tether_loads import gravity_gradient_torque, rotation_matrix
+from edt_exudyn.physics.tether.builder import FlexibleTetherModel, build
+from edt_exudyn.engine.flexible_driver import run_flexible
+from edt_exudyn.engine.flexible_solver import simulate
 
 MU = constants.MU_EARTH_M3_S2
 A_600 = constants.R_EARTH_M + 600e3
@@ -222,7 +222,7 @@ def test_stiff_limit_matches_the_point_mass_decay():
     # Reference: the ALV point-mass run (straight tether along the local vertical). With a 250 kg
     # end mass the tether stays straight and vertical, so the loss of semi-major axis over 0.2
     # days (orbit means of the osculating a) agrees within 5 % for both discretisations.
-    from edt_exudyn.simulation import run_case
+    from edt_exudyn.engine.simulation import run_case
     alv = run_case("EM1-tape", ["simulation.duration_days=0.2", "simulation.output_step_s=60"])
     y = np.column_stack([alv[k] for k in ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s")])
     reference = _decay_m(alv["t_s"], y)
@@ -242,7 +242,7 @@ def test_libration_switch_controls_a_two_day_run():
     # libration stays below 25 deg, the current is on at least half the time, and the semi-major
     # axis falls by at least half the ALV run's loss (measured: 13.7 / 20.2 deg in / out of plane,
     # duty 0.74, 7.13 km against the ALV run's 10.48 km).
-    from edt_exudyn.simulation import run_case
+    from edt_exudyn.engine.simulation import run_case
     alv = run_case("EM1-tape", ["simulation.duration_days=2", "simulation.output_step_s=60"])
     y = np.column_stack([alv[k] for k in ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s")])
     case, ctx, y0 = em1("lumped_mass", "tether.elements=10", "simulation.duration_days=2",
@@ -267,7 +267,7 @@ def test_static_bow_under_a_uniform_along_track_load_matches_the_string_equation
     # and the end bodies' balance T y'(x_m) = m_M a(x_m). The statics' 40-point chain must lie on
     # the bow y(x) minus its chord (a bow of ~8 m; the chain's own error is O(1/N^2)).
     from scipy.integrate import cumulative_trapezoid
-    from edt_exudyn.tether.statics import equilibrium_shape
+    from edt_exudyn.physics.tether.statics import equilibrium_shape
     model = FlexibleTetherModel(mother_mass_kg=500.0, end_mass_kg=15.0, length_m=2000.0, area_m2=1e-6,
                                 elements=40)
     r, v = circular_state()
@@ -298,7 +298,7 @@ def test_static_bow_under_a_uniform_along_track_load_matches_the_string_equation
 def _lateral_rms_velocity(run):
     """RMS over the tether points of the velocity relative to their best rigid motion, across the
     chord (string modes), at every sample (m/s)."""
-    from edt_exudyn.kernels.tether_loads import rigid_motion
+    from edt_exudyn.physics.kernels.tether_loads import rigid_motion
     out = []
     for x, v in zip(run.positions_m, run.velocities_m_s):
         c, vc, w = rigid_motion(x, v, np.ones(x.shape[0]))
@@ -331,7 +331,7 @@ def test_equilibrium_start_refuses_a_load_the_tether_cannot_hold():
     # Reference: the gravity-gradient tension at a 0.2 kg tip (~1.4 mN) cannot hold the ~70 mN
     # Lorentz load: no taut equilibrium exists, and the case says so in one line.
     from edt_exudyn.errors import CaseError
-    from edt_exudyn.tether.model import build_case_system
+    from edt_exudyn.physics.tether.model import build_case_system
     case, ctx, y0 = em1("lumped_mass", "tether.elements=10", "tether.end_mass_kg=0.2",
                            "tether.initial_shape=equilibrium")
     with pytest.raises(CaseError, match="tether.initial_shape"):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from edt_exudyn.errors import CaseError
-from edt_exudyn.simulation import run_case
+from edt_exudyn.engine.simulation import run_case
 
 SHORT = {"tether.attitude": "lumped_mass", "tether.elements": 4, "simulation.flex_solver": "rk44",
          "simulation.duration_days": 2.0 / 86400.0, "simulation.output_step_s": 1.0,

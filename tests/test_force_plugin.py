@@ -1,5 +1,5 @@
 """A force term is one module (issue 21): registered from its own file with the public API
-(forces.register, then the documented ``python -m edt_exudyn.dispatch``), it acts on every
+(forces.register, then the documented ``python -m edt_exudyn.engine.dispatch``), it acts on every
 attitude model, point mass and flexible tether alike, and no other file of the package changes.
 
 Reference (independent of the code): the orbital energy rate of a perturbing acceleration A
@@ -24,11 +24,11 @@ import pytest
 
 import edt_exudyn as edt
 from edt_exudyn import constants as C
-from edt_exudyn import forces
+from edt_exudyn.engine import forces
 from edt_exudyn.errors import CaseError
 
 PACKAGE = Path(edt.__file__).parent
-GENERATED = Path("kernels") / "_generated_terms.py"
+GENERATED = Path("physics") / "kernels" / "_generated_terms.py"
 ALONG_TRACK_M_S2 = 1e-4
 
 PLUGIN = f'''"""A dummy force term in one module: a uniform acceleration along the inertial velocity."""
@@ -36,8 +36,8 @@ import math
 
 import numpy as np
 
-from edt_exudyn.forces import PER_MASS, ForceTerm, register
-from edt_exudyn.kernels.jit import njit
+from edt_exudyn.engine.forces import PER_MASS, ForceTerm, register
+from edt_exudyn.physics.kernels.jit import njit
 
 ALONG_TRACK_M_S2 = {ALONG_TRACK_M_S2!r}
 
@@ -54,7 +54,7 @@ register("along_track", ForceTerm(accel_along_track, "uniform acceleration along
 REGISTER = '''import sys
 import edt_exudyn_dummy_term                      # registers the term (forces.register)
 import edt_exudyn
-from edt_exudyn import dispatch
+from edt_exudyn.engine import dispatch
 assert edt_exudyn.__file__.startswith(sys.argv[1]), edt_exudyn.__file__
 print([str(p) for p in dispatch.write()])
 '''
@@ -62,9 +62,9 @@ print([str(p) for p in dispatch.write()])
 RUN = '''import json
 import sys
 import edt_exudyn
-from edt_exudyn.forces import FORCES
-from edt_exudyn.kernels.status import STATUS_DONE
-from edt_exudyn.simulation import run_case
+from edt_exudyn.engine.forces import FORCES
+from edt_exudyn.physics.kernels.status import STATUS_DONE
+from edt_exudyn.engine.simulation import run_case
 assert edt_exudyn.__file__.startswith(sys.argv[1]) and "along_track" in FORCES, (edt_exudyn.__file__, list(FORCES))
 out = {}
 for attitude, span in json.loads(sys.argv[2]).items():

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from edt_exudyn import constants as C
-from edt_exudyn.kernels import frames as F
+from edt_exudyn.physics.kernels import frames as F
 
 
 def test_gmst_vallado_example_3_5():

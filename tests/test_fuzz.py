@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import edt_exudyn as edt
-from edt_exudyn.case import SCHEMA, shipped_cases
+from edt_exudyn.engine.case import SCHEMA, shipped_cases
 from edt_exudyn.errors import CaseError
 
 PROFILES = {"default": (600, 40), "slow": (5000, 400)}

@@ -1,4 +1,4 @@
-"""Tests of edt_exudyn.gravity and kernels/gravity_sh.py."""
+"""Tests of edt_exudyn.physics.gravity and physics/kernels/gravity_sh.py."""
 import math
 
 import numpy as np
@@ -6,9 +6,10 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.special import lpmv
 
-from edt_exudyn import constants, gravity
-from edt_exudyn.kernels import frames
-from edt_exudyn.kernels.gravity_sh import gravity_accel_ecef, gravity_accel_eci, gravity_potential
+from edt_exudyn import constants
+from edt_exudyn.physics import gravity
+from edt_exudyn.physics.kernels import frames
+from edt_exudyn.physics.kernels.gravity_sh import gravity_accel_ecef, gravity_accel_eci, gravity_potential
 
 MU = constants.MU_EARTH_M3_S2
 R_E = constants.R_EARTH_M

@@ -13,16 +13,16 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from edt_exudyn import load_case
-from edt_exudyn.forces import compose
-from edt_exudyn.kernels import integrators as KI
-from edt_exudyn.kernels.loops import loops_for
-from edt_exudyn.kernels.rhs import derivative
-from edt_exudyn.propagator import INTEGRATORS, _dop853_tableau, propagate
-from edt_exudyn.simulation import initial_state
+from edt_exudyn.engine.forces import compose
+from edt_exudyn.physics.kernels import integrators as KI
+from edt_exudyn.physics.kernels.loops import loops_for
+from edt_exudyn.physics.kernels.rhs import derivative
+from edt_exudyn.engine.propagator import INTEGRATORS, _dop853_tableau, propagate
+from edt_exudyn.engine.simulation import initial_state
 
 ORBIT_S = 5800.0
 NO_OUTPUT = np.zeros(1)
-LOOPS = loops_for("rigid_bar")      # the loops a rigid-bar run integrates with (kernels/loops.py)
+LOOPS = loops_for("rigid_bar")      # the loops a rigid-bar run integrates with (physics/kernels/loops.py)
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ import PyIRI
 import PyIRI.edp_update as iri
 import pytest
 
-from edt_exudyn import atmosphere, ionosphere, space_weather as spw
-from edt_exudyn.kernels import env_tables
+from edt_exudyn.physics import atmosphere, ionosphere, space_weather as spw
+from edt_exudyn.physics.kernels import env_tables
 
 JD_2000 = 2451544.5      # 2000-01-01T00:00 UTC
 

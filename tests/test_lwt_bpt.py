@@ -1,5 +1,5 @@
-"""Tether types (tether.type = "lwt" | "bpt") and the Earth shadow (kernels/shadow.py,
-kernels/oml_laws.py, current_laws.py; docs/electrical.md).
+"""Tether types (tether.type = "lwt" | "bpt") and the Earth shadow (physics/kernels/shadow.py,
+physics/kernels/oml_laws.py, current_laws.py; docs/electrical.md).
 
 References: an independent slow solver of the LWT equations (scipy solve_ivp + brentq), the
 bare floating tether, the standard solver with the photovoltaic power as the supply, analytic
@@ -16,10 +16,10 @@ from scipy.optimize import brentq
 from scipy.special import zeta
 
 from edt_exudyn import constants as C
-from edt_exudyn import current_laws as CL
-from edt_exudyn import electrical as el
-from edt_exudyn.case import julian_date, load_case
-from edt_exudyn.kernels import oml, shadow
+from edt_exudyn.physics import current_laws as CL
+from edt_exudyn.physics import electrical as el
+from edt_exudyn.engine.case import julian_date, load_case
+from edt_exudyn.physics.kernels import oml, shadow
 
 TAPE = el.TetherGeometry.tape(0.02, 50e-6, 2000.0)
 K_B = 1.380649e-23
@@ -100,7 +100,7 @@ def test_lwt_against_reference():
 
 
 def test_lwt_closed_form():
-    # the straight LWT without ions in closed form (kernels/oml_closed.lwt_floating) against:
+    # the straight LWT without ions in closed form (physics/kernels/oml_closed.lwt_floating) against:
     # the slow shooting solver where the far tip stays below the short-circuit plateau, and the
     # plateau member by hand, i_av = (xi_b - 1 - 1/(2 em)) / xi_b for xi_b >= 4 + 1/em
     # (i = 1 - (1 - x/4)^3 to x = 4, 1 to xi_b - 1/em, then falling linearly to 0)

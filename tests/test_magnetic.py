@@ -1,4 +1,4 @@
-"""Tests of edt_exudyn.magnetic and kernels/magnetic_sh.py.
+"""Tests of edt_exudyn.physics.magnetic and physics/kernels/magnetic_sh.py.
 
 Independent references: ppigrf 2.1.0 (pure-Python IGRF, called directly), the analytic
 field of a point dipole, the Fraser-Smith (1987) eccentric-dipole formulas retyped here,
@@ -12,10 +12,10 @@ import ppigrf
 import ppigrf.ppigrf as ppigrf_module
 import pytest
 
-from edt_exudyn import magnetic
+from edt_exudyn.physics import magnetic
 from edt_exudyn.constants import OMEGA_EARTH_RAD_S
-from edt_exudyn.kernels import frames
-from edt_exudyn.kernels import magnetic_sh
+from edt_exudyn.physics.kernels import frames
+from edt_exudyn.physics.kernels import magnetic_sh
 
 A_KM = 6371.2
 MU0_4PI = 1e-7          # mu0 / (4 pi), T m / A

@@ -5,7 +5,7 @@ from importlib import resources
 
 import pytest
 
-from edt_exudyn.case import SCHEMA, load_case
+from edt_exudyn.engine.case import SCHEMA, load_case
 from edt_exudyn.errors import CaseError
 
 
@@ -43,7 +43,7 @@ def test_an_unknown_model_in_set_is_refused_naming_set():
 
 
 def test_the_run_uses_the_hardware_it_records():
-    from edt_exudyn.simulation import run_case
+    from edt_exudyn.engine.simulation import run_case
     short = {"simulation.duration_days": 600.0 / 86400.0}
     round_run = run_case("EM1-tape", dict(short, **{"tether.model": "tether_round_2km"}))
     assert round_run.summary["inputs"]["tether"]["cross_section"] == "round"

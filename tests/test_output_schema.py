@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 import edt_exudyn as edt
-from edt_exudyn import status as S
-from edt_exudyn.kernels import status as K
-from edt_exudyn.summary_schema import SCHEMA_VERSION, upgrade_summary
+from edt_exudyn.engine import status as S
+from edt_exudyn.physics.kernels import status as K
+from edt_exudyn.engine.summary_schema import SCHEMA_VERSION, upgrade_summary
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "output-schema.md"
 SHORT = {"simulation.duration_days": 0.01, "simulation.output_step_s": 120.0}
@@ -26,7 +26,7 @@ def test_every_status_code_has_its_documented_word():
     # Reference: the table of the documentation, and the code's own list of successes
     codes = {n: getattr(K, n) for n in dir(K) if n.startswith("STATUS_")}
     table = documented_status_table()
-    assert set(table) == set(codes), "every code of kernels/status.py is documented, and only those"
+    assert set(table) == set(codes), "every code of physics/kernels/status.py is documented, and only those"
     for name, code in codes.items():
         assert table[name][0] == code, name
         assert S.status_word(code) == table[name][1], name
@@ -62,7 +62,7 @@ def _as_version_1(run_dir: Path):
 
 
 def test_version_1_summary_reads_and_plots(tmp_path):
-    from edt_exudyn.plotting import plot_run
+    from edt_exudyn.engine.plotting import plot_run
     result = edt.run_case("OPE9", dict(SHORT, **{"simulation.stop_altitude_km": 599.0,
                                                  "simulation.duration_days": 0.2}))
     d = result.write(tmp_path)
@@ -81,7 +81,7 @@ def test_version_1_summary_reads_and_plots(tmp_path):
 def test_result_plot_draws_the_cli_figures_from_memory(tmp_path):
     # Reference: the figures plot_run draws from the run's files (what `edt-exudyn plot` does):
     # Result.plot, from the columns in memory, gives the same files, byte for byte
-    from edt_exudyn.plotting import plot_run
+    from edt_exudyn.engine.plotting import plot_run
     result = edt.run_case("OPE9", dict(SHORT, **{"simulation.stop_altitude_km": 599.0,
                                                  "simulation.duration_days": 0.2}))
     before = {k: v.copy() for k, v in result.columns.items()}

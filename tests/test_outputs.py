@@ -6,7 +6,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from edt_exudyn import outputs
+from edt_exudyn.engine import outputs
 
 
 def _columns(n=2000, seed=0):
@@ -76,7 +76,7 @@ def test_killed_csv_writer_leaves_the_rows_so_far(tmp_path):
     script = textwrap.dedent(f"""
         import os
         import numpy as np
-        from edt_exudyn.outputs import CsvWriter
+        from edt_exudyn.engine.outputs import CsvWriter
         w = CsvWriter({str(path)!r})
         w.append({{"t_s": np.array([0.0, 60.0]), "a_m": np.array([7e6, 7e6 - 1.0 / 3.0])}})
         w.append({{"t_s": np.array([120.0]), "a_m": np.array([6.9e6])}})
@@ -106,7 +106,7 @@ def test_killed_parquet_writer_resumes_from_its_synced_rows(tmp_path):
     script = textwrap.dedent(f"""
         import os
         import numpy as np
-        from edt_exudyn.outputs import ParquetWriter
+        from edt_exudyn.engine.outputs import ParquetWriter
         z = np.load({str(tmp_path / "chunks.npz")!r})
         chunk = lambda i: {{k.split(":")[1]: z[k] for k in z.files if k.startswith(f"{{i}}:")}}
         w = ParquetWriter({str(path)!r})
@@ -148,9 +148,9 @@ def test_a_write_error_ends_the_run_with_one_line_exit_1_and_whole_rows(tmp_path
     script = textwrap.dedent(f"""
         import resource, signal, sys
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        from edt_exudyn import cli
-        from edt_exudyn.case import load_case
-        from edt_exudyn.compilation import compile_for_run
+        from edt_exudyn.apps import cli
+        from edt_exudyn.engine.case import load_case
+        from edt_exudyn.engine.compilation import compile_for_run
         compile_for_run(load_case({str(case)!r}))
         resource.setrlimit(resource.RLIMIT_FSIZE, (150_000, resource.RLIM_INFINITY))
         sys.exit(cli.main(["run", {str(case)!r}, "-o", {str(tmp_path / "out")!r}]))

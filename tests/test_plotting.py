@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 
 import edt_exudyn as edt
-from edt_exudyn import cli
-from edt_exudyn.outputs import read_timeseries
-from edt_exudyn.plotting import run_overlay
+from edt_exudyn.apps import cli
+from edt_exudyn.engine.outputs import read_timeseries
+from edt_exudyn.engine.plotting import run_overlay
 
 SHORT = ["--set", "simulation.duration_days=0.004", "--set", "simulation.output_step_s=60",
          "--set", "tether.elements=4"]
@@ -47,8 +47,8 @@ def test_a_summary_without_a_newer_key_still_plots(tmp_path):
     # Reference: the schema's defaults. A summary.json written before a key existed (here
     # tether.initial_shape, the flexible start) is read with that key at its default.
     import json
-    from edt_exudyn.case import SCHEMA
-    from edt_exudyn.plotting import run_case_of
+    from edt_exudyn.engine.case import SCHEMA
+    from edt_exudyn.engine.plotting import run_case_of
     out = tmp_path / "run"
     assert cli.main(["run", "EM1-tape", "-o", str(out), "--set", "simulation.duration_days=0.01"]) == 0
     path = out / "EM1-tape" / "summary.json"
@@ -66,16 +66,16 @@ def test_the_deorbit_figure_marks_the_stop_altitude_and_the_deorbit_time(tmp_pat
     import matplotlib
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
-    from edt_exudyn import cli
+    from edt_exudyn.apps import cli
     from edt_exudyn import constants as C
-    from edt_exudyn.outputs import read_timeseries
-    from edt_exudyn import plotting
+    from edt_exudyn.engine.outputs import read_timeseries
+    from edt_exudyn.engine import plotting
     assert cli.main(["run", "PER1", "-o", str(tmp_path), "--set", "simulation.stop_altitude_km=540",
                      "--set", "simulation.output_step_s=300"]) == 0
     run = tmp_path / "PER1"
     summary = json.loads((run / "summary.json").read_text())
     assert (run / "deorbit.png").is_file() and summary["deorbit_days"] is not None
-    from edt_exudyn.checkpoint import run_files      # a new run clears every file this one wrote
+    from edt_exudyn.engine.checkpoint import run_files # a new run clears every file this one wrote
     assert {f.name for f in run.iterdir()} == {f.name for f in run_files(run)}
     kept = []
     real_save = plotting.save
@@ -102,8 +102,8 @@ def test_orbit_means_follow_the_osculating_period():
     """Reference: the ascending-node crossings (z from - to +) of a decaying PER1 orbit; the
     orbits counted by the osculating mean motion match them, where a period fixed at the start
     falls behind."""
-    from edt_exudyn.simulation import run_case
-    from edt_exudyn import plotting
+    from edt_exudyn.engine.simulation import run_case
+    from edt_exudyn.engine import plotting
     res = run_case("PER1", {"simulation.stop_altitude_km": 350.0, "simulation.output_step_s": 60.0})
     t, z, a = res["t_s"], res["z_m"], res["a_m"]
     crossings = int(np.count_nonzero((z[:-1] < 0) & (z[1:] >= 0)))
@@ -118,15 +118,15 @@ def test_field_in_north_east_down_matches_a_dipole_and_keeps_the_magnitude():
     B_D = 2 B0 sin(lat_m) (r_E / r)^3, B_E = 0, here with the dipole along z of both frames (a pure
     rotation about z leaves it unchanged), and |B| kept by the rotation."""
     import math
-    from edt_exudyn import plotting
+    from edt_exudyn.engine import plotting
     B0 = 30e-6
     lat = np.radians(np.array([-60.0, -10.0, 0.0, 35.0, 80.0]))
     lon = np.radians(np.array([10.0, 100.0, -170.0, 45.0, 300.0]))
     t = np.array([0.0, 1000.0, 2e4, 5e4, 8e4])
     # the dipole's inertial field at geocentric (= geodetic here) lat and lon, r = r_E
     theta = plotting.C.OMEGA_EARTH_RAD_S * t
-    from edt_exudyn.case import _parse_epoch, julian_date
-    from edt_exudyn.kernels.frames import gmst_rad
+    from edt_exudyn.engine.case import _parse_epoch, julian_date
+    from edt_exudyn.physics.kernels.frames import gmst_rad
     theta = theta + gmst_rad(julian_date(_parse_epoch("x", "2000-01-01T00:00:00Z")))
     lon_i = lon + theta
     up = np.stack([np.cos(lat) * np.cos(lon_i), np.cos(lat) * np.sin(lon_i), np.sin(lat)])
@@ -144,8 +144,8 @@ def test_field_in_north_east_down_matches_a_dipole_and_keeps_the_magnitude():
 
 def test_plot_baseline_drag_runs_the_case_without_the_lorentz_force_and_reuses_it(tmp_path, capsys):
     import json
-    from edt_exudyn import cli
-    from edt_exudyn.baseline import baseline_run
+    from edt_exudyn.apps import cli
+    from edt_exudyn.apps.baseline import baseline_run
     assert cli.main(["run", "PER1", "-o", str(tmp_path), "--set", "simulation.stop_altitude_km=540",
                      "--set", "simulation.duration_days=20", "--set", "simulation.output_step_s=600"]) == 0
     run = tmp_path / "PER1"
@@ -164,7 +164,7 @@ def test_plot_baseline_drag_runs_the_case_without_the_lorentz_force_and_reuses_i
 
 def test_a_panel_with_fewer_than_10_samples_says_so(tmp_path, monkeypatch):
     # Reference: the number of band samples each panel actually draws (its marker line's data)
-    from edt_exudyn import plotting
+    from edt_exudyn.engine import plotting
     figures = []
     monkeypatch.setattr(plotting, "save", lambda fig, path: figures.append(fig) or Path(path))
     em4 = edt.run_case("EM4-round", {"simulation.duration_days": 0.02})

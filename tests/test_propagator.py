@@ -9,7 +9,7 @@ from scipy.optimize import brentq
 
 import edt_exudyn as edt
 from edt_exudyn import constants as C
-from edt_exudyn.propagator import _dop853_tableau
+from edt_exudyn.engine.propagator import _dop853_tableau
 
 MU = C.MU_EARTH_M3_S2
 

@@ -8,7 +8,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from edt_exudyn import cli
+from edt_exudyn.apps import cli
 
 SHORT = ["--set", "simulation.duration_days=0.02", "--set", "simulation.output_step_s=120"]
 
@@ -95,8 +95,8 @@ def test_a_damaged_parquet_time_series_is_refused(tmp_path, capsys):
 
 @pytest.mark.parametrize("how", ["truncated", "empty", "random", "no_time", "not_an_archive_of_arrays"])
 def test_a_damaged_checkpoint_is_refused_by_resume_and_nothing_is_overwritten(how, tmp_path, capsys):
-    from edt_exudyn.case import load_case
-    from edt_exudyn.checkpoint import CHECKPOINT, RunStream, prepare_run_dir
+    from edt_exudyn.engine.case import load_case
+    from edt_exudyn.engine.checkpoint import CHECKPOINT, RunStream, prepare_run_dir
     case = load_case("OPE1", [s for s in SHORT if s != "--set"])
     d = prepare_run_dir(tmp_path, case.name)
     stream = RunStream(d, case, 0.0)

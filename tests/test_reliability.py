@@ -19,10 +19,12 @@ import pytest
 import edt_exudyn as edt
 from edt_exudyn import constants as C
 from edt_exudyn.errors import CaseError
-from edt_exudyn.forces import compose
-from edt_exudyn.kernels import status as S
-from edt_exudyn.propagator import propagate
-from edt_exudyn.sweep import parse_vary, read_sweep, run_sweep
+from edt_exudyn.engine.forces import compose
+from edt_exudyn.physics.kernels import status as S
+from edt_exudyn.engine.propagator import propagate
+from edt_exudyn.engine.simulation import initial_state
+from edt_exudyn.engine.status import MESSAGES
+from edt_exudyn.apps.sweep import parse_vary, read_sweep, run_sweep
 
 KEPLER = """description = "reliability: Kepler orbit"
 [orbit]
@@ -130,7 +132,7 @@ def test_non_finite_force_stops_with_reason(tmp_path):
 def test_step_collapse_stops_instead_of_hanging(tmp_path, integrator, step):
     # t + h == t: before, RK4 looped for ever; now both stop with the step-collapse reason
     case = edt.load_case(_case(tmp_path))
-    y0 = np.array(edt.simulation.initial_state(case))
+    y0 = np.array(initial_state(case))
     sim = replace(case.simulation, integrator=integrator, duration_s=2e7 * 86400.0, output_step_s=1e11,
                step_s=step or 10.0)
     resume = {"t": 1e12, "y": y0, "h": 1e-6, "nfev": 0, "i_out": 1}
@@ -142,9 +144,9 @@ def test_step_collapse_stops_instead_of_hanging(tmp_path, integrator, step):
 
 def test_result_does_not_depend_on_chunking(tmp_path, monkeypatch):
     # the chunk length follows the wall clock; the step sequence must not (resume equality rests on it)
-    import edt_exudyn.run_driver as P
+    import edt_exudyn.engine.run_driver as P
     case = edt.load_case(_case(tmp_path, gravity="j2", days=0.5))
-    y0 = edt.simulation.initial_state(case)
+    y0 = initial_state(case)
     runs = []
     for wall in (1e-9, 10.0):      # one-step chunks, then one chunk
         monkeypatch.setattr(P, "CHUNK_WALL_S", wall)
@@ -340,8 +342,8 @@ def test_killed_sweep_parent_leaves_no_worker(tmp_path, sig):
     workers = []
     while len(workers) < 2 and time.monotonic() - t0 < 120:
         time.sleep(0.2)
-        # the sweep's local workers: python -m edt_exudyn.workers (workers.py)
-        workers = [w for w in _children(p.pid) if "edt_exudyn.workers" in Path(f"/proc/{w}/cmdline").read_text()]
+        # the sweep's local workers: python -m edt_exudyn.apps.workers (workers.py)
+        workers = [w for w in _children(p.pid) if "edt_exudyn.apps.workers" in Path(f"/proc/{w}/cmdline").read_text()]
     assert len(workers) == 2
     time.sleep(1.0)
     p.send_signal(sig)
@@ -358,7 +360,7 @@ def test_killed_sweep_parent_leaves_no_worker(tmp_path, sig):
 def test_flexible_run_out_of_physical_bounds_is_not_success():
     # the issue's example: generalized-alpha at 60 s reported success with 550 N against 0.3 N of
     # gravity-gradient tension; the strain and stretch bounds stop it with a reason
-    # (the centre-of-mass guard, tether/consistency.py, would stop this run first: off, to test these bounds)
+    # (the centre-of-mass guard, physics/tether/consistency.py, would stop this run first: off, to test these bounds)
     res = edt.run_case("EM1-tape", {"tether.attitude": "lumped_mass", "simulation.flex_step_s": 60.0,
                                     "simulation.duration_days": 0.1, "simulation.output_step_s": 600.0,
                                     "simulation.flex_com_tolerance_m": 0.0})
@@ -419,8 +421,8 @@ def test_flexible_energy_growth_stops_a_300s_generalized_alpha_run():
     # the issue's class of example: ANCF under generalized-alpha at a step far too large (300 s)
     # stays inside the strain and stretch bounds but, unguarded, ends the day "successfully" at a
     # libration of 179 deg with 44 N (0.3 N at 0.5 s) and an internal energy 415 I n^2; the energy
-    # bound (tether/driver.py) stops it with a reason (measured: at t = 42000 s, 87 I n^2)
-    import edt_exudyn.tether.driver as D
+    # bound (engine/flexible_driver.py) stops it with a reason (measured: at t = 42000 s, 87 I n^2)
+    import edt_exudyn.engine.flexible_driver as D
     res = edt.run_case("EM1-tape", {"tether.attitude": "ancf", "simulation.flex_step_s": 300.0,
                                     "simulation.duration_days": 1.0, "simulation.output_step_s": 600.0})
     s = res.summary
@@ -433,7 +435,7 @@ def test_flexible_energy_growth_stops_a_300s_generalized_alpha_run():
 
 
 def _energy_spy(monkeypatch):
-    import edt_exudyn.tether.driver as D
+    import edt_exudyn.engine.flexible_driver as D
     seen = []
     original = D.internal_energy_ratio
 
@@ -447,7 +449,7 @@ def _energy_spy(monkeypatch):
 def test_flexible_energy_bound_stops_and_keeps_the_rows_before(monkeypatch):
     # the mechanism on a short run: with the bound lowered below what the run reaches, the run
     # stops at the first row past it, as STATUS_UNPHYSICAL, keeping exactly the rows before it
-    import edt_exudyn.tether.driver as D
+    import edt_exudyn.engine.flexible_driver as D
     seen = _energy_spy(monkeypatch)
     monkeypatch.setattr(D, "ENERGY_BOUND", 0.6)
     res = edt.run_case("EM1-tape", {"tether.attitude": "lumped_mass", "simulation.duration_days": 0.03,
@@ -464,7 +466,7 @@ def test_flexible_energy_bound_does_not_trip_a_normal_run(monkeypatch):
     # ANCF at the default 0.5 s step over 2.7 h;
     # the reference is the rigid-body bound: relative kinetic energy 1/2 I n^2 at the start
     # (turning with the orbit), far below ENERGY_BOUND
-    import edt_exudyn.tether.driver as D
+    import edt_exudyn.engine.flexible_driver as D
     seen = _energy_spy(monkeypatch)
     res = edt.run_case("EM1-tape", {"tether.attitude": "ancf", "simulation.duration_days": 9600.0 / 86400,
                                     "simulation.output_step_s": 600.0})
@@ -475,11 +477,11 @@ def test_flexible_energy_bound_does_not_trip_a_normal_run(monkeypatch):
 
 # ---- OML solve failure ----------------------------------------------------------------------------
 def test_oml_solve_finite_over_extreme_valid_hardware():
-    # the OML root finders (kernels/oml_shooting.py and oml_closed.py) grow their bracket 2^200-fold
+    # the OML root finders (physics/kernels/oml_shooting.py and oml_closed.py) grow their bracket 2^200-fold
     # on a monotone residual and Brent's method converges on any sign change: a solve fails only on
     # a NaN residual. No valid input gives one: extreme hardware, fields and densities
-    from edt_exudyn.kernels.layout import BLK_ELECTRICAL
-    from edt_exudyn.kernels.oml import oml_law_fast
+    from edt_exudyn.physics.kernels.layout import BLK_ELECTRICAL
+    from edt_exudyn.physics.kernels.oml import oml_law_fast
     rng = np.random.default_rng(14)
     variants = [("EM1-tape", {}), ("EM1-round", {"electric.resistance_ohm": 1e6, "electric.emitter_drop_V": -500.0}),
                 ("EM1-tape", {"tether.length_m": 1e5, "tether.conductivity_S_m": 1e12}),
@@ -500,9 +502,9 @@ def test_failed_oml_solve_stops_with_its_status(monkeypatch, attitude):
     # no valid case makes the solve fail (above), so the failure is built: a NaN in the OML length
     # scale's constant (L* = K* (|E_m| / N0^2)^(1/3)) makes every residual NaN; the run must stop naming the OML solve, with
     # the rows before it kept (point mass: the NaN force stops the integrator; flexible: exudyn)
-    import edt_exudyn.simulation as sim
-    from edt_exudyn.kernels.layout import BLK_ELECTRICAL
-    from edt_exudyn.kernels.oml import H_KSTAR
+    import edt_exudyn.engine.simulation as sim
+    from edt_exudyn.physics.kernels.layout import BLK_ELECTRICAL
+    from edt_exudyn.physics.kernels.oml import H_KSTAR
     context_of = sim.build_context
 
     def broken(case):
@@ -517,18 +519,18 @@ def test_failed_oml_solve_stops_with_its_status(monkeypatch, attitude):
                                     "simulation.output_step_s": 60.0})
     s = res.summary
     assert s["status_code"] == S.STATUS_OML_FAILED and not s["success"], s["stop_reason"]
-    assert s["stop_reason"].startswith(edt.status.MESSAGES[S.STATUS_OML_FAILED])
+    assert s["stop_reason"].startswith(MESSAGES[S.STATUS_OML_FAILED])
     assert res["t_s"].size >= 1 and np.all(np.isfinite(res["x_m"]))
 
 
 def test_failed_oml_solve_is_the_compiled_loops_status_and_writes_no_block():
-    # Reference: the status contract (kernels/status.py). The OML failure built as above is named
+    # Reference: the status contract (physics/kernels/status.py). The OML failure built as above is named
     # by the compiled loop itself, under every integrator (no reclassification after the run), and
     # the blocks the run was given come back as they went in (the kernels write no flag into them).
-    from edt_exudyn.kernels.layout import BLK_ELECTRICAL
-    from edt_exudyn.kernels.oml import H_KSTAR
-    from edt_exudyn.propagator import INTEGRATORS
-    from edt_exudyn.simulation import initial_state
+    from edt_exudyn.physics.kernels.layout import BLK_ELECTRICAL
+    from edt_exudyn.physics.kernels.oml import H_KSTAR
+    from edt_exudyn.engine.propagator import INTEGRATORS
+    from edt_exudyn.engine.simulation import initial_state
     short = {"simulation.duration_days": 0.01, "simulation.output_step_s": 60.0, "simulation.step_s": 10.0}
     case = edt.load_case("EM1-tape", short)
     blocks = list(compose(case))
@@ -540,6 +542,6 @@ def test_failed_oml_solve_is_the_compiled_loops_status_and_writes_no_block():
         sim = edt.load_case("EM1-tape", dict(short, **{"simulation.integrator": integrator})).simulation
         traj = propagate(initial_state(case), blocks, sim)
         assert traj.status == S.STATUS_OML_FAILED, (integrator, traj.message)
-        assert traj.message.startswith(edt.status.MESSAGES[S.STATUS_OML_FAILED])
+        assert traj.message.startswith(MESSAGES[S.STATUS_OML_FAILED])
     for a, b in zip(before, blocks):
         np.testing.assert_array_equal(a, b)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from edt_exudyn.report import expected_sections
+from edt_exudyn.apps.report import expected_sections
 
 from test_campaign import quick_campaign
 

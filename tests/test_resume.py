@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from edt_exudyn.errors import CaseError
-from edt_exudyn.outputs import read_timeseries
+from edt_exudyn.engine.outputs import read_timeseries
 
 CASE = """description = "resume: 8x8 harmonics, long enough to be killed mid-run"
 [orbit]
@@ -127,8 +127,8 @@ def test_interrupted_run_resumes_from_where_it_stopped(tmp_path):
 
 
 def test_resume_refuses_other_inputs(tmp_path):
-    from edt_exudyn.case import load_case
-    from edt_exudyn.checkpoint import RunStream, prepare_run_dir
+    from edt_exudyn.engine.case import load_case
+    from edt_exudyn.engine.checkpoint import RunStream, prepare_run_dir
 
     case_path = tmp_path / "resume.toml"
     case_path.write_text(CASE.format(days=1.0))

@@ -1,4 +1,4 @@
-"""Rigid-bar and spinning attitudes (kernels/attitude_rigid_bar.py, kernels/attitude_spinning.py).
+"""Rigid-bar and spinning attitudes (physics/kernels/attitude_rigid_bar.py, physics/kernels/attitude_spinning.py).
 
 References: linear libration theory (in-plane period T/sqrt(3), out-of-plane T/2 in a circular
 orbit; Beletsky & Levin 1993), the Jacobi integral of a rigid body in a circular Keplerian
@@ -14,12 +14,12 @@ import pytest
 from edt_exudyn import constants as C
 from edt_exudyn import load_case, run_case
 from edt_exudyn.errors import CaseError
-from edt_exudyn.forces import compose
-from edt_exudyn.kernels import layout as L
-from edt_exudyn.kernels.rhs import derivative
-from edt_exudyn.propagator import propagate
-from edt_exudyn.rigid_bar import STATE_SCALE_M, mass_properties
-from edt_exudyn.simulation import initial_state
+from edt_exudyn.engine.forces import compose
+from edt_exudyn.physics.kernels import layout as L
+from edt_exudyn.physics.kernels.rhs import derivative
+from edt_exudyn.engine.propagator import propagate
+from edt_exudyn.physics.rigid_bar import STATE_SCALE_M, mass_properties
+from edt_exudyn.engine.simulation import initial_state
 
 KEPLER = {"tether.attitude": "rigid_bar", "perturbations.gravity": "kepler", "perturbations.lorentz": False,
           "perturbations.drag": False, "environment.enabled": False, "orbit.eccentricity": 0.0}

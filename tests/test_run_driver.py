@@ -9,8 +9,8 @@ import signal
 import numpy as np
 import pytest
 
-from edt_exudyn import status as S
-from edt_exudyn.run_driver import STATUS_PAUSED, Stepper, StopAltitude, drive
+from edt_exudyn.engine import status as S
+from edt_exudyn.engine.run_driver import STATUS_PAUSED, Stepper, StopAltitude, drive
 
 H0_M, RATE_M_S = 400e3, 3.0             # start altitude, descent rate
 STEP_S, OUTPUT_STEP_S = 0.7, 10.0

@@ -3,7 +3,7 @@ import numpy as np
 import pymsis.utils
 import pytest
 
-from edt_exudyn import space_weather as spw
+from edt_exudyn.physics import space_weather as spw
 
 JD_2000 = 2451544.5      # 2000-01-01T00:00 UTC
 
@@ -137,7 +137,7 @@ def test_indices_outside_their_physical_domain_are_refused(key, value):
     from edt_exudyn.errors import CaseError
     # Reference: ap is 0-400 by its definition; F10.7 beyond 50-500 sfu is outside every observed
     # value and the fits (issue 27 item 2: 1e6 gave ne = 1 m^-3 and rho NaN with status ok)
-    from edt_exudyn.case import load_case
+    from edt_exudyn.engine.case import load_case
     with pytest.raises(CaseError, match=key.replace(".", r"\.")):
         load_case("OPE1", {key: value})
     with pytest.raises(CaseError, match="ap_3h"):
@@ -150,7 +150,7 @@ def test_indices_outside_their_physical_domain_are_refused(key, value):
 def test_a_table_anchor_with_non_finite_values_is_refused(monkeypatch):
     # Reference: the tables hold log densities, so a model output of NaN, zero or a negative
     # density is a non-finite anchor; it must stop with the reason, never reach a run
-    from edt_exudyn.ionosphere import ElectronDensityTable
+    from edt_exudyn.physics.ionosphere import ElectronDensityTable
     table = ElectronDensityTable(JD_2000, spw.BENCHMARK_2000, cache=False)
     inputs, _ = table.anchor_source(table.epoch_day)
     monkeypatch.setattr(table, "anchor_source", lambda day: (inputs, lambda stop: np.array([0.0, -np.inf, np.nan])))

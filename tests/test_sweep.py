@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from edt_exudyn.errors import CaseError
-from edt_exudyn.sweep import parse_vary, read_sweep, run_sweep
+from edt_exudyn.apps.sweep import parse_vary, read_sweep, run_sweep
 
 SHORT = ["simulation.duration_days=0.05", "simulation.output_step_s=300"]
 
@@ -42,7 +42,7 @@ def test_local_and_dask_rows_identical_and_restart_skips(tmp_path):
 
 def test_failed_run_is_recorded(tmp_path, monkeypatch):
     # a run that raises (here: made to, for one point) becomes a failed row with its message
-    import edt_exudyn.simulation as sim
+    import edt_exudyn.engine.simulation as sim
     real = sim.run_case
 
     def flaky(case, *a, **k):
@@ -94,7 +94,7 @@ def test_script_without_main_guard_runs_a_sweep(tmp_path):
 
 
 def _worker_pids():
-    """Process ids of this process's sweep workers (python -m edt_exudyn.workers), from /proc."""
+    """Process ids of this process's sweep workers (python -m edt_exudyn.apps.workers), from /proc."""
     import os
     out = []
     for entry in Path("/proc").iterdir():
@@ -105,7 +105,7 @@ def _worker_pids():
             cmd = (entry / "cmdline").read_bytes()
         except (OSError, IndexError, ValueError):
             continue
-        if ppid == os.getpid() and b"edt_exudyn.workers" in cmd:
+        if ppid == os.getpid() and b"edt_exudyn.apps.workers" in cmd:
             out.append(int(entry.name))
     return out
 
@@ -119,7 +119,7 @@ def test_killed_worker_is_failed_then_rerun(tmp_path):
     import time
 
     import edt_exudyn as edt
-    from edt_exudyn.sweep import WORKER_DIED
+    from edt_exudyn.apps.sweep import WORKER_DIED
     vary = {"orbit.inclination_deg": [10.0, 50.0, 90.0]}
     overrides = {"simulation.duration_days": 0.3, "simulation.output_step_s": 300.0}
     killed = []

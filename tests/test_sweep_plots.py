@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import edt_exudyn as edt
-from edt_exudyn.sweep import run_sweep
-from edt_exudyn.sweep_plots import sweep_figure
+from edt_exudyn.apps.sweep import run_sweep
+from edt_exudyn.apps.sweep_plots import sweep_figure
 
 # PER1 to a 60 km drop of perigee (the quick campaign's maps): a deorbit in days of simulation
 DEORBIT = ["simulation.stop_altitude_km=505", "simulation.duration_days=25", "simulation.output_step_s=3600"]
@@ -36,7 +36,7 @@ def test_a_tether_length_sweep_draws_deorbit_time_against_length(length_sweep):
 
 
 def test_the_cli_plots_a_length_sweep(length_sweep):
-    from edt_exudyn import cli
+    from edt_exudyn.apps import cli
     assert cli.main(["plot", str(length_sweep)]) == 0
     assert (length_sweep / "deorbit_map.png").is_file() and (length_sweep / "deorbit_map.svg").is_file()
 
@@ -73,7 +73,7 @@ def test_a_key_that_is_not_numeric_draws_bars(tmp_path):
 def test_plot_sweep_of_the_dataframe_draws_the_directorys_figure(tmp_path):
     # Reference: the figure drawn from the directory (the CLI's path); the DataFrame handed over
     # (as edt.sweep returns it, or keyed by its index) gives the same pixels, with no file read
-    from edt_exudyn.sweep_plots import sweep_data
+    from edt_exudyn.apps.sweep_plots import sweep_data
     run_sweep("OPE1", [("satellite.mass_kg", [500.0, 1000.0])], outdir=tmp_path,
               base_overrides=["simulation.duration_days=0.01"], jobs=1, progress=False)
     d = tmp_path / "OPE1"

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import edt_exudyn as edt
-from edt_exudyn import atmosphere, cache, ionosphere, space_weather as spw
+from edt_exudyn.physics import atmosphere, cache, ionosphere, space_weather as spw
 
 JD_2000 = 2451544.5      # 2000-01-01T00:00 UTC
 DAY = 86400.0
@@ -175,11 +175,11 @@ def test_integrator_reads_the_grown_tables():
     # first window, the last anchor of it would be held from day 5 on and the orbit would
     # decay at the wrong rate (7 km apart in a by the end). The two step sequences differ
     # (the grown tables end chunks at anchor times): 0.8 m in a at rtol 1e-9, 2 cm at 1e-11.
-    from edt_exudyn.forces import compose
-    from edt_exudyn.kernels.layout import BLK_ATMOSPHERE, BLK_FORCE, BLK_IONOSPHERE, FORCE_GMST0
-    from edt_exudyn.propagator import propagate
-    from edt_exudyn.orbit import orbit_columns
-    from edt_exudyn.simulation import initial_state
+    from edt_exudyn.engine.forces import compose
+    from edt_exudyn.physics.kernels.layout import BLK_ATMOSPHERE, BLK_FORCE, BLK_IONOSPHERE, FORCE_GMST0
+    from edt_exudyn.engine.propagator import propagate
+    from edt_exudyn.physics.orbit import orbit_columns
+    from edt_exudyn.engine.simulation import initial_state
 
     overrides = {"perturbations.drag": True, "orbit.altitude_km": 400.0, "simulation.duration_days": 40.0,
                  "simulation.rtol": 1e-9, "simulation.output_step_s": 86400.0}
@@ -203,9 +203,9 @@ def test_shared_windows_keep_each_run_its_own_tables():
     # process with the same anchors (space_weather._WINDOWS): a run without drag shares the
     # electron window of one with drag but must not get its neutral table, and running the
     # drag run again after it must repeat it bit for bit.
-    from edt_exudyn.context import build_context
-    from edt_exudyn.environment import DensityTables
-    from edt_exudyn.kernels.layout import BLK_IONOSPHERE
+    from edt_exudyn.engine.context import build_context
+    from edt_exudyn.physics.environment import DensityTables
+    from edt_exudyn.physics.kernels.layout import BLK_IONOSPHERE
     short = ["simulation.duration_days=0.3", "simulation.output_step_s=600"]
     no_drag = edt.run_case(edt.load_case("PER1", short + ["perturbations.drag=false"]))
     drag = edt.run_case(edt.load_case("PER1", short))

@@ -1,4 +1,4 @@
-"""The TeMPEST-C table reader (edt_exudyn/tempest.py) against tables written here in TeMPEST-C's
+"""The TeMPEST-C table reader (edt_exudyn/apps/tempest.py) against tables written here in TeMPEST-C's
 output format (docs/tempest.md: a '#' header of right-justified labels with units, fixed-width
 columns, words for the text variables, optional comment lines, -tdelim tabs). References: the
 values the sample was written from (to their printed precision), the accurate OML solver for the
@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from edt_exudyn.case import load_case
-from edt_exudyn.electrical import solve_straight
-from edt_exudyn.environment import electrical_hardware
+from edt_exudyn.engine.case import load_case
+from edt_exudyn.physics.electrical import solve_straight
+from edt_exudyn.physics.environment import electrical_hardware
 from edt_exudyn.errors import CaseError
-from edt_exudyn.tempest import deorbit_days, derive_electrics, find_runs, map_points, read_table
+from edt_exudyn.apps.tempest import deorbit_days, derive_electrics, find_runs, map_points, read_table
 
 # label, printf width and precision, as TeMPEST-C prints these variables
 FORMAT = [("MET_(days)", "{:15.9f}"), ("Rx_(km)", "{:10.3f}"), ("Vx_(m/s)", "{:10.3f}"),

@@ -1,4 +1,4 @@
-"""Tests of edt_exudyn/tether (builder.py, loads.py, solve.py): the flexible tether on exudyn.
+"""Tests of edt_exudyn/physics/tether (builder.py, loads.py, solve.py): the flexible tether on exudyn.
 
 Each test names its independent reference: a conservation law, a point-mass orbit integrated
 here with scipy's DOP853, linear libration theory, the static gravity-gradient tension derived
@@ -10,9 +10,9 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 
 from edt_exudyn import constants
-from edt_exudyn.gravity import gravity_block
-from edt_exudyn.tether.builder import FlexibleTetherModel, build
-from edt_exudyn.tether.solve import (TetherDestroyedError, max_axial_frequency_rad_s, simulate,
+from edt_exudyn.physics.gravity import gravity_block
+from edt_exudyn.physics.tether.builder import FlexibleTetherModel, build
+from edt_exudyn.engine.flexible_solver import (TetherDestroyedError, max_axial_frequency_rad_s, simulate,
                                      stable_step_s)
 
 MU = constants.MU_EARTH_M3_S2
@@ -193,7 +193,7 @@ def test_ancf_tension_is_the_force_the_elements_put_on_their_nodes():
     # A bowed 4-element tape (radius 1.5 km) at orbital coordinates, a stretch of 1e-6 and random
     # slope lengths of +-3e-6 (the size of the interpolation's locking error, tension.py): the
     # recovered forces match the derivative to 1e-4 N.
-    from edt_exudyn.tether.tension import element_tensions
+    from edt_exudyn.physics.tether.tension import element_tensions
     model = FlexibleTetherModel(**TAPE)
     rng = np.random.default_rng(7)
     radius, centre = 1500.0, np.array([A_600, 0.0, 0.0])

@@ -12,21 +12,21 @@ from pathlib import Path
 import pytest
 
 import edt_exudyn as edt
-from edt_exudyn import case_codegen, case_sections
-from edt_exudyn.case import SCHEMA, si_name
+from edt_exudyn.engine import case_codegen, case_sections
+from edt_exudyn.engine.case import SCHEMA, si_name
 
 ROOT = Path(edt.__file__).parent.parent
 
 # the engine and the public API: mypy's errors there are never ignored
-ENGINE = ("edt_exudyn", "edt_exudyn.case", "edt_exudyn.case_sections", "edt_exudyn.context",
-          "edt_exudyn.simulation", "edt_exudyn.propagator", "edt_exudyn.status", "edt_exudyn.attitude",
-          "edt_exudyn.forces", "edt_exudyn.current_laws", "edt_exudyn.recorder", "edt_exudyn.environment")
+ENGINE = ("edt_exudyn", "edt_exudyn.engine.case", "edt_exudyn.engine.case_sections", "edt_exudyn.engine.context",
+          "edt_exudyn.engine.simulation", "edt_exudyn.engine.propagator", "edt_exudyn.engine.status", "edt_exudyn.engine.attitude",
+          "edt_exudyn.engine.forces", "edt_exudyn.physics.current_laws", "edt_exudyn.engine.recorder", "edt_exudyn.physics.environment")
 
 
 def test_case_sections_are_the_schemas_text():
     # Reference: the generator run on SCHEMA now; the committed file must be its output
     assert case_codegen.SECTIONS_FILE.read_text() == case_codegen.sections_source(), \
-        "case_sections.py is stale: run python -m edt_exudyn.case_codegen"
+        "case_sections.py is stale: run python -m edt_exudyn.engine.case_codegen"
     for section, keys in SCHEMA.items():
         names = {f.name for f in dataclasses.fields(case_sections.SECTION_TYPES[section])}
         assert {si_name(k)[0] for k in keys} <= names, section

@@ -1,0 +1,117 @@
+"""``edt-exudyn bench`` entries of the flexible tether: simulated days per CPU day on one core at
+the default settings, side by side with the explicit reference run in the same process, and the
+accuracy the default reaches against that reference.
+
+Models (the issue's): EM1-tape (passive tape, 4x4 EGM2008 harmonics, which include J2; IGRF,
+IRI and MSIS tables; segment-wise OML at every right-hand-side evaluation) with
+- 41 mass points: the lumped-mass chain with N = 40 elements (39 free points and two rigid bodies),
+- 10 ANCF cable elements.
+Default settings (the case's): generalized-alpha at 0.5 s, spectral radius 0.6, a Newton Jacobian
+per step (solve.py), the later iterations of a step on the first one's OML solution
+(model.FlexibleLoads), the tension-only active set (chain), material damping 0.01, the bodies'
+gravity-gradient torques and the libration switch's measure at every step; ``steps`` adds other
+steps for the trade-off.
+
+Speed: the integration's CPU time (``time.process_time``, one thread; the machine is shared, so
+CPU time is less noisy than wall time, which is reported too), median of ``repeat`` runs of
+``speed_days`` after a warm-up run (compiled kernels and tables loaded). Reference: explicit RK44
+at its stable step (solve.stable_step_s: 0.8 of the stability limit of the highest axial mode,
+2.7 ms for the chain, 5.4 ms for ANCF) over ``accuracy_days`` (0.05; 0.005 with ``quick``);
+accuracy: centre of mass, end mass, shape (largest point offset from the centre of mass) and
+tension (largest element difference; ANCF: the force the elements transmit to their nodes) at the end and at worst.
+
+Published (the paper, Section 6): EDTSim, 41 mass points, 2.4 days per day (3.40 GHz CPU); DYNAT,
+10 continuous elements, 1.2 days per day (4.2 GHz CPU).
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+PUBLISHED = {"lumped_mass": (2.4, "EDTSim, 41 mass points, 3.40 GHz"),
+             "ancf": (1.2, "DYNAT, 10 continuous elements, 4.2 GHz")}
+MODELS = (("lumped_mass", 40, "41 mass points (lumped, N = 40)"), ("ancf", 10, "10 ANCF elements"))
+REFERENCE_SOLVER = "rk44"
+
+
+def _case(attitude, elements):
+    from edt_exudyn.engine.case import load_case
+    return load_case("EM1-tape", [f"tether.attitude={attitude}", f"tether.elements={elements}"])
+
+
+def _run(ctx, y0, duration_s, step_s=None, solver=None, output_step_s=600.0):
+    from edt_exudyn.engine.flexible_driver import run_flexible
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    traj = run_flexible(ctx, y0, solver=solver, step_s=step_s, duration_s=duration_s,
+                        output_step_s=min(output_step_s, duration_s))
+    cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+    if not traj.success:
+        raise RuntimeError(f"flexible bench run failed: {traj.message}")
+    return traj, cpu, wall
+
+
+def measure(attitude, elements, *, repeat=3, speed_days=0.05, accuracy_days=0.05, steps=(None,)):
+    """Speed (sim days per CPU day) and accuracy (m, N) of one model at each step (None: the
+    default); a dict per step, with the explicit reference's own speed."""
+    from edt_exudyn.engine.context import build_context
+    from edt_exudyn.physics.orbit import orbit_state
+    case = _case(attitude, elements)
+    ctx = build_context(case)
+    y0 = orbit_state(case)
+    _run(ctx, y0, 120.0)        # warm-up: compiled kernels, tables
+    output = accuracy_days * 86400.0 / 10
+    reference, ref_cpu, _ = _run(ctx, y0, accuracy_days * 86400.0, solver=REFERENCE_SOLVER,
+                                 output_step_s=output)
+    out = []
+    for step in steps:
+        cpus, walls = [], []
+        for _ in range(repeat):
+            traj, cpu, wall = _run(ctx, y0, speed_days * 86400.0, step)
+            cpus.append(cpu)
+            walls.append(wall)
+        acc, _, _ = _run(ctx, y0, accuracy_days * 86400.0, step, output_step_s=output)
+        run, ref = acc.run, reference.run
+        cm_err = np.linalg.norm(run.cm_position_m - ref.cm_position_m, axis=1)
+        end_err = np.linalg.norm(run.body_positions_m[:, 1] - ref.body_positions_m[:, 1], axis=1)
+        shape_err = np.max(np.linalg.norm((run.positions_m - run.cm_position_m[:, None])
+                                          - (ref.positions_m - ref.cm_position_m[:, None]), axis=2), axis=1)
+        tension_err = np.max(np.abs(run.tension_N - ref.tension_N), axis=1)
+        steps_done = traj.run.solver_stats["steps"] if traj.run.solver_stats else 0
+        out.append({
+            "step_s": traj.run.step_s, "days_per_cpu_day": speed_days * 86400.0 / statistics.median(cpus),
+            "days_per_wall_day": speed_days * 86400.0 / statistics.median(walls),
+            "cm_error_m": float(cm_err[-1]), "end_error_m": float(end_err[-1]),
+            "cm_error_max_m": float(cm_err.max()), "shape_error_m": float(shape_err.max()),
+            "tension_error_N": float(tension_err.max()), "tension_max_N": float(ref.tension_N.max()),
+            "accuracy_days": accuracy_days, "loads_per_step": traj.nfev / max(steps_done, 1),
+            "reference_step_s": ref.step_s, "reference_days_per_cpu_day": accuracy_days * 86400.0 / ref_cpu,
+        })
+    return out
+
+
+def bench_flexible(repeat=3, quick=False, *, steps=(None,)):
+    """Bench lines [(label, value)] for the 41-mass-point chain and the 10-element ANCF tether."""
+    speed_days = 0.01 if quick else 0.05
+    accuracy_days = 0.005 if quick else 0.05
+    lines = []
+    for attitude, elements, label in MODELS:
+        published, who = PUBLISHED[attitude]
+        for r in measure(attitude, elements, repeat=repeat, speed_days=speed_days, accuracy_days=accuracy_days,
+                         steps=steps):
+            lines += [
+                (f"EM1-tape flexible, {label}, default (generalized-alpha {r['step_s']:g} s)",
+                 f"{r['days_per_cpu_day']:,.0f} sim days/CPU day (wall {r['days_per_wall_day']:,.0f}; "
+                 f"{r['loads_per_step']:.1f} load calls/step)"),
+                (f"  baseline: explicit {REFERENCE_SOLVER} at {r['reference_step_s'] * 1e3:.2g} ms, same run",
+                 f"{r['reference_days_per_cpu_day']:,.0f} sim days/CPU day -> default is "
+                 f"{r['days_per_cpu_day'] / r['reference_days_per_cpu_day']:,.0f}x"),
+                (f"  accuracy after {r['accuracy_days']:g} days vs the explicit run",
+                 f"centre of mass {r['cm_error_m']:.3g} m (max {r['cm_error_max_m']:.3g}), end mass "
+                 f"{r['end_error_m']:.3g} m, shape {r['shape_error_m']:.3g} m, tension {r['tension_error_N']:.3g} N "
+                 f"(of {r['tension_max_N']:.3g} N)"),
+                (f"  published ({who})", f"{published:g} sim days/day -> this is "
+                 f"{r['days_per_cpu_day'] / published:,.0f}x (target 100x)"),
+            ]
+    return lines

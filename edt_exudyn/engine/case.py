@@ -1,0 +1,815 @@
+"""Case files: TOML in, a validated :class:`Case` out.
+
+A case is one simulation. Its sections are listed in ``SCHEMA`` with every key's type,
+default, allowed range and unit; nothing outside the table is accepted, so a typo in a
+case file or in ``--set`` is an error, never silently ignored. A case may pull a system
+definition from ``models/`` (``satellite.model``, ``tether.model``, ``electric.model``):
+the model file fills that section and the case's own keys override it.
+
+Units: degrees and km exist only here and in the outputs; :class:`Case` hands SI values
+to the rest of the package.
+"""
+from __future__ import annotations
+
+import copy
+import datetime as _dt
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from edt_exudyn import constants as C
+from edt_exudyn.engine.case_sections import SECTION_TYPES, CaseSections
+from edt_exudyn.errors import CaseError
+from edt_exudyn.physics.current_laws import LAW_NAMES, LAWS, TETHER_TYPES
+
+
+class Check:
+    """A range check: ``check(x)`` returns the reason ``x`` fails or None; ``description`` says
+    in words what it accepts (``edt-exudyn keys``). The description may be a callable, read
+    when asked (a registry's names)."""
+
+    def __init__(self, test, description):
+        self._test = test
+        self._description = description
+
+    def __call__(self, x):
+        return self._test(x)
+
+    @property
+    def description(self) -> str:
+        d = self._description
+        return d() if callable(d) else d
+
+    def __repr__(self):
+        return f"<check: {self.description}>"
+
+
+def _num(lo=None, hi=None, lo_open=False, hi_open=False):
+    """A range check for a number; returns the reason it fails or None."""
+    def check(x):
+        if lo is not None and (x < lo or (lo_open and x == lo)):
+            return f"must be {'>' if lo_open else '>='} {lo}, got {x}"
+        if hi is not None and (x > hi or (hi_open and x == hi)):
+            return f"must be {'<' if hi_open else '<='} {hi}, got {x}"
+        return None
+    if lo is not None and hi is not None:
+        text = f"{'(' if lo_open else '['}{lo:.12g}, {hi:.12g}{')' if hi_open else ']'}"
+    elif lo is not None:
+        text = f"{'>' if lo_open else '>='} {lo:.12g}"
+    else:
+        text = f"{'<' if hi_open else '<='} {hi:.12g}"
+    return Check(check, text)
+
+
+def _choice(*names):
+    def check(x):
+        return None if x in names else f"must be one of {', '.join(repr(n) for n in names)}, got {x!r}"
+    return Check(check, " | ".join(names))
+
+
+def _vector(*sizes):
+    """A list of numbers with one of the given lengths."""
+    def check(x):
+        if len(x) not in sizes:
+            return f"must hold {' or '.join(map(str, sizes))} numbers, got {len(x)}"
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in x):
+            return f"must hold finite numbers, got {x}"
+        return None
+    return Check(check, f"{' or '.join(map(str, sizes))} numbers")
+
+
+def _registry_choice(registry):
+    """A choice among the names of a registry, ``registry() -> dict`` (read when checked: the
+    registry is the list)."""
+    def names():
+        return tuple(registry())
+
+    def check(x):
+        return _choice(*names())(x)
+    return Check(check, lambda: " | ".join(names()))
+
+
+# the registries the case's choices name, imported when a case is checked, not with this module
+def _attitudes():
+    from edt_exudyn.engine.attitude import ATTITUDES
+    return ATTITUDES
+
+
+def _integrators():
+    from edt_exudyn.engine.propagator import INTEGRATORS
+    return INTEGRATORS
+
+
+def _writers():
+    from edt_exudyn.engine.outputs import WRITERS
+    return WRITERS
+
+
+@dataclass(frozen=True)
+class Key:
+    type: type                     # str, int, float, bool or list (of numbers)
+    default: Any                   # None: unset (optional)
+    check: Check | None = None
+    help: str = ""
+
+
+# section -> key -> Key. A default of None means "unset" (optional).
+SCHEMA: dict[str, dict[str, Key]] = {
+    "case": {
+        "description": Key(str, "", None, "one line shown by `edt-exudyn cases`"),
+        "epoch": Key(str, "2000-01-01T00:00:00Z", None, "UTC start time, ISO 8601"),
+    },
+    "orbit": {
+        "altitude_km": Key(float, None, _num(-C.R_EARTH_M / 1e3, lo_open=True), "H0: a = R_e + H0 (docs/physics.md)"),
+        "semi_major_axis_km": Key(float, None, _num(0.0, lo_open=True), "alternative to altitude_km"),
+        "perigee_altitude_km": Key(float, None, None, "with apogee_altitude_km, alternative to altitude_km + eccentricity"),
+        "apogee_altitude_km": Key(float, None, None, ""),
+        "eccentricity": Key(float, 0.0, _num(0.0, 1.0, hi_open=True), ""),
+        "inclination_deg": Key(float, 0.0, _num(0.0, 180.0), ""),
+        "raan_deg": Key(float, 0.0, None, "right ascension of the ascending node"),
+        "argp_deg": Key(float, 0.0, None, "argument of perigee"),
+        "ta_deg": Key(float, 0.0, None, "true anomaly"),
+    },
+    "perturbations": {
+        "gravity": Key(str, "kepler", _choice("kepler", "j2", "harmonics"), ""),
+        "gravity_degree": Key(int, 4, _num(2, 120), "for gravity = harmonics"),
+        "gravity_order": Key(int, 4, _num(0, 120), "for gravity = harmonics"),
+        "drag": Key(bool, False, None, "aerodynamic drag of the satellite"),
+        "tether_drag": Key(bool, False, None, "aerodynamic drag of the tether"),
+        "lorentz": Key(bool, False, None, "Lorentz force of the tether current"),
+    },
+    "environment": {
+        "enabled": Key(bool, False, None, "evaluate B, N0, rho, E_m along the run and output them"),
+        "magnetic": Key(str, "igrf", _choice("igrf", "dipole", "eccentric_dipole"), ""),
+        "ionosphere": Key(str, "iri", _choice("iri"), "IRI through PyIRI"),
+        "atmosphere": Key(str, "nrlmsise00", _choice("nrlmsise00", "msis21"), ""),
+        # bounds: the indices' physical domain (space_weather.F107_DOMAIN_SFU, AP_DOMAIN)
+        "f107_sfu": Key(float, 130.1, _num(50.0, 500.0), "F10.7 of the previous day"),
+        "f107_81day_sfu": Key(float, 166.2, _num(50.0, 500.0), "centred 81-day mean F10.7"),
+        "ap": Key(float, 30.0, _num(0.0, 400.0), "daily Ap"),
+        "ap_3h": Key(list, [56.0, 39.0, 27.0, 18.0, 32.0, 15.0, 32.0, 22.0], _vector(8), "eight 3-hourly ap of the day"),
+        "space_weather_file": Key(str, "", None, "CelesTrak-format CSV; overrides the constant indices"),
+    },
+    "satellite": {
+        "model": Key(str, "", None, "models/<name>.toml filling this section"),
+        "mass_kg": Key(float, 500.0, _num(0.0, lo_open=True), "total system mass M_s"),
+        "ballistic_coefficient_kg_m2": Key(float, 45.5, _num(0.0, lo_open=True), "beta_s = M_s/A_s"),
+        "drag_coefficient": Key(float, 2.0, _num(0.0), "C_D"),
+        "inertia_kg_m2": Key(list, [100.0, 100.0, 100.0], _vector(3, 9),
+                             "flexible tether: mother's inertia, principal moments (3) or row-major tensor (9), body frame"),
+        "tether_attachment_m": Key(list, [0.0, 0.0, 0.0], _vector(3),
+                                   "flexible tether: attachment point from the mother's centre of mass, body frame"),
+    },
+    "tether": {
+        "model": Key(str, "", None, "models/<name>.toml filling this section"),
+        "enabled": Key(bool, False, None, ""),
+        "cross_section": Key(str, "tape", _choice("tape", "round"), ""),
+        "length_m": Key(float, 2000.0, _num(0.0, lo_open=True), "bare length L_b (plus electric.insulated_length_m)"),
+        "width_m": Key(float, 0.02, _num(0.0, lo_open=True), "tape width"),
+        "thickness_m": Key(float, 50e-6, _num(0.0, lo_open=True), "tape thickness"),
+        "radius_m": Key(float, 0.002, _num(0.0, lo_open=True), "round tether radius"),
+        "conductivity_S_m": Key(float, 3.54e7, _num(0.0, lo_open=True), "sigma_t"),
+        "density_kg_m3": Key(float, 2700.0, _num(0.0, lo_open=True), ""),
+        "youngs_modulus_Pa": Key(float, 7.0e10, _num(0.0, lo_open=True), ""),
+        "deployment": Key(str, "up", _choice("up", "down"), "far tip above or below the emitter"),
+        "attitude": Key(str, "alv", _registry_choice(_attitudes),
+                        "alv: point mass, tether along the local vertical; lumped_mass | ancf: flexible on exudyn"),
+        "elements": Key(int, 10, _num(1, 400), "elements of a flexible tether"),
+        "end_mass_kg": Key(float, 15.0, _num(0.0, lo_open=True), "flexible tether and rigid bar: mass at the far tip"),
+        "damping_ratio": Key(float, 0.01, _num(0.0, 1.0), "flexible tether: material damping of the first axial mode"),
+        "lateral_damping_ratio": Key(float, 0.0, _num(0.0, 1.0),
+                                     "flexible tether: damping ratio of the first string mode (falls as 1/omega above)"),
+        "end_inertia_kg_m2": Key(list, [1.0, 1.0, 1.0], _vector(3, 9),
+                                 "flexible tether: end mass's inertia, principal moments (3) or row-major tensor (9)"),
+        "end_attachment_m": Key(list, [0.0, 0.0, 0.0], _vector(3),
+                                "flexible tether: attachment point from the end mass's centre of mass, body frame"),
+        "initial_shape": Key(str, "straight", _choice("straight", "equilibrium"),
+                             "flexible tether: start straight (pre-stretched) or from the static bowed equilibrium "
+                             "under the initial loads (physics/tether/statics.py)"),
+        "libration_inplane_deg": Key(float, 0.0, _num(-90.0, 90.0),
+                                     "flexible tether, rigid bar: initial in-plane libration; spinning: angle at t = 0"),
+        "libration_outplane_deg": Key(float, 0.0, _num(-90.0, 90.0),
+                                      "flexible tether, rigid bar: initial out-of-plane libration"),
+        "spin_rate_deg_s": Key(float, 0.0, _num(-10.0, 10.0), "spinning: rate in the orbital plane, relative to the local vertical"),
+        "spin_averaged": Key(bool, False, None, "spinning: the direction-dependent forces averaged over one turn"),
+        # tether types (current_laws.py; docs/electrical.md)
+        "type": Key(str, "bare", _choice(*TETHER_TYPES), "bare | lwt (low work function) | bpt (bare photovoltaic)"),
+        "work_function_eV": Key(float, 1.0, _num(0.0, lo_open=True), "lwt: work function of the coating"),
+        "richardson_A_m2_K2": Key(float, 1.20173e6, _num(0.0), "lwt: Richardson constant A_R"),
+        "temperature_K": Key(float, 300.0, _num(0.0, lo_open=True), "lwt: tether temperature"),
+        "photoemission_yield": Key(float, 0.0, _num(0.0, 1.0), "lwt: electrons per solar photon above the work function"),
+        "pv_power_W": Key(float, 0.0, _num(0.0), "bpt: photovoltaic power in full sunlight"),
+        "shadow": Key(str, "conical", _choice("none", "cylindrical", "conical"), "lwt, bpt: Earth shadow model"),
+    },
+    "electric": {
+        "model": Key(str, "", None, "models/<name>.toml filling this section"),
+        "mode": Key(str, "passive", _choice("passive", "active"),
+                    "passive: drag from the motional EMF; active: a supply drives the current against it (thrust)"),
+        "emitter_drop_V": Key(float, 0.0, _num(hi=0.0), "V_C <= 0"),
+        "resistance_ohm": Key(float, 0.0, _num(0.0), "series resistor R"),
+        "supply_power_W": Key(float, 0.0, _num(0.0), "power supply W_e"),
+        "insulated_length_m": Key(float, 0.0, _num(0.0), "L_ins, between the emitter and the bare part"),
+        "wrong_polarity": Key(str, "zero", _choice("zero", "floating"), "current when E_m has the wrong sign"),
+        "ion_collection": Key(bool, False, None, "OML ion collection on cathodic segments (off in the paper's eqs. 4-5)"),
+        "libration_limit_deg": Key(float, 0.0, _num(0.0),
+                                   "flexible tether: current off above this libration (with hysteresis); the limit of "
+                                   "electric.control = libration_suppression (flexible and rigid bar) (0: never)"),
+        "libration_hysteresis_deg": Key(float, 2.0, _num(0.0),
+                                        "flexible tether: the libration switch stops controlling this far below the limit"),
+        "current_ramp_s": Key(float, 0.0, _num(0.0),
+                              "flexible tether: the current goes from off to on over this time (start, libration switch)"),
+        # current laws (current_laws.py; docs/electrical.md)
+        "control": Key(str, "standard", _choice(*LAW_NAMES), "current law: " + " | ".join(LAW_NAMES)),
+        "current_limit_A": Key(float, 0.0, _num(0.0), "current_limit: emitter current cap"),
+        "load_resistance_ohm": Key(float, 0.0, _num(0.0), "harvest: load resistor in series"),
+        "harvest_max_W": Key(float, 0.0, _num(0.0), "harvest_optimal: cap on harvested power (0: none)"),
+        "current_set_A": Key(float, 0.0, _num(0.0), "constant_current: emitter current set point"),
+        "power_set_W": Key(float, 0.0, _num(0.0), "constant_power: supply power"),
+        "sk_target_km": Key(float, None, _num(C.R_EARTH_M / 1e3, lo_open=True),
+                            "station_keeping: target semi-major axis (above the Earth's equatorial radius)"),
+        "sk_band_km": Key(float, 5.0, _num(0.0, lo_open=True), "station_keeping: half-width of the band"),
+    },
+    "simulation": {
+        "integrator": Key(str, "dop853", _registry_choice(_integrators),
+                          "dop853 | rk45 | radau (adaptive: rtol, atol) | rk4 (step_s)"),
+        "rtol": Key(float, 1e-10, _num(1e-14, 1e-2), "relative tolerance (dop853)"),
+        "atol": Key(float, 1e-6, _num(0.0, lo_open=True), "absolute tolerance (m, m/s)"),
+        "step_s": Key(float, 10.0, _num(0.0, lo_open=True), "fixed step (rk4)"),
+        "duration_days": Key(float, 5.0, _num(0.0, lo_open=True), ""),
+        "output_step_s": Key(float, 60.0, _num(0.0, lo_open=True), "time-series sampling"),
+        "stop_altitude_km": Key(float, 0.0, _num(0.0), "stop when the geodetic altitude falls below this (0: no stop; "
+                                "must be below the starting altitude)"),
+        "stop_on_tumble": Key(bool, True, None, "rigid bar: end the run when the bar passes the horizontal "
+                              "(a real tether goes slack; false follows the turning bar)"),
+        "flex_solver": Key(str, "generalized_alpha", _choice("verlet", "rk44", "generalized_alpha"),
+                           "flexible tether: exudyn solver"),
+        "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: 0.5 s implicit, the stable explicit step)"),
+        "flex_spectral_radius": Key(float, None, _num(0.0, 1.0),
+                                    "flexible tether: generalized-alpha's rho_inf (unset: 0.6 chain, 1.0 ANCF)"),
+        "flex_com_tolerance_m": Key(float, 10.0, _num(0.0),
+                                    "flexible tether: stop when the centre of mass departs from its point-mass orbit by "
+                                    "more than this plus the gravity-gradient allowance, per orbit (0: no check)"),
+        "checkpoint_every_s": Key(float, 300.0, _num(0.0), "wall time between checkpoints of a CLI run (0: none)"),
+        "output_format": Key(str, "csv", _registry_choice(_writers),
+                             "time series: csv (timeseries.csv) | parquet (timeseries.parquet)"),
+    },
+}
+
+# the model files that may fill a section, and where they are searched
+MODEL_SECTIONS = ("satellite", "tether", "electric")
+
+
+def _shipped_dir(sub: str) -> Path:
+    """The installed cases/ or models/ (packages edt_exudyn.cases and edt_exudyn.models; see
+    pyproject.toml). A folder of the same name in the working directory is not read: a case
+    of one's own is given by its path."""
+    return Path(str(resources.files(f"edt_exudyn.{sub}")))
+
+
+def shipped_cases() -> dict[str, Path]:
+    """Name -> path of every case shipped in cases/."""
+    found = {p.stem: p for p in _shipped_dir("cases").glob("*.toml")}
+    return dict(sorted(found.items(), key=lambda kv: _natural_key(kv[0])))
+
+
+def _natural_key(name):
+    import re
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
+
+
+def resolve_case_path(case: str | Path) -> Path:
+    if not isinstance(case, (str, Path)):
+        raise CaseError(repr(case), "", "a case is a shipped case name or the path of a TOML file")
+    p = Path(case)
+    if p.suffix == ".toml" or p.exists():
+        if not p.exists():
+            raise CaseError(p, "", "case file does not exist")
+        if not p.is_file():
+            raise CaseError(p, "", "is a directory, not a case file")
+        return p
+    cases = shipped_cases()
+    if str(case) not in cases:
+        names = ", ".join(cases) or "none"
+        raise CaseError(case, "", f"unknown case name (shipped cases: {names})")
+    return cases[str(case)]
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise CaseError(path, "", "file does not exist") from None
+    except IsADirectoryError:
+        raise CaseError(path, "", "is a directory, not a TOML file") from None
+    except PermissionError:
+        raise CaseError(path, "", "cannot be read (permission denied)") from None
+    except UnicodeDecodeError as exc:
+        raise CaseError(path, "", f"not valid TOML: not UTF-8 text (byte {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(path, "", f"not valid TOML: {exc}") from None
+
+
+def _find_model(name: str, case_path: Path, key: str, where=None) -> Path:
+    """The model file ``name`` beside the case file, else shipped; ``where`` names the input
+    that asked for it in the error (default: the case file)."""
+    candidates = []
+    p = Path(name)
+    if p.suffix != ".toml":
+        p = p.with_suffix(".toml")
+    candidates.append(case_path.parent / p)
+    candidates.append(_shipped_dir("models") / p)
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise CaseError(where or case_path, key, f"model file {name!r} does not exist (looked in {', '.join(str(c.parent) for c in candidates)})")
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` from ``--set``; VALUE is read as a TOML value, else as a string."""
+    if "=" not in text:
+        raise CaseError("--set", text, "expected KEY=VALUE")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key, value
+
+
+def _as_float(path, dotted, value) -> float:
+    try:
+        return float(value)
+    except OverflowError:            # an int beyond float's range, e.g. 10**400
+        raise CaseError(path, dotted, f"must be finite, got an integer of {len(str(abs(value)))} digits") from None
+
+
+def _coerce(path, dotted, spec: Key, value):
+    if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
+        value = _as_float(path, dotted, value)
+    if spec.type is list:
+        if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            raise CaseError(path, dotted, f"must be a list of numbers, got {value!r}")
+        value = [_as_float(path, dotted, v) for v in value]
+        reason = spec.check(value) if spec.check is not None else None
+        if reason:
+            raise CaseError(path, dotted, reason)
+        return value
+    if not isinstance(value, spec.type) or (spec.type is int and isinstance(value, bool)):
+        raise CaseError(path, dotted, f"must be {spec.type.__name__}, got {type(value).__name__} {value!r}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise CaseError(path, dotted, f"must be finite, got {value}")
+    if spec.check is not None:
+        reason = spec.check(value)
+        if reason:
+            raise CaseError(path, dotted, reason)
+    return value
+
+
+def _merge_section(path, section: str, given: dict, into: dict):
+    if not isinstance(given, dict):
+        raise CaseError(path, section, "must be a table")
+    keys = SCHEMA[section]
+    for k, v in given.items():
+        dotted = f"{section}.{k}"
+        if k not in keys:
+            raise CaseError(path, dotted, f"unknown key (known keys of [{section}]: {', '.join(keys)})")
+        into[section][k] = _coerce(path, dotted, keys[k], v)
+
+
+# Case units -> SI, by the unit suffix of a key: the typed sections expose `inclination_rad`
+# for `inclination_deg`, `duration_s` for `duration_days`. Longest suffix first.
+SI_SUFFIXES = (("_deg_s", "_rad_s", math.pi / 180.0), ("_km", "_m", 1e3), ("_deg", "_rad", math.pi / 180.0),
+               ("_days", "_s", C.SECONDS_PER_DAY))
+
+
+def si_name(key: str) -> tuple[str, float]:
+    """(attribute name, factor to SI) of a schema key."""
+    for suffix, si_suffix, factor in SI_SUFFIXES:
+        if key.endswith(suffix):
+            return key[: -len(suffix)] + si_suffix, factor
+    return key, 1.0
+
+
+# The unit of a key, by its name's suffix: the case's units (the outputs name their columns the
+# same way: unit tokens after the quantity, the first over the rest). Longest suffix first; a
+# moment of inertia is the one product of units.
+UNIT_SUFFIXES = (("inertia_kg_m2", "kg m^2"), ("_A_m2_K2", "A/(m^2 K^2)"), ("_kg_m2", "kg/m^2"),
+                 ("_kg_m3", "kg/m^3"), ("_S_m", "S/m"), ("_deg_s", "deg/s"), ("_days", "days"), ("_deg", "deg"),
+                 ("_km", "km"), ("_kg", "kg"), ("_Pa", "Pa"), ("_ohm", "ohm"), ("_eV", "eV"), ("_sfu", "sfu"),
+                 ("_m", "m"), ("_s", "s"), ("_V", "V"), ("_W", "W"), ("_A", "A"), ("_K", "K"))
+
+
+def unit_of(key: str) -> str:
+    """The unit of a schema key from its name's suffix ('' for a number without one)."""
+    for suffix, unit in UNIT_SUFFIXES:
+        if key.endswith(suffix):
+            return unit
+    return ""
+
+
+def _to_si(value, factor):
+    if value is None or factor == 1.0 or isinstance(value, bool):
+        return value
+    if isinstance(value, list):
+        return tuple(v * factor for v in value)
+    return value * factor
+
+
+# fields of a section that are not a schema key, or a key's value resolved: (SI name, type, meaning);
+# case_codegen.py writes them into the section's class
+DERIVED_FIELDS = {
+    "orbit": (("semi_major_axis_m", float, "the semi-major axis, from whichever orbit-size description the case uses"),
+              ("eccentricity", float, "the eccentricity, from whichever orbit-size description the case uses"),
+              ("perigee_radius_m", float, "the perigee radius a (1 - e)")),
+}
+
+
+def _section(section: str, raw: dict):
+    si: dict[str, Any] = {}
+    for k, v in raw.items():
+        name, factor = si_name(k)
+        si[name] = tuple(v) if isinstance(v, list) else _to_si(v, factor)
+    if section == "orbit":
+        # the resolved orbit size, whichever of the three descriptions the case used
+        si["semi_major_axis_m"], si["eccentricity"] = orbit_shape_m(raw)
+        si["perigee_radius_m"] = si["semi_major_axis_m"] * (1.0 - si["eccentricity"])
+    return SECTION_TYPES[section](**si)
+
+
+@dataclass(frozen=True)
+class Case(CaseSections):
+    """A validated case.
+
+    Read it through its typed, frozen sections in SI (``case.orbit.inclination_rad``,
+    ``case.simulation.duration_s``, ``case.tether.length_m``; their classes are generated from
+    ``SCHEMA`` into case_sections.py, so a type checker sees them), built once from ``values``
+    (``values[section][key]`` in the case file's units, every default filled in, as written
+    to summary.json). ``case["section.key"]`` reads a raw value in case units.
+    """
+
+    name: str
+    path: Path
+    values: dict = field(repr=False)
+    overrides: tuple = ()
+    # set by __post_init__ from values, as the sections (CaseSections) are
+    epoch: _dt.datetime = field(init=False, repr=False, compare=False)
+    epoch_jd: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        for section, raw in self.values.items():
+            object.__setattr__(self, section, _section(section, raw))
+        object.__setattr__(self, "epoch", _parse_epoch(self.path, self.values["case"]["epoch"]))
+        object.__setattr__(self, "epoch_jd", julian_date(self.epoch))
+
+    def __getitem__(self, dotted: str):
+        section, key = dotted.split(".", 1)
+        return self.values[section][key]
+
+    @property
+    def tether_geometry(self):
+        """The tether's cross section, bare length and conductivity (electrical.TetherGeometry)."""
+        from edt_exudyn.physics.electrical import TetherGeometry
+        t = self.tether
+        if t.cross_section == "tape":
+            return TetherGeometry.tape(t.width_m, t.thickness_m, t.length_m, t.conductivity_S_m)
+        return TetherGeometry.round(t.radius_m, t.length_m, t.conductivity_S_m)
+
+    @property
+    def tether_total_length_m(self) -> float:
+        """Bare plus insulated length."""
+        return self.tether.length_m + self.electric.insulated_length_m
+
+    @property
+    def tether_drag_width_m(self) -> float:
+        """Width of the tether's projected area for drag: the tape width or the diameter."""
+        t = self.tether
+        return t.width_m if t.cross_section == "tape" else 2.0 * t.radius_m
+
+    @property
+    def needs_environment(self) -> bool:
+        """B, N0 and rho are needed: for the outputs or a switched-on force term that declares it
+        (forces.ForceTerm.needs_environment)."""
+        return _needs_environment(self.values)
+
+    def to_dict(self) -> dict:
+        return copy.deepcopy(self.values)
+
+
+def julian_date(t: _dt.datetime) -> float:
+    t = t.astimezone(_dt.timezone.utc).replace(tzinfo=None)
+    j2000 = _dt.datetime(2000, 1, 1, 12, 0, 0)
+    return C.JD_J2000 + (t - j2000).total_seconds() / C.SECONDS_PER_DAY
+
+
+def _parse_epoch(path, text) -> _dt.datetime:
+    try:
+        t = _dt.datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        raise CaseError(path, "case.epoch", f"not an ISO 8601 time: {text!r}") from None
+    if t.tzinfo is None:
+        t = t.replace(tzinfo=_dt.timezone.utc)
+    try:
+        t.astimezone(_dt.timezone.utc)
+    except OverflowError:            # year 1 or 9999 with an offset: outside datetime's range in UTC
+        raise CaseError(path, "case.epoch", f"{text!r} is outside the years 1-9999 in UTC") from None
+    return t
+
+
+def orbit_shape_m(orbit: dict) -> tuple[float, float]:
+    """(a in m, e) from whichever of the three orbit-size descriptions the case uses."""
+    if orbit.get("perigee_altitude_km") is not None:
+        rp = C.R_EARTH_M + orbit["perigee_altitude_km"] * 1e3
+        ra = C.R_EARTH_M + orbit["apogee_altitude_km"] * 1e3
+        return 0.5 * (rp + ra), (ra - rp) / (ra + rp)
+    if orbit.get("semi_major_axis_km") is not None:
+        return orbit["semi_major_axis_km"] * 1e3, orbit["eccentricity"]
+    return C.R_EARTH_M + orbit["altitude_km"] * 1e3, orbit["eccentricity"]
+
+
+def _check_orbit(path, orbit: dict):
+    given = [k for k in ("altitude_km", "semi_major_axis_km") if orbit.get(k) is not None]
+    pa = orbit.get("perigee_altitude_km") is not None, orbit.get("apogee_altitude_km") is not None
+    if any(pa):
+        if not all(pa):
+            raise CaseError(path, "orbit.apogee_altitude_km" if pa[0] else "orbit.perigee_altitude_km",
+                            "perigee_altitude_km and apogee_altitude_km go together")
+        given.append("perigee_altitude_km")
+        if orbit["apogee_altitude_km"] < orbit["perigee_altitude_km"]:
+            raise CaseError(path, "orbit.apogee_altitude_km", "must be >= orbit.perigee_altitude_km")
+    if len(given) != 1:
+        raise CaseError(path, "orbit", "give exactly one of altitude_km, semi_major_axis_km, "
+                        f"or perigee_altitude_km + apogee_altitude_km (got {', '.join(given) or 'none'})")
+    a, e = orbit_shape_m(orbit)
+    if not 0.0 <= e < 1.0:
+        raise CaseError(path, "orbit.eccentricity", f"must be in [0, 1), got {e}")
+    perigee_alt_km = (a * (1 - e) - C.R_EARTH_M) / 1e3
+    if perigee_alt_km <= 0.0:
+        raise CaseError(path, f"orbit.{given[0]}", f"perigee is below the Earth's surface ({perigee_alt_km:.1f} km altitude)")
+
+
+def start_altitude_m(orbit: dict) -> float:
+    """The geodetic (WGS-84) altitude of the orbit's starting point, as the run's altitude stop
+    sees it at t = 0 (the ellipsoid is symmetric about the z axis, so the Earth's rotation angle
+    does not enter)."""
+    from edt_exudyn.physics.kernels.frames import geodetic_from_ecef
+    a, e = orbit_shape_m(orbit)
+    nu = math.radians(orbit["ta_deg"])
+    r = a * (1.0 - e * e) / (1.0 + e * math.cos(nu))
+    z = r * math.sin(math.radians(orbit["inclination_deg"])) * math.sin(math.radians(orbit["argp_deg"]) + nu)
+    height = getattr(geodetic_from_ecef, "py_func", geodetic_from_ecef)     # plain Python: nothing to compile
+    return height(math.sqrt(max(r * r - z * z, 0.0)), 0.0, z, C.WGS84_A_M, C.WGS84_F)[2]
+
+
+def _check_stop_altitude(path, values: dict):
+    """A stop altitude at or above the starting point would end the run at its first step (a
+    "deorbit" of 0 days)."""
+    stop_km = values["simulation"]["stop_altitude_km"]
+    if stop_km > 0.0:
+        start_km = start_altitude_m(values["orbit"]) / 1e3
+        if stop_km >= start_km:
+            raise CaseError(path, "simulation.stop_altitude_km", f"must be below the starting altitude "
+                            f"({start_km:.6g} km geodetic), got {stop_km:g}: the run would stop at once")
+
+
+MOON_DISTANCE_M = 384_400e3     # mean Earth-Moon distance: no geocentric orbit of this model reaches it
+MAX_RK4_STEPS = 1e10            # fixed steps in one run: beyond this a run would take days
+
+
+def _override_item(o):
+    if isinstance(o, str):
+        return parse_override(o)
+    if not isinstance(o, (tuple, list)) or len(o) != 2 or not isinstance(o[0], str):
+        raise CaseError("overrides", repr(o), "an override is \"section.key=value\" or a (key, value) pair")
+    return tuple(o)
+
+
+def _check_bounds(path, values: dict):
+    """Upper bounds from the physics and the cross-key limits of a run that could not finish."""
+    o, sim, t = values["orbit"], values["simulation"], values["tether"]
+    a, e = orbit_shape_m(o)
+    size_key = next((f"orbit.{k}" for k in ("altitude_km", "semi_major_axis_km", "apogee_altitude_km")
+                     if o.get(k) is not None), "orbit")
+    if a * (1.0 + e) >= MOON_DISTANCE_M:
+        raise CaseError(path, size_key, f"apogee radius {a * (1 + e) / 1e3:.6g} km is beyond the Moon "
+                        f"({MOON_DISTANCE_M / 1e3:.0f} km): not an Earth orbit this model describes")
+    if t["enabled"]:
+        length = t["length_m"] + values["electric"]["insulated_length_m"]
+        perigee_alt = a * (1.0 - e) - C.R_EARTH_M
+        if length >= perigee_alt:
+            raise CaseError(path, "tether.length_m", f"the tether ({length:.6g} m with the insulated part) reaches "
+                            f"below the surface from the perigee altitude ({perigee_alt:.6g} m)")
+    duration_s = sim["duration_days"] * C.SECONDS_PER_DAY
+    # an output step longer than the run is fine: the series holds the start and the final row
+    if sim["integrator"] == "rk4":
+        steps = duration_s / sim["step_s"]
+        if steps > MAX_RK4_STEPS or duration_s + sim["step_s"] == duration_s:
+            raise CaseError(path, "simulation.step_s", f"{steps:.3g} fixed steps over the duration (at most "
+                            f"{MAX_RK4_STEPS:.0e}; a step below the time's resolution never advances): use a larger step")
+    env = values["environment"]
+    if _needs_environment(values) and env["magnetic"] in ("igrf", "dipole", "eccentric_dipole"):
+        from edt_exudyn.physics.magnetic import igrf_coefficients
+        times = igrf_coefficients()[0]
+        jd = julian_date(_parse_epoch(path, values["case"]["epoch"]))
+        if not times[0] <= jd <= times[-1]:
+            raise CaseError(path, "case.epoch", f"{values['case']['epoch']} is outside the IGRF coefficients "
+                            f"(JD {times[0]:.1f} to {times[-1]:.1f}, 1900 to 2030), which every magnetic model uses")
+
+
+def _needs_environment(values: dict) -> bool:
+    """The environment tables are needed: environment.enabled, or a switched-on force term declares it."""
+    from edt_exudyn.engine.forces import needs_environment
+    return values["environment"]["enabled"] or needs_environment(values["perturbations"])
+
+
+def _check_flexible(path, values: dict):
+    """Cross-key checks of the flexible tether's end bodies."""
+    t = values["tether"]
+    for key, offset in (("satellite.tether_attachment_m", values["satellite"]["tether_attachment_m"]),
+                        ("tether.end_attachment_m", t["end_attachment_m"])):
+        # the end bodies are compact next to the tether: an arm as long as half of it is not a body
+        if math.hypot(*offset) >= 0.5 * t["length_m"]:
+            raise CaseError(path, key, f"|{offset}| m must be below half the tether length "
+                            f"({0.5 * t['length_m']:g} m): an attachment point on the body, not beyond it")
+    if t["attitude"] == "ancf" and values["simulation"]["flex_solver"] != "generalized_alpha":
+        for key, offset in (("satellite.tether_attachment_m", values["satellite"]["tether_attachment_m"]),
+                            ("tether.end_attachment_m", t["end_attachment_m"])):
+            if any(offset):
+                raise CaseError(path, key, "must be [0, 0, 0] with tether.attitude = 'ancf' and an explicit "
+                                "simulation.flex_solver (the offset joins a rigid body to the cable with a "
+                                "constraint, which only generalized_alpha solves)")
+
+
+def _check_current_law(path, values: dict):
+    """Cross-key checks of electric.control and tether.type (current_laws.py)."""
+    e, t = values["electric"], values["tether"]
+    law = e["control"]
+    for key in LAWS[law].positive:      # what the law's registry entry declares
+        # a bare-photovoltaic tether's own cells are the station-keeping supply
+        if not e[key] > 0.0 and not (key == "supply_power_W" and t["type"] == "bpt"):
+            raise CaseError(path, f"electric.{key}", f"must be > 0 with electric.control = {law!r}")
+    for key in LAWS[law].required:
+        if e[key] is None:
+            raise CaseError(path, f"electric.{key}", f"must be set with electric.control = {law!r}")
+    # electric.mode is what the hardware does: active drives the current against the motional
+    # EMF with a power supply (thrust), which a passive system cannot
+    supplied = e["supply_power_W"] > 0.0 or law == "constant_power" or t["type"] == "bpt"
+    if e["mode"] == "active" and not supplied:
+        raise CaseError(path, "electric.mode", "'active' needs a power supply (electric.supply_power_W > 0, "
+                        "electric.control = 'constant_power', or tether.type = 'bpt')")
+    if e["mode"] == "passive" and law == "station_keeping":
+        raise CaseError(path, "electric.mode", "'station_keeping' thrusts: it needs electric.mode = 'active'")
+    from edt_exudyn.engine.attitude import ATTITUDES
+    model = ATTITUDES[t["attitude"]]          # what the attitude model declares
+    if law == "libration_suppression" and not model.librates:
+        raise CaseError(path, "electric.control", f"'libration_suppression' needs a libration state "
+                        f"(tether.attitude = {' | '.join(n for n, m in ATTITUDES.items() if m.librates)}), "
+                        f"got {t['attitude']!r}")
+    if t["type"] == "lwt" and model.segment_wise_current:
+        # the straight LWT has a closed form; on a curved tether the short-circuit plateau of a
+        # long emitting tether is not resolvable by shooting (docs/electrical.md, "Curved tether")
+        straight = " | ".join(n for n, m in ATTITUDES.items() if not m.segment_wise_current)
+        raise CaseError(path, "tether.type", f"'lwt' runs with tether.attitude = {straight}, got "
+                        f"{t['attitude']!r}: the flexible tether and the rigid bar's torque use the segment-wise "
+                        "solver, which cannot resolve the short-circuit plateau of a long emitting tether (its tip "
+                        "bias is 1 to round-off)")
+    if t["type"] == "lwt" and law != "standard":
+        raise CaseError(path, "electric.control", "a low-work-function tether has no emitter to control: "
+                        f"only 'standard', got {law!r}")
+    if t["type"] == "bpt":
+        if not t["pv_power_W"] > 0.0:
+            raise CaseError(path, "tether.pv_power_W", "must be > 0 with tether.type = 'bpt'")
+        if law not in ("standard", "constant_current", "station_keeping"):
+            raise CaseError(path, "electric.control", "a bare-photovoltaic tether takes 'standard', "
+                            f"'constant_current' or 'station_keeping', got {law!r}")
+
+
+def load_case(case: str | Path, overrides: dict | list | tuple = ()) -> Case:
+    """Load, merge (models, then the case, then ``overrides``) and validate a case.
+
+    ``case`` is a path to a TOML file or the name of a shipped case; ``overrides`` is a
+    mapping or a sequence of ``"section.key=value"`` strings (as ``--set`` takes them).
+    Raises :class:`~edt_exudyn.errors.CaseError` naming the file, the key and the reason.
+    """
+    path = resolve_case_path(case)
+    raw = _hoist_top_level(path, _read_toml(path))
+    values: dict[str, dict[str, Any]] = {s: {k: copy.deepcopy(spec.default) for k, spec in keys.items()}
+                                         for s, keys in SCHEMA.items()}
+    items = _override_items(overrides)
+    # a model named by an override takes the place of the case's model (its values, then the
+    # case's own keys, then the other overrides): recorded and never merged, it would describe
+    # hardware that never ran
+    chosen = {dotted.split(".", 1)[0]: value for dotted, value in items
+              if dotted.count(".") == 1 and dotted.endswith(".model") and dotted.split(".", 1)[0] in MODEL_SECTIONS}
+    _merge_models(path, raw, chosen, values)        # first, so that the case's own keys override them
+    for section, given in raw.items():
+        _merge_section(path, section, given, values)
+    _apply_overrides(items, values)
+    _check_values(path, values)
+    return Case(name=path.stem, path=path, values=values, overrides=tuple(f"{k}={v}" for k, v in items))
+
+
+def _hoist_top_level(path, raw: dict) -> dict:
+    """The case file's top-level keys (description, epoch) moved into its [case] section."""
+    for top in list(raw):
+        if top in SCHEMA["case"]:
+            raw.setdefault("case", {})
+            if not isinstance(raw["case"], dict):
+                raise CaseError(path, "case", "must be a table")
+            raw["case"][top] = raw.pop(top)
+        elif top not in SCHEMA:
+            raise CaseError(path, top, f"unknown section (known: {', '.join(SCHEMA)})")
+    return raw
+
+
+def _override_items(overrides) -> list:
+    """(dotted key, value) pairs of a mapping, a "section.key=value" string or a list of them."""
+    if isinstance(overrides, str):
+        overrides = [overrides]      # one "section.key=value", not a sequence of characters
+    if isinstance(overrides, dict):
+        return [_override_item(o) for o in overrides.items()]
+    if isinstance(overrides, (list, tuple)):
+        return [_override_item(o) for o in overrides]
+    raise CaseError("overrides", repr(overrides)[:80], "must be a mapping, a \"section.key=value\" string "
+                    "or a list of them")
+
+
+def _merge_models(path, raw: dict, chosen: dict, values: dict):
+    """Merge the model file each model section names (or the override ``chosen`` for it)."""
+    for section in MODEL_SECTIONS:
+        name = raw.get(section, {}).get("model", "") if isinstance(raw.get(section), dict) else ""
+        source: str | Path = path
+        if section in chosen:
+            name, source = chosen[section], "--set"
+        if not name:
+            continue
+        _coerce(source, f"{section}.model", SCHEMA[section]["model"], name)
+        mpath = _find_model(name, path, f"{section}.model", source)
+        for msec, mvals in _read_toml(mpath).items():
+            if msec not in MODEL_SECTIONS:
+                raise CaseError(mpath, msec, f"a model file may only hold [{'], ['.join(MODEL_SECTIONS)}]")
+            _merge_section(mpath, msec, mvals, values)
+
+
+def _apply_overrides(items: list, values: dict):
+    """Merge the ``--set`` pairs; one that sizes the orbit replaces the file's other size keys."""
+    size_keys = ("altitude_km", "semi_major_axis_km", "perigee_altitude_km", "apogee_altitude_km")
+    for dotted, value in items:
+        if dotted.startswith("orbit.") and dotted[6:] in size_keys:
+            # an override describes the orbit size anew: the file's other description gives way
+            pair = ("perigee_altitude_km", "apogee_altitude_km")
+            for k in size_keys:
+                if k != dotted[6:] and not (dotted[6:] in pair and k in pair):
+                    values["orbit"][k] = None
+        if "." not in dotted:
+            raise CaseError("--set", dotted, "expected section.key")
+        section, key = dotted.split(".", 1)
+        if section not in SCHEMA:
+            raise CaseError("--set", dotted, f"unknown section (known: {', '.join(SCHEMA)})")
+        _merge_section("--set", section, {key: value}, values)
+
+
+def _check_values(path, values: dict):
+    """The cross-key checks of a merged case (each key's own check ran as it was merged)."""
+    _check_orbit(path, values["orbit"])
+    _parse_epoch(path, values["case"]["epoch"])
+    if len(values["environment"]["ap_3h"]) != 8:
+        raise CaseError(path, "environment.ap_3h", "must hold eight 3-hourly values")
+    if not all(isinstance(a, (int, float)) and 0.0 <= a <= 400.0 for a in values["environment"]["ap_3h"]):
+        raise CaseError(path, "environment.ap_3h", "each value must be within [0, 400] (ap's definition), "
+                        f"got {values['environment']['ap_3h']}")
+    p = values["perturbations"]
+    if p["gravity"] == "harmonics" and p["gravity_order"] > p["gravity_degree"]:
+        raise CaseError(path, "perturbations.gravity_order", "must be <= perturbations.gravity_degree")
+    if values["simulation"]["stop_altitude_km"] < 0.0:
+        raise CaseError(path, "simulation.stop_altitude_km", "must be >= 0")
+    _check_stop_altitude(path, values)
+    from edt_exudyn.engine.attitude import ATTITUDES
+    from edt_exudyn.engine.forces import check_terms
+    check_terms(path, values, ATTITUDES[values["tether"]["attitude"]].flexible)   # what each term declares
+    if ATTITUDES[values["tether"]["attitude"]].needs_tether and not values["tether"]["enabled"]:
+        raise CaseError(path, "tether.attitude", f"{values['tether']['attitude']!r} needs a tether (tether.model)")
+    if values["tether"]["attitude"] == "rigid_bar":
+        _check_rigid_bar(path, values)
+    _check_current_law(path, values)
+    _check_flexible(path, values)
+    _check_bounds(path, values)
+
+
+def _check_rigid_bar(path, values: dict):
+    """The rigid bar's mass split and its libration law."""
+    t = values["tether"]
+    area = t["width_m"] * t["thickness_m"] if t["cross_section"] == "tape" else math.pi * t["radius_m"] ** 2
+    m_tether = t["density_kg_m3"] * area * (t["length_m"] + values["electric"]["insulated_length_m"])
+    if not values["satellite"]["mass_kg"] > m_tether + t["end_mass_kg"]:
+        raise CaseError(path, "tether.end_mass_kg", f"satellite.mass_kg ({values['satellite']['mass_kg']:g} kg, the "
+                        f"whole system) must exceed the tether ({m_tether:.3g} kg) plus the end mass")
+    e = values["electric"]
+    if e["libration_limit_deg"] > 0.0 and e["control"] != "libration_suppression":
+        raise CaseError(path, "electric.libration_limit_deg", "on the rigid bar the libration law is "
+                        "electric.control = \"libration_suppression\" (the on/off law with hysteresis needs the "
+                        "flexible tether's controller state)")

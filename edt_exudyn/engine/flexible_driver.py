@@ -1,0 +1,333 @@
+"""The flexible tether as a run mode: ``tether.attitude = "lumped_mass" | "ancf"``.
+
+``run_flexible(ctx, y0)`` (ctx: the run's context.RunContext) builds the exudyn system from the
+case (model.py) into a :class:`FlexibleStepper` (solve.TetherStepper with the libration switch,
+control.py, and the bodies' torques, bodies.py, evaluated at every step), runs it through the
+one run driver (run_driver.drive: chunks, stops, interrupts, streaming, checkpoints, messages)
+and returns a :class:`~edt_exudyn.engine.status.Trajectory` (``t_s``, ``y`` the centre-of-mass state,
+``status``, ``message``, ``nfev``, ``wall_s``, ``columns``, ``arrays`` saved as nodes.npz,
+``details`` the solve.TetherRun).
+
+Solver (``simulation.flex_solver``, default ``generalized_alpha``): implicit at
+``simulation.flex_step_s`` (0: 0.5 s; explicit solvers: 0 is the stable step) with spectral radius
+``simulation.flex_spectral_radius`` (unset: 0.6 for the chain, 1.0 for ANCF, solve.py), full Newton; the chain is tension-only under every
+solver (tension.py). The run is sampled every ``simulation.output_step_s``, shortened if needed so
+that the samples end at the duration; ``simulation.stop_altitude_km`` (and the models' floor) is
+checked on the centre of mass at every output step (``FlexibleStepper.checks``). Ctrl-C ends the
+run cleanly with what was computed.
+
+Start: straight along the local vertical (or at the initial libration angles), pre-stretched and
+turning with the orbit; ``electric.current_ramp_s`` ramps the current from zero so that the
+Lorentz load does not hit the tether at once (a sudden load overshoots the static bow about
+twofold, and without lateral damping, ``tether.lateral_damping_ratio``, the string modes it
+excites never decay); ``tether.initial_shape = "equilibrium"`` starts from the static bow instead
+(statics.py).
+
+Guards: besides solve.py's strain and stretch bounds, the tether's internal energy (kinetic
+relative to the centre of mass plus elastic) is checked at every output step against
+``ENERGY_BOUND`` times I n^2 (I the moment of inertia about the centre of mass, n the orbit
+rate): a rigid tether librating in the gravity-gradient well, even at the tumbling limit
+(libration energy 3/2), has a relative kinetic energy of at most 1/2 I ((1 + sqrt 3) n)^2 =
+3.7 I n^2, and its elastic energy at the gravity-gradient tension is ~1e-6 I n^2. Above the
+bound the run stops as STATUS_UNPHYSICAL (the row that passed it is not kept).
+
+Streaming and checkpoints (``on_rows``, ``checkpoint``, ``resume``: simulation.run_case with a
+checkpoint.RunStream): the rows are handed on in chunks of about ``FLUSH_WALL_S`` of wall time
+as the run goes, and at each chunk a checkpoint is written when due (run_driver.drive), holding
+the exudyn solver state at the last output sample (solve.TetherStepper.solver_state), the loads'
+state (current switch, OML warm start), the libration switch's state (current factor, hysteresis
+mode, duty sums) and the nodes.npz arrays so far; the environment tables' windows are functions of the time, rebuilt on resume. A
+resumed generalized-alpha run repeats the uninterrupted one bit for bit from most rows, and
+within round-off (~1e-14 of the orbit radius) from others (tests/test_resume.py).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from edt_exudyn.physics.kernels.forces import geodetic_position
+from edt_exudyn.physics.kernels.layout import BLK_FORCE, FORCE_GMST0, FORCE_OMEGA
+from edt_exudyn.physics.kernels.status import STATUS_ALTITUDE, STATUS_OML_FAILED, STATUS_UNPHYSICAL
+from edt_exudyn.engine.run_driver import StopAltitude, drive
+from edt_exudyn.physics.kernels.tether_loads import D_IAV, D_LSTAR, L_ENERGY, L_MEAN_MOTION, S_CURRENT_ON
+from edt_exudyn.engine.status import Trajectory, message as status_message
+from edt_exudyn.physics.tether.columns import flexible_columns, node_arrays
+from edt_exudyn.physics.tether.consistency import ComConsistency
+from edt_exudyn.physics.tether.control import LibrationSwitch, amplitude_of_energy_deg
+from edt_exudyn.physics.tether.model import build_case_system
+from edt_exudyn.engine.flexible_solver import TetherStepper
+
+ENERGY_BOUND = 50.0      # internal energy / (I n^2) beyond which a run is unphysical (module docstring)
+FLUSH_WALL_S = 1.0       # wall time between streamed chunks of rows
+SWITCH_FIELDS = ("factor", "t_prev", "sums", "state", "measure", "_last")
+
+
+@dataclasses.dataclass
+class FlexibleTrajectory(Trajectory):
+    """status.Trajectory with ``run`` (the solve.TetherRun, also ``details``) and ``consistency``
+    (the consistency.ComConsistency that checked the run, None when off: its max_deviation_m)."""
+
+    consistency: object = None
+
+    @property
+    def run(self):
+        return self.details
+
+
+def internal_energy_ratio(x, v, mass, tension_N, element_length_m, axial_stiffness_N, mean_motion):
+    """(kinetic energy relative to the centre of mass + elastic energy) / (I n^2) of load points
+    x, v (n, 3) with masses (n,) and element tensions (N), I = sum m |x - x_c|^2."""
+    m = mass / mass.sum()
+    xc, vc = m @ x, m @ v
+    inertia = float(mass @ np.einsum("ij,ij->i", x - xc, x - xc))
+    kinetic = 0.5 * float(mass @ np.einsum("ij,ij->i", v - vc, v - vc))
+    elastic = 0.5 * element_length_m / axial_stiffness_N * float(np.sum(np.square(tension_N)))
+    return (kinetic + elastic) / (inertia * mean_motion ** 2)
+
+
+def _rows(run, i, j):
+    """The TetherRun of samples i..j-1 of ``run``."""
+    rows = run.time_s.size
+    return dataclasses.replace(run, **{f.name: getattr(run, f.name)[i:j] for f in dataclasses.fields(run)
+                                       if isinstance(getattr(run, f.name), np.ndarray)
+                                       and getattr(run, f.name).ndim and getattr(run, f.name).shape[0] == rows})
+
+
+def _concatenate(parts):
+    """Row-wise concatenation of dicts of arrays (0-d entries, the same in every part, kept once)."""
+    return {k: (np.concatenate([p[k] for p in parts]) if np.ndim(v) else v) for k, v in parts[0].items()}
+
+
+def _check_explicit_step(case, tether, solver, step_s):
+    """An explicit solver beyond its stable step diverges within steps (RK44 at the implicit
+    0.5 s ended in a NaN LinAlgError): refuse the case's step, naming the stable one."""
+    if solver == "generalized_alpha" or step_s is None:
+        return
+    from edt_exudyn.errors import CaseError
+    from edt_exudyn.engine.flexible_solver import stable_step_s
+    stable = stable_step_s(tether, solver)
+    if step_s > stable:
+        raise CaseError(case.path, "simulation.flex_step_s",
+                        f"{step_s:g} s is above the stable step of the explicit solver {solver!r} for this tether "
+                        f"({stable:.3g} s, from its highest axial frequency): use 0 (the stable step), a smaller "
+                        "step, or simulation.flex_solver = \"generalized_alpha\"")
+
+
+def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, step_s=None,
+                 duration_s=None, output_step_s=None, on_rows=None, checkpoint=None, resume=None,
+                 **solver_options):
+    """Run a case with the flexible tether; returns a ``FlexibleTrajectory``: a
+    :class:`FlexibleStepper` through run_driver.drive.
+
+    ``ctx`` the run's context.RunContext (context.build_context(case): the case, its blocks, the
+    environment tables that grow with the run, the floor), ``y0`` (6,) the centre of mass's initial
+    inertial state, ``progress(t_s)`` after every chunk of steps. solver, step_s, duration_s,
+    output_step_s override the case's simulation.flex_solver, flex_step_s, duration_days and
+    output_step_s (benchmarks); solver_options go to solve.TetherStepper (spectral_radius,
+    modified_newton). Below ``ctx.floor_m`` (the surface or the environment tables' floor) the run
+    stops as an impact.
+
+    ``on_rows(t_rows, y_rows, columns)`` takes the rows in chunks as they are computed (the
+    returned trajectory then holds only this call's rows), ``checkpoint(state, now)`` a state
+    that ``resume`` continues from (module docstring).
+    """
+    stop = StopAltitude.of(ctx.case.simulation, ctx.floor_m)
+    stepper = FlexibleStepper(ctx, y0, stop.threshold_m, exact_fields=exact_fields, solver=solver, step_s=step_s,
+                              duration_s=duration_s, output_step_s=output_step_s, resume=resume,
+                              streaming=on_rows is not None, **solver_options)
+    return drive(stepper, stepper.end_s, stop, tables=ctx.tables, progress=progress, on_rows=on_rows,
+                 checkpoint=checkpoint)
+
+
+def _solve_options(sim, solver, step_s, duration_s, output_step_s, options):
+    """The case's simulation section with the caller's overrides: (duration, output step, options)."""
+    options = dict(options, solver=sim.flex_solver if solver is None else solver)
+    if step_s is None:
+        step_s = sim.flex_step_s if sim.flex_step_s > 0.0 else None
+    options["step_s"] = step_s
+    if sim.flex_spectral_radius is not None:       # unset: solve.TetherStepper's per discretisation
+        options.setdefault("spectral_radius", sim.flex_spectral_radius)
+    duration_s = sim.duration_s if duration_s is None else duration_s
+    output_step_s = sim.output_step_s if output_step_s is None else output_step_s
+    # uniform samples that end at the duration: the step shrinks to duration / ceil(duration / step)
+    return duration_s, duration_s / math.ceil(duration_s / output_step_s - 1e-9), options
+
+
+class FlexibleStepper(TetherStepper):
+    """The flexible tether's run_driver.Stepper: solve.TetherStepper over the case's exudyn
+    system (model.build_case_system) with the libration switch (control.py) as a step hook.
+
+    Its per-sample ``checks`` (solve.TetherStepper), in order: :meth:`measure` (the libration
+    switch's measure and the logged current, duty and energy: never a stop), then the OML solve
+    (:meth:`check_oml`), the internal-energy bound (:meth:`check_energy`) and the stop altitude
+    on the centre of mass (:meth:`check_altitude`). A further check is one more entry in the list.
+    Rows are handed on with the model's columns (columns.py) and nodes.npz arrays; a checkpoint
+    holds the solver state, the loads' and the switch's state and the arrays so far (module
+    docstring), taken at every output sample when ``streaming``.
+    """
+
+    flush_wall_s = FLUSH_WALL_S
+
+    def __init__(self, ctx, y0, threshold_m, *, exact_fields=False, solver=None, step_s=None, duration_s=None,
+                 output_step_s=None, resume=None, streaming=False, **solver_options):
+        case, blocks, tables = ctx.case, ctx.blocks, ctx.tables
+        duration_s, self.dt, options = _solve_options(case.simulation, solver, step_s, duration_s, output_step_s,
+                                                      solver_options)
+        self.model, mbs, handles, loads = build_case_system(case, blocks, np.asarray(y0, dtype=float)[:6],
+                                                            exact_fields=exact_fields, tables=tables)
+        _check_explicit_step(case, handles.model, options["solver"], options["step_s"])
+        self.loads, self.threshold_m, self.fb, self.streaming = loads, threshold_m, blocks[BLK_FORCE], streaming
+        e = case.electric
+        switch = self.switch = LibrationSwitch(loads, e.libration_limit_rad, e.libration_hysteresis_rad,
+                                               e.current_ramp_s)
+        self.resumed_calls, solver_resume = 0, None
+        self.nodes, self.columns, self.snapshot, self.windowed = [], [], None, None
+        if resume is not None:
+            solver_resume = self._restore(resume)
+        k0 = 0 if solver_resume is None else int(solver_resume["k"])
+        if tables is not None:
+            loads.blocks = tables.update(k0 * self.dt, loads.blocks, (k0 + 1) * self.dt)[0]
+        self.log = {"current_on": [], "duty": [], "energy": []}
+        super().__init__(mbs, handles, duration_s, self.dt, step_hooks=(switch,) if switch.enabled else (),
+                         resume=solver_resume, stop_on_error=True, **options)
+        tolerance_m = case.simulation.flex_com_tolerance_m
+        self.com_check = ComConsistency(blocks, self.model, loads, tolerance_m) if tolerance_m > 0 else None
+        self.checks = [self.measure, self.check_oml, self.check_energy, self.check_consistency, self.check_altitude]
+
+    def _restore(self, resume):
+        """The loads and the switch as they were at the checkpoint; the solver's part of it."""
+        self.loads.state[:] = resume["loads_state"]
+        for name in SWITCH_FIELDS:
+            value = resume["switch_" + name]
+            setattr(self.switch, name, tuple(value.tolist()) if name == "_last" else
+                    (float(value) if np.ndim(value) == 0 else np.array(value)))
+        self.rows_sent = 1          # a resumed run's first sample is the checkpoint's row
+        self.nodes.append({k[len("nodes_"):]: v for k, v in resume.items() if k.startswith("nodes_")})
+        solver_resume = {k[len("solver_"):]: v for k, v in resume.items() if k.startswith("solver_")}
+        self.resumed_calls = int(solver_resume["load_calls"])
+        return solver_resume
+
+    def window(self, tables):
+        # the environment tables grow with the run: at each output sample, cover the next output step
+        if self.done == 0 and self.windowed != self.k:
+            self.windowed = self.k
+            t_s = self.k * self.dt
+            self.loads.blocks = tables.update(t_s, self.loads.blocks, t_s + self.dt)[0]
+        return math.inf
+
+    def measure(self, sample):
+        index = self.handles.ode2_index
+        q = self.mbs.systemData.GetODE2Coordinates()[index]
+        q_t = self.mbs.systemData.GetODE2Coordinates_t()[index]
+        x, v = self.loads.points(q, q_t)
+        measure = self.switch.measure_points(x, v)
+        self.measured = (x, v, measure)
+        on = self.loads.state[S_CURRENT_ON]
+        duty = self.switch.duty_since_last()
+        self.log["energy"].append(measure[L_ENERGY])
+        self.log["current_on"].append(on)
+        self.log["duty"].append(on if math.isnan(duty) else duty)
+
+    def check_oml(self, sample):
+        diag = self.loads.diag
+        if math.isnan(diag[D_IAV]) or math.isnan(diag[D_LSTAR]):
+            # the last load evaluation's segment-wise OML solve failed (a NaN current or length
+            # scale; the segment solver turns a NaN length scale into zero current, not a result)
+            return STATUS_OML_FAILED, (f"{status_message(STATUS_OML_FAILED)} by t = {sample.time_s:.6g} s "
+                                       f"(i_av {diag[D_IAV]:.6g}, L* {diag[D_LSTAR]:.6g} m)")
+        return None
+
+    def check_energy(self, sample):
+        x, v, measure = self.measured
+        model = self.model
+        ratio = internal_energy_ratio(x, v, self.loads.mass, sample.tension_N, model.element_length_m,
+                                      model.axial_stiffness_N, measure[L_MEAN_MOTION])
+        if not ratio <= ENERGY_BOUND:
+            return STATUS_UNPHYSICAL, (f"the tether left its physical bounds at t = {sample.time_s:.6g} s (internal "
+                                       f"energy {ratio:.3g} I n^2, above {ENERGY_BOUND:g} I n^2: kinetic relative to "
+                                       "the centre of mass plus elastic): the step is probably too large for the "
+                                       "dynamics (simulation.flex_step_s)")
+        return None
+
+    def check_consistency(self, sample):
+        """The centre of mass against an independently integrated point-mass orbit (consistency.py)."""
+        if self.com_check is None:
+            return None
+        x, v, _ = self.measured
+        return self.com_check.check(sample.time_s, sample.cm_position_m, sample.cm_velocity_m_s, (x, v))
+
+    def check_altitude(self, sample):
+        theta = self.fb[FORCE_GMST0] + self.fb[FORCE_OMEGA] * sample.time_s
+        altitude = geodetic_position(np.ascontiguousarray(sample.cm_position_m), theta, self.fb)[2]
+        return (STATUS_ALTITUDE, None) if altitude < self.threshold_m else None
+
+    def _sampled(self, raw):
+        status = super()._sampled(raw)
+        if status is None and self.streaming and self.k > self.k0:
+            self.snapshot = self._snapshot()
+        return status
+
+    def _snapshot(self):
+        """Everything that evolves between steps, at the current output sample."""
+        state = {"loads_state": self.loads.state.copy()}
+        state.update({"switch_" + name: np.array(getattr(self.switch, name), dtype=float) for name in SWITCH_FIELDS})
+        state.update({"solver_" + key: value for key, value in self.solver_state().items()})
+        return state
+
+    @property
+    def checkpoint_ready(self):
+        return self.snapshot is not None
+
+    def state_for_checkpoint(self):
+        state = dict(self.snapshot, t=float(self.snapshot["solver_k"]) * self.dt)
+        state.update({"nodes_" + key: value for key, value in _concatenate(self.nodes).items()})
+        return state
+
+    def _log_rows(self, i, j):
+        def per_row(name, fill):
+            # every sample is measured but, after a stop request inside the loads, the last one
+            a = np.asarray(self.log[name][i:j], dtype=float)
+            last = a[-1] if a.size else (self.log[name][-1] if self.log[name] else fill)
+            return np.r_[a, np.full(j - i - a.size, last)]
+        energy = per_row("energy", math.nan)
+        return per_row("current_on", 1.0), per_row("duty", 1.0), energy, amplitude_of_energy_deg(energy)
+
+    def rows(self, i, j):
+        run = self.run(i, j)
+        current_on, duty, energy, amplitude = self._log_rows(i, j)
+        cols = flexible_columns(run, self.loads, current_on, duty, energy, amplitude)
+        self.columns.append(cols)
+        self.nodes.append(node_arrays(run, self.model, current_on))
+        return run.time_s, np.hstack([run.cm_position_m, run.cm_velocity_m_s]), cols
+
+    def advance(self, t_end_s, max_steps):
+        status = super().advance(t_end_s, max_steps)
+        if status < 0 and self.stop_reason.startswith("error") and not math.isfinite(self.loads.diag[D_IAV]):
+            return STATUS_OML_FAILED     # the solve failed on a non-finite current: that is the cause
+        return status
+
+    def detail(self, status):
+        if status == STATUS_OML_FAILED and self.stop_reason.startswith("error"):
+            # the last load evaluation's OML solve gave a non-finite current: the cause of the failure
+            t_s = (self.k0 + len(self.samples) - 1) * self.dt
+            return (f"{status_message(STATUS_OML_FAILED)} (a non-finite current) after t = {t_s:.6g} s; "
+                    f"the rows up to there are kept ({self.stop_reason})")
+        return super().detail(status)
+
+    def trajectory(self, status, message, wall_s, streamed):
+        run = super().trajectory(status, message, wall_s, streamed)
+        n_out = run.time_s.size
+        if not streamed:
+            current_on, duty, energy, amplitude = self._log_rows(0, n_out)
+            columns = flexible_columns(run, self.loads, current_on, duty, energy, amplitude)
+            arrays = node_arrays(run, self.model, current_on)
+        else:
+            columns = _concatenate(self.columns) if self.columns else {}
+            arrays = _concatenate(self.nodes) if self.nodes else {}
+            if self.rows_sent and n_out > 1:
+                run = _rows(run, 1, n_out)      # this call's rows: the first one was the checkpoint's
+        y = np.hstack([run.cm_position_m, run.cm_velocity_m_s])
+        return FlexibleTrajectory(run.time_s, y, status, message, run.load_calls + self.resumed_calls, wall_s,
+                                  columns, arrays, run, self.com_check)

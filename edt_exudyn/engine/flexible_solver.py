@@ -1,0 +1,644 @@
+"""Run a built tether system with exudyn, quietly, and return arrays sampled at a fixed step.
+
+Explicit solvers (``"verlet"``, ``"rk44"``) are bounded by the fastest axial wave: the step is
+picked from the highest axial frequency of the straight tether between its two bodies (an
+exact small eigenproblem, see ``max_axial_frequency_rad_s``), times a safety factor.
+``"generalized_alpha"`` is implicit and steps over the axial waves (numerically damped); its
+default step of 0.5 s keeps the centre-of-mass orbit error near a metre over two orbits
+(docs/exudyn-notes.md). With it, the tension-only chain is a set of linear springs switched
+on and off by an active set after every step's Newton solve (tension.ActiveSet; any spring user
+function removes exudyn's analytic Jacobian and Newton fails at orbital coordinates).
+By default it computes one Jacobian per step and reuses it over that step's Newton iterations
+(exudyn's modified Newton with ``modifiedNewtonJacUpdatePerStep``; exudyn switches to full Newton
+when the iteration contracts badly). On the 10-element ANCF tether of EM1-tape this needs half the
+Jacobians of full Newton (2066 against 4388 over 2000 steps, 2.2 iterations per step either way)
+and gives the same run: over 1000 s both end 0.26 m (centre of mass), 0.20 m (shape) off the RK44
+reference. The chain needs one iteration per step, so there it changes nothing. exudyn's modified
+Newton proper (``modified_newton``: the Jacobian kept across steps) was measured to go silently
+wrong on the ANCF tether (2 km, 10 elements, 1500 s): at 0.125 s the centre of mass ended 46 m
+off an RK44 reference with every step reported converged, while full Newton stayed within 2 cm,
+and at 0.0625 s modified Newton with relative tolerance 1e-8 or 1e-9 drifted by 24 m to 2 km
+(Newton's residual cannot get much below ~1e-9 relative at coordinates of 7e6 m). The later
+iterations of a step reuse the first one's OML solution (model.FlexibleLoads). Steps below ~0.1 s with
+generalized-alpha are not advised; use an explicit solver there. Its spectral radius at infinity
+is 0.6 for the chain (exudyn's default 0.9): on EM1-tape's uncontrolled 41-point chain at 0.5 s, 0.9
+let Newton need 50-115 iterations per step from t = 10 h on (the run slowed 40-fold), 0.6 kept 4
+load calls per step; the orbit, libration and string modes (omega h < 0.01) are not damped by
+either. ANCF takes 1.0 (no numerical damping): at 0.6 the 20-element EM1-tape tether's centre of
+mass took ~0.2 m/s kicks with every step converged, 240 m off the chain after 600 s (0.9: 78 m,
+1.0: 0.06 m; docs/flexible-convergence.md).
+
+Every output step is checked: Velocity Verlet past its stability limit can report success with
+a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
+``TetherDestroyedError`` (as does a failing exudyn solver), or, with ``stop_on_error``, ends the
+run with what was computed. The solver is a run_driver.Stepper (:class:`TetherStepper`): the run
+driver runs it in chunks of steps, so Ctrl-C ends the run cleanly within a chunk
+(``stop_reason``), and per-sample checks (``TetherStepper.checks``; ``simulate``'s ``callback``)
+see every output sample (a controller, a stop condition).
+Per-step work (the libration switch, the bodies' gravity-gradient torques) runs in exudyn's
+pre-step hook with the state at the start of the step (``step_hooks``).
+"""
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import exudyn as exu
+
+from edt_exudyn.physics.kernels.status import STATUS_DONE, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_PAUSED, STATUS_UNPHYSICAL
+from edt_exudyn.engine.run_driver import Stepper, StopAltitude, drive
+
+from edt_exudyn.physics.tether.bodies import BodyTorques
+from edt_exudyn.physics.tether.tension import (GAUSS5_W, GAUSS5_XI, MAX_STRETCH, MAX_SWITCH_ITERATIONS, ActiveSet, cable_derivative,
+                      element_tensions, gauss_tensions, slack_statistics)
+
+SOLVERS = {
+    "verlet": exu.DynamicSolverType.VelocityVerlet,
+    "rk44": exu.DynamicSolverType.RK44,
+    "generalized_alpha": exu.DynamicSolverType.GeneralizedAlpha,
+}
+# h * omega_max at the stability limit for an undamped oscillator: central differences 2,
+# classical Runge-Kutta 2 sqrt(2) (where its stability region meets the imaginary axis)
+STABILITY_LIMIT = {"verlet": 2.0, "rk44": 2.0 * np.sqrt(2.0)}
+STEP_SAFETY = 0.8
+IMPLICIT_STEP_S = 0.5
+SPECTRAL_RADIUS = 0.6    # generalized-alpha's numerical damping at infinity (exudyn's default: 0.9)
+ANCF_SPECTRAL_RADIUS = 1.0   # ANCF: no numerical damping (module docstring: 0.6 let the orbit drift by km)
+DESTROYED_LENGTH_RATIO = 1.5
+# no tether material survives a strain of 5 %: metals yield near 0.4 % (aluminium: 300 MPa at
+# E = 70 GPa), high-strength fibres (Kevlar, Dyneema) break at 3-4 % (manufacturers' data sheets)
+MAX_STRAIN = 0.05
+# every stop names its cause (issue 23, item 5): exudyn's SolveSteps can fail with an empty error string
+NO_REASON = ("exudyn gave no error text (with generalized-alpha possibly a step whose Newton iteration did not "
+             "converge: try a smaller simulation.flex_step_s)")
+
+
+class TetherDestroyedError(RuntimeError):
+    """The run ended with a non-finite state or a torn-apart tether (usually: step too large);
+    ``status`` its code (physics/kernels/status.py), which a run stopped on it reports."""
+
+    status = STATUS_UNPHYSICAL
+
+
+class SolverFailedError(TetherDestroyedError):
+    """exudyn's solver reported a failure (its error string in the message)."""
+
+    status = STATUS_ERROR
+
+
+@dataclass(frozen=True)
+class TetherRun:
+    """Arrays sampled every ``output_step_s``; points and elements ordered mother -> end.
+
+    Libration angles are those of the line from the lower to the upper body (mother to end
+    for deployment "up") in the orbital frame of the centre of mass (e_r radial, e_n orbit
+    normal, e_t = e_n x e_r): in-plane = atan2(u.e_t, u.e_r), out-of-plane = asin(u.e_n).
+    Tension is the axial force (N) per element: the chain's springs (tension-only: never
+    negative, under every solver), or for ANCF the force the element transmits to its nodes
+    (negative = compression; tension.element_tensions; the raw Gauss-point values, which carry
+    the interpolation's locking error, are ``tension_gauss_N``).
+    """
+    time_s: np.ndarray                   # (n_out,)
+    positions_m: np.ndarray              # (n_out, N+1, 3) tether points (attachment points at the ends)
+    velocities_m_s: np.ndarray           # (n_out, N+1, 3)
+    body_positions_m: np.ndarray         # (n_out, 2, 3) centres of mass of mother and end body
+    body_velocities_m_s: np.ndarray      # (n_out, 2, 3)
+    cm_position_m: np.ndarray            # (n_out, 3) whole system
+    cm_velocity_m_s: np.ndarray          # (n_out, 3)
+    tension_N: np.ndarray                # (n_out, N)
+    tether_length_m: np.ndarray          # (n_out,) lumped: sum of the chords; ANCF: arc length of the cable
+    libration_inplane_deg: np.ndarray    # (n_out,)
+    libration_outplane_deg: np.ndarray   # (n_out,)
+    tension_max_N: float                 # largest sampled tension (N), all elements
+    solver: str
+    step_s: float
+    wall_time_s: float
+    stop_reason: str = "duration"        # "duration", "callback" (a per-sample check), "interrupted" or "error: ..."
+    # physics/kernels/status.py code of the stop: STATUS_DONE ("duration", or a caller's own stop), a check's
+    # (the deorbit altitude, ...), STATUS_INTERRUPTED, or the error's (STATUS_UNPHYSICAL, STATUS_ERROR: exudyn failed)
+    status: int = STATUS_DONE
+    load_calls: int = 0                  # evaluations of the Python load object (0: none)
+    solver_stats: dict = None            # exudyn's step and Newton counters of the run
+    slack_fraction: np.ndarray = None    # (n_out,) elements with tension <= 0
+    tension_min_N: np.ndarray = None     # (n_out,) smallest element tension
+    tension_gauss_N: np.ndarray = None   # ANCF: (n_out, 2N) tension at the Gauss points
+    body_rotations: np.ndarray = None    # lumped: (n_out, 2, 3, 3) body-to-inertial rotation matrices
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One output sample, handed to ``simulate``'s callback: the fields of TetherRun at one time."""
+    time_s: float
+    positions_m: np.ndarray              # (N+1, 3)
+    velocities_m_s: np.ndarray           # (N+1, 3)
+    body_positions_m: np.ndarray         # (2, 3)
+    body_velocities_m_s: np.ndarray      # (2, 3)
+    cm_position_m: np.ndarray            # (3,)
+    cm_velocity_m_s: np.ndarray          # (3,)
+    tension_N: np.ndarray                # (N,)
+
+
+def max_axial_frequency_rad_s(model):
+    """Highest axial (and bending, for ANCF) frequency of the straight tether with its bodies.
+
+    Exact eigenvalues of the linearised 1D problem: for ``lumped_mass`` the spring-mass chain
+    (tends to 2 sqrt(EA / (rho A)) / Le), for ``ancf`` the assembled cubic Hermite rod with
+    consistent mass (tends to sqrt(42 EA / (rho A)) / Le with heavy end bodies). Rigid-body
+    rotation modes from attachment offsets are not included.
+    """
+    n_el, le, rho_a = model.elements, model.element_length_m, model.mass_per_length_kg_m
+    bodies = (model.mother_mass_kg, model.end_mass_kg)
+    if model.discretisation == "lumped_mass":
+        mass = np.r_[bodies[0] + rho_a * le / 2, np.full(n_el - 1, rho_a * le), bodies[1] + rho_a * le / 2]
+        k = model.axial_stiffness_N / le
+        stiffness = k * (np.diag(np.r_[1.0, np.full(n_el - 1, 2.0), 1.0])
+                         - np.diag(np.ones(n_el), 1) - np.diag(np.ones(n_el), -1))
+        return float(np.sqrt(scipy.linalg.eigvalsh(stiffness, np.diag(mass))[-1]))
+    # element matrices in xi = x/Le with dofs (u0, Le u0', u1, Le u1'), 5-point Gauss (exact)
+    xg, wg = np.polynomial.legendre.leggauss(5)
+    xi, w = (xg + 1) / 2, wg / 2
+    shape = np.array([1 - 3 * xi**2 + 2 * xi**3, xi - 2 * xi**2 + xi**3, 3 * xi**2 - 2 * xi**3, xi**3 - xi**2])
+    d1 = np.array([6 * xi**2 - 6 * xi, 1 - 4 * xi + 3 * xi**2, 6 * xi - 6 * xi**2, 3 * xi**2 - 2 * xi])
+    d2 = np.array([12 * xi - 6, 6 * xi - 4, 6 - 12 * xi, 6 * xi - 2])
+    n = 2 * n_el + 2
+    mass, axial, bending = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+    for e in range(n_el):
+        block = slice(2 * e, 2 * e + 4)
+        mass[block, block] += rho_a * le * (shape * w) @ shape.T
+        axial[block, block] += model.axial_stiffness_N / le * (d1 * w) @ d1.T
+        bending[block, block] += model.bending_stiffness_N_m2 / le**3 * (d2 * w) @ d2.T
+    mass[0, 0] += bodies[0]
+    mass[-2, -2] += bodies[1]
+    omega2 = max(scipy.linalg.eigvalsh(axial, mass)[-1], scipy.linalg.eigvalsh(bending, mass)[-1])
+    return float(np.sqrt(omega2))
+
+
+def stable_step_s(model, solver):
+    """Largest explicit step (s) for ``solver`` with a margin, from the highest axial frequency.
+
+    Kelvin-Voigt damping lowers the limit: for central differences h omega <= 2 (sqrt(1 + z^2) - z)
+    with z = c omega / (2 EA) the damping ratio of that mode (Belytschko, Liu & Moran,
+    Nonlinear Finite Elements, 2000, sec. 6.3); the same factor is applied to RK44.
+    """
+    if solver not in STABILITY_LIMIT:
+        raise ValueError(f"`solver` must be one of {tuple(STABILITY_LIMIT)} for an explicit step, got {solver!r}")
+    omega = max_axial_frequency_rad_s(model)
+    zeta = model.axial_damping_N_s * omega / (2.0 * model.axial_stiffness_N)
+    return STEP_SAFETY * STABILITY_LIMIT[solver] * (np.sqrt(1.0 + zeta**2) - zeta) / omega
+
+
+def _settings(solver, n_steps, end_time_s, spectral_radius=None, modified_newton=True,
+              newton_tolerance=None):
+    settings = exu.SimulationSettings()
+    ti = settings.timeIntegration
+    ti.solverType = SOLVERS[solver]
+    ti.numberOfSteps = n_steps
+    ti.endTime = end_time_s
+    ti.verboseMode = 0
+    ti.explicit.useLieGroupIntegration = True      # rigid bodies are rotation-vector Lie group nodes
+    ti.explicit.computeEndOfStepAccelerations = False
+    settings.show.statistics = settings.show.computationTime = False
+    settings.solution.file.write = False
+    settings.solution.sensors.active = False       # read with GetSensorValues at each output step
+    settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+    settings.parallel.numberOfThreads = 1
+    ti.generalizedAlpha.spectralRadius = SPECTRAL_RADIUS if spectral_radius is None else spectral_radius
+    ti.newton.useModifiedNewton = True
+    ti.newton.modifiedNewtonJacUpdatePerStep = not modified_newton    # module docstring
+    if newton_tolerance is not None:
+        ti.newton.relativeTolerance = newton_tolerance
+    return settings
+
+
+def _read(mbs, sensors, model):
+    """One sample of the current state: point values (N+1, d) and rates, bodies (2, 3) x 2,
+    tensions (N,) (the chain's spring forces; ANCF's recovered from the nodes, tension.py), body
+    rotations (2, 3, 3) or (0,)."""
+    def get(numbers):
+        return np.array([mbs.GetSensorValues(n) for n in numbers], dtype=float)
+    rotations = get(sensors.body_rotation).reshape(-1, 3, 3) if sensors.body_rotation else np.zeros((0, 3, 3))
+    points, rates = get(sensors.point_position), get(sensors.point_velocity)
+    if model.discretisation == "ancf":
+        tension = element_tensions(points[:, :3], points[:, 3:], rates[:, :3], rates[:, 3:], model)
+    else:
+        tension = get(sensors.tension).reshape(-1)
+    return (points, rates, get(sensors.body_position)[:, :3], get(sensors.body_velocity)[:, :3], tension, rotations)
+
+
+def _sample(handles, t_s, sample):
+    points, rates, body_positions, body_velocities, tension, _ = sample
+    slopes = slope_rates = None
+    if handles.model.discretisation == "ancf":
+        slopes, slope_rates = points[:, 3:], rates[:, 3:]
+    return Sample(t_s, points[:, :3], rates[:, :3], body_positions, body_velocities,
+                  handles.center_of_mass(body_positions, points[:, :3], slopes),
+                  handles.center_of_mass(body_velocities, rates[:, :3], slope_rates), tension)
+
+
+def simulate(mbs, handles, duration_s, output_step_s, *, callback=None, progress=None, **options):
+    """Integrate the system from its built initial state for ``duration_s`` seconds: a
+    :class:`TetherStepper` through run_driver.drive; returns its TetherRun.
+
+    One exudyn solver runs the whole span, stopped at every output step to read the sensors
+    (exudyn's own sensor sampling falls one step late once the accumulated time rounds below the
+    grid, and restarting a solver per output step costs generalized-alpha accuracy: 8 m instead
+    of 2 m over two orbits). The tether is checked at each output step, so a destroyed run stops
+    early. The built initial state is restored at the end, so calls are repeatable.
+
+    Parameters
+    ----------
+    mbs, handles : the pair returned by ``builder.build``
+    duration_s, output_step_s : float
+        Simulated span and sampling step (s); samples at 0, output_step_s, ... <= duration_s.
+    callback : callable, optional
+        ``callback(sample)`` with a ``Sample`` at t = 0 and after every output step; a true
+        return value ends the run there (``stop_reason`` "callback").
+    progress : callable, optional
+        ``progress(t_s)`` after every chunk of steps (run_driver.drive).
+    options : the keywords of :class:`TetherStepper` (solver, step_s, stop_on_error,
+        spectral_radius, modified_newton, newton_tolerance, step_hooks, resume).
+
+    Ctrl-C (SIGINT, SIGTERM, or a KeyboardInterrupt from the callbacks) ends the run within a
+    chunk with ``stop_reason`` "interrupted" and the samples computed so far.
+
+    Raises
+    ------
+    TetherDestroyedError
+        If the state is non-finite or the tether is longer than 1.5 L at any sample, or the
+        exudyn solver fails (unless ``stop_on_error``).
+    """
+    options.setdefault("stop_on_error", False)
+    stepper = TetherStepper(mbs, handles, duration_s, output_step_s, **options)
+    if callback is not None:
+        stepper.checks.append(lambda sample: (STATUS_DONE, None) if callback(sample) else None)
+    return drive(stepper, stepper.end_s, StopAltitude(-np.inf, False, 0.0), progress=progress)
+
+
+def _checked_step_s(model, solver, duration_s, output_step_s, step_s):
+    """The integration step asked for (None: the solver's default), or a ValueError naming the argument."""
+    if solver not in SOLVERS:
+        raise ValueError(f"`solver` must be one of {tuple(SOLVERS)}, got {solver!r}")
+    if not (output_step_s > 0.0 and duration_s >= output_step_s):
+        raise ValueError(f"`output_step_s` must be positive and at most `duration_s`, "
+                         f"got {output_step_s} and {duration_s}")
+    if solver != "generalized_alpha" and model.discretisation == "ancf" and model.rigid_ends:
+        raise ValueError(f"`solver` {solver!r} cannot take the ANCF tether's attachment offsets (its end bodies' "
+                         "spherical joints are constraints): use 'generalized_alpha'")
+    if step_s is None:
+        step_s = IMPLICIT_STEP_S if solver == "generalized_alpha" else stable_step_s(model, solver)
+    if not step_s > 0.0:
+        raise ValueError(f"`step_s` must be positive, got {step_s}")
+    return step_s
+
+
+class TetherStepper(Stepper):
+    """exudyn's solver over a built tether system as a run_driver.Stepper.
+
+    ``advance`` runs at most ``max_steps`` steps per exudyn ``SolveSteps`` call and never past
+    the next output sample (a signal is acted on within a chunk even when one output step takes
+    minutes). At each output sample it reads the sensors, checks that the tether is intact and
+    within its physical bounds (``_check_intact``, ``_check_physical``: TetherDestroyedError, or
+    with ``stop_on_error`` a stop with the error's status), then calls the per-sample checks
+    ``checks`` in order, each ``check(sample) -> None | (status, message)`` with a ``Sample``:
+    the first that returns a status ends the run there, its row kept for a non-negative status
+    (an end asked for: the deorbit altitude, a caller's stop) and dropped for an error (the row
+    is garbage).
+
+    ``solver``: {"verlet", "rk44", "generalized_alpha"}; ``step_s``: the integration step (default
+    ``stable_step_s`` explicit, 0.5 s generalized-alpha), shortened so that ``output_step_s`` is
+    a whole number of steps; ``spectral_radius`` generalized-alpha's at infinity (default 0.6 for the
+    chain, ``ANCF_SPECTRAL_RADIUS`` 1.0 for ANCF);
+    ``modified_newton``: a Jacobian at every step (default) or exudyn's modified Newton (module
+    docstring); ``newton_tolerance``: Newton's relative residual tolerance (exudyn's 1e-8);
+    ``step_hooks``: ``hook(mbs, t_s, q, q_t)`` before every step with the nodes' coordinates and
+    rates in ``handles.nodes`` order (the libration switch; the bodies' gravity-gradient torques,
+    bodies.BodyTorques, are always updated there); ``resume``: a :meth:`solver_state` of an earlier
+    run of the same system, continued from its output sample ``k``: every vector generalized-alpha
+    carries between steps is restored (the system state, the accelerations and exudyn's
+    algorithmic accelerations, the time, the step size, the tension-only set), so the continued
+    run repeats the uninterrupted one's steps bit for bit from most samples and within round-off
+    from others (state exudyn does not expose, probably Newton's Jacobian).
+    """
+
+    def __init__(self, mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None,
+                 spectral_radius=None, modified_newton=False, newton_tolerance=None, step_hooks=(), resume=None,
+                 stop_on_error=True):
+        step_s = _checked_step_s(handles.model, solver, duration_s, output_step_s, step_s)
+        self.per_output = int(np.ceil(output_step_s / step_s - 1e-9))
+        self.step_s, self.output_step_s = output_step_s / self.per_output, output_step_s
+        self.n_out = int(np.floor(duration_s / output_step_s + 1e-9))
+        self.end_s = self.n_out * output_step_s
+        if spectral_radius is None:
+            spectral_radius = ANCF_SPECTRAL_RADIUS if handles.model.discretisation == "ancf" else SPECTRAL_RADIUS
+        self.settings = _settings(solver, self.n_out * self.per_output, self.end_s, spectral_radius,
+                                  modified_newton, newton_tolerance)
+        self.mbs, self.handles, self.solver, self.stop_on_error = mbs, handles, solver, stop_on_error
+        self.k0 = self.k = 0 if resume is None else int(resume["k"])
+        self.done = 0                # steps taken into the output step after sample k
+        self.budget = (1, 1, self.per_output)
+        self.shrink = 0.0            # one output step may take minutes: cut a slow chunk at once
+        self.checks = []
+        self.stop_reason, self.stop_detail = "duration", None
+        self.first_checked = False
+        self.load_state = handles.load_state
+        self.load_state.interrupted = False
+        self.calls0 = self.load_state.calls
+        self.closed = False
+        self.start = time.perf_counter()
+        try:
+            self._start_solver(step_hooks, resume)
+            self.samples = [_read(mbs, handles.sensors, handles.model)]
+        except BaseException:
+            self.close()
+            raise
+
+    def _start_solver(self, step_hooks, resume):
+        mbs, handles, settings = self.mbs, self.handles, self.settings
+        # tension-only springs are a user function, which generalized-alpha cannot take: active set
+        implicit = self.solver == "generalized_alpha"
+        self.load_state.same_step = implicit      # a step's later Newton iterations reuse its electrics
+        model = handles.model
+        active_set = self.active_set = (ActiveSet(mbs, handles) if implicit and model.discretisation == "lumped_mass"
+                                        and model.tension_only else None)
+        if active_set is not None:
+            settings.timeIntegration.discontinuous.maxIterations = MAX_SWITCH_ITERATIONS
+            settings.timeIntegration.discontinuous.iterationTolerance = 0.5
+            settings.timeIntegration.discontinuous.ignoreMaxIterations = True
+        hooks = list(step_hooks)
+        if handles.torque_loads and BodyTorques.needed(handles):
+            hooks.append(BodyTorques(handles))
+        index = handles.ode2_index
+        self.print_to_console = exu.config.printToConsole
+        exu.config.printToConsole = False  # exudyn warns on the console ("VelocityVerlet: still under development")
+        if active_set is not None:
+            active_set.start()
+            mbs.SetPostNewtonUserFunction(active_set.post_newton)
+
+        def pre_step(mbs, t):
+            if active_set is not None:
+                active_set.new_step()
+            if hooks:
+                q = mbs.systemData.GetODE2Coordinates()[index]
+                q_t = mbs.systemData.GetODE2Coordinates_t()[index]
+                for hook in hooks:
+                    hook(mbs, t, q, q_t)
+            return True
+        if hooks or active_set is not None:
+            mbs.SetPreStepUserFunction(pre_step)
+        mbs.Assemble()   # the state as built (Assemble takes the nodes' initial values)
+        if resume is not None:
+            _restore_start(mbs, settings, resume, active_set)
+        else:
+            if active_set is not None:   # the initial accelerations with the set of the state as built
+                active_set.post_newton(mbs, 0.0)
+            if hooks:        # the loads of the initial accelerations see the state as built
+                pre_step(mbs, 0.0)
+        self.integrator = exu.MainSolverImplicitSecondOrder() if implicit else exu.MainSolverExplicit()
+        self.integrator.InitializeSolver(mbs, settings)
+        if resume is not None:
+            _restore_steps(mbs, self.integrator, resume)
+
+    @property
+    def t_s(self):
+        return self.k * self.output_step_s + self.done * self.step_s
+
+    @property
+    def rows_done(self):
+        return len(self.samples)
+
+    def advance(self, t_end_s, max_steps):
+        if not self.first_checked:      # the first sample's checks, before any step
+            self.first_checked = True
+            status = self._sampled(self.samples[0])
+            if status is not None:
+                return status
+        if self.k >= self.n_out:
+            return STATUS_DONE
+        if self.load_state.interrupted:
+            return STATUS_INTERRUPTED
+        try:
+            self._solve(min(self.per_output - self.done, max_steps))
+            if self.done < self.per_output:
+                return STATUS_INTERRUPTED if self.load_state.interrupted else STATUS_PAUSED
+            sample = _read(self.mbs, self.handles.sensors, self.handles.model)
+            t_s = (self.k + 1) * self.output_step_s
+            _check_intact(t_s, sample[0][:, :3], sample[1], self.handles.model.length_m)
+            _check_physical(t_s, sample[0][:, :3], sample[4], self.handles.model)
+        except TetherDestroyedError as exc:
+            if not self.stop_on_error:
+                raise
+            self.stop_reason = f"error: {exc}"
+            return exc.status
+        self.samples.append(sample)
+        self.k, self.done = self.k + 1, 0
+        if self.load_state.interrupted:
+            return STATUS_INTERRUPTED
+        status = self._sampled(sample)
+        if status is not None:
+            return status
+        return STATUS_DONE if self.k == self.n_out else STATUS_PAUSED
+
+    def _solve(self, n):
+        """``n`` more steps of the current output step in one SolveSteps call."""
+        self.done += n
+        iteration = self.integrator.it         # a copy: set its end time and write it back
+        iteration.endTime = ((self.k + 1) * self.output_step_s if self.done == self.per_output
+                             else self.k * self.output_step_s + self.done * self.step_s)
+        self.integrator.it = iteration
+        if not self.integrator.SolveSteps(self.mbs, self.settings):
+            raise SolverFailedError(
+                f"exudyn's {self.solver} solver failed before t = {(self.k + 1) * self.output_step_s:.6g} s "
+                f"(step {self.step_s:.4g} s): {self.integrator.GetErrorString() or NO_REASON}")
+
+    def _sampled(self, raw):
+        """The per-sample checks on the sample just read (class docstring); the stop's status or None."""
+        sample = _sample(self.handles, self.k * self.output_step_s, raw)
+        for check in self.checks:
+            stop = check(sample)
+            if stop is not None:
+                status, self.stop_detail = stop
+                self.stop_reason = "callback"
+                if status < 0 and len(self.samples) > 1:
+                    self.samples.pop()          # the row that failed the check is not kept
+                return status
+        return None
+
+    def run(self, i, j, status=STATUS_DONE, solver_stats=None):
+        """The TetherRun of this stepper's samples i..j-1 so far."""
+        return _tether_run(self.samples[i:j], self.handles, self.k0 + i, self.output_step_s, self.solver,
+                           self.step_s, time.perf_counter() - self.start, self.stop_reason,
+                           self.load_state.calls - self.calls0, solver_stats, status)
+
+    def solver_state(self):
+        """The state ``resume`` continues from, at the last output sample (see _solver_state)."""
+        return _solver_state(self.mbs, self.integrator, self.k, self.active_set, self.load_state)
+
+    def detail(self, status):
+        if status == STATUS_INTERRUPTED:
+            return None
+        return self.stop_reason if self.stop_reason.startswith("error") else self.stop_detail
+
+    def trajectory(self, status, message, wall_s, streamed):
+        if status == STATUS_INTERRUPTED:
+            self.stop_reason = "interrupted"
+        it = self.integrator.it
+        solver_stats = {"steps": (len(self.samples) - 1) * self.per_output,
+                        "newton_iterations": int(it.newtonStepsCount),
+                        "jacobian_updates": int(it.newtonJacobiCount),
+                        "tension_switches": self.active_set.switches if self.active_set is not None else 0}
+        self.integrator.FinalizeSolver(self.mbs, self.settings)
+        return self.run(0, len(self.samples), status, solver_stats)
+
+    def close(self):
+        """The system as built again (the calls are repeatable), exudyn's console output back on."""
+        if self.closed:
+            return
+        self.closed = True
+        self.load_state.same_step = False
+        exu.config.printToConsole = getattr(self, "print_to_console", exu.config.printToConsole)
+        self.mbs.SetPreStepUserFunction(0)
+        self.mbs.SetPostNewtonUserFunction(0)
+        if getattr(self, "active_set", None) is not None:
+            self.active_set.finish(self.handles.keep_alive[0])
+        self.mbs.Assemble()
+
+
+# what exudyn's solvers carry from one step to the next, beyond the system state
+STEP_FIELDS = ("currentStepSize", "lastStepSize", "initialStepSize", "minStepSize", "maxStepSize",
+               "recommendedStepSize")
+COUNTERS = ("currentStepIndex", "newtonStepsCount", "newtonJacobiCount")
+
+
+def _solver_state(mbs, integrator, k, active_set, load_state):
+    """The state ``simulate(resume=...)`` continues from (at output sample k): exudyn's system
+    state ([ODE2, ODE2_t, ODE1, AE, data] coordinates), the accelerations ODE2_tt and, for
+    generalized-alpha, the algorithmic accelerations (its a_n, not the same as ODE2_tt), the
+    iteration's time, step sizes and counters, the tension-only set, the load-call counter."""
+    sd = mbs.systemData
+    state = {f"system_{i}": np.array(v, dtype=float) for i, v in enumerate(sd.GetSystemState())}
+    it = integrator.it
+    algorithmic = (integrator.GetAAlgorithmic() if isinstance(integrator, exu.MainSolverImplicitSecondOrder)
+                   else np.zeros(0))
+    # the time as exudyn accumulated it (within rounding of k times the output step, not equal)
+    state.update(k=k, time_s=float(it.currentTime), ode2_tt=np.array(sd.GetODE2Coordinates_tt(), dtype=float),
+                 a_algorithmic=np.array(algorithmic, dtype=float),
+                 step_fields=np.array([getattr(it, f) for f in STEP_FIELDS], dtype=float),
+                 counters=np.array([getattr(it, f) for f in COUNTERS], dtype=np.int64),
+                 active=(active_set.active.copy() if active_set is not None else np.zeros(0, dtype=bool)),
+                 load_calls=load_state.calls)
+    return state
+
+
+def _restore_start(mbs, settings, state, active_set):
+    # the initial configuration is what InitializeSolver starts from; with the initial
+    # accelerations not recomputed, it takes ODE2_tt of that configuration as a_n
+    sd = mbs.systemData
+    sd.SetSystemState([np.asarray(state[f"system_{i}"], dtype=float) for i in range(5)],
+                      configuration=exu.ConfigurationType.Initial)
+    if np.size(state["a_algorithmic"]):
+        sd.SetODE2Coordinates_tt(np.asarray(state["a_algorithmic"], dtype=float),
+                                 configuration=exu.ConfigurationType.Initial)
+    settings.timeIntegration.startTime = float(state["time_s"])
+    settings.timeIntegration.generalizedAlpha.computeInitialAccelerations = False
+    if active_set is not None:
+        active_set.restore(np.asarray(state["active"], dtype=bool))
+
+
+def _restore_steps(mbs, integrator, state):
+    mbs.systemData.SetODE2Coordinates_tt(np.asarray(state["ode2_tt"], dtype=float))
+    it = integrator.it
+    for f, v in zip(STEP_FIELDS, state["step_fields"]):
+        setattr(it, f, float(v))
+    for f, v in zip(COUNTERS, state["counters"]):
+        setattr(it, f, int(v))
+    integrator.it = it
+
+
+def _tether_run(samples, handles, first, output_step_s, solver, step_s, wall_time_s, stop_reason, load_calls,
+                solver_stats, status=STATUS_DONE):
+    """The TetherRun of ``samples``, the ``_read`` tuples of output samples first, first + 1, ..."""
+    model = handles.model
+    n_samples = len(samples)
+    points, point_rates, body_positions, body_velocities, tension, rotations = (np.array(a) for a in zip(*samples))
+    positions, velocities = points[..., :3], point_rates[..., :3]
+    slopes = slope_rates = None
+    if model.discretisation == "ancf":   # CoordinatesTotal / Coordinates_t: position and slope
+        slopes, slope_rates = points[..., 3:], point_rates[..., 3:]
+    cm_position = handles.center_of_mass(body_positions, positions, slopes)
+    cm_velocity = handles.center_of_mass(body_velocities, velocities, slope_rates)
+    inplane, outplane = libration_deg(body_positions, cm_position, cm_velocity, model.deployment)
+    tension_gauss = None
+    if slopes is not None:
+        tension_gauss = gauss_tensions(positions, slopes, velocities, slope_rates, model)
+    slack, tension_min = slack_statistics(tension)
+    return TetherRun(
+        time_s=(first + np.arange(n_samples)) * output_step_s, positions_m=positions, velocities_m_s=velocities,
+        body_positions_m=body_positions, body_velocities_m_s=body_velocities, cm_position_m=cm_position,
+        cm_velocity_m_s=cm_velocity, tension_N=tension,
+        tether_length_m=(_length(positions) if slopes is None
+                         else _arc_length(positions, slopes, model.element_length_m)),
+        libration_inplane_deg=inplane, libration_outplane_deg=outplane,
+        tension_max_N=float(tension.max()), solver=solver, step_s=step_s, wall_time_s=wall_time_s,
+        stop_reason=stop_reason, status=status, load_calls=load_calls, solver_stats=solver_stats,
+        slack_fraction=slack, tension_min_N=tension_min, tension_gauss_N=tension_gauss,
+        body_rotations=rotations if rotations.shape[1:] == (2, 3, 3) else None)
+
+
+def _length(positions):
+    """Tether length (m): sum of the chords between consecutive points, shape positions.shape[:-2]."""
+    return np.linalg.norm(np.diff(positions, axis=-2), axis=-1).sum(axis=-1)
+
+
+def _arc_length(positions, slopes, le):
+    """Arc length (m) of the cubic Hermite cable through node positions and slopes (..., N+1, 3):
+    5-point Gauss quadrature of |r'| on every element (the chords miss a bowed element's length)."""
+    total = 0.0
+    for x, w in zip(GAUSS5_XI, GAUSS5_W):
+        total = total + w * le * np.linalg.norm(cable_derivative(x, positions, slopes, le), axis=-1).sum(axis=-1)
+    return total
+
+
+class TetherUnphysicalError(TetherDestroyedError):
+    """The tether left its physical bounds (strain beyond any metal's elastic range)."""
+
+
+def _check_physical(t_s, positions, tension_N, model):
+    # a run past these bounds is numerically garbage however converged its steps were (a
+    # generalized-alpha step of 60 s gave 550 N against the 0.3 N of gravity gradient)
+    strain = float(np.max(tension_N)) / model.axial_stiffness_N if tension_N.size else 0.0
+    stretch = _length(positions) / model.length_m - 1.0
+    if strain > MAX_STRAIN:
+        what = f"tension {np.max(tension_N):.4g} N is a strain of {strain:.3g}, above {MAX_STRAIN:g}"
+    elif stretch > MAX_STRETCH:
+        what = f"the tether is {100 * stretch:.3g} % longer than its length, above {100 * MAX_STRETCH:g} %"
+    else:
+        return
+    raise TetherUnphysicalError(f"the tether left its physical bounds at t = {t_s:.6g} s ({what}): the step "
+                                "is probably too large for the dynamics (simulation.flex_step_s)")
+
+
+def _check_intact(t_s, positions, velocities, nominal_length_m):
+    if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(velocities))):
+        what = "non-finite state"
+    elif not _length(positions) <= DESTROYED_LENGTH_RATIO * nominal_length_m:
+        what = f"tether length {_length(positions):.6g} m > {DESTROYED_LENGTH_RATIO} L"
+    else:
+        return
+    raise TetherDestroyedError(f"tether destroyed at t = {t_s:.6g} s ({what}); the step is probably above "
+                               "the explicit stability limit (use the default step or a smaller one)")
+
+
+def libration_deg(body_positions, cm_position, cm_velocity, deployment):
+    """In-plane and out-of-plane angles (deg) of the lower-to-upper body line, see TetherRun."""
+    u = body_positions[:, 1] - body_positions[:, 0]
+    if deployment == "down":
+        u = -u
+    e_r = cm_position / np.linalg.norm(cm_position, axis=1, keepdims=True)
+    h = np.cross(cm_position, cm_velocity)
+    e_n = h / np.linalg.norm(h, axis=1, keepdims=True)
+    e_t = np.cross(e_n, e_r)
+    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    dot = lambda a, b: np.einsum("ij,ij->i", a, b)
+    inplane = np.degrees(np.arctan2(dot(u, e_t), dot(u, e_r)))
+    outplane = np.degrees(np.arcsin(np.clip(dot(u, e_n), -1.0, 1.0)))
+    return inplane, outplane

@@ -1,1 +1,0 @@
-"""Numba kernels: SI floats and arrays only, no I/O (see kernels/jit.py for the decorator)."""
