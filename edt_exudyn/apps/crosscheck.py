@@ -99,13 +99,34 @@ def curved_tether_crosscheck(case="EM1-tape", *, elements=(2, 5, 10, 20, 40), ru
     """
     import time
 
+    wall0 = time.perf_counter()
+    case, blocks, run = _flexible_run(case, attitude, run_elements, duration_days, output_step_s, lorentz_dynamics,
+                                      overrides)
+    keep, centre = _straight_instants(run, blocks, threshold, max_instants)
+    eb = blocks[BLK_ELECTRICAL]
+    points, uniform_dev = {}, {}
+    for n in elements:
+        xi, iav, law, udev = zip(*(_segment_wise(run, k, n, blocks, centre[k]) for k in keep)) if keep else ((),) * 4
+        points[n] = (np.array(xi), np.array(iav), np.array(law))
+        uniform_dev[n] = np.array(udev)
+    notes = (f"{case.name}: flexible {attitude} run, {run_elements} elements, {duration_days:g} days, "
+             f"Lorentz force {'in' if lorentz_dynamics else 'not in'} the dynamics; {len(keep)} of "
+             f"{run.time_s.size} instants with directional E_m spread < {threshold:g}")
+    result = CrosscheckResult(_deviation_table(points, uniform_dev, elements), run.time_s[keep],
+                              int(run.time_s.size), points, notes, electrical_block=np.array(eb),
+                              wall_s=time.perf_counter() - wall0)
+    if outdir is not None and keep:
+        crosscheck_figure(result, outdir)
+    return result
+
+
+def _flexible_run(case, attitude, run_elements, duration_days, output_step_s, lorentz_dynamics, overrides):
+    """Step 1 of :func:`curved_tether_crosscheck`: the case, its blocks and the flexible run."""
     from edt_exudyn.engine.case import load_case
     from edt_exudyn.engine.context import build_context
-    from edt_exudyn.engine.simulation import initial_state
-    from edt_exudyn.physics.kernels.tether_loads import D_EREF, D_IAV, D_LSTAR, D_NREF, D_SIZE, segment_electrics
     from edt_exudyn.engine.flexible_driver import run_flexible
+    from edt_exudyn.engine.simulation import initial_state
 
-    wall0 = time.perf_counter()
     sets = list(overrides) + [f"tether.attitude={attitude}", f"tether.elements={run_elements}",
                               f"simulation.duration_days={duration_days}", f"simulation.output_step_s={output_step_s}",
                               "simulation.flex_solver=generalized_alpha", "simulation.flex_step_s=0.5",
@@ -113,11 +134,12 @@ def curved_tether_crosscheck(case="EM1-tape", *, elements=(2, 5, 10, 20, 40), ru
                               "environment.enabled=true"]
     case = load_case(case, sets)
     ctx = build_context(case)
-    blocks = ctx.blocks
-    traj = run_flexible(ctx, initial_state(case))
-    run = traj.run
-    eb = blocks[BLK_ELECTRICAL]
-    rtol = 1e-9
+    return case, ctx.blocks, run_flexible(ctx, initial_state(case)).run
+
+
+def _straight_instants(run, blocks, threshold, max_instants):
+    """Step 2: the sample indices whose directional E_m spread is below ``threshold`` (at most
+    ``max_instants``, evenly spread), and B, v_rel at the tether's centre at each of them."""
     keep = []
     centre = {}
     for k in range(run.time_s.size):
@@ -127,37 +149,39 @@ def curved_tether_crosscheck(case="EM1-tape", *, elements=(2, 5, 10, 20, 40), ru
             centre[k] = (B, vr)
     if max_instants is not None and len(keep) > max_instants:
         keep = [keep[i] for i in np.unique(np.linspace(0, len(keep) - 1, max_instants).round().astype(int))]
-    fb = blocks[BLK_FORCE]
-    points = {}
-    uniform_dev = {}
-    for n in elements:
-        xi, iav, law, udev = [], [], [], []
-        for k in keep:
-            t = run.time_s[k]
-            P, V = resample_polyline(run.positions_m[k], run.velocities_m_s[k], n)
-            B, N0, vrel = np.empty((n, 3)), np.empty(n), np.empty((n, 3))
-            J0, J1, ek, diag = np.empty(n), np.empty(n), np.empty(n), np.zeros(D_SIZE)
-            segment_electrics(t, P, V, blocks, rtol, True, math.nan, B, N0, vrel, J0, J1, ek, diag)
-            eref, lstar, nref = diag[D_EREF], diag[D_LSTAR], diag[D_NREF]
-            law_iav = oml.oml_accurate(eref, nref, eb, rtol)[0]
-            xi.append(eb[oml.H_LB] / lstar)
-            iav.append(diag[D_IAV])
-            law.append(law_iav)
-            # directions only: the centre's v_rel, B and N0 on every segment
-            Bc, vc = centre[k]
-            c = np.ascontiguousarray(P.mean(axis=0))
-            theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * t
-            lat, lon, h = geodetic_position(c, theta, fb)
-            n0c = electron_density_table_m3(t, lat, lon, h, blocks[BLK_IONOSPHERE])
-            F, T = np.zeros(3), np.zeros(3)
-            u_iav = oml.oml_segments(P, np.ascontiguousarray(np.tile(vc, (n, 1))),
-                                   np.ascontiguousarray(np.tile(Bc, (n, 1))), np.full(n, n0c), eb, P[0], math.nan,
-                                   rtol, J0, J1, F, T)[0]
-            # its straight law: the centre's E_m along the mean direction and N0
-            ebar = float(np.dot(np.cross(vc, Bc), (P[-1] - P[0]) / np.linalg.norm(P[-1] - P[0])))
-            udev.append(u_iav / oml.oml_accurate(ebar, n0c, eb, rtol)[0] - 1.0)
-        points[n] = (np.array(xi), np.array(iav), np.array(law))
-        uniform_dev[n] = np.array(udev)
+    return keep, centre
+
+
+def _segment_wise(run, k, n, blocks, centre, rtol=1e-9):
+    """Step 3 at sample ``k`` on ``n`` segments: (xi_t, the segment-wise i_av, the straight law's
+    i_av, the uniform-environment solve's deviation from its own straight law)."""
+    from edt_exudyn.physics.kernels.tether_loads import D_EREF, D_IAV, D_LSTAR, D_NREF, D_SIZE, segment_electrics
+
+    eb, fb = blocks[BLK_ELECTRICAL], blocks[BLK_FORCE]
+    t = run.time_s[k]
+    P, V = resample_polyline(run.positions_m[k], run.velocities_m_s[k], n)
+    B, N0, vrel = np.empty((n, 3)), np.empty(n), np.empty((n, 3))
+    J0, J1, ek, diag = np.empty(n), np.empty(n), np.empty(n), np.zeros(D_SIZE)
+    segment_electrics(t, P, V, blocks, rtol, True, math.nan, B, N0, vrel, J0, J1, ek, diag)
+    eref, lstar, nref = diag[D_EREF], diag[D_LSTAR], diag[D_NREF]
+    law_iav = oml.oml_accurate(eref, nref, eb, rtol)[0]
+    # directions only: the centre's v_rel, B and N0 on every segment
+    Bc, vc = centre
+    c = np.ascontiguousarray(P.mean(axis=0))
+    theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * t
+    lat, lon, h = geodetic_position(c, theta, fb)
+    n0c = electron_density_table_m3(t, lat, lon, h, blocks[BLK_IONOSPHERE])
+    F, T = np.zeros(3), np.zeros(3)
+    u_iav = oml.oml_segments(P, np.ascontiguousarray(np.tile(vc, (n, 1))),
+                             np.ascontiguousarray(np.tile(Bc, (n, 1))), np.full(n, n0c), eb, P[0], math.nan,
+                             rtol, J0, J1, F, T)[0]
+    # its straight law: the centre's E_m along the mean direction and N0
+    ebar = float(np.dot(np.cross(vc, Bc), (P[-1] - P[0]) / np.linalg.norm(P[-1] - P[0])))
+    return eb[oml.H_LB] / lstar, diag[D_IAV], law_iav, u_iav / oml.oml_accurate(ebar, n0c, eb, rtol)[0] - 1.0
+
+
+def _deviation_table(points, uniform_dev, elements) -> list:
+    """One row per N: the segment-wise i_av's deviations from the straight law and from the finest N."""
     finest = max(elements)
     table = []
     for n in elements:
@@ -168,14 +192,7 @@ def curved_tether_crosscheck(case="EM1-tape", *, elements=(2, 5, 10, 20, 40), ru
                       "max_abs_dev": float(np.max(np.abs(dev))),
                       "uniform_max_abs_dev": float(np.max(np.abs(uniform_dev[n]))) if iav.size else float("nan"),
                       "mean_abs_dev_vs_finest": float(np.mean(vs_finest))})
-    notes = (f"{case.name}: flexible {attitude} run, {run_elements} elements, {duration_days:g} days, "
-             f"Lorentz force {'in' if lorentz_dynamics else 'not in'} the dynamics; {len(keep)} of "
-             f"{run.time_s.size} instants with directional E_m spread < {threshold:g}")
-    result = CrosscheckResult(table, run.time_s[keep], int(run.time_s.size), points, notes,
-                              electrical_block=np.array(eb), wall_s=time.perf_counter() - wall0)
-    if outdir is not None and keep:
-        crosscheck_figure(result, outdir)
-    return result
+    return table
 
 
 def straight_law_iav(xi_t, blk, rtol=1e-9):

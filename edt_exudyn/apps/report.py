@@ -254,13 +254,40 @@ def write_report(path, campaign, work, *, map_overrides, overlays=None, comparis
     by_group: dict[str, list] = {}
     for c in checks:
         by_group.setdefault(c["group"], []).append(c)
+    body: dict[str, list] = {k: [] for k in SECTIONS}
+    body["summary"] += _summary_section(campaign, comparison)
+    body["ope"] += [checks_table(by_group.get("OPE", [])), _metrics_table(campaign, "OPE")]
+    body["em"] += [checks_table(by_group.get("EM", [])), _metrics_table(campaign, "EM")]
+    body["energy"] += [checks_table(by_group.get("energy", [])), _metrics_table(campaign, "energy")]
+    body["curved-tether"] += _curved_tether_section(campaign.get("crosscheck"), by_group.get("crosscheck", []))
+    body["flexible"].append(_metrics_table(campaign, "flexible"))
+    what = map_quantity(campaign, map_overrides)
+    if what != "deorbit time":
+        body["per"].append(f"<p>Quick mode: the maps ran to a shorter stop, so the table gives the {_esc(what)}, "
+                           "not the deorbit time (the descent to 200 km of the paper's Fig. 8).</p>")
+    body["per"] += [_deorbit_table(campaign, what), checks_table(by_group.get("PER", []))]
+    body["tempest"] += _tempest_section((overlays or {}).get("tempest"))
+    vers = campaign["versions"]
+    body["versions"] += [_table(["model", "what"], [[_esc(a), _esc(b)] for a, b in MODELS]),
+                         _table(["package", "version"], [[_esc(k), _esc(v)] for k, v in vers.items()]
+                                + [["python", _esc(campaign.get("python", ""))]])]
+    body["costs"] += _costs_section(campaign)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".html.part")
+    tmp.write_text(_page(campaign, body, figs))
+    tmp.replace(path)
+    return path
+
+
+def _summary_section(campaign, comparison) -> list:
+    """The summary: the mode, the checks' counts, the comparison with a previous campaign, the failed runs."""
+    checks = campaign["checks"]
     n_pass = sum(c["passed"] is True for c in checks)
     n_fail = sum(c["passed"] is False for c in checks)
     n_na = sum(c["passed"] is None for c in checks)
-    body: dict[str, list] = {k: [] for k in SECTIONS}
     quick_note = (" (shortened spans: read the numbers as a smoke test of the paper's campaign, not as its results)"
                   if campaign["mode"] == "quick" else "")
-    body["summary"] += [
+    out = [
         f"<p>Mode: <b>{_esc(campaign['mode'])}</b>{_esc(quick_note)}; "
         f"created {_esc(campaign['created_utc'])}; wall time {campaign.get('wall_time_s', 0):.0f} s.</p>",
         f"<p>Checks: <span class='pass'>{n_pass} pass</span>, <span class='fail'>{n_fail} fail</span>, "
@@ -268,52 +295,54 @@ def write_report(path, campaign, work, *, map_overrides, overlays=None, comparis
         _comparison(comparison),
     ]
     if campaign.get("failures"):
-        body["summary"].append(_table(["run", "error"], [[_esc(k), _esc(v)] for k, v in campaign["failures"].items()]))
-    body["ope"] += [checks_table(by_group.get("OPE", [])), _metrics_table(campaign, "OPE")]
-    body["em"] += [checks_table(by_group.get("EM", [])), _metrics_table(campaign, "EM")]
-    body["energy"] += [checks_table(by_group.get("energy", [])), _metrics_table(campaign, "energy")]
-    cc = campaign.get("crosscheck")
-    if cc:
-        body["curved-tether"] += [f"<p>{_esc(cc['notes'])}</p>", checks_table(by_group.get("crosscheck", [])),
-                                  _table(["N", "instants", "mean(i_av/law - 1)", "max |i_av/law - 1|",
-                                          "centre's environment: max |.|", "mean |i_av/i_av(N_max) - 1|"],
-                                         [[r["N"], r["instants"], _num(r["mean_dev"], "{:+.3e}"),
-                                           _num(r["max_abs_dev"], "{:.3e}"), _num(r["uniform_max_abs_dev"], "{:.3e}"),
-                                           _num(r["mean_abs_dev_vs_finest"], "{:.3e}")] for r in cc["table"]])]
-    else:
-        body["curved-tether"].append("<p class='fail'>The curved-tether check did not run.</p>")
-    body["flexible"].append(_metrics_table(campaign, "flexible"))
-    what = map_quantity(campaign, map_overrides)
-    if what != "deorbit time":
-        body["per"].append(f"<p>Quick mode: the maps ran to a shorter stop, so the table gives the {_esc(what)}, "
-                           "not the deorbit time (the descent to 200 km of the paper's Fig. 8).</p>")
-    body["per"] += [_deorbit_table(campaign, what), checks_table(by_group.get("PER", []))]
-    tempest = (overlays or {}).get("tempest")
+        out.append(_table(["run", "error"], [[_esc(k), _esc(v)] for k, v in campaign["failures"].items()]))
+    return out
+
+
+def _curved_tether_section(cc, checks) -> list:
+    """The curved-tether cross-check's notes, checks and table (crosscheck.curved_tether_crosscheck)."""
+    if not cc:
+        return ["<p class='fail'>The curved-tether check did not run.</p>"]
+    return [f"<p>{_esc(cc['notes'])}</p>", checks_table(checks),
+            _table(["N", "instants", "mean(i_av/law - 1)", "max |i_av/law - 1|",
+                    "centre's environment: max |.|", "mean |i_av/i_av(N_max) - 1|"],
+                   [[r["N"], r["instants"], _num(r["mean_dev"], "{:+.3e}"),
+                     _num(r["max_abs_dev"], "{:.3e}"), _num(r["uniform_max_abs_dev"], "{:.3e}"),
+                     _num(r["mean_abs_dev_vs_finest"], "{:.3e}")] for r in cc["table"]])]
+
+
+def _tempest_section(tempest) -> list:
+    """The TeMPEST-C tables drawn on the figures, and how to read the differences."""
     if tempest:
         found = [[_esc(n), _esc(p.name)] for n, p in tempest["runs"].items()]
         found += [[_esc(n), _esc(", ".join(f"{i:g} deg" for i in sorted(ps)))] for n, ps in tempest["maps"].items()]
-        body["tempest"] += ["<p>TeMPEST-C tables drawn (dashed, or grey markers) on the figures above:</p>",
-                            _table(["case", "tables"], found)]
+        out = ["<p>TeMPEST-C tables drawn (dashed, or grey markers) on the figures above:</p>",
+               _table(["case", "tables"], found)]
     else:
-        body["tempest"].append("<p>No TeMPEST-C runs given (<code>--overlay tempest=DIR</code> draws them).</p>")
-    body["tempest"].append(
+        out = ["<p>No TeMPEST-C runs given (<code>--overlay tempest=DIR</code> draws them).</p>"]
+    out.append(
         "<p>Reading the differences: TeMPEST-C uses IGRF-95, IRI-90 and MSIS-86 with fixed solar and magnetic "
         "indices, no J2 or harmonics (Cowell with central gravity), and zero current on wrong polarity; its plasma "
         "and air densities run up to ~30 % above ours (the paper's Sec. 3), so its deorbit times are shorter. "
         "docs/tempest.md has the details.</p>")
-    vers = campaign["versions"]
-    body["versions"] += [_table(["model", "what"], [[_esc(a), _esc(b)] for a, b in MODELS]),
-                         _table(["package", "version"], [[_esc(k), _esc(v)] for k, v in vers.items()]
-                                + [["python", _esc(campaign.get("python", ""))]])]
+    return out
+
+
+def _costs_section(campaign) -> list:
+    """Each run's wall time and simulated days per wall second."""
     costs = campaign["costs"]
     total = sum(c["wall_time_s"] or 0.0 for c in costs)
-    body["costs"] += ["<p>One clock: each run's own wall time, from its start to its summary (environment "
-                      "tables, integration and recording); the rate divides the simulated days by that same time.</p>",
-                      _table(["run", "run wall time (s)", "simulated days", "simulated days per run wall second"],
-                             [[_esc(c["what"]), _num(c["wall_time_s"], "{:.2f}"), _num(c.get("simulated_days"), "{:.3f}"),
-                               _num(c.get("sim_days_per_s"), "{:.3g}")] for c in costs]),
-                      f"<p>Sum of the run wall times: {total:.1f} s (runs in parallel; the campaign's wall time is "
-                      f"{campaign.get('wall_time_s', 0):.1f} s).</p>"]
+    return ["<p>One clock: each run's own wall time, from its start to its summary (environment "
+            "tables, integration and recording); the rate divides the simulated days by that same time.</p>",
+            _table(["run", "run wall time (s)", "simulated days", "simulated days per run wall second"],
+                   [[_esc(c["what"]), _num(c["wall_time_s"], "{:.2f}"), _num(c.get("simulated_days"), "{:.3f}"),
+                     _num(c.get("sim_days_per_s"), "{:.3g}")] for c in costs]),
+            f"<p>Sum of the run wall times: {total:.1f} s (runs in parallel; the campaign's wall time is "
+            f"{campaign.get('wall_time_s', 0):.1f} s).</p>"]
+
+
+def _page(campaign, body, figs) -> str:
+    """The HTML page: the head, the navigation, then each section's body and figures."""
     nav = "".join(f'<a href="#{k}">{_esc(v.split(" (")[0])}</a>' for k, v in SECTIONS.items())
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>edt_exudyn cross-verification "
              f"campaign ({_esc(campaign['mode'])})</title><style>{STYLE}</style></head><body>",
@@ -326,11 +355,7 @@ def write_report(path, campaign, work, *, map_overrides, overlays=None, comparis
         parts += [_img(p, c) for p, c in figs.get(key, [])]
         parts.append("</section>")
     parts.append("</body></html>")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".html.part")
-    tmp.write_text("\n".join(parts))
-    tmp.replace(path)
-    return path
+    return "\n".join(parts)
 
 
 def expected_sections() -> list[str]:

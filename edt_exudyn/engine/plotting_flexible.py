@@ -68,11 +68,16 @@ def plot_flexible(rundir, *, instants=None, animate=False, nodes=None, ts=None) 
     t_s = data["t_s"]
     local = orbital_frame_coordinates(data["node_positions_m"], data["cm_position_m"], data["cm_velocity_m_s"])
     name = rundir.name
-    plt = _plt()
-    out = []
+    out = [_shape_figure(rundir / "tether_shape.png", name, local, t_s, _instants(t_s, instants)),
+           _dynamics_figure(rundir / "tether_dynamics.png", name, data, ts, t_s)]
+    if animate:
+        out.append(animate_shape(rundir, local, t_s, name))
+    return out
 
-    # --- shape at chosen instants
-    chosen = _instants(t_s, instants)
+
+def _shape_figure(path, name, local, t_s, chosen) -> Path:
+    """tether_shape.png: the tether at the samples ``chosen``, in-plane, out-of-plane, and its bowing."""
+    plt = _plt()
     fig, axes = plt.subplots(1, 3, figsize=(13, 5))
     s = np.linspace(0.0, 1.0, local.shape[1])
     for i in chosen:
@@ -96,12 +101,15 @@ def plot_flexible(rundir, *, instants=None, animate=False, nodes=None, ts=None) 
     axes[2].legend(fontsize=8)
     fig.suptitle(f"{name}: tether shape relative to the centre of mass, local orbital frame")
     fig.tight_layout()
-    path = rundir / "tether_shape.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    out.append(path)
+    return path
 
-    # --- libration and tension versus time
+
+def _dynamics_figure(path, name, data, ts, t_s) -> Path:
+    """tether_dynamics.png: libration (current-off spans shaded), the largest tension, and the
+    tension along the tether, on one time axis."""
+    plt = _plt()
     t_h = t_s / 3600.0
     tension = np.asarray(data["tension_N"], dtype=float)
     # a colour-bar column beside every row (empty above), so the three time axes line up exactly
@@ -137,14 +145,9 @@ def plot_flexible(rundir, *, instants=None, animate=False, nodes=None, ts=None) 
         ax.tick_params(labelbottom=False)
     fig.suptitle(f"{name}: libration and tension")
     fig.subplots_adjust(left=0.1, right=0.9, top=0.9, bottom=0.07, hspace=0.25)
-    path = rundir / "tether_dynamics.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    out.append(path)
-
-    if animate:
-        out.append(animate_shape(rundir, local, t_s, name))
-    return out
+    return path
 
 
 def _edges(t):

@@ -68,6 +68,9 @@ def sh_field_ecef_T(t_s, x, y, z, block):
 
     Returns the ECEF components as a tuple (Bx, By, Bz). Coefficients are
     g(t) = g + dg/dt * t_s (block layout in the module docstring).
+
+    Numeric kernel: one pass over (n, m) runs the associated Legendre recursion and sums the
+    field with it, its running values in scalars (no array per degree), at every field evaluation.
     """
     nmax = int(block[MAGNETIC_NMAX])
     k = (nmax + 1) * (nmax + 2) // 2

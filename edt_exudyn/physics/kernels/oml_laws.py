@@ -239,6 +239,10 @@ def apply_law(path, Em, N0, blk, pieces, xi_b, xi_ins, s, phi_C, Lstar, absE, mu
     (on PATH_PIECES i_av is NaN when no solve was needed: the caller solves the entry);
     R_ohm the series resistance and W_e_W the supply power in use; feasible = 0.0 where the
     law's set point could not be met (the nearest feasible value is then in use).
+
+    Numeric kernel: one compiled function with a branch per law kind, called at every
+    right-hand-side evaluation that needs the current; the branches share the normalisation
+    above and the solves' work arrays (split per law only with the bench's RHS figures beside it).
     """
     sA = blk[H_SIGMA_A]
     Iunit = sA * absE

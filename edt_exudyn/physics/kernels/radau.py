@@ -168,7 +168,11 @@ def _predict_factor(h, h_old, err, err_old):
 
 @njit
 def radau(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_steps, blocks, fixed_step):
-    """Advance with Radau IIA (order 5) from ``t`` to ``t_end``; see the module docstring."""
+    """Advance with Radau IIA (order 5) from ``t`` to ``t_end``; see the module docstring.
+
+    Numeric kernel: the step loop (the Jacobian and the real and complex iteration matrices, the
+    collocation solve, the error estimate and the step-size control, in scipy.integrate.Radau's
+    order) over work arrays allocated once per call and reused by every step."""
     n = y0.size
     y = y0.copy()
     f = np.empty(n)

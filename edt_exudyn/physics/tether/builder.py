@@ -309,12 +309,60 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
         raise ValueError("`r_cm_eci` and `v_cm_eci` must not be parallel (no orbit plane)")
 
     mu_m3_s2 = MU_EARTH_M3_S2 if gravity_block is None else float(gravity_block[GRAVITY_MU])
+    start = _start(model, r_cm, v_cm, libration_deg, mu_m3_s2, initial_shape)
+    assembly = _Assembly(model, start, mu_m3_s2)
+    parts = _chain(assembly) if model.discretisation == "lumped_mass" else _ancf(assembly)
+    mbs = assembly.mbs
+    node_reference = [np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float) for n in parts.nodes]
+    reference = np.concatenate(node_reference)
+    load_points = LoadPoints(node_numbers=tuple(parts.nodes), interpolation=parts.interpolation,
+                             reference_blocks_m=reference.reshape(-1, 3), mass_kg=parts.load_mass,
+                             tether_length_m=parts.load_length, tether_nodes=parts.tether_nodes,
+                             segment_receivers=parts.receivers, receiver_xi=parts.receiver_xi)
+    load_state = LoadState()
+    load_object = add_distributed_loads(mbs, load_points, gravity_block=gravity_block,
+                                        earth_angle_rad=earth_angle_rad, extra_loads=extra_loads,
+                                        gravity_expansion=gravity_expansion, state=load_state)
+    mbs.Assemble()
+    ode2_index = np.concatenate([int(mbs.GetNodeODE2Index(n)) + np.arange(r.size)
+                                 for n, r in zip(parts.nodes, node_reference)])
+    handles = TetherHandles(
+        model=model, mu_m3_s2=mu_m3_s2, nodes=tuple(parts.nodes),
+        coordinate_index=tuple(int(mbs.GetNodeODE2Index(n)) for n in parts.nodes),
+        body_nodes=tuple(parts.body_nodes), bodies=tuple(parts.body_objects), elements=tuple(parts.elements),
+        load_points=load_points, load_object=None if load_object is None else int(load_object),
+        load_state=load_state,
+        sensors=parts.sensors, point_mass_kg=start.point_mass, slope_moment_kg_m=start.slope_moment,
+        body_mass_kg=start.body_mass, system_container=assembly.system_container, keep_alive=parts.keep_alive,
+        ode2_index=ode2_index.astype(np.int64), torque_loads=parts.torque_loads)
+    return mbs, handles
+
+
+@dataclass(frozen=True)
+class _Start:
+    """The initial configuration: the tether's points and slopes, the bodies' centres (inertial, m),
+    the attitude (rotation, the angular velocity omega), and the masses that define the centre of
+    mass (the same weights as TetherHandles.center_of_mass)."""
+
+    r_cm: np.ndarray
+    v_cm: np.ndarray
+    rotation: np.ndarray
+    omega: np.ndarray
+    points: np.ndarray
+    slopes: np.ndarray
+    bodies: np.ndarray
+    attachments: tuple
+    point_mass: np.ndarray
+    slope_moment: np.ndarray
+    body_mass: np.ndarray
+
+
+def _start(model, r_cm, v_cm, libration_deg, mu_m3_s2, initial_shape) -> _Start:
+    """The straight (or ``initial_shape``'s) start, shifted so that its centre of mass is ``r_cm``."""
     d, rotation, omega, s, slope_factor = _line_geometry(model, r_cm, v_cm, libration_deg, mu_m3_s2)
     n_el, le, rho_a = model.elements, model.element_length_m, model.mass_per_length_kg_m
     lumped = model.discretisation == "lumped_mass"
     attachments = (np.asarray(model.mother_attachment_m, float), np.asarray(model.end_attachment_m, float))
-
-    # masses that define the centre of mass, the same weights as TetherHandles.center_of_mass
     if lumped:
         point_mass = np.r_[0.0, np.full(n_el - 1, rho_a * le), 0.0]
         slope_moment = np.zeros(n_el + 1)
@@ -324,7 +372,6 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
         slope_moment = np.zeros(n_el + 1)
         slope_moment[[0, -1]] = rho_a * le**2 / 12 * np.array([1.0, -1.0])
         body_mass = np.array([model.mother_mass_kg, model.end_mass_kg])
-
     # positions relative to the mother's attachment point, then shifted onto r_cm
     points = s[:, None] * d
     slopes = slope_factor[:, None] * d
@@ -335,44 +382,74 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
     bodies = np.array([points[0] - rotation @ attachments[0], points[-1] - rotation @ attachments[1]])
     shift = r_cm - _center_of_mass(body_mass, point_mass, slope_moment, bodies, points,
                                    None if lumped else slopes)
-    points, bodies = points + shift, bodies + shift
+    return _Start(r_cm, v_cm, rotation, omega, points + shift, slopes, bodies + shift, attachments,
+                  point_mass, slope_moment, body_mass)
 
-    def velocity(r):
-        return v_cm + np.cross(omega, r - r_cm)
 
-    system_container = exu.SystemContainer()
-    mbs = system_container.AddSystem()
-    origin = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=mbs.AddObject(eii.ObjectGround())))
+@dataclass(frozen=True)
+class _Parts:
+    """What the chain or the ANCF cable added to the system, for the load points and the handles."""
 
-    def add_gravity(marker, mass):
-        mbs.AddObject(eii.ObjectConnectorGravity(markerNumbers=[origin, marker],
-                                                 gravitationalConstant=mu_m3_s2, mass0=1.0, mass1=mass))
+    nodes: list
+    body_nodes: list
+    body_objects: list
+    elements: list
+    interpolation: np.ndarray
+    load_mass: np.ndarray
+    load_length: np.ndarray
+    tether_nodes: np.ndarray
+    receivers: np.ndarray
+    receiver_xi: np.ndarray
+    sensors: TetherSensors
+    torque_loads: tuple = ()
+    keep_alive: tuple = ()
 
-    def node_marker(node, mass):
-        marker = mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=node))
-        add_gravity(marker, mass)
 
-    def sensor(**kwargs):
+class _Assembly:
+    """The exudyn system being built: the ground, and the items every part adds the same way
+    (a node's gravity, a sensor, a rigid end body)."""
+
+    def __init__(self, model, start: _Start, mu_m3_s2: float):
+        self.model, self.start, self.mu_m3_s2 = model, start, mu_m3_s2
+        self.system_container = exu.SystemContainer()
+        self.mbs = self.system_container.AddSystem()
+        self.origin = self.mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=self.mbs.AddObject(eii.ObjectGround())))
+
+    def velocity(self, r):
+        """The rigid start's velocity at ``r``: the centre of mass's plus omega x (r - r_cm)."""
+        return self.start.v_cm + np.cross(self.start.omega, r - self.start.r_cm)
+
+    def add_gravity(self, marker, mass):
+        self.mbs.AddObject(eii.ObjectConnectorGravity(markerNumbers=[self.origin, marker],
+                                                      gravitationalConstant=self.mu_m3_s2, mass0=1.0, mass1=mass))
+
+    def node_marker(self, node, mass):
+        marker = self.mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=node))
+        self.add_gravity(marker, mass)
+
+    def sensor(self, **kwargs):
         kind = eii.SensorBody if "bodyNumber" in kwargs else (
             eii.SensorNode if "nodeNumber" in kwargs else eii.SensorObject)
-        return int(mbs.AddSensor(kind(writeToFile=False, **kwargs)))
+        return int(self.mbs.AddSensor(kind(writeToFile=False, **kwargs)))
 
-    ov = exu.OutputVariableType
-    keep_alive = ()
-    torque_loads = ()
-    def rigid_bodies():
+    def body_sensors(self, body_objects, variable):
+        return tuple(self.sensor(bodyNumber=b, outputVariableType=variable) for b in body_objects)
+
+    def rigid_bodies(self):
         """Mother and end mass as rigid bodies: nodes, bodies, attachment markers, torque loads."""
+        mbs, model, start = self.mbs, self.model, self.start
         body_nodes, body_objects, attach_markers, torques = [], [], [], []
         for position, mass, inertia, attachment in zip(
-                bodies, body_mass, (model.mother_inertia_kg_m2, model.end_inertia_kg_m2), attachments):
+                start.bodies, start.body_mass, (model.mother_inertia_kg_m2, model.end_inertia_kg_m2),
+                start.attachments):
             created = mbs.CreateRigidBody(
-                referencePosition=position, referenceRotationMatrix=rotation,
-                initialVelocity=velocity(position), initialAngularVelocity=omega,
+                referencePosition=position, referenceRotationMatrix=start.rotation,
+                initialVelocity=self.velocity(position), initialAngularVelocity=start.omega,
                 inertia=RigidBodyInertia(mass=mass, inertiaTensor=inertia_tensor(inertia)),
                 nodeType=exu.NodeType.RotationRotationVector, show=False, returnDict=True)
             body_nodes.append(int(created["nodeNumber"]))
             body_objects.append(int(created["bodyNumber"]))
-            node_marker(created["nodeNumber"], mass)
+            self.node_marker(created["nodeNumber"], mass)
             attach_markers.append(mbs.AddMarker(eii.MarkerBodyPosition(
                 bodyNumber=created["bodyNumber"], localPosition=list(attachment))))
             rigid = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=created["bodyNumber"], localPosition=[0, 0, 0]))
@@ -380,131 +457,134 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
                                                                   bodyFixed=False))))
         return body_nodes, body_objects, attach_markers, tuple(torques)
 
-    def body_sensors(variable):
-        return tuple(sensor(bodyNumber=b, outputVariableType=variable) for b in body_objects)
 
-    if lumped:
-        body_nodes, body_objects, attach_markers, torque_loads = rigid_bodies()
-        inner = []
-        for k in range(1, n_el):
-            node = mbs.AddNode(eii.NodePoint(referenceCoordinates=list(points[k]),
-                                             initialVelocities=list(velocity(points[k]))))
-            mbs.AddObject(eii.ObjectMassPoint(mass=rho_a * le, nodeNumber=node))
-            node_marker(node, rho_a * le)
-            inner.append(int(node))
-        markers = [attach_markers[0]] + [mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=n)) for n in inner] \
-            + [attach_markers[1]]
-        elements = [int(mbs.AddObject(eii.ObjectConnectorSpringDamper(
-            markerNumbers=[markers[k], markers[k + 1]], referenceLength=le,
-            stiffness=model.axial_stiffness_N / le, damping=model.axial_damping_N_s / le)))
-            for k in range(n_el)]
-        if model.tension_only:
-            symbolic = CreateSymbolicUserFunction(mbs, _tension_only_force, "springForceUserFunction",
-                                                  itemTypeName="ObjectConnectorSpringDamper")
-            for element in elements:
-                mbs.SetObjectParameter(element, "springForceUserFunction", symbolic)
-            keep_alive = (symbolic,)
-        nodes = [body_nodes[0]] + inner + [body_nodes[1]]
-        # blocks: mother (position, rotation), inner positions, end (position, rotation)
-        interpolation = np.zeros((n_el + 1, n_el + 3))
-        interpolation[np.arange(n_el + 1), np.r_[0, np.arange(2, n_el + 1), n_el + 1]] = 1.0
-        load_mass = np.r_[body_mass[0], point_mass[1:-1], body_mass[1]]
-        load_length = np.r_[le / 2, np.full(n_el - 1, le), le / 2]
-        tether_nodes = np.arange(n_el + 1)
-        receivers = np.column_stack([np.arange(n_el), np.arange(1, n_el + 1)])
-        receiver_xi = np.array([0.0, 1.0])
-
-        def along_chain(variable):   # the attachment points on the bodies, then the inner nodes
-            ends = [sensor(bodyNumber=b, localPosition=list(a), outputVariableType=variable)
-                    for b, a in zip(body_objects, attachments)]
-            return (ends[0], *(sensor(nodeNumber=n, outputVariableType=variable) for n in inner), ends[1])
-
-        sensors = TetherSensors(
-            point_position=along_chain(ov.Position), point_velocity=along_chain(ov.Velocity),
-            body_position=body_sensors(ov.Position), body_velocity=body_sensors(ov.Velocity),
-            tension=tuple(sensor(objectNumber=e, outputVariableType=ov.ForceLocal) for e in elements),
-            body_rotation=body_sensors(ov.RotationMatrix))
-    else:
-        cable = [int(mbs.AddNode(eii.NodePointSlope1(
-            referenceCoordinates=list(points[k]) + list(slopes[k]),
-            initialVelocities=list(velocity(points[k])) + list(np.cross(omega, slopes[k])))))
-            for k in range(n_el + 1)]
-        elements = [int(mbs.AddObject(eii.ObjectANCFCable(
-            nodeNumbers=[cable[k], cable[k + 1]], length=le, massPerLength=rho_a,
-            axialStiffness=model.axial_stiffness_N, axialDamping=model.axial_damping_N_s,
-            bendingStiffness=model.bending_stiffness_N_m2))) for k in range(n_el)]
+def _chain(assembly: _Assembly) -> _Parts:
+    """The lumped-mass chain: rigid end bodies, inner mass points, spring-dampers between them
+    (tension-only when the model says so). Load points: the N+1 chain points."""
+    mbs, model, start = assembly.mbs, assembly.model, assembly.start
+    n_el, le, rho_a = model.elements, model.element_length_m, model.mass_per_length_kg_m
+    ov = exu.OutputVariableType
+    body_nodes, body_objects, attach_markers, torque_loads = assembly.rigid_bodies()
+    inner = []
+    for k in range(1, n_el):
+        node = mbs.AddNode(eii.NodePoint(referenceCoordinates=list(start.points[k]),
+                                         initialVelocities=list(assembly.velocity(start.points[k]))))
+        mbs.AddObject(eii.ObjectMassPoint(mass=rho_a * le, nodeNumber=node))
+        assembly.node_marker(node, rho_a * le)
+        inner.append(int(node))
+    markers = [attach_markers[0]] + [mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=n)) for n in inner] \
+        + [attach_markers[1]]
+    elements = [int(mbs.AddObject(eii.ObjectConnectorSpringDamper(
+        markerNumbers=[markers[k], markers[k + 1]], referenceLength=le,
+        stiffness=model.axial_stiffness_N / le, damping=model.axial_damping_N_s / le)))
+        for k in range(n_el)]
+    keep_alive = ()
+    if model.tension_only:
+        symbolic = CreateSymbolicUserFunction(mbs, _tension_only_force, "springForceUserFunction",
+                                              itemTypeName="ObjectConnectorSpringDamper")
         for element in elements:
-            for xi in GAUSS_XI:
-                gauss_point = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=element, localPosition=[xi * le, 0, 0]))
-                add_gravity(gauss_point, rho_a * le / 2)
-        if model.rigid_ends:      # rigid bodies, each joined to its end node at the attachment point
-            body_nodes, body_objects, attach_markers, torque_loads = rigid_bodies()
-            for marker, end_node in zip(attach_markers, (cable[0], cable[-1])):
-                mbs.AddObject(eii.ObjectJointSpherical(markerNumbers=[
-                    marker, mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=end_node))]))
-            nodes = [body_nodes[0]] + cable + [body_nodes[1]]
-        else:
-            nodes = cable
-            body_nodes = [cable[0], cable[-1]]
-            body_objects = [int(mbs.AddObject(eii.ObjectMassPoint(mass=m, nodeNumber=n)))
-                            for m, n in zip(body_mass, body_nodes)]
-            for node, mass in zip(body_nodes, body_mass):
-                node_marker(node, mass)
-        # blocks: (position, slope) per cable node (after the mother's (position, rotation) with
-        # rigid ends); points: node k at 3k, then the two Gauss points of element k (gravity-like
-        # loads act on the Gauss points; the end points carry the bodies: with rigid ends they are
-        # the bodies' centres, as in the chain)
-        first = 2 if model.rigid_ends else 0
-        interpolation = np.zeros((3 * n_el + 1, 2 * n_el + 2 + 2 * first))
-        for k in range(n_el + 1):
-            interpolation[3 * k, first + 2 * k] = 1.0
-        if model.rigid_ends:
-            interpolation[0, :] = 0.0
-            interpolation[0, 0] = 1.0
-            interpolation[-1, :] = 0.0
-            interpolation[-1, -2] = 1.0
-        for k in range(n_el):
-            for g, xi in enumerate(GAUSS_XI):
-                interpolation[3 * k + 1 + g, first + 2 * k:first + 2 * k + 4] = _hermite(xi, le)
-        load_mass = np.zeros(3 * n_el + 1)
-        load_mass[[0, -1]] = body_mass
-        load_length = np.zeros(3 * n_el + 1)
-        for g in (1, 2):
-            load_mass[g::3] = rho_a * le / 2
-            load_length[g::3] = le / 2
-        tether_nodes = 3 * np.arange(n_el + 1)
-        receivers = np.column_stack([3 * np.arange(n_el) + 1, 3 * np.arange(n_el) + 2])
-        receiver_xi = np.array(GAUSS_XI)
-        point_position = tuple(sensor(nodeNumber=n, outputVariableType=ov.CoordinatesTotal) for n in cable)
-        point_velocity = tuple(sensor(nodeNumber=n, outputVariableType=ov.Coordinates_t) for n in cable)
-        rigid = model.rigid_ends
-        sensors = TetherSensors(
-            point_position=point_position, point_velocity=point_velocity,
-            body_position=body_sensors(ov.Position) if rigid else (point_position[0], point_position[-1]),
-            body_velocity=body_sensors(ov.Velocity) if rigid else (point_velocity[0], point_velocity[-1]),
-            tension=(),           # recovered from the nodes at each sample (tension.element_tensions)
-            body_rotation=body_sensors(ov.RotationMatrix) if rigid else ())
+            mbs.SetObjectParameter(element, "springForceUserFunction", symbolic)
+        keep_alive = (symbolic,)
+    # blocks: mother (position, rotation), inner positions, end (position, rotation)
+    interpolation = np.zeros((n_el + 1, n_el + 3))
+    interpolation[np.arange(n_el + 1), np.r_[0, np.arange(2, n_el + 1), n_el + 1]] = 1.0
 
-    node_reference = [np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float) for n in nodes]
-    reference = np.concatenate(node_reference)
-    load_points = LoadPoints(node_numbers=tuple(nodes), interpolation=interpolation,
-                             reference_blocks_m=reference.reshape(-1, 3), mass_kg=load_mass,
-                             tether_length_m=load_length, tether_nodes=tether_nodes,
-                             segment_receivers=receivers, receiver_xi=receiver_xi)
-    load_state = LoadState()
-    load_object = add_distributed_loads(mbs, load_points, gravity_block=gravity_block,
-                                        earth_angle_rad=earth_angle_rad, extra_loads=extra_loads,
-                                        gravity_expansion=gravity_expansion, state=load_state)
-    mbs.Assemble()
-    ode2_index = np.concatenate([int(mbs.GetNodeODE2Index(n)) + np.arange(r.size)
-                                 for n, r in zip(nodes, node_reference)])
-    handles = TetherHandles(
-        model=model, mu_m3_s2=mu_m3_s2, nodes=tuple(nodes),
-        coordinate_index=tuple(int(mbs.GetNodeODE2Index(n)) for n in nodes),
-        body_nodes=tuple(body_nodes), bodies=tuple(body_objects), elements=tuple(elements),
-        load_points=load_points, load_object=None if load_object is None else int(load_object),
-        load_state=load_state,
-        sensors=sensors, point_mass_kg=point_mass, slope_moment_kg_m=slope_moment,
-        body_mass_kg=body_mass, system_container=system_container, keep_alive=keep_alive,
-        ode2_index=ode2_index.astype(np.int64), torque_loads=torque_loads)
-    return mbs, handles
+    def along_chain(variable):   # the attachment points on the bodies, then the inner nodes
+        ends = [assembly.sensor(bodyNumber=b, localPosition=list(a), outputVariableType=variable)
+                for b, a in zip(body_objects, start.attachments)]
+        return (ends[0], *(assembly.sensor(nodeNumber=n, outputVariableType=variable) for n in inner), ends[1])
+
+    sensors = TetherSensors(
+        point_position=along_chain(ov.Position), point_velocity=along_chain(ov.Velocity),
+        body_position=assembly.body_sensors(body_objects, ov.Position),
+        body_velocity=assembly.body_sensors(body_objects, ov.Velocity),
+        tension=tuple(assembly.sensor(objectNumber=e, outputVariableType=ov.ForceLocal) for e in elements),
+        body_rotation=assembly.body_sensors(body_objects, ov.RotationMatrix))
+    return _Parts(nodes=[body_nodes[0]] + inner + [body_nodes[1]], body_nodes=body_nodes, body_objects=body_objects,
+                  elements=elements, interpolation=interpolation,
+                  load_mass=np.r_[start.body_mass[0], start.point_mass[1:-1], start.body_mass[1]],
+                  load_length=np.r_[le / 2, np.full(n_el - 1, le), le / 2], tether_nodes=np.arange(n_el + 1),
+                  receivers=np.column_stack([np.arange(n_el), np.arange(1, n_el + 1)]),
+                  receiver_xi=np.array([0.0, 1.0]), sensors=sensors, torque_loads=torque_loads,
+                  keep_alive=keep_alive)
+
+
+def _ancf(assembly: _Assembly) -> _Parts:
+    """The ANCF cable: slope nodes and cable elements, gravity on each element's Gauss points,
+    end bodies as mass points on the end nodes or, with an attachment offset, rigid bodies
+    joined to them. Load points: each node followed by its element's two Gauss points."""
+    mbs, model, start = assembly.mbs, assembly.model, assembly.start
+    n_el, le, rho_a = model.elements, model.element_length_m, model.mass_per_length_kg_m
+    ov = exu.OutputVariableType
+    points, slopes = start.points, start.slopes
+    cable = [int(mbs.AddNode(eii.NodePointSlope1(
+        referenceCoordinates=list(points[k]) + list(slopes[k]),
+        initialVelocities=list(assembly.velocity(points[k])) + list(np.cross(start.omega, slopes[k])))))
+        for k in range(n_el + 1)]
+    elements = [int(mbs.AddObject(eii.ObjectANCFCable(
+        nodeNumbers=[cable[k], cable[k + 1]], length=le, massPerLength=rho_a,
+        axialStiffness=model.axial_stiffness_N, axialDamping=model.axial_damping_N_s,
+        bendingStiffness=model.bending_stiffness_N_m2))) for k in range(n_el)]
+    for element in elements:
+        for xi in GAUSS_XI:
+            gauss_point = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=element, localPosition=[xi * le, 0, 0]))
+            assembly.add_gravity(gauss_point, rho_a * le / 2)
+    torque_loads = ()
+    if model.rigid_ends:      # rigid bodies, each joined to its end node at the attachment point
+        body_nodes, body_objects, attach_markers, torque_loads = assembly.rigid_bodies()
+        for marker, end_node in zip(attach_markers, (cable[0], cable[-1])):
+            mbs.AddObject(eii.ObjectJointSpherical(markerNumbers=[
+                marker, mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=end_node))]))
+        nodes = [body_nodes[0]] + cable + [body_nodes[1]]
+    else:
+        nodes = cable
+        body_nodes = [cable[0], cable[-1]]
+        body_objects = [int(mbs.AddObject(eii.ObjectMassPoint(mass=m, nodeNumber=n)))
+                        for m, n in zip(start.body_mass, body_nodes)]
+        for node, mass in zip(body_nodes, start.body_mass):
+            assembly.node_marker(node, mass)
+    point_position = tuple(assembly.sensor(nodeNumber=n, outputVariableType=ov.CoordinatesTotal) for n in cable)
+    point_velocity = tuple(assembly.sensor(nodeNumber=n, outputVariableType=ov.Coordinates_t) for n in cable)
+    rigid = model.rigid_ends
+    sensors = TetherSensors(
+        point_position=point_position, point_velocity=point_velocity,
+        body_position=assembly.body_sensors(body_objects, ov.Position) if rigid else (point_position[0],
+                                                                                     point_position[-1]),
+        body_velocity=assembly.body_sensors(body_objects, ov.Velocity) if rigid else (point_velocity[0],
+                                                                                     point_velocity[-1]),
+        tension=(),           # recovered from the nodes at each sample (tension.element_tensions)
+        body_rotation=assembly.body_sensors(body_objects, ov.RotationMatrix) if rigid else ())
+    interpolation, load_mass, load_length = _ancf_load_points(n_el, le, rho_a, start.body_mass, rigid)
+    return _Parts(nodes=nodes, body_nodes=body_nodes, body_objects=body_objects, elements=elements,
+                  interpolation=interpolation, load_mass=load_mass, load_length=load_length,
+                  tether_nodes=3 * np.arange(n_el + 1),
+                  receivers=np.column_stack([3 * np.arange(n_el) + 1, 3 * np.arange(n_el) + 2]),
+                  receiver_xi=np.array(GAUSS_XI), sensors=sensors, torque_loads=torque_loads)
+
+
+def _ancf_load_points(n_el, le, rho_a, body_mass, rigid_ends):
+    """The ANCF load points' interpolation from the node blocks, masses (kg) and tether lengths (m).
+
+    Blocks: (position, slope) per cable node (after the mother's (position, rotation) with rigid
+    ends); points: node k at 3k, then the two Gauss points of element k (gravity-like loads act
+    on the Gauss points; the end points carry the bodies: with rigid ends they are the bodies'
+    centres, as in the chain)."""
+    first = 2 if rigid_ends else 0
+    interpolation = np.zeros((3 * n_el + 1, 2 * n_el + 2 + 2 * first))
+    for k in range(n_el + 1):
+        interpolation[3 * k, first + 2 * k] = 1.0
+    if rigid_ends:
+        interpolation[0, :] = 0.0
+        interpolation[0, 0] = 1.0
+        interpolation[-1, :] = 0.0
+        interpolation[-1, -2] = 1.0
+    for k in range(n_el):
+        for g, xi in enumerate(GAUSS_XI):
+            interpolation[3 * k + 1 + g, first + 2 * k:first + 2 * k + 4] = _hermite(xi, le)
+    load_mass = np.zeros(3 * n_el + 1)
+    load_mass[[0, -1]] = body_mass
+    load_length = np.zeros(3 * n_el + 1)
+    for g in (1, 2):
+        load_mass[g::3] = rho_a * le / 2
+        load_length[g::3] = le / 2
+    return interpolation, load_mass, load_length
