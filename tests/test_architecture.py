@@ -1,6 +1,7 @@
 """The engine's extension points and packaging (issue 11): registries that drive the engine,
 the typed case in SI, one producer per column, no import circle, shipped data."""
 import ast
+import functools
 import math
 import subprocess
 import sys
@@ -178,6 +179,12 @@ def _import_graph(package_root: Path) -> dict[str, set[str]]:
     return {m: _module_imports(m, f, modules) for m, f in modules.items()}
 
 
+@functools.lru_cache(maxsize=None)
+def _package_graph() -> dict[str, set[str]]:
+    """The package's import graph, read once for the circle and the layer checks."""
+    return _import_graph(PACKAGE)
+
+
 def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
     """The strongly connected components of more than one module (Tarjan), each sorted:
     every import circle lies inside one of them."""
@@ -264,7 +271,7 @@ def test_import_scan_reads_every_import(tmp_path):
 def test_no_import_circle_between_modules():
     # Reference: the strongly connected components of the graph of every import, module
     # level and inside functions alike
-    graph = _import_graph(PACKAGE)
+    graph = _package_graph()
     found = _circles(graph)
     unknown = [c for c in found if c not in KNOWN_CIRCLES]
     assert not unknown, "import circles:\n" + "\n".join(" -> ".join(_one_circle(graph, c)) + f"  (all of {c})"
@@ -324,7 +331,7 @@ def test_layer_scan_finds_an_upward_import_anywhere(tmp_path):
 def test_layers_import_only_downwards():
     # Reference: the graph of every import (module level and inside functions) against the
     # layer of each module, read from its folder
-    upward = _upward_imports(_import_graph(PACKAGE))
+    upward = _upward_imports(_package_graph())
     assert not upward, "imports up a layer (move the code to the layer it belongs to):\n" + "\n".join(upward)
 
 
