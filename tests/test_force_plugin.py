@@ -40,7 +40,7 @@ from edt_exudyn.engine import forces
 from edt_exudyn.errors import CaseError
 
 PACKAGE = Path(edt.__file__).parent
-GENERATED = tuple(Path("kernels") / f"_generated_{kind}.py" for kind in ("terms", "attitudes", "laws"))
+GENERATED = tuple(Path("physics") / "kernels" / f"_generated_{kind}.py" for kind in ("terms", "attitudes", "laws"))
 ALONG_TRACK_M_S2 = 1e-4
 HELD_FRACTION = 0.5
 MU = C.MU_EARTH_M3_S2

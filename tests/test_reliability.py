@@ -130,7 +130,7 @@ def test_non_finite_force_stops_with_reason(tmp_path):
 def test_step_collapse_stops_instead_of_hanging(tmp_path, integrator, step):
     # t + h == t: before, RK4 looped for ever; now both stop with the step-collapse reason
     case = edt.load_case(_case(tmp_path))
-    y0 = np.array(edt.simulation.initial_state(case))
+    y0 = np.array(initial_state(case))
     sim = replace(case.simulation, integrator=integrator, duration_s=2e7 * 86400.0, output_step_s=1e11,
                step_s=step or 10.0)
     resume = {"t": 1e12, "y": y0, "h": 1e-6, "nfev": 0, "i_out": 1}
@@ -144,7 +144,7 @@ def test_result_does_not_depend_on_chunking(tmp_path, monkeypatch):
     # the chunk length follows the wall clock; the step sequence must not (resume equality rests on it)
     import edt_exudyn.engine.run_driver as P
     case = edt.load_case(_case(tmp_path, gravity="j2", days=0.5))
-    y0 = edt.simulation.initial_state(case)
+    y0 = initial_state(case)
     runs = []
     for wall in (1e-9, 10.0):      # one-step chunks, then one chunk
         monkeypatch.setattr(P, "CHUNK_WALL_S", wall)
@@ -519,7 +519,7 @@ def test_failed_oml_solve_stops_with_its_status(monkeypatch, attitude):
                                     "simulation.output_step_s": 60.0})
     s = res.summary
     assert s["status_code"] == S.STATUS_OML_FAILED and not s["success"], s["stop_reason"]
-    assert s["stop_reason"].startswith(edt.status.MESSAGES[S.STATUS_OML_FAILED])
+    assert s["stop_reason"].startswith(MESSAGES[S.STATUS_OML_FAILED])
     assert res["t_s"].size >= 1 and np.all(np.isfinite(res["x_m"]))
 
 
@@ -542,7 +542,7 @@ def test_failed_oml_solve_is_the_compiled_loops_status_and_writes_no_block():
         sim = edt.load_case("EM1-tape", dict(short, **{"simulation.integrator": integrator})).simulation
         traj = propagate(initial_state(case), blocks, sim)
         assert traj.status == S.STATUS_OML_FAILED, (integrator, traj.message)
-        assert traj.message.startswith(edt.status.MESSAGES[S.STATUS_OML_FAILED])
+        assert traj.message.startswith(MESSAGES[S.STATUS_OML_FAILED])
     for a, b in zip(before, blocks):
         np.testing.assert_array_equal(a, b)
 

@@ -288,6 +288,32 @@ def cmd_stability(args):
     return 0
 
 
+def _add_analysis_commands(sub):
+    """The parsers of `space-weather` and `stability` (build_parser)."""
+    swp = sub.add_parser("space-weather", help="print the space-weather indices a run would use, day by day "
+                                               "(the shipped CelesTrak record and its predictions, or a file)")
+    swp.add_argument("epoch", metavar="EPOCH", help="UTC start, ISO 8601 (e.g. 2027-01-01T00:00:00Z)")
+    swp.add_argument("days", metavar="DAYS", nargs="?", type=float, default=1.0, help="days to print (default 1)")
+    swp.add_argument("--file", default=None, help="a CelesTrak-format CSV instead of the shipped record")
+    swp.set_defaults(func=cmd_space_weather)
+    st = sub.add_parser("stability", help="rigid-bar libration: Floquet multipliers and growth rate against "
+                                          "inclination and current; writes OUTDIR/NAME/stability.csv and .png")
+    st.add_argument("case", nargs="?", help=f"case name or TOML path; default {DEFAULT_CASE}")
+    st.add_argument("--inclination", default="0:90:15", metavar="START:STOP:STEP|V1,V2,...",
+                    help="orbit inclinations, deg (default 0:90:15)")
+    st.add_argument("--current", default="0.1,0.3,1", metavar="V1,V2,...",
+                    help="reference: emitter current caps (electric.control = current_limit); dipole: mean "
+                         "currents, A (default 0.1,0.3,1)")
+    st.add_argument("--forcing", choices=("reference", "dipole"), default="reference",
+                    help="reference: one orbit of the case's own field, plasma and OML current; dipole: an "
+                         "aligned dipole and a fixed current (default reference)")
+    st.add_argument("--centroid-fraction", type=float, default=0.5,
+                    help="dipole forcing: the current's centroid from the emitter, fraction of L (0.5: uniform)")
+    st.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case key, as for `run`")
+    st.add_argument("-o", "--outdir", default="results", help="output directory (default results/)")
+    st.set_defaults(func=cmd_stability)
+
+
 def build_parser():
     from edt_exudyn import __version__
     p = argparse.ArgumentParser(prog="edt-exudyn", description="Electrodynamic tether simulator")
@@ -341,28 +367,7 @@ def build_parser():
                     help="drag: run (or reuse) the case without the Lorentz force beside the run and draw it, "
                          "with the deorbit-time gain")
     pl.set_defaults(func=cmd_plot)
-    swp = sub.add_parser("space-weather", help="print the space-weather indices a run would use, day by day "
-                                               "(the shipped CelesTrak record and its predictions, or a file)")
-    swp.add_argument("epoch", metavar="EPOCH", help="UTC start, ISO 8601 (e.g. 2027-01-01T00:00:00Z)")
-    swp.add_argument("days", metavar="DAYS", nargs="?", type=float, default=1.0, help="days to print (default 1)")
-    swp.add_argument("--file", default=None, help="a CelesTrak-format CSV instead of the shipped record")
-    swp.set_defaults(func=cmd_space_weather)
-    st = sub.add_parser("stability", help="rigid-bar libration: Floquet multipliers and growth rate against "
-                                          "inclination and current; writes OUTDIR/NAME/stability.csv and .png")
-    st.add_argument("case", nargs="?", help=f"case name or TOML path; default {DEFAULT_CASE}")
-    st.add_argument("--inclination", default="0:90:15", metavar="START:STOP:STEP|V1,V2,...",
-                    help="orbit inclinations, deg (default 0:90:15)")
-    st.add_argument("--current", default="0.1,0.3,1", metavar="V1,V2,...",
-                    help="reference: emitter current caps (electric.control = current_limit); dipole: mean "
-                         "currents, A (default 0.1,0.3,1)")
-    st.add_argument("--forcing", choices=("reference", "dipole"), default="reference",
-                    help="reference: one orbit of the case's own field, plasma and OML current; dipole: an "
-                         "aligned dipole and a fixed current (default reference)")
-    st.add_argument("--centroid-fraction", type=float, default=0.5,
-                    help="dipole forcing: the current's centroid from the emitter, fraction of L (0.5: uniform)")
-    st.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case key, as for `run`")
-    st.add_argument("-o", "--outdir", default="results", help="output directory (default results/)")
-    st.set_defaults(func=cmd_stability)
+    _add_analysis_commands(sub)
     cp = sub.add_parser("campaign", help="run every benchmark case of the paper; writes OUTDIR/report.html and campaign.json")
     cp.add_argument("-o", "--outdir", default="results/campaign", help="output directory (default results/campaign/)")
     cp.add_argument("--quick", action="store_true", help="shortened spans: the whole campaign in a few minutes")

@@ -74,7 +74,7 @@ def main(argv=None) -> int:
 def _start_worker() -> subprocess.Popen:
     env = dict(os.environ)
     # the package as this process imported it, even when it is not installed (a source tree)
-    root = str(Path(__file__).resolve().parent.parent)
+    root = str(Path(__file__).resolve().parents[2])   # above edt_exudyn/apps/workers.py
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     return subprocess.Popen([sys.executable, "-m", "edt_exudyn.apps.workers", str(os.getpid())], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, env=env)

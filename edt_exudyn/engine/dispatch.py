@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-KERNELS = Path(__file__).parent / "kernels"
+KERNELS = Path(__file__).parents[1] / "physics" / "kernels"
 TERMS_FILE = KERNELS / "_generated_terms.py"
 ATTITUDES_FILE = KERNELS / "_generated_attitudes.py"
 LAWS_FILE = KERNELS / "_generated_laws.py"
@@ -61,7 +61,7 @@ def _imports(kernels: dict, arguments: dict) -> tuple:
     lines, external, wrappers = [], set(), []
     for alias, kernel in kernels.items():
         module, name = _origin(kernel)
-        if module.split(".")[0] == __package__:
+        if module.split(".")[0] == __package__.split(".")[0]:     # the package itself, at any layer
             lines.append(f"from {module} import {name} as {alias}\n")
             continue
         external.add(module)

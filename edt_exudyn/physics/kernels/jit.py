@@ -18,7 +18,7 @@ from pathlib import Path
 def _cache_dir() -> str:
     h = hashlib.sha1()
     here = Path(__file__).parent
-    registries = [here.parent / "forces.py", here.parent / "attitude.py"]
+    registries = [here.parents[1] / "engine" / "forces.py", here.parents[1] / "engine" / "attitude.py"]
     for f in sorted(here.glob("*.py")) + registries:
         h.update(f.name.encode())
         h.update(f.read_bytes())
