@@ -206,6 +206,8 @@ def test_bench_start_up_runs_twice_and_writes_only_into_its_own_temporary_direct
     assert not [p for p in tmp_path.iterdir() if p.is_dir()]
 
 
+# slow: its two child processes load the kernels anew (~75 s of a cold CI run; `make test-all`)
+@pytest.mark.slow
 def test_bench_against_its_own_tree_times_both_sides_alike(monkeypatch):
     # Reference: an A/B of the package against itself runs the same physics on both sides (the same
     # simulated span to the last digit) and at the same speed to within the machine's noise.

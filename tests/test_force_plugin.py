@@ -323,6 +323,8 @@ def test_registering_an_entry_of_every_kind_changes_only_the_generated_dispatch(
     assert "held_fraction" in generated[GENERATED[2]]
 
 
+# slow: the package copy compiles every kernel again (~3 min of a cold CI run; `make test-all`)
+@pytest.mark.slow
 def test_a_force_term_from_one_module_acts_on_every_attitude_model(plugin_tree):
     tree = plugin_tree
     with_term = json.loads(_python(tree, RUN, json.dumps(SPANS)))
@@ -349,6 +351,8 @@ def _read_csv(path: Path) -> dict:
     return {k: values[:, j] for j, k in enumerate(names)}
 
 
+# slow: the package copy compiles every kernel again (~3 min of a cold CI run; `make test-all`)
+@pytest.mark.slow
 def test_an_attitude_model_integrator_format_and_current_law_each_from_the_one_module(plugin_tree, tmp_path):
     law_run = json.loads(_python(plugin_tree, RUN_KINDS, json.dumps({"point_mass": POINT_MASS, "law": LAW}),
                                  str(tmp_path)))

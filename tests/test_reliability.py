@@ -22,6 +22,8 @@ from edt_exudyn.errors import CaseError
 from edt_exudyn.engine.forces import compose
 from edt_exudyn.physics.kernels import status as S
 from edt_exudyn.engine.propagator import propagate
+from edt_exudyn.engine.simulation import initial_state
+from edt_exudyn.engine.status import MESSAGES
 from edt_exudyn.apps.sweep import parse_vary, read_sweep, run_sweep
 
 KEPLER = """description = "reliability: Kepler orbit"
