@@ -64,7 +64,6 @@ SQRT3 = math.sqrt(3.0)
 class Bar:
     """The rigid bar on its orbit: what the libration's scaling needs."""
     semi_major_axis_m: float
-    inclination_rad: float
     inertia_kg_m2: float             # J, transverse, about the centre of mass
     cm_from_emitter_m: float         # s_cm
     length_m: float
@@ -78,7 +77,7 @@ def bar_of(case) -> Bar:
     """The case's orbit and rigid bar (rigid_bar.mass_properties)."""
     from edt_exudyn.physics.rigid_bar import mass_properties
     _, s_cm, inertia = mass_properties(case)
-    return Bar(case.orbit.semi_major_axis_m, case.orbit.inclination_rad, inertia, s_cm, case.tether_total_length_m)
+    return Bar(case.orbit.semi_major_axis_m, inertia, s_cm, case.tether_total_length_m)
 
 
 @dataclass(frozen=True)
@@ -267,9 +266,6 @@ def floquet(forcing: Forcing, guess=None) -> Floquet:
     mu = np.linalg.eigvals(monodromy)
     amplitude = (float(np.max(np.abs(orbit.y[0]))), float(np.max(np.abs(orbit.y[1]))))
     return Floquet(x_star, mu[np.argsort(-np.abs(mu))], residual, amplitude)
-
-
-FORCINGS = ("reference", "dipole")
 
 
 def case_forcing(case_spec, overrides, inclination_deg: float, current_A: float, kind: str = "reference",
