@@ -435,30 +435,43 @@ def bench_deorbit(repeat, quick):
 
 def bench_thermal(repeat, quick):
     """tether.thermal's cost (issue 26: < 20 % of a PER1 run): PER1 at 60 deg with and without the
-    thermal model, interleaved in this process (kernels and tables warm), per simulated day (the
-    deorbit times differ: the conductivity follows the temperature)."""
+    thermal model, on ALV and on the rigid bar (under the libration control at 20 deg, which keeps it
+    from tumbling to the deorbit), interleaved in this process (kernels and tables warm), per
+    simulated day (the deorbit times differ: the conductivity follows the temperature)."""
     from edt_exudyn.engine.case import load_case
-    from edt_exudyn.engine.simulation import run_case
 
     span = {"simulation.duration_days": 20.0} if quick else {}
-    cases = {on: load_case("PER1", dict(span, **{"tether.thermal": on})) for on in (False, True)}
+    rows = []
+    for label, model in (("PER1 at 60 deg", {}),
+                         ("rigid bar PER1 at 60 deg, control 20 deg",
+                          {"tether.attitude": "rigid_bar", "electric.libration_limit_deg": 20.0})):
+        cases = {on: load_case("PER1", dict(span, **model, **{"tether.thermal": on})) for on in (False, True)}
+        rows += _thermal_pairs(label, cases, max(3, repeat))
+    return rows
+
+
+def _thermal_pairs(label, cases, pairs):
+    """Rows of bench_thermal for one model: ``pairs`` interleaved runs of cases[False] and cases[True]."""
+    from edt_exudyn.engine.simulation import run_case
+
     for case in cases.values():
         run_case(case)                                   # compile and build the tables
     per_day: dict = {False: [], True: []}
     last = {}
-    for _ in range(max(3, repeat)):                      # interleaved A/B
+    for _ in range(pairs):                               # interleaved A/B
         for on, case in cases.items():
             res = run_case(case)
             per_day[on].append(res.summary["integration_wall_time_s"] / res.summary["simulated_days"])
             last[on] = res
     off, on = (statistics.median(per_day[k]) for k in (False, True))
+    ratio = statistics.median(b / a for a, b in zip(per_day[False], per_day[True]))
     days = {k: (r.summary.get("deorbit_days") or r.summary["simulated_days"]) for k, r in last.items()}
     T = last[True].columns["T_tether_mean_K"]
     return [
-        (f"PER1 at 60 deg, thermal off ({days[False]:.1f} days)", f"{1e3 * off:.3f} ms wall per sim day"),
-        (f"PER1 at 60 deg, thermal on ({days[True]:.1f} days; T {T.min():.0f}-{T.max():.0f} K)",
+        (f"{label}, thermal off ({days[False]:.1f} days)", f"{1e3 * off:.3f} ms wall per sim day"),
+        (f"{label}, thermal on ({days[True]:.1f} days; T {T.min():.0f}-{T.max():.0f} K)",
          f"{1e3 * on:.3f} ms wall per sim day"),
-        (f"  thermal on / off (median of {max(3, repeat)} interleaved pairs)", f"{on / off:.3f}"),
+        (f"  thermal on / off (median of {pairs} interleaved pairs)", f"{ratio:.3f}"),
     ]
 
 

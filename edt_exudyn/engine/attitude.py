@@ -107,7 +107,8 @@ class AttitudeModel:
     check: Callable | None = None             # (path, values) -> None: its own cross-key checks at case load (CaseError)
     case_keys: dict = field(default_factory=dict, compare=False)  # its own keys ("section.key" -> keys.Key; case.schema)
     thermal: bool = False                     # tether.thermal runs with it (physics/kernels/thermal_loop.py's heat
-                                              # input knows its tether direction: the local vertical)
+                                              # input reads its tether direction where thermal_axis says)
+    thermal_axis: float = 0.0                 # thermal_loop.AXIS_*: the local vertical, or the rigid bar's angles
 
     @property
     def compiled(self) -> bool:
@@ -136,7 +137,8 @@ ATTITUDES: dict[str, AttitudeModel] = {
                                rigid_bar.rigid_bar_columns, derivative=attitude_rigid_bar.derivative,
                                parameters=rigid_bar.attitude_block, summary=rigid_bar.rigid_bar_summary,
                                event=attitude_rigid_bar.tumbled, needs_tether=True, librates=True,
-                               segment_wise_current=True, label="rigid bar", check=rigid_bar.check_case),
+                               segment_wise_current=True, label="rigid bar", check=rigid_bar.check_case,
+                               thermal=True, thermal_axis=1.0),   # thermal_loop.AXIS_RIGID_BAR
 }
 
 

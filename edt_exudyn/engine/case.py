@@ -804,7 +804,8 @@ def _check_thermal(path, values: dict):
         raise CaseError(path, "tether.thermal", "needs a tether (tether.enabled = true)")
     if not ATTITUDES[t["attitude"]].thermal:
         raise CaseError(path, "tether.thermal", f"runs with tether.attitude = {takes}, got {t['attitude']!r}: the "
-                        "segment-wise and flexible paths carry no temperature per segment yet (docs/models.md)")
+                        "flexible paths carry no temperature per element yet, and the spinning model's heat input has no "
+                        "tether direction (docs/models.md, \"Tether thermal model\")")
     methods = " | ".join(n for n, m in _integrators().items() if m.steps_temperature)
     if not _integrators()[values["simulation"]["integrator"]].steps_temperature:
         raise CaseError(path, "tether.thermal", f"runs with simulation.integrator = {methods}, got "

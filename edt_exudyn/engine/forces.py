@@ -205,5 +205,5 @@ def compose_with_tables(case) -> tuple:
         blocks[L.BLK_ATTITUDE] = model.parameters(case, blocks)
     if case.tether.thermal:               # the temperature follows the model's state (physics/kernels/thermal_loop.py)
         from edt_exudyn.physics.thermal import thermal_block
-        blocks[L.BLK_THERMAL] = thermal_block(case, model.state_size)
+        blocks[L.BLK_THERMAL] = thermal_block(case, model.state_size, model.thermal_axis)
     return tuple(np.ascontiguousarray(b, dtype=np.float64) for b in blocks), tables

@@ -141,6 +141,7 @@ class Radau(_Adaptive):
     """Implicit Radau IIA of order 5, adaptive (rtol, atol), for stiff cases (physics/kernels/radau.py)."""
 
     loop = "radau.radau"
+    steps_temperature = True
 
 
 INTEGRATORS = {"dop853": Dop853, "rk4": RK4, "rk45": RK45, "radau": Radau}

@@ -25,9 +25,10 @@ SHADOW_MODELS = {"none": 0.0, "cylindrical": 1.0, "conical": 2.0}      # physics
 TEMPERATURE_COLUMNS = ("T_tether_min_K", "T_tether_mean_K", "T_tether_max_K", "R_tether_ohm")
 
 
-def thermal_block(case, state_index: int) -> np.ndarray:
+def thermal_block(case, state_index: int, axis: float = 0.0) -> np.ndarray:
     """blocks[BLK_THERMAL] of a case with tether.thermal (physics/kernels/layout.py, TH_*);
-    ``state_index``: the temperature's place in the integrated state (the attitude model's size)."""
+    ``state_index``: the temperature's place in the integrated state (the attitude model's size);
+    ``axis``: where the heat input reads the tether's direction (thermal_loop.AXIS_*)."""
     t = case.tether
     geometry = case.tether_geometry
     th = np.zeros(L.TH_SIZE)
@@ -47,6 +48,7 @@ def thermal_block(case, state_index: int) -> np.ndarray:
     th[L.TH_SHADOW] = SHADOW_MODELS[t.shadow]
     th[L.TH_JD0] = case.epoch_jd
     th[L.TH_RESISTANCE_REF] = 1.0 / (geometry.sigma_S_m * geometry.area_m2)
+    th[L.TH_AXIS] = axis
     return th
 
 

@@ -72,10 +72,12 @@ from edt_exudyn.physics.kernels.layout import (ATT_CM_FROM_EMITTER, ATT_GG_STEP,
                      ATT_Q_DX, ATT_Q_DY, ATT_Q_NEG, ATT_Q_NX, ATT_Q_NY, ATT_Q_POS, ATT_Q_X0, ATT_Q_Y0, BLK_ATMOSPHERE,
                      BLK_ATTITUDE, BLK_ELECTRICAL, BLK_FORCE, BLK_GRAVITY, BLK_TERMS, CTX_HEIGHT, CTX_LAT, CTX_LON,
                      CTX_THETA, FORCE_DRAG_COEF, FORCE_DRAG_ON, FORCE_OMEGA, FORCE_SYSTEM_MASS,
-                     FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON, FORCE_TETHER_SIGN)
+                     FORCE_TETHER_DRAG_AREA, FORCE_TETHER_DRAG_ON, FORCE_TETHER_SIGN, BLK_THERMAL, TH_FACTOR, TH_INDEX,
+                     TH_ON)
 from edt_exudyn.physics.kernels.oml import H_LB, H_LINS, oml_segments
 from edt_exudyn.physics.kernels.oml_laws import libration_control_factor, rigid_mode_energy
 from edt_exudyn.physics.kernels.oml_layout import LIBRATION_NONE
+from edt_exudyn.physics.kernels.thermal import conductivity_factor, sigma_factor
 
 SQRT3 = math.sqrt(3.0)
 MIN_COS_PHI = 1e-12       # the chart's pole (bar along the orbit normal)
@@ -306,10 +308,13 @@ def evaluate(t, y, blocks, dy):
     a_lorentz = np.zeros(3)
     factor = 1.0
     if blocks[BLK_TERMS][TERM_LORENTZ] != 0.0:
+        # tether.thermal: the conductivity sigma(T)/sigma_ref = f of the bar's temperature (thermal_loop);
+        # the centroid, a fraction of the length in the normalised OML solve, follows N0/f as the current does
+        f = sigma_factor(blocks)
         B, n0, em, sol, F = tether_state_at(t, r, v, ctx[CTX_THETA], ctx[CTX_LAT], ctx[CTX_LON], ctx[CTX_HEIGHT],
-                                            u, blocks, 1.0)    # tether.thermal: ALV only (case.load_case)
+                                            u, blocks, f)
         eb = blocks[BLK_ELECTRICAL]
-        arm = sign * (current_centroid(em, n0, ab) * (eb[H_LB] + eb[H_LINS]) - s_cm)
+        arm = sign * (current_centroid(em, n0 / f, ab) * (eb[H_LB] + eb[H_LINS]) - s_cm)
         QL = np.array([arm * F[0], arm * F[1], arm * F[2]])
         if ab[ATT_LIBRATION_LAW] != LIBRATION_NONE:
             factor = control_factor(theta, phi, p, q, n, cp, _cross(d, QL), bt, bp, ab)
@@ -387,8 +392,11 @@ def sample_rows(t_s, y, blocks, out):
     factor c and d . e_r into out (n, 8)."""
     dy = np.empty(y.shape[1])
     ab = blocks[BLK_ATTITUDE]
+    th = blocks[BLK_THERMAL]
     for k in range(t_s.size):
         yk = y[k]
+        if th[TH_ON] != 0.0:     # the row's own conductivity (tether.thermal; the loops keep the last step's)
+            th[TH_FACTOR] = conductivity_factor(yk[int(th[TH_INDEX])], th)
         c, theta_dot, phi_dot = evaluate(t_s[k], yk, blocks, dy)
         theta, phi, p, q = bar_state(yk, ab)
         er, et, en, rn, hn = orbital_frame(yk[0:3], yk[3:6])

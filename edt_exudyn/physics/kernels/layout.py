@@ -112,4 +112,5 @@ TH_EARTH_IR = 13          # Earth's outgoing long-wave exitance (W/m^2)
 TH_SHADOW = 14            # shadow model (shadow.SHADOW_*)
 TH_JD0 = 15               # Julian date of t = 0
 TH_RESISTANCE_REF = 16    # resistance per length at TH_T_REF, 1/(sigma_ref A) (ohm/m)
-TH_SIZE = 17
+TH_AXIS = 17              # where the heat input reads the tether's direction (thermal_loop.AXIS_*)
+TH_SIZE = 18

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from edt_exudyn.physics.kernels.integrators import STATUS_PAUSED, STEPPING, start, step_collapsed, take_state
+from edt_exudyn.physics.kernels.integrators import STATUS_PAUSED, STEPPING, accept_step, start, step_collapsed
 from edt_exudyn.physics.kernels.jit import njit
 from edt_exudyn.physics.kernels.rhs import derivative
 from edt_exudyn.physics.kernels.rk45 import step_outputs
@@ -296,6 +296,8 @@ def radau(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_step
         have_prev = True
         t = t_new
         h = h_used * factor
-        if not take_state(y, y_new, f, f_new):
+        # take_state, then tether.thermal's step (integrators.accept_step; the temperature's Jacobian
+        # column is zero: the right-hand side reads the conductivity from the thermal block, not the state)
+        if not accept_step(t, h_used, y, y_new, f, f_new, blocks):
             return STATUS_NOT_FINITE, t, y, h, i_out, nfev
     return STATUS_DONE, t, y, h, i_out, nfev

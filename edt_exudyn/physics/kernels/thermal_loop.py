@@ -11,36 +11,62 @@ it from the state at a loop's start: everything a step reads is in the state, so
 resumed run equals an uninterrupted one.
 With tether.thermal off (TH_ON = 0, an empty block) both return at once.
 
-The heat input needs the tether's direction: the straight tether on the local vertical (ALV), the
-only model tether.thermal runs with (case.load_case refuses the others, naming the key).
+The heat input needs the tether's direction, read from the state as the attitude model declares it
+(attitude.AttitudeModel.thermal_axis, kept in layout.TH_AXIS): ``AXIS_LOCAL_VERTICAL`` (ALV: the
+local vertical, the Earth's view integral in closed form) or ``AXIS_RIGID_BAR`` (the bar's axis from
+its libration angles in the state, physics/kernels/attitude_rigid_bar.bar_axes; the view integral by
+quadrature, thermal.earth_view_integral). The models without one (spinning, flexible) are refused by
+case.load_case, naming the key.
 """
 import math
 
 from edt_exudyn.constants import SECONDS_PER_DAY
+import numpy as np
+
+from edt_exudyn.physics.kernels.attitude_rigid_bar import bar_axes, orbital_frame
 from edt_exudyn.physics.kernels.forces import geodetic_position, tether_direction, tether_state_at
 from edt_exudyn.physics.kernels.jit import njit
-from edt_exudyn.physics.kernels.layout import (BLK_ELECTRICAL, BLK_FORCE, BLK_THERMAL, FORCE_GMST0, FORCE_OMEGA,
-                                               TH_ABSORPTIVITY, TH_EMISSIVITY, TH_FACTOR, TH_HEAT_CAPACITY, TH_INDEX,
-                                               TH_JD0, TH_ON, TH_PERIMETER, TH_RESISTANCE_REF, TH_SHADOW,
-                                               TH_WIDTH)
+from edt_exudyn.physics.kernels.layout import (ATT_STATE_SCALE, BLK_ATTITUDE, BLK_ELECTRICAL, BLK_FORCE, BLK_THERMAL,
+                                               FORCE_GMST0, FORCE_OMEGA, FORCE_TETHER_SIGN, TH_ABSORPTIVITY, TH_AXIS,
+                                               TH_EMISSIVITY, TH_FACTOR, TH_HEAT_CAPACITY, TH_INDEX, TH_JD0, TH_ON,
+                                               TH_PERIMETER, TH_RESISTANCE_REF, TH_SHADOW, TH_WIDTH)
 from edt_exudyn.physics.kernels.oml_layout import H_SIGMA_A
 from edt_exudyn.physics.kernels.shadow import sun_position_m, sunlit_fraction
-from edt_exudyn.physics.kernels.thermal import (STEFAN_BOLTZMANN_W_M2_K4, conductivity_factor, environment_heat,
-                                                radiative_step, vertical_view_integral)
+from edt_exudyn.physics.kernels.thermal import (STEFAN_BOLTZMANN_W_M2_K4, conductivity_factor, earth_view_integral,
+                                                environment_heat, radiative_step, vertical_view_integral)
+
+AXIS_LOCAL_VERTICAL = 0.0     # u_t = +-r/|r| (ALV)
+AXIS_RIGID_BAR = 1.0          # u_t = +-d(theta, phi), the rigid bar's axis from its state's angles
+
+
+@njit
+def tether_axis(y, blocks):
+    """(u_t, G): the tether's direction at state y as blocks[BLK_THERMAL][TH_AXIS] says where to read
+    it, and its Earth view integral (thermal.earth_view_integral; closed form on the vertical)."""
+    fb = blocks[BLK_FORCE]
+    r = y[0:3]
+    if blocks[BLK_THERMAL][TH_AXIS] == AXIS_RIGID_BAR:
+        S = blocks[BLK_ATTITUDE][ATT_STATE_SCALE]
+        er, et, en, rn, hn = orbital_frame(r, y[3:6])
+        d = bar_axes(y[6] / S, y[7] / S, er, et, en)[0]
+        sign = fb[FORCE_TETHER_SIGN]
+        u = np.array([sign * d[0], sign * d[1], sign * d[2]])
+        return u, earth_view_integral(r, u)
+    return tether_direction(r, fb), vertical_view_integral(math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]))
 
 
 @njit
 def heat_input(t_s, y, T_K, blocks):
     """Q (W/m): the absorbed Sun, albedo and Earth infrared plus the Joule heating
-    I_av I_C R'(T) of the straight ALV tether at state y (its current solved at T)."""
+    I_av I_C R'(T) of the straight tether along its direction at state y (``tether_axis``; its
+    current solved at T)."""
     th = blocks[BLK_THERMAL]
     fb = blocks[BLK_FORCE]
     r = y[0:3]
     v = y[3:6]
-    u = tether_direction(r, fb)
+    u, G = tether_axis(y, blocks)
     sun = sun_position_m(th[TH_JD0] + t_s / SECONDS_PER_DAY)
     nu = sunlit_fraction(r, sun, int(th[TH_SHADOW]))
-    G = vertical_view_integral(math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]))   # u along the vertical
     q = environment_heat(r, u, sun, nu, th[TH_ABSORPTIVITY], th[TH_EMISSIVITY], th[TH_WIDTH], G, th)
     f = conductivity_factor(T_K, th)
     theta = fb[FORCE_GMST0] + fb[FORCE_OMEGA] * t_s
