@@ -53,7 +53,7 @@ EPS = np.finfo(np.float64).eps
 def _jacobian(t, y, f, blocks, atol, rtol, J):
     n = y.size
     yp = y.copy()
-    fp = np.empty(n)
+    fp = np.zeros(n)          # zeros: entries the attitude model does not write (the temperature) stay 0
     for j in range(n):
         dj = math.sqrt(EPS) * max(abs(y[j]), atol + rtol * abs(y[j]))
         yp[j] = y[j] + dj
@@ -82,7 +82,7 @@ def _collocation(t, y, h, Z, scale, tol, M_real, M_complex, blocks):
     for i in range(3):
         for j in range(n):
             W[i, j] = TI[i, 0] * Z[0, j] + TI[i, 1] * Z[1, j] + TI[i, 2] * Z[2, j]
-    F = np.empty((3, n))
+    F = np.zeros((3, n))      # zeros: as fp in _jacobian
     ytmp = np.empty(n)
     f_real = np.empty(n)
     f_complex = np.empty(n, dtype=np.complex128)
@@ -175,8 +175,8 @@ def radau(t, y0, h, t_end, rtol, atol, out_t, out_y, i_out, stop_alt_m, max_step
     order) over work arrays allocated once per call and reused by every step."""
     n = y0.size
     y = y0.copy()
-    f = np.empty(n)
-    f_new = np.empty(n)
+    f = np.zeros(n)           # zeros: entries the attitude model does not write (the temperature) stay 0
+    f_new = np.zeros(n)
     ytmp = np.empty(n)
     y_new = np.empty(n)
     scale = np.empty(n)
