@@ -4,10 +4,10 @@ References, each independent of the code under test:
 - the ALV thermal run (tests/test_thermal.py checks it against its analytic laws): the rigid bar locked at
   zero libration is the ALV tether, so its temperatures and orbit equal the ALV run's;
 - the radiative balance alpha S w sin(angle to the Sun) = eps sigma p T^4 of the bar's own direction, with
-  the direction written here from the libration angles' definition (docs/models.md, "Rigid bar":
+  the direction written here from the libration angles' definition (physics/kernels/attitude_rigid_bar.py, its docstring:
   d = cos(phi) cos(theta) e_r + cos(phi) sin(theta) e_t + sin(phi) e_n), and the Earth's albedo and
   infrared on that direction from scipy's dblquad over the Earth's disc;
-- the DOP853 thermal run for Radau's (two integrators of the same equations).
+- RK4 at 5 s steps for Radau's end temperature (two integrators of the same split equations).
 """
 import math
 
@@ -52,7 +52,7 @@ def test_rigid_bar_locked_at_zero_libration_equals_the_alv_thermal_run():
 
 
 def _bar_direction(y, sign):
-    """d from the libration angles' definition (docs/models.md), in numpy."""
+    """d from the libration angles' definition (attitude_rigid_bar.py's docstring), in numpy."""
     r, v = y[0:3], y[3:6]
     er = r / np.linalg.norm(r)
     en = np.cross(r, v) / np.linalg.norm(np.cross(r, v))

@@ -804,15 +804,18 @@ def _check_thermal(path, values: dict):
         raise CaseError(path, "tether.thermal", "needs a tether (tether.enabled = true)")
     if not ATTITUDES[t["attitude"]].thermal:
         raise CaseError(path, "tether.thermal", f"runs with tether.attitude = {takes}, got {t['attitude']!r}: the "
-                        "flexible paths carry no temperature per element yet, and the spinning model's heat input has no "
-                        "tether direction (docs/models.md, \"Tether thermal model\")")
+                        "flexible paths carry no temperature per element yet (their segment-wise OML solve has one "
+                        "conductivity), and the spinning tether turns within a step, which a heat input sampled at "
+                        "the step's ends would alias (docs/models.md, \"Tether thermal model\")")
     methods = " | ".join(n for n, m in _integrators().items() if m.steps_temperature)
     if not _integrators()[values["simulation"]["integrator"]].steps_temperature:
         raise CaseError(path, "tether.thermal", f"runs with simulation.integrator = {methods}, got "
                         f"{values['simulation']['integrator']!r} (its loop does not step the temperature)")
     if t["type"] != "bare" or e["control"] != "standard":
         raise CaseError(path, "tether.thermal", f"runs with tether.type = 'bare' and electric.control = 'standard', "
-                        f"got {t['type']!r} and {e['control']!r}")
+                        f"got {t['type']!r} and {e['control']!r}: the conductivity enters the OML solve as N0 -> "
+                        "N0 sigma_ref/sigma(T), exact for the bare tether's tables only; the other types and laws "
+                        "solve a resistor or a supply whose normalised value holds sigma_ref (docs/models.md)")
     for key in ("resistance_ohm", "supply_power_W"):
         if e[key] != 0.0:
             raise CaseError(path, "tether.thermal", f"needs electric.{key} = 0 (the OML tables hold the conductivity "
