@@ -143,3 +143,29 @@ def test_radau_steps_the_temperature_as_fine_rk4_does(days):
     assert end["rk4"].size == 12
     # the split's error at RK4's 5 s steps and Radau's adaptive ones: well below the 0.7 K DOP853 shows
     assert end["radau"][10] == pytest.approx(end["rk4"][10], abs=0.2)
+
+
+def test_rigid_bar_run_columns_follow_the_bar_temperature():
+    # a whole run (recorder included): the rows' current is the accurate shooting solver's at the
+    # conductivity of the row's temperature, along the bar's own E_m
+    from edt_exudyn.engine.simulation import run_case
+    from edt_exudyn.physics.electrical import TetherGeometry, hardware_of, solve_straight
+
+    over = {"tether.attitude": "rigid_bar", "tether.thermal": True, "tether.libration_inplane_deg": 20.0,
+            "simulation.duration_days": 0.05, "simulation.output_step_s": 120.0, "simulation.integrator": "rk4",
+            "simulation.step_s": 20.0}
+    result = run_case("EM1-tape", over)
+    c = result.columns
+    assert result.summary["status_code"] >= 0
+    T = c["T_tether_mean_K"]
+    assert np.all(np.isfinite(T)) and np.ptp(T) > 100.0
+    assert np.array_equal(c["T_tether_min_K"], T) and np.array_equal(c["T_tether_max_K"], T)
+    case = load_case("EM1-tape", over)
+    t = case.tether
+    hw = hardware_of(case)
+    for k in range(0, T.size, 7):
+        sigma = t.conductivity_S_m / (1.0 + t.resistivity_coefficient_K * (T[k] - t.conductivity_reference_K))
+        ref = solve_straight(c["Em_V_m"][k], c["ne_m3"][k], hw,
+                             TetherGeometry.tape(t.width_m, t.thickness_m, t.length_m, sigma))
+        assert c["I_C_A"][k] == pytest.approx(ref.I_C_A * c["current_on"][k], rel=2e-3, abs=1e-6)
+        assert c["R_tether_ohm"][k] == pytest.approx(t.length_m / (sigma * t.width_m * t.thickness_m), rel=1e-12)
