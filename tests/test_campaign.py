@@ -61,6 +61,23 @@ def test_quick_campaign_report_holds_every_case_and_check(campaign_dir):
     # the deorbit-time table has a row per inclination of the quick maps (0:60:20)
     for inc in (0, 20, 40, 60):
         assert f"<td>{inc}</td>" in html
+    # the libration-aware map: its three sweeps, its tables and its figure
+    from edt_exudyn.apps.campaign import libration_grids
+    grids = libration_grids(True)
+    assert set(data["libration_map"]) == set(grids)
+    for label, varies in grids.items():
+        assert len(data["libration_map"][label]["rows"]) == math.prod(len(v[1]) for v in varies), label
+    assert "rigid bar, control at 20 deg (days)" in html and "limit 30 deg (days)" in html
+    assert (campaign_dir / "quick" / "figures" / "libration_map.png").exists()
+    # physics: a looser libration limit keeps the current on longer, so at one inclination the
+    # deorbit time falls as the limit rises (the full map: docs/validation.md); the controlled
+    # bar's row at 60 deg is the trade's 20 deg point
+    trade = [dict(r, libration_limit_deg=20.0) for r in data["libration_map"]["bar_control"]["rows"]
+             if r["inclination_deg"] == 60.0] + data["libration_map"]["trade"]["rows"]
+    trade = sorted(trade, key=lambda r: r["libration_limit_deg"])
+    assert len(trade) == 2
+    assert all(r["deorbit_days"] is not None for r in trade), trade
+    assert all(b["deorbit_days"] < a["deorbit_days"] for a, b in zip(trade, trade[1:])), trade
     # and every figure was written as PNG and SVG
     figures = list((campaign_dir / "quick" / "figures").glob("*.png"))
     assert len(figures) >= 8 and all(f.with_suffix(".svg").exists() for f in figures)
@@ -112,8 +129,11 @@ def test_restart_runs_nothing_and_planted_regression_is_flagged(campaign_dir, tm
     captured = capsys.readouterr()
     out = captured.out
     assert "0 runs to do" in out
-    # the campaign's bar counts runs and map points, those found done at once: all of them here
-    total = len(plan(True)[0]) + 1 + len(MAPS) * 4
+    # the campaign's bar counts runs and map points (the libration map's too), those found done at
+    # once: all of them here
+    from edt_exudyn.apps.campaign import libration_grids
+    n_libration = sum(math.prod(len(v[1]) for v in varies) for varies in libration_grids(True).values())
+    total = len(plan(True)[0]) + 1 + len(MAPS) * 4 + n_libration
     assert f"campaign (quick): {total}/{total} runs" in captured.err
     assert "CHANGED PER1 deorbit_i60_days" in out and "OPE4 final_a_m" not in out
     assert re.search(r"1 changes beyond tolerance", out)

@@ -62,6 +62,7 @@ MODES = {
         "map_inclinations": "0:90:5", "map": [],
         "crosscheck": {"duration_days": 0.1, "run_elements": 20, "elements": (2, 5, 10, 20, 40),
                        "max_instants": 60},
+        "libration": {"inclinations": "0:90:5", "trade_inclinations": "0,45,90", "trade_limits": "10,20,30,40"},
     },
     "quick": {
         "ope": ["simulation.duration_days=1"],
@@ -75,6 +76,8 @@ MODES = {
                                                "simulation.output_step_s=3600"],
         "crosscheck": {"duration_days": 0.01, "run_elements": 10, "elements": (2, 5, 10, 20, 40),
                        "max_instants": 4},
+        # two inclinations and one more limit at 60 deg: the map's machinery in five short rigid-bar runs
+        "libration": {"inclinations": "0,60", "trade_inclinations": "60", "trade_limits": "30"},
     },
 }
 FLEXIBLE_BASE = ["tether.attitude=lumped_mass", "simulation.flex_solver=generalized_alpha",
@@ -83,6 +86,15 @@ ENERGY_BASE = ["perturbations.gravity=j2", "perturbations.drag=false"]
 # the deorbit maps also integrate the tether's debris and meteoroid cuts (engine/risk.py): the
 # report's survival column; the dynamics, and so the deorbit times, are untouched by it
 MAP_RISK = ["risk.flux_model=nasa91+grun1985"]
+# the libration-aware deorbit map (beyond the paper; apps/libration_map.py): PER1 as a rigid bar
+# free to librate and under the libration control at 20 deg, and the control's limit traded at a
+# few inclinations, drawn with the PER1 ALV map; same overrides as the maps
+LIBRATION_CASE = "PER1"
+LIBRATION_SWEEPS = {
+    "bar": ["tether.attitude=rigid_bar"],
+    "bar_control": ["tether.attitude=rigid_bar", "electric.libration_limit_deg=20"],
+    "trade": ["tether.attitude=rigid_bar"],
+}
 
 # regression tolerances of the figures of merit, by the metric's name ending (campaign.json)
 TOLERANCES = {
@@ -120,6 +132,31 @@ def plan(quick: bool):
     jobs.append(Job("EM1-tape-energy", "EM1-tape", tuple(ENERGY_BASE + m["energy"]), "energy"))
     jobs.append(Job("EM1-tape-flexible", "EM1-tape", tuple(FLEXIBLE_BASE + m["flexible"]), "flexible"))
     return jobs, MAP_RISK + m["map"], m["map_inclinations"], m["crosscheck"]
+
+
+def libration_grids(quick: bool) -> dict:
+    """{sweep label: its --vary list} of the libration-aware map of a mode."""
+    from edt_exudyn.apps.sweep import parse_vary
+    spec = MODES["quick" if quick else "full"]["libration"]
+    inclinations = parse_vary(f"orbit.inclination_deg={spec['inclinations']}")
+    return {"bar": [inclinations], "bar_control": [inclinations],
+            "trade": [parse_vary(f"orbit.inclination_deg={spec['trade_inclinations']}"),
+                      parse_vary(f"electric.libration_limit_deg={spec['trade_limits']}")]}
+
+
+def _run_libration_maps(work, quick, map_overrides, jobs, scheduler, bar, log) -> dict:
+    """Run the libration-aware map's sweeps into work/libration/<label>; {label: sweep.csv}."""
+    from edt_exudyn.apps.sweep import run_sweep
+    files = {}
+    # quick: five runs of a few seconds, in this process (a sweep's worker processes take ~10 s to
+    # start and load the bar's kernels, longer than the runs)
+    jobs, scheduler = (1, None) if quick else (jobs, scheduler)
+    for label, varies in libration_grids(quick).items():
+        files[label] = run_sweep(LIBRATION_CASE, varies, outdir=work / "libration" / label,
+                                 base_overrides=list(map_overrides) + LIBRATION_SWEEPS[label],
+                                 jobs=jobs, scheduler=scheduler, progress=bar.update)
+        log(f"  libration map, {label}: {files[label]}")
+    return files
 
 
 # ---- running --------------------------------------------------------------------------------
@@ -278,7 +315,8 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
     skipped = len(job_list) + 1 - len(tasks)
     map_vary = parse_vary(f"orbit.inclination_deg={map_inclinations}")
     # one bar from the first second: every run and map point, those already done counted at once
-    bar = _campaign_bar(len(job_list) + 1 + len(MAPS) * len(map_vary[1]), skipped, mode)
+    n_libration = sum(math.prod(len(v[1]) for v in varies) for varies in libration_grids(quick).values())
+    bar = _campaign_bar(len(job_list) + 1 + len(MAPS) * len(map_vary[1]) + n_libration, skipped, mode)
     log = _through(bar, log)
     log(f"campaign ({mode}): {len(tasks)} runs to do, {skipped} already done, in {outdir}")
     failures: dict = {}
@@ -295,9 +333,10 @@ def run_campaign(outdir="results/campaign", *, quick=False, jobs=None, scheduler
             map_files[name] = run_sweep(name, [map_vary], outdir=work / "maps", base_overrides=list(map_overrides),
                                         jobs=jobs, scheduler=scheduler, progress=bar.update)
             log(f"  {name} map: {map_files[name]}")
+        libration_files = _run_libration_maps(work, quick, map_overrides, jobs, scheduler, bar, log)
     finally:
         bar.close()
-    campaign = evaluate(work, job_list, map_files, mode=mode, failures=failures)
+    campaign = evaluate(work, job_list, map_files, mode=mode, failures=failures, libration_files=libration_files)
     campaign["wall_time_s"] = time.perf_counter() - wall0
     comparison = compare(old, campaign) if old is not None else None
     from edt_exudyn.apps.report import write_report
@@ -537,8 +576,34 @@ def map_table(path):
     return sorted(out, key=lambda r: r["inclination_deg"])
 
 
-def evaluate(work: Path, job_list, map_files, *, mode, failures):
-    """Checks, figures of merit, costs and versions of the campaign in ``work`` (a dict)."""
+def libration_map_record(files) -> dict:
+    """{label: {"sweep": path, "rows": [{inclination_deg, libration_limit_deg, status, deorbit_days,
+    libration_max_deg, simulated_days, tumbled, wall_time_s}]}} of the libration-aware map's sweeps."""
+    from edt_exudyn.apps.sweep import read_sweep
+
+    def number(text):
+        return float(text) if text not in (None, "", "nan") else None
+
+    out = {}
+    for label, path in files.items():
+        rows = []
+        for r in read_sweep(path):
+            limit = r.get("electric.libration_limit_deg")
+            rows.append({"inclination_deg": float(r["orbit.inclination_deg"]),
+                         "libration_limit_deg": float(limit) if limit else None, "status": r["status"],
+                         "deorbit_days": number(r.get("deorbit_days")),
+                         "libration_max_deg": number(r.get("libration_max_deg")),
+                         "simulated_days": number(r.get("simulated_days")),
+                         "tumbled": str(r.get("tumbled", "")).lower() == "true",
+                         "wall_time_s": number(r.get("wall_time_s"))})
+        out[label] = {"sweep": str(path), "rows": sorted(rows, key=lambda r: (r["inclination_deg"],
+                                                                               r["libration_limit_deg"] or 0.0))}
+    return out
+
+
+def evaluate(work: Path, job_list, map_files, *, mode, failures, libration_files=None):
+    """Checks, figures of merit, costs and versions of the campaign in ``work`` (a dict);
+    ``libration_files``: {label: sweep.csv} of the libration-aware map (LIBRATION_SWEEPS)."""
     from edt_exudyn.engine.outputs import versions
 
     quick = mode == "quick"
@@ -595,11 +660,15 @@ def evaluate(work: Path, job_list, map_files, *, mode, failures):
         costs.append({"what": f"{name} map ({len(table)} inclinations)",
                       "wall_time_s": sum(r["wall_time_s"] or 0.0 for r in table),
                       "simulated_days": None})
+    libration = libration_map_record(libration_files or {})
+    costs += [{"what": f"libration map: {label} ({len(r['rows'])} runs)",
+               "wall_time_s": sum(row["wall_time_s"] or 0.0 for row in r["rows"]), "simulated_days": None}
+              for label, r in libration.items()]
     from edt_exudyn.engine.summary_schema import SCHEMA_VERSION
     # status words as in summary.json (docs/output-schema.md); "missing": no run on disk
     return {"format": FORMAT_VERSION, "schema_version": SCHEMA_VERSION, "mode": mode, "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "versions": versions(), "python": sys.version.split()[0], "cases": cases, "checks": checks,
-            "maps": maps, "crosscheck": crosscheck and {k: crosscheck[k] for k in ("table", "notes", "options")},
+            "maps": maps, "libration_map": libration, "crosscheck": crosscheck and {k: crosscheck[k] for k in ("table", "notes", "options")},
             "costs": costs, "tolerances": TOLERANCES, "failures": failures}
 
 

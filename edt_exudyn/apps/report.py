@@ -20,6 +20,7 @@ SECTIONS = {
     "curved-tether": "Curved tether (Fig. 6)",
     "flexible": "Flexible EM1 run",
     "per": "Deorbit performance (PER 1-2; Fig. 8)",
+    "libration": "Libration-aware deorbit map (PER1 as a rigid bar; beyond the paper)",
     "tempest": "TeMPEST-C overlays",
     "versions": "Models and versions",
     "costs": "Run costs",
@@ -188,6 +189,13 @@ def _figures(campaign, work, overlays, map_overrides):
         what = map_quantity(campaign, map_overrides)
         png = plot_sweep_map(maps, fig_dir / "fig8_deorbit_map.png", overlays=over, deorbit_label=f"{what} (days)")
         out["per"].append((png, f"Fig. 8 counterpart: {what} against inclination, PER1 (tape) and PER2 (round)"))
+    libration = campaign.get("libration_map") or {}
+    if libration and "PER1" in campaign["maps"]:
+        from edt_exudyn.apps.libration_map import plot_libration_map
+        dirs = [Path(campaign["maps"]["PER1"]["sweep"]).parent] + [Path(r["sweep"]).parent for r in libration.values()]
+        png = plot_libration_map(dirs, fig_dir / "libration_map.png")
+        out["libration"].append((png, f"PER1: {what} against inclination along the local vertical and as a rigid bar, "
+                                      "free and under the libration control, and against the control's limit"))
     return out
 
 
@@ -231,6 +239,44 @@ def _deorbit_table(campaign, what="deorbit time") -> str:
     return _table(header, rows)
 
 
+def _libration_section(campaign, what) -> list:
+    """The libration-aware map's tables: per inclination, ALV against the free and the controlled
+    bar; then the limit trade."""
+    libration = campaign.get("libration_map") or {}
+    if not libration:
+        return ["<p>Not in this campaign.</p>"]
+
+    def cell(r):
+        if r is None:
+            return "&ndash;"
+        if r["deorbit_days"] is not None:
+            return _num(r["deorbit_days"], "{:.2f}")
+        if r["tumbled"]:
+            return f"tumbled after {_num(r['simulated_days'], '{:.2f}')} d"
+        return _esc(r["status"])
+
+    alv = {r["inclination_deg"]: r for r in campaign["maps"].get("PER1", {}).get("rows", [])}
+    bar = {r["inclination_deg"]: r for r in libration.get("bar", {}).get("rows", [])}
+    control = {r["inclination_deg"]: r for r in libration.get("bar_control", {}).get("rows", [])}
+    rows = [[f"{inc:g}", cell(alv.get(inc)), cell(bar.get(inc)), cell(control.get(inc)),
+             _num(control[inc]["libration_max_deg"], "{:.1f}") if inc in control else "&ndash;"]
+            for inc in sorted(set(bar) | set(control))]
+    out = ["<p>PER1 with the tether along the local vertical (ALV: no libration, current always on), as a "
+           "rigid bar free to librate (a run ends when the bar tumbles), and as a rigid bar under the libration "
+           "control (energy_rate_smooth at 20 deg: the current falls as the libration energy grows). "
+           f"Days are the {_esc(what)}.</p>",
+           _table(["inclination (deg)", "ALV (days)", "rigid bar, free (days)", "rigid bar, control at 20 deg (days)",
+                   "controlled bar: largest libration (deg)"], rows)]
+    trade = libration.get("trade", {}).get("rows", [])
+    if trade:
+        limits = sorted({r["libration_limit_deg"] for r in trade})
+        by = {(r["inclination_deg"], r["libration_limit_deg"]): r for r in trade}
+        incs = sorted({r["inclination_deg"] for r in trade})
+        out.append(_table(["inclination (deg)"] + [f"limit {lim:g} deg (days)" for lim in limits],
+                          [[f"{inc:g}"] + [cell(by.get((inc, lim))) for lim in limits] for inc in incs]))
+    return out
+
+
 def _comparison(comparison) -> str:
     if comparison is None:
         return "<p>No older campaign given (<code>--against OLD/campaign.json</code> compares with one).</p>"
@@ -272,6 +318,7 @@ def write_report(path, campaign, work, *, map_overrides, overlays=None, comparis
         body["per"].append(f"<p>Quick mode: the maps ran to a shorter stop, so the table gives the {_esc(what)}, "
                            "not the deorbit time (the descent to 200 km of the paper's Fig. 8).</p>")
     body["per"] += [_deorbit_table(campaign, what), checks_table(by_group.get("PER", []))]
+    body["libration"] += _libration_section(campaign, what)
     body["tempest"] += _tempest_section((overlays or {}).get("tempest"))
     vers = campaign["versions"]
     body["versions"] += [_table(["model", "what"], [[_esc(a), _esc(b)] for a, b in MODELS]),
