@@ -63,7 +63,18 @@ def _recorded():
     return data["runs"]
 
 
-@pytest.mark.parametrize("run_id", sorted(runs()))
+# In `make test` (the 15-minute budget) every shipped case and one run of each model family; these
+# three also run whenever the file is named (`pytest tests/test_bit_identical.py`, as an engineer
+# does before merging a refactor) and in `make test-all`: the spinning tether's DOP853 loop and the
+# bar's RK45 loop are compiled for them alone (~20-30 s each), the ANCF run is exudyn's (~35 s)
+SLOW_RUNS = {"EM1-tape/spinning/dop853", "EM1-tape/rigid_bar/rk45", "EM1-tape/ancf"}
+
+
+def _params():
+    return [pytest.param(r, marks=pytest.mark.slow) if r in SLOW_RUNS else r for r in sorted(runs())]
+
+
+@pytest.mark.parametrize("run_id", _params())
 def test_outputs_bit_identical_to_the_starting_commit(run_id):
     recorded = _recorded()
     assert run_id in recorded, f"{run_id}: no recorded hashes (a new run: regenerate the file in its own commit)"

@@ -26,6 +26,21 @@ def _cold_env(tmp_path):
     return dict(os.environ, EDT_EXUDYN_CACHE=str(tmp_path / "cache"))
 
 
+def check_first_command(stderr: str, run_dir: Path, second_cmd, env):
+    """The first command's promises: it compiled and said so, printed no traceback and wrote the
+    run into ``run_dir``; ``second_cmd`` then finds everything compiled and says nothing of it."""
+    assert "compiling the kernels of this run" in stderr, stderr[-2000:]
+    assert "Traceback" not in stderr
+    for name in ("timeseries.csv", "summary.json", "elements.png"):
+        assert (run_dir / name).is_file(), name
+    second = subprocess.run(second_cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stderr[-2000:]
+    assert "compiling" not in second.stderr
+
+
+# slow (92 s, most of it the compile): .ci/run makes the same check on its own first command, the
+# README's `make run` on empty caches (python -m tests.test_first_run --ci-log LOG results/PER1)
+@pytest.mark.slow
 def test_first_command_on_empty_caches_compiles_says_so_and_writes_the_files(tmp_path):
     """`edt-exudyn run` (the README's `make run`), shortened, in a child with an empty
     EDT_EXUDYN_CACHE: it compiles, says so, exits 0 and writes the run; the second run finds
@@ -34,14 +49,7 @@ def test_first_command_on_empty_caches_compiles_says_so_and_writes_the_files(tmp
     cmd = CLI + ["run", "--set", "simulation.duration_days=0.02", "-o", str(tmp_path / "out")]
     first = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
     assert first.returncode == 0, first.stderr[-2000:]
-    assert "compiling the kernels of this run" in first.stderr
-    assert "Traceback" not in first.stderr
-    run = tmp_path / "out" / "PER1"
-    for name in ("timeseries.csv", "summary.json", "elements.png"):
-        assert (run / name).is_file(), name
-    second = subprocess.run(cmd + ["--force"], env=env, capture_output=True, text=True, timeout=300)
-    assert second.returncode == 0, second.stderr[-2000:]
-    assert "compiling" not in second.stderr
+    check_first_command(first.stderr, tmp_path / "out" / "PER1", cmd + ["--force"], env)
 
 
 _PROBE = textwrap.dedent('''
@@ -183,3 +191,19 @@ def test_deorbit_progress_ends_full_when_the_stop_altitude_comes_first(tmp_path)
     assert res.summary["deorbit_days"] is not None and res.summary["deorbit_days"] < 40.0
     assert bar.bar.n == RunProgress.STEPS
     assert res.summary["simulated_days"] / 400.0 < 0.1
+
+
+if __name__ == "__main__":
+    # .ci/run, after the README's first command on empty caches: python -m tests.test_first_run
+    # --ci-log LOG RUN_DIR (LOG: that command's output; RUN_DIR: the run it wrote)
+    import argparse
+    import tempfile
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--ci-log", required=True, type=Path)
+    parser.add_argument("run_dir", type=Path)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        check_first_command(args.ci_log.read_text(errors="replace"), args.run_dir,
+                            CLI + ["run", "--set", "simulation.duration_days=0.02", "-o", tmp], dict(os.environ))
+    print(f"tests.test_first_run: the first command compiled, said so and wrote {args.run_dir}; "
+          "a second run compiled nothing")
