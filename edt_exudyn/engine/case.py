@@ -269,6 +269,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "flex_solver": Key(str, "generalized_alpha", _choice("verlet", "rk44", "generalized_alpha"),
                            "flexible tether: exudyn solver"),
         "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: 0.5 s implicit, the stable explicit step)"),
+        "flex_frame": Key(str, "inertial", _choice("inertial", "com_relative"),
+                          "flexible tether: exudyn's coordinates: inertial, or relative to a non-rotating frame on the "
+                          "centre of mass (physics/tether/relative_frame.py)"),
         "flex_spectral_radius": Key(float, None, _num(0.0, 1.0),
                                     "flexible tether: generalized-alpha's rho_inf (unset: 0.6 chain, 1.0 ANCF)"),
         "flex_com_tolerance_m": Key(float, 10.0, _num(0.0),

@@ -288,6 +288,9 @@ class SimulationSection:
     flex_solver: str
     # flexible tether: step (0: 0.5 s implicit, the stable explicit step)
     flex_step_s: float
+    # flexible tether: exudyn's coordinates: inertial, or relative to a non-rotating frame on the
+    # centre of mass (physics/tether/relative_frame.py)
+    flex_frame: str
     # flexible tether: generalized-alpha's rho_inf (unset: 0.6 chain, 1.0 ANCF)
     flex_spectral_radius: float | None
     # flexible tether: stop when the centre of mass departs from its point-mass orbit by more than

@@ -59,6 +59,7 @@ from edt_exudyn.physics.tether.columns import flexible_columns, node_arrays
 from edt_exudyn.physics.tether.consistency import ComConsistency
 from edt_exudyn.physics.tether.control import LibrationSwitch, amplitude_of_energy_deg
 from edt_exudyn.physics.tether.model import build_case_system
+from edt_exudyn.physics.tether.relative_frame import check_frame
 from edt_exudyn.engine.flexible_solver import IMPLICIT_STEP_S, TetherStepper
 
 ENERGY_BOUND = 50.0      # internal energy / (I n^2) beyond which a run is unphysical (module docstring)
@@ -217,6 +218,8 @@ class FlexibleStepper(TetherStepper):
         self.breaking_load_N = case.tether.breaking_load_N
         self.checks = [self.measure, self.check_oml, self.check_breaking, self.check_energy, self.check_consistency,
                        self.check_altitude]
+        if handles.frame is not None:      # relative coordinates: their centre of mass stays at the frame's origin
+            self.checks.insert(self.checks.index(self.check_consistency), self.check_frame)
 
     def _restore(self, resume):
         """The loads and the switch as they were at the checkpoint; the solver's part of it."""
@@ -287,6 +290,10 @@ class FlexibleStepper(TetherStepper):
             return None
         x, v, _ = self.measured
         return self.com_check.check(sample.time_s, sample.cm_position_m, sample.cm_velocity_m_s, (x, v))
+
+    def check_frame(self, sample):
+        """sum m_i x_i ~ 0 in the centre-of-mass frame (relative_frame.check_frame)."""
+        return check_frame(self.handles.frame, sample.cm_position_m, sample.time_s)
 
     def check_altitude(self, sample):
         theta = self.fb[FORCE_GMST0] + self.fb[FORCE_OMEGA] * sample.time_s

@@ -54,6 +54,7 @@ from edt_exudyn.physics.kernels.status import (STATUS_BROKEN, STATUS_DONE, STATU
 from edt_exudyn.engine.run_driver import Stepper, StopAltitude, drive
 
 from edt_exudyn.physics.tether.bodies import BodyTorques
+from edt_exudyn.physics.tether.relative_frame import RELATIVE_STEP_S
 from edt_exudyn.physics.tether.tension import (GAUSS5_W, GAUSS5_XI, MAX_STRETCH, MAX_SWITCH_ITERATIONS, ActiveSet, cable_derivative,
                       element_tensions, gauss_tensions, slack_statistics)
 
@@ -229,10 +230,10 @@ def _settings(solver, n_steps, end_time_s, spectral_radius=None, modified_newton
     return settings
 
 
-def _read(mbs, sensors, model):
+def _read(mbs, sensors, model, frame=None):
     """One sample of the current state: point values (N+1, d) and rates, bodies (2, 3) x 2,
     tensions (N,) (the chain's spring forces; ANCF's recovered from the nodes, tension.py), body
-    rotations (2, 3, 3) or (0,)."""
+    rotations (2, 3, 3) or (0,); inertial (relative coordinates plus the centre-of-mass ``frame``'s state)."""
     def get(numbers):
         return np.array([mbs.GetSensorValues(n) for n in numbers], dtype=float)
     rotations = get(sensors.body_rotation).reshape(-1, 3, 3) if sensors.body_rotation else np.zeros((0, 3, 3))
@@ -241,7 +242,13 @@ def _read(mbs, sensors, model):
         tension = element_tensions(points[:, :3], points[:, 3:], rates[:, :3], rates[:, 3:], model)
     else:
         tension = get(sensors.tension).reshape(-1)
-    return (points, rates, get(sensors.body_position)[:, :3], get(sensors.body_velocity)[:, :3], tension, rotations)
+    bodies, body_rates = get(sensors.body_position)[:, :3], get(sensors.body_velocity)[:, :3]
+    if frame is not None:
+        r, v = frame.sync()
+        points[:, :3] += r
+        rates[:, :3] += v
+        bodies, body_rates = bodies + r, body_rates + v
+    return (points, rates, bodies, body_rates, tension, rotations)
 
 
 def _sample(handles, t_s, sample):
@@ -293,7 +300,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, callback=None, progress
     return drive(stepper, stepper.end_s, StopAltitude(-np.inf, False, 0.0), progress=progress)
 
 
-def _checked_step_s(model, solver, duration_s, output_step_s, step_s):
+def _checked_step_s(model, solver, duration_s, output_step_s, step_s, frame=None):
     """The integration step asked for (None: the solver's default), or a ValueError naming the argument."""
     if solver not in SOLVERS:
         raise ValueError(f"`solver` must be one of {tuple(SOLVERS)}, got {solver!r}")
@@ -304,7 +311,8 @@ def _checked_step_s(model, solver, duration_s, output_step_s, step_s):
         raise ValueError(f"`solver` {solver!r} cannot take the ANCF tether's attachment offsets (its end bodies' "
                          "spherical joints are constraints): use 'generalized_alpha'")
     if step_s is None:
-        step_s = IMPLICIT_STEP_S if solver == "generalized_alpha" else stable_step_s(model, solver)
+        implicit_s = IMPLICIT_STEP_S if frame is None else RELATIVE_STEP_S
+        step_s = implicit_s if solver == "generalized_alpha" else stable_step_s(model, solver)
     if not step_s > 0.0:
         raise ValueError(f"`step_s` must be positive, got {step_s}")
     return step_s
@@ -345,7 +353,7 @@ class TetherStepper(Stepper):
     def __init__(self, mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None,
                  spectral_radius=None, modified_newton=False, newton_tolerance=None, step_hooks=(), resume=None,
                  stop_on_error=True, slack_solver=None):
-        step_s = _checked_step_s(handles.model, solver, duration_s, output_step_s, step_s)
+        step_s = _checked_step_s(handles.model, solver, duration_s, output_step_s, step_s, handles.frame)
         self.per_output = int(np.ceil(output_step_s / step_s - 1e-9))
         self.step_s, self.output_step_s = output_step_s / self.per_output, output_step_s
         self.n_out = int(np.floor(duration_s / output_step_s + 1e-9))
@@ -373,7 +381,7 @@ class TetherStepper(Stepper):
         self.start = time.perf_counter()
         try:
             self._start_solver(step_hooks, resume)
-            self.samples = [_read(mbs, handles.sensors, handles.model)]
+            self.samples = [_read(mbs, handles.sensors, handles.model, handles.frame)]
         except BaseException:
             self.close()
             raise
@@ -390,7 +398,8 @@ class TetherStepper(Stepper):
             settings.timeIntegration.discontinuous.maxIterations = MAX_SWITCH_ITERATIONS
             settings.timeIntegration.discontinuous.iterationTolerance = 0.5
             settings.timeIntegration.discontinuous.ignoreMaxIterations = True
-        hooks = list(step_hooks)
+        # a centre-of-mass frame first: it places the others' (and the step's loads') points
+        hooks = ([handles.frame.pre_step] if handles.frame is not None else []) + list(step_hooks)
         if handles.torque_loads and BodyTorques.needed(handles):
             hooks.append(BodyTorques(handles))
         index = handles.ode2_index
@@ -413,6 +422,8 @@ class TetherStepper(Stepper):
             mbs.SetPreStepUserFunction(pre_step)
         mbs.Assemble()   # the state as built (Assemble takes the nodes' initial values)
         if resume is not None:
+            if handles.frame is not None:
+                handles.frame.restore(resume["frame"])
             _restore_start(mbs, settings, resume, active_set)
         else:
             if active_set is not None:   # the initial accelerations with the set of the state as built
@@ -448,7 +459,7 @@ class TetherStepper(Stepper):
             self._solve(min(self.per_output - self.done, max_steps))
             if self.done < self.per_output:
                 return STATUS_INTERRUPTED if self.load_state.interrupted else STATUS_PAUSED
-            sample = _read(self.mbs, self.handles.sensors, self.handles.model)
+            sample = _read(self.mbs, self.handles.sensors, self.handles.model, self.handles.frame)
             t_s = (self.k + 1) * self.output_step_s
             _check_intact(t_s, sample[0][:, :3], sample[1], self.handles.model.length_m)
             _check_physical(t_s, sample[0][:, :3], sample[4], self.handles.model)
@@ -541,7 +552,10 @@ class TetherStepper(Stepper):
 
     def solver_state(self):
         """The state ``resume`` continues from, at the last output sample (see _solver_state)."""
-        return _solver_state(self.mbs, self.integrator, self.k, self.active_set, self.load_state)
+        state = _solver_state(self.mbs, self.integrator, self.k, self.active_set, self.load_state)
+        if self.handles.frame is not None:
+            state["frame"] = self.handles.frame.state()
+        return state
 
     def detail(self, status):
         if status == STATUS_INTERRUPTED:

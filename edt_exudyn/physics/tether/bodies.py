@@ -31,6 +31,7 @@ class BodyTorques:
         last = reference.shape[0] - 2
         self.blocks = ((0, 1), (last, last + 1))     # (position, rotation vector) blocks of each body
         self.torques = np.zeros((2, 3))
+        self.frame = handles.frame     # relative coordinates: the bodies are at the frame's origin plus q
 
     @staticmethod
     def needed(handles):
@@ -42,7 +43,8 @@ class BodyTorques:
     def __call__(self, mbs, t, q, q_t):
         blocks = self.reference + q.reshape(-1, 3)
         for k, (pos, rot) in enumerate(self.blocks):
-            tau = gravity_gradient_torque(blocks[pos], rotation_matrix(blocks[rot]), self.inertia[k], self.mu)
+            r = blocks[pos] if self.frame is None else blocks[pos] + self.frame.position
+            tau = gravity_gradient_torque(r, rotation_matrix(blocks[rot]), self.inertia[k], self.mu)
             self.torques[k] = tau
             mbs.SetLoadParameter(self.loads[k], "loadVector", list(tau))
 

@@ -37,7 +37,7 @@ equilibrium. With ``prestretch`` the tether is stretched by the static gravity-g
 T(s) = kappa [m_end x_end + rho A int_s^L x ds'] (x: distance from the centre of mass along the
 tether, kappa = 3 n^2 on the local vertical of a circular orbit).
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -193,6 +193,8 @@ class TetherHandles:
     keep_alive: tuple = ()             # symbolic user functions must outlive the system
     ode2_index: np.ndarray = None      # system ODE2 indices of the nodes' coordinates, in ``nodes`` order
     torque_loads: tuple = ()           # rigid ends: gravity-gradient LoadTorqueVector of mother and end
+    # relative_frame.ComFrame when exudyn's coordinates are relative to the centre of mass (build's ``frame``)
+    frame: object = None
 
     def center_of_mass(self, body_positions, point_positions, point_slopes=None):
         """System centre of mass (..., 3) from bodies (..., 2, 3), points (..., N+1, 3), ANCF slopes."""
@@ -263,7 +265,7 @@ def _line_geometry(model, r_cm, v_cm, libration_deg, mu):
 
 def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=None,
           earth_angle_rad=0.0, extra_loads: ExtraLoads | None = None, gravity_expansion="exact",
-          initial_shape=None):
+          initial_shape=None, frame=None):
     """Build the exudyn system of ``model`` with its centre of mass at ``r_cm_eci``, ``v_cm_eci``.
 
     Parameters
@@ -292,6 +294,11 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
         The tether points (N+1, 3) as offsets from the centre of mass (inertial; e.g. the static
         equilibrium of statics.py) and, for ANCF, the slopes (N+1, 3) there, instead of the
         straight line; the bodies keep the straight start's attitude and hang at their offsets.
+    frame : relative_frame.ComFrame, optional
+        exudyn's coordinates relative to a non-rotating frame on the centre of mass (at ``r_cm_eci``,
+        ``v_cm_eci`` at the start): the nodes start at their offsets from it and no gravity connector
+        is built (the whole gravity and the frame's inertial load go through ``extra_loads``, which
+        must then be given: relative_frame.py).
 
     Returns
     -------
@@ -310,7 +317,11 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
 
     mu_m3_s2 = MU_EARTH_M3_S2 if gravity_block is None else float(gravity_block[GRAVITY_MU])
     start = _start(model, r_cm, v_cm, libration_deg, mu_m3_s2, initial_shape)
-    assembly = _Assembly(model, start, mu_m3_s2)
+    if frame is not None:
+        if extra_loads is None:
+            raise ValueError("a centre-of-mass `frame` needs `extra_loads` (they carry the relative gravity)")
+        start = _relative_start(start)
+    assembly = _Assembly(model, start, mu_m3_s2, central_gravity=frame is None)
     parts = _chain(assembly) if model.discretisation == "lumped_mass" else _ancf(assembly)
     mbs = assembly.mbs
     node_reference = [np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float) for n in parts.nodes]
@@ -320,6 +331,8 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
                              tether_length_m=parts.load_length, tether_nodes=parts.tether_nodes,
                              segment_receivers=parts.receivers, receiver_xi=parts.receiver_xi)
     load_state = LoadState()
+    if frame is not None:       # the relative loads' interpolation and masses, before the load object takes them
+        frame.bind(load_points, model)
     load_object = add_distributed_loads(mbs, load_points, gravity_block=gravity_block,
                                         earth_angle_rad=earth_angle_rad, extra_loads=extra_loads,
                                         gravity_expansion=gravity_expansion, state=load_state)
@@ -334,8 +347,14 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
         load_state=load_state,
         sensors=parts.sensors, point_mass_kg=start.point_mass, slope_moment_kg_m=start.slope_moment,
         body_mass_kg=start.body_mass, system_container=assembly.system_container, keep_alive=parts.keep_alive,
-        ode2_index=ode2_index.astype(np.int64), torque_loads=parts.torque_loads)
+        ode2_index=ode2_index.astype(np.int64), torque_loads=parts.torque_loads, frame=frame)
     return mbs, handles
+
+
+def _relative_start(start):
+    """The start as offsets from its centre of mass, which is at rest at the origin (relative_frame.py)."""
+    return replace(start, r_cm=np.zeros(3), v_cm=np.zeros(3), points=start.points - start.r_cm,
+                               bodies=start.bodies - start.r_cm)
 
 
 @dataclass(frozen=True)
@@ -409,8 +428,9 @@ class _Assembly:
     """The exudyn system being built: the ground, and the items every part adds the same way
     (a node's gravity, a sensor, a rigid end body)."""
 
-    def __init__(self, model, start: _Start, mu_m3_s2: float):
+    def __init__(self, model, start: _Start, mu_m3_s2: float, central_gravity=True):
         self.model, self.start, self.mu_m3_s2 = model, start, mu_m3_s2
+        self.central_gravity = central_gravity     # False: relative coordinates, gravity in the load object
         self.system_container = exu.SystemContainer()
         self.mbs = self.system_container.AddSystem()
         self.origin = self.mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=self.mbs.AddObject(eii.ObjectGround())))
@@ -420,6 +440,8 @@ class _Assembly:
         return self.start.v_cm + np.cross(self.start.omega, r - self.start.r_cm)
 
     def add_gravity(self, marker, mass):
+        if not self.central_gravity:
+            return
         self.mbs.AddObject(eii.ObjectConnectorGravity(markerNumbers=[self.origin, marker],
                                                       gravitationalConstant=self.mu_m3_s2, mass0=1.0, mass1=mass))
 

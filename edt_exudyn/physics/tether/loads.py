@@ -183,9 +183,20 @@ def add_distributed_loads(mbs, points, *, gravity_block=None, earth_angle_rad=0.
             return evaluate(t, q, q_t)
 
     zero = _empty_sparse(n_coordinates)
+    # a load object may declare a diagonal velocity derivative of its loads' negative (the lateral damping
+    # of a relative system, whose steps are long enough for it to matter: relative_frame.py): (rows, values)
+    damping = extra_loads.velocity_jacobian() if hasattr(extra_loads, "velocity_jacobian") else None
+    if damping is not None:
+        rows, values = (np.asarray(a, dtype=float) for a in damping)
 
-    def jacobian(mbs, t, item_number, q, q_t, f_ode2, f_ode2_t):
-        return zero
+        def jacobian(mbs, t, item_number, q, q_t, f_ode2, f_ode2_t):
+            matrix = exu.MatrixContainer()
+            matrix.SetWithSparseMatrixCSR(n_coordinates, n_coordinates, np.column_stack([rows, rows, f_ode2_t * values]),
+                                          useDenseMatrix=False)
+            return matrix
+    else:
+        def jacobian(mbs, t, item_number, q, q_t, f_ode2, f_ode2_t):
+            return zero
 
     return mbs.AddObject(eii.ObjectGenericODE2(
         nodeNumbers=list(points.node_numbers),

@@ -51,8 +51,10 @@ from edt_exudyn.errors import CaseError
 from edt_exudyn.physics.kernels import tether_loads as TL
 from edt_exudyn.physics.kernels._generated_terms import FLEXIBLE_TERMS
 from edt_exudyn.physics.kernels.gravity_sh import KIND_KEPLER
-from edt_exudyn.physics.kernels.layout import BLK_FORCE, BLK_GRAVITY, BLK_IONOSPHERE, BLK_MAGNETIC, BLK_TERMS, FORCE_GMST0, GRAVITY_KIND
+from edt_exudyn.physics.kernels.layout import (BLK_FORCE, BLK_GRAVITY, BLK_IONOSPHERE, BLK_MAGNETIC, BLK_TERMS, FORCE_GMST0,
+                                               FORCE_OMEGA, GRAVITY_KIND)
 from edt_exudyn.physics.tether.builder import FlexibleTetherModel, build
+from edt_exudyn.physics.tether.relative_frame import ComFrame
 from edt_exudyn.physics.tether.statics import StaticsError, equilibrium_shape
 
 OML_RTOL = 1e-7          # integrator tolerance of the segment-wise OML solver (i_av to ~1e-8)
@@ -143,6 +145,7 @@ class FlexibleLoads:
         self.has_environment = blocks[BLK_MAGNETIC].size > 1 and blocks[BLK_IONOSPHERE].size > 1
         self.geometry = None
         self.t_electrics = math.nan    # time of the OML solution held in ``oml_solution``
+        self.frame = None              # relative_frame.ComFrame: exudyn's coordinates relative to the centre of mass
 
     def attach(self, load_points):
         """Take the builder's load points (their polyline, receivers and masses)."""
@@ -159,7 +162,13 @@ class FlexibleLoads:
 
     def generalized(self, t_s, q, q_t, theta, same_step=False):
         """Generalized forces (flat) at the nodes' displacement coordinates q, rates q_t; with
-        ``same_step``, a second call at the same t reuses the first one's OML solution (class docstring)."""
+        ``same_step``, a second call at the same t reuses the first one's OML solution (class docstring).
+        With a centre-of-mass ``frame``, q and q_t are relative and so are the loads (relative_frame.py)."""
+        if self.frame is not None:
+            return self.frame.generalized(self._generalized, t_s, q, q_t, theta, same_step)
+        return self._generalized(t_s, q, q_t, theta, same_step)
+
+    def _generalized(self, t_s, q, q_t, theta, same_step):
         self.calls += 1
         if self.record:
             self.times.append(t_s)
@@ -170,11 +179,21 @@ class FlexibleLoads:
                                     self.nodes, self.receivers, self.receiver_xi, self.params, self.state,
                                     self.forces, self.diag, self.oml_solution, reuse)
 
+    def velocity_jacobian(self):
+        """(rows, values): the diagonal d(-load)/d(rate) of the lateral damping in a centre-of-mass frame
+        (its relative steps are long: relative_frame.ComFrame.damping_diagonal), None otherwise."""
+        rate = self.params[TL.P_LATERAL_RATE]
+        if self.frame is None or rate == 0.0:
+            return None
+        return self.frame.damping_diagonal(rate)
+
     def points(self, q, q_t):
         """Load-point positions and velocities (n, 3) of displacement coordinates q and rates q_t."""
         ptr, cols, vals, reference, _, _, _ = self.geometry
         x = TL.apply_interpolation(ptr, cols, vals, reference, q.reshape(-1, 3))
         v = TL.apply_interpolation(ptr, cols, vals, q_t.reshape(-1, 3), np.zeros((0, 3)))
+        if self.frame is not None:     # relative coordinates: at the frame's synchronised state
+            return self.frame.absolute(x, v)
         return x, v
 
     def __call__(self, t_s, positions, velocities):
@@ -252,10 +271,14 @@ def build_case_system(case, blocks, y0, *, exact_fields=False, gravity_expansion
         except StaticsError as exc:
             raise CaseError(case.path, "tether.initial_shape",
                             f"{exc}; start 'straight' (with electric.current_ramp_s)") from None
+    frame = None
+    if case.simulation.flex_frame == "com_relative":
+        force = blocks[BLK_FORCE]
+        frame = loads.frame = ComFrame(y0, gravity, float(force[FORCE_GMST0]), float(force[FORCE_OMEGA]))
     mbs, handles = build(model, y0[:3], y0[3:], libration_deg=libration,
                          gravity_block=gravity, earth_angle_rad=float(blocks[BLK_FORCE][FORCE_GMST0]),
-                         extra_loads=loads if loads.active else None, gravity_expansion=gravity_expansion,
-                         initial_shape=shape)
+                         extra_loads=loads if (loads.active or frame is not None) else None,
+                         gravity_expansion=gravity_expansion, initial_shape=shape, frame=frame)
     loads.attach(handles.load_points)
     if loads.geometry is None:      # no load object (central gravity, no loads): the points for the switch
         from edt_exudyn.physics.tether.loads import _csr
