@@ -183,15 +183,14 @@ def add_distributed_loads(mbs, points, *, gravity_block=None, earth_angle_rad=0.
             return evaluate(t, q, q_t)
 
     zero = _empty_sparse(n_coordinates)
-    # a load object may declare a diagonal velocity derivative of its loads' negative (the lateral damping
-    # of a relative system, whose steps are long enough for it to matter: relative_frame.py): (rows, values)
-    damping = extra_loads.velocity_jacobian() if hasattr(extra_loads, "velocity_jacobian") else None
-    if damping is not None:
-        rows, values = (np.asarray(a, dtype=float) for a in damping)
-
+    # a load object may declare Jacobian terms (triplets of q, f_ODE2, f_ODE2_t) that Newton needs at long
+    # steps (a relative system's: relative_frame.py); none: the zero Jacobian of the module docstring
+    terms = extra_loads.jacobian_terms() if hasattr(extra_loads, "jacobian_terms") else None
+    if terms is not None:
         def jacobian(mbs, t, item_number, q, q_t, f_ode2, f_ode2_t):
             matrix = exu.MatrixContainer()
-            matrix.SetWithSparseMatrixCSR(n_coordinates, n_coordinates, np.column_stack([rows, rows, f_ode2_t * values]),
+            matrix.SetWithSparseMatrixCSR(n_coordinates, n_coordinates,
+                                          terms(np.fromiter(q, float, n_coordinates), f_ode2, f_ode2_t),
                                           useDenseMatrix=False)
             return matrix
     else:

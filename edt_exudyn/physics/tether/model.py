@@ -179,13 +179,12 @@ class FlexibleLoads:
                                     self.nodes, self.receivers, self.receiver_xi, self.params, self.state,
                                     self.forces, self.diag, self.oml_solution, reuse)
 
-    def velocity_jacobian(self):
-        """(rows, values): the diagonal d(-load)/d(rate) of the lateral damping in a centre-of-mass frame
-        (its relative steps are long: relative_frame.ComFrame.damping_diagonal), None otherwise."""
-        rate = self.params[TL.P_LATERAL_RATE]
-        if self.frame is None or rate == 0.0:
+    def jacobian_terms(self):
+        """In a centre-of-mass frame, the terms Newton's matrix needs at its long steps
+        (relative_frame.ComFrame.jacobian: a function of q, f_ODE2, f_ODE2_t); None otherwise."""
+        if self.frame is None:
             return None
-        return self.frame.damping_diagonal(rate)
+        return self.frame.jacobian(float(self.params[TL.P_LATERAL_RATE]))
 
     def points(self, q, q_t):
         """Load-point positions and velocities (n, 3) of displacement coordinates q and rates q_t."""

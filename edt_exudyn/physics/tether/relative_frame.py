@@ -152,6 +152,7 @@ class ComFrame:
         self.theta0, self.omega = float(theta0), float(omega)
         self.t, self.y = float(t0), np.array(y0[:6], dtype=float)
         self.p, self.pdot = np.zeros(3), np.zeros(3)
+        self.p_known = False       # p at the start: from the solver's first load call there
         self.last_t, self.last_p = math.nan, np.zeros(3)
         self.predicted = {}
         self.arcs = 0
@@ -187,8 +188,12 @@ class ComFrame:
         return y[:3], y[3:]
 
     def record(self, t, r, a_cm):
-        """A load call's centre-of-mass acceleration a_cm at t (R(t) = r): its remainder p."""
+        """A load call's centre-of-mass acceleration a_cm at t (R(t) = r): its remainder p (at the start, the
+        synchronised state's own: without it the first arc would take p = 0 there, a velocity error of
+        p h / 2, 1.4e-3 m/s on EM1-tape at 20 s)."""
         self.last_t, self.last_p = t, a_cm - self._g(r, t)
+        if not self.p_known and t == self.t:
+            self.p, self.p_known = self.last_p.copy(), True
 
     def sync(self, t=None):
         """Integrate the orbit again from the synchronised state to t (default: the last load call's
@@ -201,6 +206,7 @@ class ComFrame:
         pdot = (p_end - self.p) / (t - self.t)
         self.y = com_arc(self.t, self.y, t, SUBSTEP_S, self.theta0, self.omega, self.gravity, self.p, pdot)
         self.t, self.p, self.pdot = float(t), p_end.copy(), pdot
+        self.p_known = True
         self.predicted.clear()
         self.arcs += 1
         return self.y[:3], self.y[3:]
@@ -224,6 +230,7 @@ class ComFrame:
     def restore(self, state):
         state = np.asarray(state, dtype=float)
         self.t, self.y, self.p, self.pdot = float(state[0]), state[1:7].copy(), state[7:10].copy(), state[10:13].copy()
+        self.p_known = True
         self.last_t, self.last_p = math.nan, np.zeros(3)
         self.predicted.clear()
 
@@ -239,13 +246,20 @@ class ComFrame:
         self.record(t, r, a_cm)
         return out
 
-    def damping_diagonal(self, rate):
-        """(rows, values): rate times each position coordinate's mass, the lumped derivative of the
-        lateral damping -rate m_i (v_i - v_rigid) with respect to the rates (its rigid part left out).
-        Without it Newton contracts only by ~rate h per iteration (~0.06 at 20 s: 7 iterations a step)."""
+    def jacobian(self, rate):
+        """``jacobian(q, f_ode2, f_ode2_t) -> (k, 3) triplets`` of what Newton's matrix misses at this
+        frame's long steps, added through the load object (loads.py; exudyn's left-hand-side sign): the
+        lateral damping -rate m_i (v_i - v_rigid)'s lumped rate derivative rate m_i (its rigid part left
+        out). Measured on PER1-flexible at 20 s: 6.5 Newton iterations a step with it, 6.9 without. (The
+        chain springs' geometric stiffness added as well made it worse with either sign: 7.9-8.4 on
+        EM1-tape's chain, against 6.7: exudyn's spring Jacobian has it.)"""
         blocks = np.flatnonzero(self.positions)
         rows = (3 * blocks[:, None] + np.arange(3)).reshape(-1)
-        return rows, rate * np.repeat(self.block_mass[blocks], 3)
+        damping = rate * np.repeat(self.block_mass[blocks], 3)
+
+        def triplets(q, f_ode2, f_ode2_t):
+            return np.column_stack([rows, rows, f_ode2_t * damping])
+        return triplets
 
     def absolute(self, x, v):
         """Load points or nodes (n, 3) relative -> absolute at the synchronised state."""
