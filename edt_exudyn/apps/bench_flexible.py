@@ -5,12 +5,15 @@ accuracy the default reaches against that reference.
 Models (the issue's): EM1-tape (passive tape, 4x4 EGM2008 harmonics, which include J2; IGRF,
 IRI and MSIS tables; segment-wise OML at every right-hand-side evaluation) with
 - 41 mass points: the lumped-mass chain with N = 40 elements (39 free points and two rigid bodies),
-- 10 ANCF cable elements.
-Default settings (the case's): generalized-alpha at 0.5 s, spectral radius 0.6, a Newton Jacobian
-per step (solve.py), the later iterations of a step on the first one's OML solution
-(model.FlexibleLoads), the tension-only active set (chain), material damping 0.01, the bodies'
-gravity-gradient torques and the libration switch's measure at every step; ``steps`` adds other
-steps for the trade-off.
+- 10 ANCF cable elements;
+and PER1-flexible's 20-element chain (issue 23 item 4's target: full loads, drag, lateral damping,
+the libration switch, rows every 600 s).
+Each model runs three ways in one process: the case's default settings (the flexible frame of
+``simulation.flex_frame`` and its default step), the inertial frame at generalized-alpha's 0.5 s
+(the default before issue 23 item 4), and the explicit RK44 reference; the first two measured
+against the third. Common: a Newton Jacobian per step (solve.py), the later iterations of a step
+on the first one's OML solution (model.FlexibleLoads), the tension-only active set (chain), the
+bodies' gravity-gradient torques and the libration switch's measure at every step.
 
 Speed: the integration's CPU time (``time.process_time``, one thread; the machine is shared, so
 CPU time is less noisy than wall time, which is reported too), median of ``repeat`` runs of
@@ -32,13 +35,19 @@ import numpy as np
 
 PUBLISHED = {"lumped_mass": (2.4, "EDTSim, 41 mass points, 3.40 GHz"),
              "ancf": (1.2, "DYNAT, 10 continuous elements, 4.2 GHz")}
-MODELS = (("lumped_mass", 40, "41 mass points (lumped, N = 40)"), ("ancf", 10, "10 ANCF elements"))
+MODELS = (("EM1-tape", "lumped_mass", 40, "41 mass points (lumped, N = 40)", 600.0),
+          ("EM1-tape", "ancf", 10, "10 ANCF elements", 600.0),
+          ("PER1-flexible", "lumped_mass", 20, "PER1-flexible, 20-element chain", 600.0))
 REFERENCE_SOLVER = "rk44"
+# the variants run side by side: label, case overrides, step (None: the default)
+VARIANTS = (("default", (), None), ("inertial, 0.5 s", ("simulation.flex_frame=inertial",), 0.5))
 
 
-def _case(attitude, elements):
+def _case(name, attitude, elements, extra=()):
     from edt_exudyn.engine.case import load_case
-    return load_case("EM1-tape", [f"tether.attitude={attitude}", f"tether.elements={elements}"])
+    # the case's own step setting is replaced by the default (0) so that the frame's default step applies
+    return load_case(name, [f"tether.attitude={attitude}", f"tether.elements={elements}", "simulation.flex_step_s=0",
+                            *extra])
 
 
 def _run(ctx, y0, duration_s, step_s=None, solver=None, output_step_s=600.0):
@@ -52,66 +61,75 @@ def _run(ctx, y0, duration_s, step_s=None, solver=None, output_step_s=600.0):
     return traj, cpu, wall
 
 
-def measure(attitude, elements, *, repeat=3, speed_days=0.05, accuracy_days=0.05, steps=(None,)):
-    """Speed (sim days per CPU day) and accuracy (m, N) of one model at each step (None: the
-    default); a dict per step, with the explicit reference's own speed."""
+def _errors(run, ref):
+    """Centre of mass, end mass, shape, tension and in-plane libration of ``run`` against ``ref``."""
+    cm_err = np.linalg.norm(run.cm_position_m - ref.cm_position_m, axis=1)
+    end_err = np.linalg.norm(run.body_positions_m[:, 1] - ref.body_positions_m[:, 1], axis=1)
+    shape_err = np.max(np.linalg.norm((run.positions_m - run.cm_position_m[:, None])
+                                      - (ref.positions_m - ref.cm_position_m[:, None]), axis=2), axis=1)
+    return {"cm_error_m": float(cm_err[-1]), "end_error_m": float(end_err[-1]), "cm_error_max_m": float(cm_err.max()),
+            "shape_error_m": float(shape_err.max()),
+            "tension_error_N": float(np.max(np.abs(run.tension_N - ref.tension_N))),
+            "libration_error_deg": float(np.max(np.abs(run.libration_inplane_deg - ref.libration_inplane_deg))),
+            "tension_max_N": float(ref.tension_N.max())}
+
+
+def measure(name, attitude, elements, *, repeat=3, speed_days=0.05, accuracy_days=0.05, output_step_s=600.0):
+    """Speed (sim days per CPU day) and accuracy (m, N, deg) of one model in each of VARIANTS against
+    the explicit reference (its own speed in ``reference_days_per_cpu_day``); a dict per variant."""
     from edt_exudyn.engine.context import build_context
     from edt_exudyn.physics.orbit import orbit_state
-    case = _case(attitude, elements)
-    ctx = build_context(case)
-    y0 = orbit_state(case)
-    _run(ctx, y0, 120.0)        # warm-up: compiled kernels, tables
-    output = accuracy_days * 86400.0 / 10
-    reference, ref_cpu, _ = _run(ctx, y0, accuracy_days * 86400.0, solver=REFERENCE_SOLVER,
+    contexts = [build_context(_case(name, attitude, elements, extra)) for _, extra, _ in VARIANTS]
+    y0 = orbit_state(_case(name, attitude, elements))
+    for ctx, (_, _, step) in zip(contexts, VARIANTS):
+        _run(ctx, y0, 120.0, step)        # warm-up: compiled kernels, tables
+    output = min(output_step_s, accuracy_days * 86400.0 / 10)
+    reference, ref_cpu, _ = _run(contexts[1], y0, accuracy_days * 86400.0, solver=REFERENCE_SOLVER,
                                  output_step_s=output)
     out = []
-    for step in steps:
+    for ctx, (label, _, step) in zip(contexts, VARIANTS):
         cpus, walls = [], []
         for _ in range(repeat):
-            traj, cpu, wall = _run(ctx, y0, speed_days * 86400.0, step)
+            traj, cpu, wall = _run(ctx, y0, speed_days * 86400.0, step, output_step_s=output_step_s)
             cpus.append(cpu)
             walls.append(wall)
         acc, _, _ = _run(ctx, y0, accuracy_days * 86400.0, step, output_step_s=output)
-        run, ref = acc.run, reference.run
-        cm_err = np.linalg.norm(run.cm_position_m - ref.cm_position_m, axis=1)
-        end_err = np.linalg.norm(run.body_positions_m[:, 1] - ref.body_positions_m[:, 1], axis=1)
-        shape_err = np.max(np.linalg.norm((run.positions_m - run.cm_position_m[:, None])
-                                          - (ref.positions_m - ref.cm_position_m[:, None]), axis=2), axis=1)
-        tension_err = np.max(np.abs(run.tension_N - ref.tension_N), axis=1)
         steps_done = traj.run.solver_stats["steps"] if traj.run.solver_stats else 0
-        out.append({
-            "step_s": traj.run.step_s, "days_per_cpu_day": speed_days * 86400.0 / statistics.median(cpus),
-            "days_per_wall_day": speed_days * 86400.0 / statistics.median(walls),
-            "cm_error_m": float(cm_err[-1]), "end_error_m": float(end_err[-1]),
-            "cm_error_max_m": float(cm_err.max()), "shape_error_m": float(shape_err.max()),
-            "tension_error_N": float(tension_err.max()), "tension_max_N": float(ref.tension_N.max()),
-            "accuracy_days": accuracy_days, "loads_per_step": traj.nfev / max(steps_done, 1),
-            "reference_step_s": ref.step_s, "reference_days_per_cpu_day": accuracy_days * 86400.0 / ref_cpu,
-        })
+        out.append(dict(_errors(acc.run, reference.run), label=label, frame=ctx.case.simulation.flex_frame,
+                        step_s=traj.run.step_s, days_per_cpu_day=speed_days * 86400.0 / statistics.median(cpus),
+                        days_per_wall_day=speed_days * 86400.0 / statistics.median(walls),
+                        accuracy_days=accuracy_days, loads_per_step=traj.nfev / max(steps_done, 1),
+                        reference_step_s=reference.run.step_s,
+                        reference_days_per_cpu_day=accuracy_days * 86400.0 / ref_cpu))
     return out
 
 
-def bench_flexible(repeat=3, quick=False, *, steps=(None,)):
-    """Bench lines [(label, value)] for the 41-mass-point chain and the 10-element ANCF tether."""
+def bench_flexible(repeat=3, quick=False):
+    """Bench lines [(label, value)] for each of MODELS in each of VARIANTS, with the RK44 reference."""
     speed_days = 0.01 if quick else 0.05
     accuracy_days = 0.005 if quick else 0.05
     lines = []
-    for attitude, elements, label in MODELS:
-        published, who = PUBLISHED[attitude]
-        for r in measure(attitude, elements, repeat=repeat, speed_days=speed_days, accuracy_days=accuracy_days,
-                         steps=steps):
+    for name, attitude, elements, label, output_step_s in MODELS:
+        results = measure(name, attitude, elements, repeat=repeat, speed_days=speed_days,
+                          accuracy_days=accuracy_days, output_step_s=output_step_s)
+        first = results[0]
+        lines.append((f"{name} flexible, {label}: explicit {REFERENCE_SOLVER} at "
+                      f"{first['reference_step_s'] * 1e3:.2g} ms (reference)",
+                      f"{first['reference_days_per_cpu_day']:,.0f} sim days/CPU day"))
+        for r in results:
             lines += [
-                (f"EM1-tape flexible, {label}, default (generalized-alpha {r['step_s']:g} s)",
+                (f"  {r['label']} ({r['frame']} frame, generalized-alpha {r['step_s']:g} s)",
                  f"{r['days_per_cpu_day']:,.0f} sim days/CPU day (wall {r['days_per_wall_day']:,.0f}; "
-                 f"{r['loads_per_step']:.1f} load calls/step)"),
-                (f"  baseline: explicit {REFERENCE_SOLVER} at {r['reference_step_s'] * 1e3:.2g} ms, same run",
-                 f"{r['reference_days_per_cpu_day']:,.0f} sim days/CPU day -> default is "
-                 f"{r['days_per_cpu_day'] / r['reference_days_per_cpu_day']:,.0f}x"),
-                (f"  accuracy after {r['accuracy_days']:g} days vs the explicit run",
+                 f"{r['loads_per_step']:.1f} load calls/step) -> "
+                 f"{r['days_per_cpu_day'] / r['reference_days_per_cpu_day']:,.0f}x the reference, "
+                 f"{r['days_per_cpu_day'] / results[-1]['days_per_cpu_day']:.2g}x the inertial 0.5 s"),
+                (f"    accuracy after {r['accuracy_days']:g} days vs the explicit run",
                  f"centre of mass {r['cm_error_m']:.3g} m (max {r['cm_error_max_m']:.3g}), end mass "
                  f"{r['end_error_m']:.3g} m, shape {r['shape_error_m']:.3g} m, tension {r['tension_error_N']:.3g} N "
-                 f"(of {r['tension_max_N']:.3g} N)"),
-                (f"  published ({who})", f"{published:g} sim days/day -> this is "
-                 f"{r['days_per_cpu_day'] / published:,.0f}x (target 100x)"),
+                 f"(of {r['tension_max_N']:.3g} N), in-plane libration {r['libration_error_deg']:.3g} deg"),
             ]
+        if attitude in PUBLISHED and name == "EM1-tape":
+            published, who = PUBLISHED[attitude]
+            lines.append((f"  published ({who})", f"{published:g} sim days/day -> the default is "
+                          f"{first['days_per_cpu_day'] / published:,.0f}x (target 100x)"))
     return lines

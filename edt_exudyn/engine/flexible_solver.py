@@ -24,12 +24,16 @@ generalized-alpha are not advised; use an explicit solver there. Its spectral ra
 is 0.6 for the chain (exudyn's default 0.9): on EM1-tape's uncontrolled 41-point chain at 0.5 s, 0.9
 let Newton need 50-115 iterations per step from t = 10 h on (the run slowed 40-fold), 0.6 kept 4
 load calls per step; the orbit, libration and string modes (omega h < 0.01) are not damped by
-either. ANCF takes 1.0 (no numerical damping): at 0.6 the 20-element EM1-tape tether's centre of
+either. ANCF takes 1.0 in inertial coordinates (no numerical damping): at 0.6 the 20-element EM1-tape tether's centre of
 mass took ~0.2 m/s kicks with every step converged, 240 m off the chain after 600 s (0.9: 78 m,
 1.0: 0.06 m; docs/flexible-convergence.md). The active set cannot carry a slack chain (a 1 kg end
 mass on EM1-tape: a spurious 4e4 N snap at its first slack): with ``slack_solver`` the stepper
 continues on that explicit solver from the first output sample with a slack element, or from the
 sample before an output step that went slack and failed (``TetherStepper._switch_to_explicit``).
+With a centre-of-mass frame (``handles.frame``, physics/tether/relative_frame.py) exudyn's coordinates
+are relative: generalized-alpha's default step is ``RELATIVE_STEP_S`` and its spectral radius 0.6 for
+ANCF too (10 ANCF elements of EM1-tape at 20 s over 1200 s: 1.0 took 18 Newton iterations a step and
+put the centre of mass 0.45 m off the guard's orbit, 0.6 took 9 and 0.11 m; docs/exudyn-notes.md).
 
 Every output step is checked: Velocity Verlet past its stability limit can report success with
 a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
@@ -358,8 +362,9 @@ class TetherStepper(Stepper):
         self.step_s, self.output_step_s = output_step_s / self.per_output, output_step_s
         self.n_out = int(np.floor(duration_s / output_step_s + 1e-9))
         self.end_s = self.n_out * output_step_s
-        if spectral_radius is None:
-            spectral_radius = ANCF_SPECTRAL_RADIUS if handles.model.discretisation == "ancf" else SPECTRAL_RADIUS
+        if spectral_radius is None:      # ANCF's 1.0 is for inertial coordinates (module docstring)
+            spectral_radius = (ANCF_SPECTRAL_RADIUS if handles.model.discretisation == "ancf" and handles.frame is None
+                               else SPECTRAL_RADIUS)
         if newton_tolerance is None:
             newton_tolerance = newton_tolerance_of(handles.model)
         self.settings = _settings(solver, self.n_out * self.per_output, self.end_s, spectral_radius,
