@@ -8,10 +8,10 @@ IRI and MSIS tables; segment-wise OML at every right-hand-side evaluation) with
 - 10 ANCF cable elements;
 and PER1-flexible's 20-element chain (issue 23 item 4's target: full loads, drag, lateral damping,
 the libration switch, rows every 600 s).
-Each model runs three ways in one process: the case's default settings (the flexible frame of
-``simulation.flex_frame`` and its default step), the inertial frame at generalized-alpha's 0.5 s
-(the default before issue 23 item 4), and the explicit RK44 reference; the first two measured
-against the third. Common: a Newton Jacobian per step (solve.py), the later iterations of a step
+Each model runs three ways in one process: in the centre-of-mass frame (``simulation.flex_frame =
+"com_relative"`` at its default step, issue 23 item 4), in the inertial frame at generalized-alpha's
+0.5 s (the default), and the explicit RK44 reference (inertial); the first two measured against the
+third. Common: a Newton Jacobian per step (solve.py), the later iterations of a step
 on the first one's OML solution (model.FlexibleLoads), the tension-only active set (chain), the
 bodies' gravity-gradient torques and the libration switch's measure at every step.
 
@@ -40,7 +40,8 @@ MODELS = (("EM1-tape", "lumped_mass", 40, "41 mass points (lumped, N = 40)", 600
           ("PER1-flexible", "lumped_mass", 20, "PER1-flexible, 20-element chain", 600.0))
 REFERENCE_SOLVER = "rk44"
 # the variants run side by side: label, case overrides, step (None: the default)
-VARIANTS = (("default", (), None), ("inertial, 0.5 s", ("simulation.flex_frame=inertial",), 0.5))
+VARIANTS = (("centre-of-mass frame, its default step", ("simulation.flex_frame=com_relative",), None),
+            ("inertial frame, 0.5 s (the default)", ("simulation.flex_frame=inertial",), 0.5))
 
 
 def _case(name, attitude, elements, extra=()):
@@ -130,6 +131,6 @@ def bench_flexible(repeat=3, quick=False):
             ]
         if attitude in PUBLISHED and name == "EM1-tape":
             published, who = PUBLISHED[attitude]
-            lines.append((f"  published ({who})", f"{published:g} sim days/day -> the default is "
+            lines.append((f"  published ({who})", f"{published:g} sim days/day -> the centre-of-mass frame is "
                           f"{first['days_per_cpu_day'] / published:,.0f}x (target 100x)"))
     return lines

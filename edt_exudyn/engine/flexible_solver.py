@@ -248,7 +248,7 @@ def _read(mbs, sensors, model, frame=None):
         tension = get(sensors.tension).reshape(-1)
     bodies, body_rates = get(sensors.body_position)[:, :3], get(sensors.body_velocity)[:, :3]
     if frame is not None:
-        r, v = frame.sync()
+        r, v = frame.settle()
         points[:, :3] += r
         rates[:, :3] += v
         bodies, body_rates = bodies + r, body_rates + v

@@ -154,6 +154,8 @@ class ComFrame:
         self.p, self.pdot = np.zeros(3), np.zeros(3)
         self.p_known = False       # p at the start: from the solver's first load call there
         self.last_t, self.last_p = math.nan, np.zeros(3)
+        self.recorded = {}         # time -> p of the last load call at that time, after the synchronised one
+        self.pending = None        # the end time of the step under way (exudyn's pre-step hook gets it)
         self.predicted = {}
         self.arcs = 0
 
@@ -192,28 +194,44 @@ class ComFrame:
         synchronised state's own: without it the first arc would take p = 0 there, a velocity error of
         p h / 2, 1.4e-3 m/s on EM1-tape at 20 s)."""
         self.last_t, self.last_p = t, a_cm - self._g(r, t)
+        if t > self.t:
+            self.recorded[t] = self.last_p
         if not self.p_known and t == self.t:
             self.p, self.p_known = self.last_p.copy(), True
 
     def sync(self, t=None):
         """Integrate the orbit again from the synchronised state to t (default: the last load call's
-        time) with the remainder linear between its value there and the recorded one; the new
-        synchronised state. Returns (R, V)."""
+        time) with the remainder linear between its value there and the last one recorded at t (an
+        accepted step's end: a step that failed and was taken again shorter recorded other times);
+        the new synchronised state. Returns (R, V)."""
         t = self.last_t if t is None else t
         if not t > self.t:
             return self.y[:3], self.y[3:]
-        p_end = self.last_p if abs(self.last_t - t) <= 1e-9 * max(1.0, abs(t)) else self.p + (t - self.t) * self.pdot
+        p_end = self.recorded.get(t)
+        if p_end is None:
+            p_end = self.p + (t - self.t) * self.pdot
         pdot = (p_end - self.p) / (t - self.t)
         self.y = com_arc(self.t, self.y, t, SUBSTEP_S, self.theta0, self.omega, self.gravity, self.p, pdot)
         self.t, self.p, self.pdot = float(t), p_end.copy(), pdot
         self.p_known = True
         self.predicted.clear()
+        self.recorded = {k: v for k, v in self.recorded.items() if k > t}
         self.arcs += 1
         return self.y[:3], self.y[3:]
 
     def pre_step(self, mbs, t, q, q_t):
-        """exudyn's pre-step hook (first of the hooks): synchronise on the step just taken."""
-        self.sync()
+        """exudyn's pre-step hook (first of the hooks), called with the end time t of the step about to
+        be taken: a later t than the last one means that step was accepted, so synchronise on it (an
+        earlier one: it failed and is taken again shorter; its load calls are not used)."""
+        if self.pending is not None and t > self.pending:
+            self.sync(self.pending)
+        self.pending = t
+
+    def settle(self):
+        """After exudyn returned (its last step accepted): synchronise on that step. Returns (R, V)."""
+        if self.pending is not None and self.pending > self.t:
+            return self.sync(self.pending)
+        return self.y[:3], self.y[3:]
 
     @property
     def position(self):
@@ -232,6 +250,7 @@ class ComFrame:
         self.t, self.y, self.p, self.pdot = float(state[0]), state[1:7].copy(), state[7:10].copy(), state[10:13].copy()
         self.p_known = True
         self.last_t, self.last_p = math.nan, np.zeros(3)
+        self.recorded, self.pending = {}, None
         self.predicted.clear()
 
     # ---- the relative loads ----------------------------------------------------------------------
