@@ -32,8 +32,9 @@ continues on that explicit solver from the first output sample with a slack elem
 sample before an output step that went slack and failed (``TetherStepper._switch_to_explicit``).
 With a centre-of-mass frame (``handles.frame``, physics/tether/relative_frame.py) exudyn's coordinates
 are relative: generalized-alpha's default step is ``RELATIVE_STEP_S`` and its spectral radius 0.6 for
-ANCF too (10 ANCF elements of EM1-tape at 20 s over 1200 s: 1.0 took 18 Newton iterations a step and
-put the centre of mass 0.45 m off the guard's orbit, 0.6 took 9 and 0.11 m; docs/exudyn-notes.md).
+ANCF too (10 ANCF elements of EM1-tape, current ramped, lateral damping 0.2, at 20 s over 1200 s: 1.0
+took 18 Newton iterations a step, 0.6 took 9, both 0.11 m off the guard's orbit, tensions 0.0028 and
+0.0003 N from the inertial 0.5 s run's; docs/exudyn-notes.md).
 
 Every output step is checked: Velocity Verlet past its stability limit can report success with
 a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises

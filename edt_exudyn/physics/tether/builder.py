@@ -295,10 +295,7 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
         equilibrium of statics.py) and, for ANCF, the slopes (N+1, 3) there, instead of the
         straight line; the bodies keep the straight start's attitude and hang at their offsets.
     frame : relative_frame.ComFrame, optional
-        exudyn's coordinates relative to a non-rotating frame on the centre of mass (at ``r_cm_eci``,
-        ``v_cm_eci`` at the start): the nodes start at their offsets from it and no gravity connector
-        is built (the whole gravity and the frame's inertial load go through ``extra_loads``, which
-        must then be given: relative_frame.py).
+        Coordinates relative to the centre of mass, no gravity connector (``_relative_start``).
 
     Returns
     -------
@@ -317,10 +314,7 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
 
     mu_m3_s2 = MU_EARTH_M3_S2 if gravity_block is None else float(gravity_block[GRAVITY_MU])
     start = _start(model, r_cm, v_cm, libration_deg, mu_m3_s2, initial_shape)
-    if frame is not None:
-        if extra_loads is None:
-            raise ValueError("a centre-of-mass `frame` needs `extra_loads` (they carry the relative gravity)")
-        start = _relative_start(start)
+    start = start if frame is None else _relative_start(start, extra_loads)
     assembly = _Assembly(model, start, mu_m3_s2, central_gravity=frame is None)
     parts = _chain(assembly) if model.discretisation == "lumped_mass" else _ancf(assembly)
     mbs = assembly.mbs
@@ -351,8 +345,12 @@ def build(model, r_cm_eci, v_cm_eci, *, libration_deg=(0.0, 0.0), gravity_block=
     return mbs, handles
 
 
-def _relative_start(start):
-    """The start as offsets from its centre of mass, which is at rest at the origin (relative_frame.py)."""
+def _relative_start(start, extra_loads):
+    """The start as offsets from its centre of mass, at rest at the origin of a non-rotating frame that
+    follows it (relative_frame.py): the whole gravity and the frame's inertial load then go through
+    ``extra_loads``, which must be given."""
+    if extra_loads is None:
+        raise ValueError("a centre-of-mass `frame` needs `extra_loads` (they carry the relative gravity)")
     return replace(start, r_cm=np.zeros(3), v_cm=np.zeros(3), points=start.points - start.r_cm,
                                bodies=start.bodies - start.r_cm)
 
