@@ -24,12 +24,17 @@ generalized-alpha are not advised; use an explicit solver there. Its spectral ra
 is 0.6 for the chain (exudyn's default 0.9): on EM1-tape's uncontrolled 41-point chain at 0.5 s, 0.9
 let Newton need 50-115 iterations per step from t = 10 h on (the run slowed 40-fold), 0.6 kept 4
 load calls per step; the orbit, libration and string modes (omega h < 0.01) are not damped by
-either. ANCF takes 1.0 (no numerical damping): at 0.6 the 20-element EM1-tape tether's centre of
+either. ANCF takes 1.0 in inertial coordinates (no numerical damping): at 0.6 the 20-element EM1-tape tether's centre of
 mass took ~0.2 m/s kicks with every step converged, 240 m off the chain after 600 s (0.9: 78 m,
 1.0: 0.06 m; docs/flexible-convergence.md). The active set cannot carry a slack chain (a 1 kg end
 mass on EM1-tape: a spurious 4e4 N snap at its first slack): with ``slack_solver`` the stepper
 continues on that explicit solver from the first output sample with a slack element, or from the
 sample before an output step that went slack and failed (``TetherStepper._switch_to_explicit``).
+With a centre-of-mass frame (``handles.frame``, physics/tether/relative_frame.py) exudyn's coordinates
+are relative: generalized-alpha's default step is ``RELATIVE_STEP_S`` and its spectral radius 0.6 for
+ANCF too (10 ANCF elements of EM1-tape, current ramped, lateral damping 0.2, at 20 s over 1200 s: 1.0
+took 18 Newton iterations a step, 0.6 took 9, both 0.11 m off the guard's orbit, tensions 0.0028 and
+0.0003 N from the inertial 0.5 s run's; docs/exudyn-notes.md).
 
 Every output step is checked: Velocity Verlet past its stability limit can report success with
 a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
@@ -54,6 +59,7 @@ from edt_exudyn.physics.kernels.status import (STATUS_BROKEN, STATUS_DONE, STATU
 from edt_exudyn.engine.run_driver import Stepper, StopAltitude, drive
 
 from edt_exudyn.physics.tether.bodies import BodyTorques
+from edt_exudyn.physics.tether.relative_frame import RELATIVE_STEP_S
 from edt_exudyn.physics.tether.tension import (GAUSS5_W, GAUSS5_XI, MAX_STRETCH, MAX_SWITCH_ITERATIONS, ActiveSet, cable_derivative,
                       element_tensions, gauss_tensions, slack_statistics)
 
@@ -229,10 +235,10 @@ def _settings(solver, n_steps, end_time_s, spectral_radius=None, modified_newton
     return settings
 
 
-def _read(mbs, sensors, model):
+def _read(mbs, sensors, model, frame=None):
     """One sample of the current state: point values (N+1, d) and rates, bodies (2, 3) x 2,
     tensions (N,) (the chain's spring forces; ANCF's recovered from the nodes, tension.py), body
-    rotations (2, 3, 3) or (0,)."""
+    rotations (2, 3, 3) or (0,); inertial (relative coordinates plus the centre-of-mass ``frame``'s state)."""
     def get(numbers):
         return np.array([mbs.GetSensorValues(n) for n in numbers], dtype=float)
     rotations = get(sensors.body_rotation).reshape(-1, 3, 3) if sensors.body_rotation else np.zeros((0, 3, 3))
@@ -241,7 +247,13 @@ def _read(mbs, sensors, model):
         tension = element_tensions(points[:, :3], points[:, 3:], rates[:, :3], rates[:, 3:], model)
     else:
         tension = get(sensors.tension).reshape(-1)
-    return (points, rates, get(sensors.body_position)[:, :3], get(sensors.body_velocity)[:, :3], tension, rotations)
+    bodies, body_rates = get(sensors.body_position)[:, :3], get(sensors.body_velocity)[:, :3]
+    if frame is not None:
+        r, v = frame.settle()
+        points[:, :3] += r
+        rates[:, :3] += v
+        bodies, body_rates = bodies + r, body_rates + v
+    return (points, rates, bodies, body_rates, tension, rotations)
 
 
 def _sample(handles, t_s, sample):
@@ -293,7 +305,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, callback=None, progress
     return drive(stepper, stepper.end_s, StopAltitude(-np.inf, False, 0.0), progress=progress)
 
 
-def _checked_step_s(model, solver, duration_s, output_step_s, step_s):
+def _checked_step_s(model, solver, duration_s, output_step_s, step_s, frame=None):
     """The integration step asked for (None: the solver's default), or a ValueError naming the argument."""
     if solver not in SOLVERS:
         raise ValueError(f"`solver` must be one of {tuple(SOLVERS)}, got {solver!r}")
@@ -304,7 +316,8 @@ def _checked_step_s(model, solver, duration_s, output_step_s, step_s):
         raise ValueError(f"`solver` {solver!r} cannot take the ANCF tether's attachment offsets (its end bodies' "
                          "spherical joints are constraints): use 'generalized_alpha'")
     if step_s is None:
-        step_s = IMPLICIT_STEP_S if solver == "generalized_alpha" else stable_step_s(model, solver)
+        implicit_s = IMPLICIT_STEP_S if frame is None else RELATIVE_STEP_S
+        step_s = implicit_s if solver == "generalized_alpha" else stable_step_s(model, solver)
     if not step_s > 0.0:
         raise ValueError(f"`step_s` must be positive, got {step_s}")
     return step_s
@@ -345,13 +358,14 @@ class TetherStepper(Stepper):
     def __init__(self, mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None,
                  spectral_radius=None, modified_newton=False, newton_tolerance=None, step_hooks=(), resume=None,
                  stop_on_error=True, slack_solver=None):
-        step_s = _checked_step_s(handles.model, solver, duration_s, output_step_s, step_s)
+        step_s = _checked_step_s(handles.model, solver, duration_s, output_step_s, step_s, handles.frame)
         self.per_output = int(np.ceil(output_step_s / step_s - 1e-9))
         self.step_s, self.output_step_s = output_step_s / self.per_output, output_step_s
         self.n_out = int(np.floor(duration_s / output_step_s + 1e-9))
         self.end_s = self.n_out * output_step_s
-        if spectral_radius is None:
-            spectral_radius = ANCF_SPECTRAL_RADIUS if handles.model.discretisation == "ancf" else SPECTRAL_RADIUS
+        if spectral_radius is None:      # ANCF's 1.0 is for inertial coordinates (module docstring)
+            spectral_radius = (ANCF_SPECTRAL_RADIUS if handles.model.discretisation == "ancf" and handles.frame is None
+                               else SPECTRAL_RADIUS)
         if newton_tolerance is None:
             newton_tolerance = newton_tolerance_of(handles.model)
         self.settings = _settings(solver, self.n_out * self.per_output, self.end_s, spectral_radius,
@@ -373,7 +387,7 @@ class TetherStepper(Stepper):
         self.start = time.perf_counter()
         try:
             self._start_solver(step_hooks, resume)
-            self.samples = [_read(mbs, handles.sensors, handles.model)]
+            self.samples = [_read(mbs, handles.sensors, handles.model, handles.frame)]
         except BaseException:
             self.close()
             raise
@@ -390,7 +404,8 @@ class TetherStepper(Stepper):
             settings.timeIntegration.discontinuous.maxIterations = MAX_SWITCH_ITERATIONS
             settings.timeIntegration.discontinuous.iterationTolerance = 0.5
             settings.timeIntegration.discontinuous.ignoreMaxIterations = True
-        hooks = list(step_hooks)
+        # a centre-of-mass frame first: it places the others' (and the step's loads') points
+        hooks = ([handles.frame.pre_step] if handles.frame is not None else []) + list(step_hooks)
         if handles.torque_loads and BodyTorques.needed(handles):
             hooks.append(BodyTorques(handles))
         index = handles.ode2_index
@@ -413,6 +428,8 @@ class TetherStepper(Stepper):
             mbs.SetPreStepUserFunction(pre_step)
         mbs.Assemble()   # the state as built (Assemble takes the nodes' initial values)
         if resume is not None:
+            if handles.frame is not None:
+                handles.frame.restore(resume["frame"])
             _restore_start(mbs, settings, resume, active_set)
         else:
             if active_set is not None:   # the initial accelerations with the set of the state as built
@@ -448,7 +465,7 @@ class TetherStepper(Stepper):
             self._solve(min(self.per_output - self.done, max_steps))
             if self.done < self.per_output:
                 return STATUS_INTERRUPTED if self.load_state.interrupted else STATUS_PAUSED
-            sample = _read(self.mbs, self.handles.sensors, self.handles.model)
+            sample = _read(self.mbs, self.handles.sensors, self.handles.model, self.handles.frame)
             t_s = (self.k + 1) * self.output_step_s
             _check_intact(t_s, sample[0][:, :3], sample[1], self.handles.model.length_m)
             _check_physical(t_s, sample[0][:, :3], sample[4], self.handles.model)
@@ -541,7 +558,10 @@ class TetherStepper(Stepper):
 
     def solver_state(self):
         """The state ``resume`` continues from, at the last output sample (see _solver_state)."""
-        return _solver_state(self.mbs, self.integrator, self.k, self.active_set, self.load_state)
+        state = _solver_state(self.mbs, self.integrator, self.k, self.active_set, self.load_state)
+        if self.handles.frame is not None:
+            state["frame"] = self.handles.frame.state()
+        return state
 
     def detail(self, status):
         if status == STATUS_INTERRUPTED:
