@@ -18,6 +18,7 @@ from edt_exudyn.errors import CaseError
 from edt_exudyn.physics.kernels.layout import BLK_GRAVITY, GRAVITY_MU
 from edt_exudyn.physics.kernels.status import STATUS_INCONSISTENT
 from edt_exudyn.engine.simulation import initial_state, run_case
+from edt_exudyn.physics.tether import consistency as C
 from edt_exudyn.physics.tether.consistency import ComConsistency, cw_position_from_velocity_norm, second_moment_kg_m2
 from edt_exudyn.engine.flexible_driver import run_flexible
 from edt_exudyn.physics.tether.model import tether_model
@@ -92,13 +93,67 @@ def test_reference_orbit_agrees_with_the_point_mass_run():
     assert np.linalg.norm(guard.reference[:3] - state[-1, :3]) < 1e-2
 
 
-def test_a_short_chain_follows_the_point_mass_orbit_within_the_gravity_gradient_allowance():
-    """A correct flexible run (5-element chain, full loads) departs from the guard's orbit by no
-    more than the gravity-gradient and load-sampling part of the bound (the tolerance left out)."""
+def test_a_short_chain_follows_the_point_mass_orbit_within_generalized_alphas_own_error():
+    """A correct flexible run (5-element chain, full loads, its loads' resultant kept at the steps)
+    departs from the guard's orbit by generalized-alpha's own orbit error at 0.5 s (~0.17 m per
+    600 s, docs/flexible-convergence.md: measured 0.30 m after 1800 s, 0.33 m against the
+    row-sampled loads), far inside the bound."""
     traj = _flexible("lumped_mass", 5, 1800.0)
     guard = traj.consistency
     assert traj.success, traj.message
-    assert 0.0 < guard.max_deviation_m <= guard.allowed_m(traj.t_s[-1]) - guard.tolerance_m
+    assert guard.resultant is not None
+    assert 0.0 < guard.max_deviation_m < 0.5 < guard.allowed_m(traj.t_s[-1])
+
+
+class _Loads:
+    """What ComConsistency and LoadResultant read of a run's loads: the last evaluation's forces."""
+
+    def __init__(self, mass_kg):
+        self.forces, self.state, self.mass, self.active = np.zeros((1, 3)), np.array([math.nan, 1.0]), \
+            np.array([mass_kg]), True
+
+
+def test_the_guards_orbit_follows_a_switched_ramped_load_between_rows():
+    """PER1-flexible stopped at 3.97 days on the guard (12.32 m against 12.25 m) with a correct
+    chain: its loads' resultant, sampled only at the 600 s rows and taken as linear between them,
+    missed the switched, ramped current. Reference: scipy's DOP853 on a point mass under the same
+    gravity and the exact load (off for 400 s inside a row with 100 s ramps, both rows on). With the
+    load kept at 1 s steps (LoadResultant), the guard's orbit stays within 1 cm of it; sampled at
+    the rows only, metres off."""
+    case = load_case("EM1-tape")
+    ctx = build_context(case)
+    model = tether_model(load_case("EM1-tape", ["tether.attitude=lumped_mass"]))
+    mass_kg, rows = 500.0, np.arange(4) * 600.0
+    direction = np.array([0.3, -0.9, 0.3]) / np.linalg.norm([0.3, -0.9, 0.3])
+
+    def force_N(t):      # 0.05 N, off inside the first and the third row (100 s ramps), on at every row
+        factor = np.interp(t % 1200.0, [0.0, 50.0, 150.0, 450.0, 550.0], [1, 1, 0, 0, 1])
+        return 0.05 * (1.0 + 0.3 * math.sin(t / 700.0)) * factor * direction
+    from edt_exudyn.physics.kernels.gravity_sh import gravity_accel_eci
+    from edt_exudyn.physics.kernels.layout import BLK_FORCE, FORCE_GMST0, FORCE_OMEGA
+    gravity, fb = np.ascontiguousarray(ctx.blocks[BLK_GRAVITY]), ctx.blocks[BLK_FORCE]
+    truth = solve_ivp(lambda t, y: np.r_[y[3:], gravity_accel_eci(y[:3], fb[FORCE_GMST0] + fb[FORCE_OMEGA] * t,
+                                                                   gravity) + force_N(t) / mass_kg],
+                      (0.0, rows[-1]), initial_state(case), method="DOP853", rtol=1e-12, atol=1e-6,
+                      dense_output=True, max_step=10.0)
+    deviation = {}
+    for resolved in (True, False):
+        loads = _Loads(mass_kg)
+        resultant = C.LoadResultant(loads) if resolved else None
+        guard = ComConsistency(ctx.blocks, model, loads, tolerance_m=1e-3, window_s=1e9, resultant=resultant)
+        for t0, t1 in zip(rows[:-1], rows[1:]):
+            if t0 == 0.0:
+                loads.forces[0] = force_N(0.0)
+                guard.check(0.0, truth.sol(0.0)[:3], truth.sol(0.0)[3:])
+            for t in np.arange(t0, t1, 0.5):       # the run's steps: the hook before each one
+                loads.forces[0] = force_N(t)
+                if resultant is not None:
+                    resultant(None, t, None, None)
+            loads.forces[0] = force_N(t1)
+            guard.check(t1, truth.sol(t1)[:3], truth.sol(t1)[3:])
+        deviation[resolved] = np.linalg.norm(guard.reference[:3] - truth.sol(rows[-1])[:3])
+    assert deviation[True] < 0.01
+    assert deviation[False] > 1.0
 
 
 @pytest.fixture(scope="module")

@@ -56,7 +56,7 @@ from edt_exudyn.engine.run_driver import StopAltitude, drive
 from edt_exudyn.physics.kernels.tether_loads import D_IAV, D_LSTAR, L_ENERGY, L_MEAN_MOTION, S_CURRENT_ON
 from edt_exudyn.engine.status import Trajectory, message as status_message
 from edt_exudyn.physics.tether.columns import flexible_columns, node_arrays
-from edt_exudyn.physics.tether.consistency import ComConsistency
+from edt_exudyn.physics.tether.consistency import ComConsistency, LoadResultant
 from edt_exudyn.physics.tether.control import LibrationSwitch, amplitude_of_energy_deg
 from edt_exudyn.physics.tether.model import build_case_system
 from edt_exudyn.engine.flexible_solver import IMPLICIT_STEP_S, TetherStepper
@@ -75,12 +75,14 @@ class FlexibleTrajectory(Trajectory):
     (the consistency.ComConsistency that checked the run, None when off: its max_deviation_m)."""
 
     consistency: object = None
-    solver_switch: dict = None       # solve.TetherStepper's: the run's change of solver at a slack tether
+    solver_switch: dict = None       # solve.TetherStepper's: the run's first change of solver (a slack tether)
+    solver_switches: list = None     # every change of solver, in order (to the slack solver and back)
 
     @property
     def summary_fields(self):
-        """summary.json's ``flex_solver_switch``: when, from and to which solver, and why (null: none)."""
-        return {"flex_solver_switch": self.solver_switch}
+        """summary.json's ``flex_solver_switch`` (the first switch: when, from and to which solver, and
+        why; null: none) and ``flex_solver_switches`` (all of them, in order)."""
+        return {"flex_solver_switch": self.solver_switch, "flex_solver_switches": list(self.solver_switches or [])}
 
     @property
     def run(self):
@@ -210,10 +212,14 @@ class FlexibleStepper(TetherStepper):
         if tables is not None:
             loads.blocks = tables.update(k0 * self.dt, loads.blocks, (k0 + 1) * self.dt)[0]
         self.log = {"current_on": [], "duty": [], "energy": []}
-        super().__init__(mbs, handles, duration_s, self.dt, step_hooks=(switch,) if switch.enabled else (),
-                         resume=solver_resume, stop_on_error=True, slack_solver=_slack_solver(options), **options)
         tolerance_m = case.simulation.flex_com_tolerance_m
-        self.com_check = ComConsistency(blocks, self.model, loads, tolerance_m) if tolerance_m > 0 else None
+        # the guard's reference takes the loads' resultant at the steps, not only at the rows (consistency.py)
+        resultant = LoadResultant(loads) if tolerance_m > 0 and loads.active else None
+        hooks = ((switch,) if switch.enabled else ()) + ((resultant,) if resultant is not None else ())
+        super().__init__(mbs, handles, duration_s, self.dt, step_hooks=hooks,
+                         resume=solver_resume, stop_on_error=True, slack_solver=_slack_solver(options), **options)
+        self.com_check = (ComConsistency(blocks, self.model, loads, tolerance_m, resultant=resultant)
+                          if tolerance_m > 0 else None)
         self.breaking_load_N = case.tether.breaking_load_N
         self.checks = [self.measure, self.check_oml, self.check_breaking, self.check_energy, self.check_consistency,
                        self.check_altitude]
@@ -303,6 +309,9 @@ class FlexibleStepper(TetherStepper):
         state = super().rollback_state()
         state.update(loads_state=self.loads.state.copy(),
                      **{"switch_" + name: copy.deepcopy(getattr(self.switch, name)) for name in SWITCH_FIELDS})
+        # a row undone after its checks (solve.TetherStepper._retake_after_slack): their records too
+        state["log_rows"] = {name: len(values) for name, values in self.log.items()}
+        state["com_check"] = self.com_check.state() if self.com_check is not None else None
         return state
 
     def restore_rollback(self, state):
@@ -312,6 +321,10 @@ class FlexibleStepper(TetherStepper):
         self.loads.state[:] = state["loads_state"]
         for name in SWITCH_FIELDS:
             setattr(self.switch, name, copy.deepcopy(state["switch_" + name]))
+        for name, rows in state["log_rows"].items():
+            del self.log[name][rows:]
+        if state["com_check"] is not None:
+            self.com_check.restore(state["com_check"])
 
     def _snapshot(self):
         """Everything that evolves between steps, at the current output sample."""
@@ -374,4 +387,4 @@ class FlexibleStepper(TetherStepper):
                 run = _rows(run, 1, n_out)      # this call's rows: the first one was the checkpoint's
         y = np.hstack([run.cm_position_m, run.cm_velocity_m_s])
         return FlexibleTrajectory(run.time_s, y, status, message, run.load_calls + self.resumed_calls, wall_s,
-                                  columns, arrays, run, self.com_check, self.solver_switch)
+                                  columns, arrays, run, self.com_check, self.solver_switch, self.solver_switches)

@@ -75,6 +75,11 @@ NEWTON_TOLERANCE = 1e-8      # exudyn's relative residual tolerance
 # failed and was retried (~330 iterations a step), 20 took 5.2 a step; the tolerance is kept ~2.5
 # times above that floor from 14 elements on (docs/exudyn-notes.md)
 ANCF_TOLERANCE_PER_ELEMENT = 7.5e-10
+# a chain on the slack solver goes back to generalized-alpha once no row has shown a slack element
+# for this many periods of its first axial mode (the snap's ringing) and at least TAUT_ROWS rows
+# (slack between rows is not seen on the explicit solver: a new slack is caught by the active set)
+TAUT_AXIAL_PERIODS = 5.0
+TAUT_ROWS = 3
 DESTROYED_LENGTH_RATIO = 1.5
 # no tether material survives a strain of 5 %: metals yield near 0.4 % (aluminium: 300 MPa at
 # E = 70 GPa), high-strength fibres (Kevlar, Dyneema) break at 3-4 % (manufacturers' data sheets)
@@ -182,6 +187,16 @@ def max_axial_frequency_rad_s(model):
     mass[-2, -2] += bodies[1]
     omega2 = max(scipy.linalg.eigvalsh(axial, mass)[-1], scipy.linalg.eigvalsh(bending, mass)[-1])
     return float(np.sqrt(omega2))
+
+
+def first_axial_period_s(model):
+    """Period (s) of the lowest axial mode of the straight lumped chain between its bodies (the
+    bodies bouncing on the tether's axial stiffness; the rigid mode left out), for the switch back."""
+    n_el, le, rho_a = model.elements, model.element_length_m, model.mass_per_length_kg_m
+    mass = np.r_[model.mother_mass_kg + rho_a * le / 2, np.full(n_el - 1, rho_a * le), model.end_mass_kg + rho_a * le / 2]
+    stiffness = model.axial_stiffness_N / le * (np.diag(np.r_[1.0, np.full(n_el - 1, 2.0), 1.0])
+                                               - np.diag(np.ones(n_el), 1) - np.diag(np.ones(n_el), -1))
+    return float(2.0 * np.pi / np.sqrt(scipy.linalg.eigvalsh(stiffness, np.diag(mass))[1]))
 
 
 def stable_step_s(model, solver):
@@ -359,6 +374,10 @@ class TetherStepper(Stepper):
         self.mbs, self.handles, self.solver, self.stop_on_error = mbs, handles, solver, stop_on_error
         self.step_hooks, self.slack_solver = tuple(step_hooks), slack_solver
         self.solver_switch, self.rollback, self.prior_stats = None, None, None
+        self.solver_switches = []        # every change of solver, in order (solver_switch: the first)
+        # what a switch back to the implicit solver restarts with (_switch_to_implicit)
+        self.implicit_setup = (solver, self.step_s, spectral_radius, modified_newton, newton_tolerance)
+        self.taut_since_s = None         # on the slack solver: the first row of the present taut interval
         self.k0 = self.k = 0 if resume is None else int(resume["k"])
         self.done = 0                # steps taken into the output step after sample k
         self.budget = (1, 1, self.per_output)
@@ -467,7 +486,12 @@ class TetherStepper(Stepper):
             return STATUS_INTERRUPTED
         status = self._sampled(sample)
         if status is not None:
+            if status < 0 and self._slack_since_row(sample):
+                self._retake_after_slack()
+                return STATUS_PAUSED
             return status
+        if self.solver_switches and self.active_set is None and self._taut_long_enough(sample):
+            self._switch_to_implicit()
         if self.slack_solver is not None and self.active_set is not None:
             self.rollback = self.rollback_state()
             self.active_set.slack_steps = 0
@@ -481,6 +505,63 @@ class TetherStepper(Stepper):
 
     def restore_rollback(self, state):
         """Put back the state of ``rollback_state`` beyond exudyn's (none here; the run's loads in subclasses)."""
+
+    def _slack_since_row(self, sample):
+        """Whether the chain was slack at any step since the last row (the active set's count) or
+        at this row: a failing per-sample check is then retaken on the explicit solver."""
+        return (self.rollback is not None and self.active_set is not None
+                and (self.active_set.slack_steps > 0 or bool(np.any(sample[4] <= 0.0))))
+
+    def _retake_after_slack(self):
+        """A per-sample check stopped the row after slack steps (the breaking load, the energy
+        bound, the guard: e.g. an unphysical 2,604 N snap of PER1-flexible at lateral damping 0.005
+        between 600 s rows): undo the row (its sample, its checks' records) and take the output
+        step again on the explicit solver from the last row, as the solver-error path does. A
+        genuine stop repeats there, on a solver without this path, and stands."""
+        state, detail = self.rollback, self.stop_detail
+        del self.samples[int(state["k"]) - self.k0 + 1:]
+        self.k, self.done = int(state["k"]), 0
+        self.stop_reason, self.stop_detail = "duration", None
+        self._switch_to_explicit(state, f"slack elements in the output step after it, which then stopped: {detail}")
+
+    def _taut_long_enough(self, sample):
+        """On the slack solver: whether the chain has had no slack element at the last rows for
+        TAUT_AXIAL_PERIODS of its first axial mode and at least TAUT_ROWS output steps."""
+        t_s = self.k * self.output_step_s
+        if np.any(sample[4] <= 0.0) or self.taut_since_s is None:
+            self.taut_since_s = t_s
+            return False
+        taut_s = t_s - self.taut_since_s
+        return (taut_s >= TAUT_AXIAL_PERIODS * first_axial_period_s(self.handles.model)
+                and taut_s >= TAUT_ROWS * self.output_step_s - 1e-9)
+
+    def _switch_to_implicit(self):
+        """Back from the slack solver to generalized-alpha once the chain has been taut for a while
+        (_taut_long_enough): from this row, its accelerations computed afresh, all springs active."""
+        t_s, taut_s = self.k * self.output_step_s, self.k * self.output_step_s - self.taut_since_s
+        state = self.solver_state()
+        self.prior_stats = self._stats()
+        self.integrator.FinalizeSolver(self.mbs, self.settings)
+        self.mbs.SetPreStepUserFunction(0)
+        old, (solver, step_s, spectral_radius, modified_newton, newton_tolerance) = self.solver, self.implicit_setup
+        self.per_output = int(np.ceil(self.output_step_s / step_s - 1e-9))
+        self.step_s, self.solver, self.done, self.taut_since_s = self.output_step_s / self.per_output, solver, 0, None
+        self.settings = _settings(solver, (self.n_out - self.k) * self.per_output, self.end_s, spectral_radius,
+                                  modified_newton, newton_tolerance)
+        start = {key: value for key, value in state.items() if key not in ("step_fields", "counters", "ode2_tt")}
+        start.update(a_algorithmic=np.zeros(0), active=np.ones(len(self.handles.elements), dtype=bool),
+                     initial_accelerations=True)
+        self._start_solver(self.step_hooks, start)
+        why = f"no slack element at the rows of the last {taut_s:.6g} s"
+        self._record_switch(t_s, old, why)
+        self.notify(f"flexible tether: {why} at t = {t_s:.6g} s; switching back from {old} to {solver} at "
+                    f"{self.step_s:.3g} s")
+
+    def _record_switch(self, t_s, old, why):
+        switch = {"time_s": t_s, "from": old, "to": self.solver, "step_s": self.step_s, "reason": why}
+        self.solver_switches.append(switch)
+        if self.solver_switch is None:
+            self.solver_switch = switch
 
     def _switch_to_explicit(self, state, why):
         """A slack tension-only chain under generalized-alpha: its active set cannot carry the snap
@@ -500,9 +581,11 @@ class TetherStepper(Stepper):
         self.settings = _settings(solver, (self.n_out - self.k) * self.per_output, self.end_s)
         start = {key: value for key, value in state.items() if key not in ("step_fields", "counters")}
         self._start_solver(self.step_hooks, start)
-        self.solver_switch = {"time_s": t_s, "from": old, "to": solver, "step_s": self.step_s, "reason": why}
+        self.taut_since_s = None
+        self._record_switch(t_s, old, why)
         self.notify(f"flexible tether: {why} at t = {t_s:.6g} s; {old} cannot carry a slack tension-only chain, "
-                    f"continuing with {solver} at {self.step_s:.3g} s to the end of the run")
+                    f"continuing with {solver} at {self.step_s:.3g} s until the chain has been taut for "
+                    f"{TAUT_AXIAL_PERIODS:g} axial periods and {TAUT_ROWS} rows")
 
     def notify(self, text):
         """A line for the run's log (the CLI's progress bar sets its own)."""
@@ -555,8 +638,8 @@ class TetherStepper(Stepper):
         stats = {"steps": prior.get("steps", 0) + (len(self.samples) - 1 - first) * self.per_output,
                  "newton_iterations": prior.get("newton_iterations", 0) + int(it.newtonStepsCount),
                  "jacobian_updates": prior.get("jacobian_updates", 0) + int(it.newtonJacobiCount),
-                 "tension_switches": (self.active_set.switches if self.active_set is not None
-                                      else prior.get("tension_switches", 0)),
+                 "tension_switches": prior.get("tension_switches", 0) + (self.active_set.switches
+                                                                         if self.active_set is not None else 0),
                  "samples": len(self.samples)}
         return stats
 
@@ -618,13 +701,15 @@ def _restore_start(mbs, settings, state, active_set):
         sd.SetODE2Coordinates_tt(np.asarray(state["a_algorithmic"], dtype=float),
                                  configuration=exu.ConfigurationType.Initial)
     settings.timeIntegration.startTime = float(state["time_s"])
-    settings.timeIntegration.generalizedAlpha.computeInitialAccelerations = False
+    # a switch back from the explicit solver has no algorithmic accelerations: computed afresh
+    settings.timeIntegration.generalizedAlpha.computeInitialAccelerations = bool(state.get("initial_accelerations"))
     if active_set is not None:
         active_set.restore(np.asarray(state["active"], dtype=bool))
 
 
 def _restore_steps(mbs, integrator, state):
-    mbs.systemData.SetODE2Coordinates_tt(np.asarray(state["ode2_tt"], dtype=float))
+    if "ode2_tt" in state:          # none: a switch back, whose solver computed its own
+        mbs.systemData.SetODE2Coordinates_tt(np.asarray(state["ode2_tt"], dtype=float))
     it = integrator.it
     for f, v in zip(STEP_FIELDS, state.get("step_fields", ())):     # none: a new solver's own (a switch)
         setattr(it, f, float(v))

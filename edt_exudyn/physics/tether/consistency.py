@@ -37,6 +37,7 @@ month-long run.
 """
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -52,6 +53,9 @@ DEFAULT_TOLERANCE_M = 10.0   # the solvers' own COM error allowance per window (
 GRADIENT_SAFETY = 1.5        # harmonics and body offsets on top of the central-gravity bound
 REFERENCE_RTOL = 1e-12       # the point-mass reference's DOP853 tolerances (its error: < 1 mm per orbit)
 REFERENCE_ATOL_M = 1e-5
+# the loads' resultant between samples is kept at the steps of the run, at most this often (s)
+LOAD_RECORD_STEP_S = 1.0
+KNOT_MAX_STEP_S = 10.0       # the reference's largest step through a recorded load (_propagate)
 
 
 def second_moment_kg_m2(model):
@@ -81,17 +85,53 @@ def cw_position_from_velocity_norm(t_s, mean_motion):
     return np.maximum(sigma, np.abs(a)) / mean_motion
 
 
+class LoadResultant:
+    """A step hook (solve.TetherStepper's ``step_hooks``) that keeps the resultant (N) of the
+    tether's non-gravitational loads as the run applied them, every LOAD_RECORD_STEP_S or every
+    step if longer: at the start of a step ``loads.forces`` holds the last evaluation of the step
+    before, i.e. the loads at the state of this instant. ``take(t0, t1)`` hands over the knots
+    strictly inside (t0, t1) and forgets those up to t1.
+
+    Why: sampled only at the output rows and interpolated linearly (as it was), the resultant of a
+    switched, ramped and capped current is far from linear over a 600 s row (PER1-flexible near
+    3.97 days: 0.047 N at one row, 0.003 N at the next), and the reference orbit took errors of
+    metres (docs/flexible-convergence.md, "The guard at PER1-flexible's 3.97 days")."""
+
+    def __init__(self, loads, record_step_s=LOAD_RECORD_STEP_S):
+        self.loads, self.record_step_s = loads, float(record_step_s)
+        self.clear()
+
+    def clear(self):
+        self.times, self.forces, self.next_s = [], [], -math.inf
+
+    def __call__(self, mbs, t_s, q, q_t):
+        if t_s >= self.next_s:
+            self.times.append(float(t_s))
+            self.forces.append(np.sum(self.loads.forces, axis=0))
+            self.next_s = t_s + self.record_step_s
+
+    def take(self, t0_s, t1_s):
+        times = np.array(self.times)
+        inside = (times > t0_s + 1e-9) & (times < t1_s - 1e-9)
+        knots = (times[inside], np.array(self.forces).reshape(-1, 3)[inside])
+        keep = times > t1_s - 1e-9
+        self.times = times[keep].tolist()
+        self.forces = [f for f, k in zip(self.forces, keep) if k]
+        return knots
+
+
 class ComConsistency:
     """The per-sample check: ``check(sample_time_s, cm_position_m, cm_velocity_m_s)`` returns None
     or (STATUS_INCONSISTENT, message). ``max_deviation_m`` and ``max_ratio`` (deviation over its
     bound) are kept for the summary; ``reference`` is the point-mass state at the last sample."""
 
-    def __init__(self, blocks, model, loads, tolerance_m=DEFAULT_TOLERANCE_M, window_s=None):
+    def __init__(self, blocks, model, loads, tolerance_m=DEFAULT_TOLERANCE_M, window_s=None, resultant=None):
         self.gravity = np.ascontiguousarray(blocks[BLK_GRAVITY], dtype=float)
         fb = blocks[BLK_FORCE]
         self.theta0, self.omega = float(fb[FORCE_GMST0]), float(fb[FORCE_OMEGA])
         self.mu = float(self.gravity[GRAVITY_MU])
         self.loads = loads
+        self.resultant = resultant      # a LoadResultant fed by the run's steps, or None: the samples only
         self.mass_kg = float(np.sum(loads.mass)) if loads is not None else model.total_mass_kg
         self.second_moment = second_moment_kg_m2(model) * (1.0 + MAX_STRETCH) ** 2
         self.tolerance_m = float(tolerance_m)
@@ -128,13 +168,33 @@ class ComConsistency:
         self.previous_force = None
         self.intervals = []                  # (midpoint time s, length s, acceleration error bound m/s^2)
 
-    def _propagate(self, t0, t1, f0, f1):
+    def _propagate(self, times, forces):
+        """The reference from times[0] to times[-1] under gravity and the resultant, linear between knots."""
+        t0, t1 = times[0], times[-1]
+
         def rhs(t, y):
-            f = f0 + (f1 - f0) * ((t - t0) / (t1 - t0))
+            f = np.array([np.interp(t, times, forces[:, i]) for i in range(3)])
             a = gravity_accel_eci(y[:3], self.theta0 + self.omega * t, self.gravity) + f / self.mass_kg
             return np.r_[y[3:], a]
-        sol = solve_ivp(rhs, (t0, t1), self.reference, method="DOP853", rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL_M)
+        # the force's kinks (a ramp's ends) are not seen by the error estimate: steps of at most
+        # KNOT_MAX_STEP_S across them (a kink of 1e-6 m/s^3 costs ~h^3/6 of it: 0.2 m at 100 s, 0.2 mm at 10 s)
+        max_step = KNOT_MAX_STEP_S if times.size > 2 else math.inf
+        sol = solve_ivp(rhs, (t0, t1), self.reference, method="DOP853", rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL_M,
+                        max_step=max_step)
         return sol.y[:, -1]
+
+    STATE_FIELDS = ("anchor", "until", "reference", "last", "previous_force", "intervals", "mean_motion",
+                    "max_deviation_m", "max_ratio")
+
+    def state(self):
+        """Everything ``check`` changes, for ``restore`` (a row undone and retaken by the run)."""
+        return {name: copy.deepcopy(getattr(self, name, None)) for name in self.STATE_FIELDS}
+
+    def restore(self, state):
+        for name, value in state.items():
+            setattr(self, name, copy.deepcopy(value))
+        if self.resultant is not None:       # the undone steps' knots
+            self.resultant.clear()
 
     def allowed_m(self, t_s):
         """The bound (m) at t_s on the distance between the flexible COM and the reference."""
@@ -154,16 +214,28 @@ class ComConsistency:
             self._anchor(sample_time_s, r, v, force, current_on)
             return None
         t0, f0, on0 = self.last
-        self.reference = self._propagate(t0, sample_time_s, f0, force)
         gradient = 3.0 * GRADIENT_SAFETY * self.mu * self.second_moment / (self.mass_kg * float(r @ r) ** 2)
-        if current_on != on0:            # switched at an unknown instant within the interval
-            interpolation = float(np.linalg.norm(force - f0))
-        elif self.previous_force is not None:
-            interpolation = float(np.linalg.norm(force - 2.0 * f0 + self.previous_force)) / 8.0
+        self.intervals.append((0.5 * (t0 + sample_time_s), sample_time_s - t0, gradient))
+        if self.resultant is not None:
+            inner_t, inner_f = self.resultant.take(t0, sample_time_s)
+            times, forces = np.r_[t0, inner_t, sample_time_s], np.vstack([f0, inner_f, force])
+            self.reference = self._propagate(times, forces)
+            # linear between knots: error at most |second difference| / 8 on each knot interval,
+            # put at the row's start (the largest transition weight over the row)
+            h = np.diff(times)
+            second = np.linalg.norm(np.diff(forces, 2, axis=0), axis=1) if times.size > 2 else np.zeros(0)
+            impulse = float(np.sum(second / 8.0 * 0.5 * (h[1:] + h[:-1])))
+            self.intervals.append((t0, 1.0, impulse / self.mass_kg))
         else:
-            interpolation = 0.0
-        self.intervals.append((0.5 * (t0 + sample_time_s), sample_time_s - t0,
-                               gradient + interpolation / self.mass_kg))
+            self.reference = self._propagate(np.array([t0, sample_time_s]), np.vstack([f0, force]))
+            if current_on != on0:            # switched at an unknown instant within the interval
+                interpolation = float(np.linalg.norm(force - f0))
+            elif self.previous_force is not None:
+                interpolation = float(np.linalg.norm(force - 2.0 * f0 + self.previous_force)) / 8.0
+            else:
+                interpolation = 0.0
+            self.intervals[-1] = (0.5 * (t0 + sample_time_s), sample_time_s - t0,
+                                  gradient + interpolation / self.mass_kg)
         self.previous_force, self.last = f0, (sample_time_s, force, current_on)
         deviation = float(np.linalg.norm(r - self.reference[:3]))
         allowed = self.allowed_m(sample_time_s)
