@@ -11,17 +11,24 @@ import numpy as np
 import pytest
 
 from edt_exudyn.engine import flexible_solver
+from edt_exudyn.engine.case import load_case
+from edt_exudyn.engine.flexible_driver import FlexibleStepper
 from edt_exudyn.engine.simulation import run_case
+from edt_exudyn.physics.kernels.status import STATUS_BROKEN
+from edt_exudyn.physics.tether.model import tether_model
 
 # a 4-element chain started at 70 deg in-plane libration, turning with the orbit: past
 # 54.7 deg (3 cos^2 - 1 < 0) the gravity gradient cannot hold it taut, it goes slack within
 # minutes (~215 s), swings down slack and snaps taut near the vertical (~1208 s: ~25 N against
 # 0.03 N). A 150 kg end mass makes the snap last seconds (the end mass on the tether's axial
 # stiffness: a period of 2 pi sqrt(m L / EA) ~ 20 s), so that 4 s rows sample its peak (with
-# 15 kg the sampled peaks of both runs fall 20-30 % apart by where the rows fall)
+# 15 kg the sampled peaks of both runs fall 20-30 % apart by where the rows fall). The end mass
+# rebounds after the snap; on the reference the chain is taut at every row from 1928 to 2188 s,
+# where the switched run goes back to generalized-alpha (5 axial periods of 10.9 s, 3 rows)
+SPAN_S = 2300.0
 SNAP = {"tether.attitude": "lumped_mass", "tether.elements": 4, "tether.libration_inplane_deg": 70.0,
         "tether.end_mass_kg": 150.0,
-        "perturbations.lorentz": False, "simulation.duration_days": 1300.0 / 86400.0,
+        "perturbations.lorentz": False, "simulation.duration_days": SPAN_S / 86400.0,
         "simulation.output_step_s": 4.0}
 
 
@@ -53,7 +60,7 @@ def test_the_switch_is_in_the_log(capfd):
 def test_slack_and_snap_follow_the_explicit_reference(runs):
     default, explicit = runs
     a, b = default.columns, explicit.columns
-    assert a["t_s"].size == b["t_s"].size and a["t_s"][-1] == pytest.approx(1300.0)
+    assert a["t_s"].size == b["t_s"].size and a["t_s"][-1] == pytest.approx(SPAN_S)
     com = np.linalg.norm(np.c_[a["x_m"] - b["x_m"], a["y_m"] - b["y_m"], a["z_m"] - b["z_m"]], axis=1)
     assert com.max() < 1.0
     assert np.max(b["tension_max_N"]) > 100 * b["tension_max_N"][0]        # the reference does snap
@@ -62,7 +69,70 @@ def test_slack_and_snap_follow_the_explicit_reference(runs):
     assert abs(np.mean(a["slack_fraction"] > 0) - np.mean(b["slack_fraction"] > 0)) < 0.05
     s, r = default.summary, explicit.summary
     assert s["slack_intervals"] >= 1 and s["snap_load_N"] == pytest.approx(r["snap_load_N"], rel=0.2)
-    assert s["slack_time_s"] == pytest.approx(r["slack_time_s"], abs=0.05 * 1300.0)
+    assert s["slack_time_s"] == pytest.approx(r["slack_time_s"], abs=0.05 * SPAN_S)
+
+
+def test_the_chain_goes_back_to_generalized_alpha_once_taut_and_stays_on_the_reference(runs):
+    """Issue 23: after the snap the chain is taut for a while and the run switches back from RK44
+    to generalized-alpha (said in the log and in ``flex_solver_switches``), goes slack again and
+    switches again; over the whole span it stays within the issue's bounds of RK44 from the start
+    (checked above): here the generalized-alpha stretch itself."""
+    default, explicit = runs
+    switches = default.summary["flex_solver_switches"]
+    assert [(w["from"], w["to"]) for w in switches[:2]] == [("generalized_alpha", "rk44"), ("rk44", "generalized_alpha")]
+    back = switches[1]
+    assert back["step_s"] == 0.5 and "no slack element" in back["reason"]
+    taut = flexible_solver.TAUT_AXIAL_PERIODS * flexible_solver.first_axial_period_s(
+        tether_model(load_case("EM1-tape", SNAP)))
+    a, b = default.columns, explicit.columns
+    last_slack_row = a["t_s"][(a["t_s"] < back["time_s"]) & (a["slack_fraction"] > 0)][-1]
+    assert back["time_s"] - last_slack_row >= max(taut, flexible_solver.TAUT_ROWS * 4.0)
+    assert 1800.0 < back["time_s"] < 2188.0     # the reference is taut at every row from 1928 to 2188 s
+    on_alpha = (a["t_s"] > back["time_s"]) & (a["t_s"] < (switches[2]["time_s"] if len(switches) > 2 else SPAN_S))
+    assert np.count_nonzero(on_alpha) >= 10
+    com = np.linalg.norm(np.c_[a["x_m"] - b["x_m"], a["y_m"] - b["y_m"], a["z_m"] - b["z_m"]], axis=1)
+    assert com[on_alpha].max() < 1.0
+    assert np.max(np.abs(a["libration_inplane_deg"] - b["libration_inplane_deg"])[on_alpha]) < 0.05
+    assert np.all(a["slack_fraction"][on_alpha] == 0.0) and np.all(b["slack_fraction"][on_alpha] == 0.0)
+    # the rebound leaves a few mN of axial ringing (its 10.9 s mode), which generalized-alpha at
+    # 0.5 s damps (measured: 4.2 against 7.9 mN at most): within 0.01 N, 0.04 % of the snap
+    np.testing.assert_allclose(a["tension_max_N"][on_alpha], b["tension_max_N"][on_alpha], atol=0.01)
+    assert explicit.summary["flex_solver_switches"] == []
+
+
+def test_a_per_sample_stop_after_slack_steps_is_retaken_explicitly(monkeypatch):
+    """Item 2 of the brief: a stop from a per-sample check (here the breaking load, injected at the
+    first row after the chain went slack between rows, ~216 s) is not a solver error, but after
+    slack steps it is retaken from the last row on RK44 the same way: the run restarts at t = 0 and
+    equals the explicit run from the start."""
+    check, stopped = FlexibleStepper.check_breaking, []
+
+    def breaking(self, sample):
+        if sample.time_s == 300.0 and not stopped:
+            stopped.append(sample.time_s)
+            return STATUS_BROKEN, "injected break at 300 s"
+        return check(self, sample)
+    monkeypatch.setattr(FlexibleStepper, "check_breaking", breaking)
+    sets = dict(SNAP, **{"simulation.duration_days": 600.0 / 86400.0, "simulation.output_step_s": 300.0})
+    res = run_case("EM1-tape", sets)
+    switch = res.summary["flex_solver_switch"]
+    assert stopped == [300.0] and res.summary["success"], res.summary["stop_reason"]
+    assert switch["time_s"] == 0.0 and "injected break at 300 s" in switch["reason"]
+    monkeypatch.setattr(FlexibleStepper, "check_breaking", check)
+    explicit = run_case("EM1-tape", dict(sets, **{"simulation.flex_solver": "rk44"}))
+    for key in ("x_m", "y_m", "z_m", "tension_max_N", "libration_inplane_deg", "current_duty"):
+        np.testing.assert_allclose(res.columns[key], explicit.columns[key], rtol=1e-9, atol=1e-9)
+
+
+def test_a_genuine_break_after_the_switch_still_stops_as_broken():
+    """The snap (24 N at ~1008 s over this span) above a breaking load of 5 N: the run has switched to RK44 at the
+    first slack row, where the same check has no retake, so it stops as broken, naming the value."""
+    res = run_case("EM1-tape", dict(SNAP, **{"tether.breaking_load_N": 5.0,
+                                             "simulation.duration_days": 1300.0 / 86400.0}))
+    assert res.summary["status_code"] == STATUS_BROKEN, res.summary["stop_reason"]
+    assert res.summary["stop_reason"].startswith("broken") and "breaking load 5 N" in res.summary["stop_reason"]
+    assert res.summary["flex_solver_switch"]["to"] == "rk44" and res.summary["flex_solver_switch"]["time_s"] < 300.0
+    assert 900.0 < res.columns["t_s"][-1] < 1300.0 and res.columns["tension_max_N"][-1] > 5.0
 
 
 def test_a_failure_after_slack_steps_takes_the_output_step_again_explicitly(monkeypatch):
