@@ -7,7 +7,8 @@ mass with the system's total mass M under the same force model: the case's whole
 (physics/kernels/gravity_sh.gravity_accel_eci, the point-mass propagator's kernel) at the COM, plus the
 resultant of the tether's non-gravitational loads (Lorentz, drag: the compiled load path,
 physics/kernels/tether_loads.tether_loads, evaluated afresh at each output sample's load points on copies
-of its state, linear between samples). It is
+of its state, and between samples as the run applied it, kept every LOAD_RECORD_STEP_S by a step
+hook, :class:`LoadResultant`; linear between these knots). It is
 compared with the flexible COM at every output sample.
 
 What may legitimately separate the two (the bound ``allowed_m``, grown from the anchor):
@@ -19,9 +20,12 @@ What may legitimately separate the two (the bound ``allowed_m``, grown from the 
   (the straight tether with its bodies, stretched by tension.MAX_STRETCH: a bowed tether has a
   smaller one), times GRADIENT_SAFETY for the harmonics' share. On EM1-tape (I_c / M ~ 1.2e5 m^2)
   eps_gg ~ 4e-8 m/s^2, ~0.3 m over 0.05 days;
-- the loads between samples: the linear interpolation's error, at most |second difference| / 8
-  of the sampled resultant, or the whole jump when the current switch changed state between two
-  samples (the switch's instant is not known here);
+- the loads between knots: the linear interpolation's error, at most |second difference| / 8
+  of the recorded resultant on each knot interval (with the samples only, no LoadResultant: of the
+  sampled resultant, or the whole jump when the current switch changed state between two
+  samples). Sampled at 600 s rows only, a switched, ramped, capped current is far from linear
+  between them: PER1-flexible's correct chain was 6-540 m off that reference and stopped at 3.97
+  days (docs/flexible-convergence.md); with the recorded resultant, 0.2-1.6 m;
 - the flexible solver's own orbit error (generalized-alpha at 0.5 s: ~1 m per orbit,
   docs/exudyn-notes.md) and the reference's: the stated tolerance
   ``simulation.flex_com_tolerance_m`` (default DEFAULT_TOLERANCE_M).
