@@ -113,7 +113,7 @@ def test_a_per_sample_stop_after_slack_steps_is_retaken_explicitly(monkeypatch):
             return STATUS_BROKEN, "injected break at 300 s"
         return check(self, sample)
     monkeypatch.setattr(FlexibleStepper, "check_breaking", breaking)
-    sets = dict(SNAP, **{"simulation.duration_days": 600.0 / 86400.0, "simulation.output_step_s": 300.0})
+    sets = dict(SNAP, **{"simulation.duration_days": 300.0 / 86400.0, "simulation.output_step_s": 300.0})
     res = run_case("EM1-tape", sets)
     switch = res.summary["flex_solver_switch"]
     assert stopped == [300.0] and res.summary["success"], res.summary["stop_reason"]

@@ -424,9 +424,16 @@ def test_flexible_energy_growth_stops_a_300s_generalized_alpha_run():
     # stays inside the strain and stretch bounds but, unguarded, ends the day "successfully" at a
     # libration of 179 deg with 44 N (0.3 N at 0.5 s) and an internal energy 415 I n^2; the energy
     # bound (engine/flexible_driver.py) stops it with a reason (measured: at t = 42000 s, 87 I n^2)
+    # (the energy bound alone: the centre-of-mass guard stops the same run at its first row, 69 m
+    # off its point-mass orbit against a bound of 12 m, checked below; so it did on main f79bd2a,
+    # where this test failed)
     import edt_exudyn.engine.flexible_driver as D
-    res = edt.run_case("EM1-tape", {"tether.attitude": "ancf", "simulation.flex_step_s": 300.0,
-                                    "simulation.duration_days": 1.0, "simulation.output_step_s": 600.0})
+    sets = {"tether.attitude": "ancf", "simulation.flex_step_s": 300.0, "simulation.duration_days": 1.0,
+            "simulation.output_step_s": 600.0}
+    guarded = edt.run_case("EM1-tape", sets).summary
+    assert guarded["status_code"] == S.STATUS_INCONSISTENT and "point-mass orbit" in guarded["stop_reason"]
+    # and without the guard the breaking load (125 N) stops it at 19,200 s on 1,398 N: off too
+    res = edt.run_case("EM1-tape", dict(sets, **{"simulation.flex_com_tolerance_m": 0.0, "tether.breaking_load_N": 0.0}))
     s = res.summary
     assert s["status_code"] == S.STATUS_UNPHYSICAL and not s["success"]
     assert "internal energy" in s["stop_reason"] and f"{D.ENERGY_BOUND:g} I n^2" in s["stop_reason"]
