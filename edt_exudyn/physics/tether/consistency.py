@@ -109,8 +109,13 @@ class LoadResultant:
         self.times, self.forces, self.next_s = [], [], -math.inf
 
     def __call__(self, mbs, t_s, q, q_t):
+        # stamped with the time of the evaluation ``loads.forces`` holds (its OML solution's), not the
+        # hook's t: exudyn passes the END time of the step about to be taken (relative_frame.py), one
+        # step late, which at the centre-of-mass frame's 20 s steps shifted the guard's loads by 20 s
+        evaluated_s = getattr(self.loads, "t_electrics", math.nan)
+        t_s = float(evaluated_s) if math.isfinite(evaluated_s) and evaluated_s <= t_s else float(t_s)
         if t_s >= self.next_s:
-            self.times.append(float(t_s))
+            self.times.append(t_s)
             self.forces.append(np.sum(self.loads.forces, axis=0))
             self.next_s = t_s + self.record_step_s
 
