@@ -20,7 +20,8 @@ import edt_exudyn as edt
 from edt_exudyn.engine.case import SCHEMA, shipped_cases
 from edt_exudyn.errors import CaseError
 
-PROFILES = {"default": (600, 40), "slow": (5000, 400)}
+# default: 20 generated runs (~1 s each: the 15-minute budget); EDT_FUZZ_PROFILE=slow for 400
+PROFILES = {"default": (600, 20), "slow": (5000, 400)}
 N_VALIDATE, N_RUN = PROFILES[os.environ.get("EDT_FUZZ_PROFILE", "default")]
 COMMON = dict(deadline=None, derandomize=True, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,

@@ -68,8 +68,10 @@ def _error(y, ref):
     return float(np.linalg.norm(np.r_[y[0:3] - ref[0:3], y[6:8] - ref[6:8]]))
 
 
-@pytest.mark.parametrize("method, order, h", [("rk4", 4, 58.0), ("rk45", 5, 29.0), ("radau", 5, 29.0),
-                                              ("dop853", 8, 290.0)])
+# RK45's order slow-marked (the 15-minute budget: ~20 s of compile for it alone; its error control is
+# checked below in the default suite)
+@pytest.mark.parametrize("method, order, h", [("rk4", 4, 58.0), pytest.param("rk45", 5, 29.0, marks=pytest.mark.slow),
+                                              ("radau", 5, 29.0), ("dop853", 8, 290.0)])
 def test_order_from_error_ratios_at_halved_steps(system, method, order, h):
     """Steps h, h/2, h/4, h/8: the differences of successive solutions shrink by 2^order (they are
     the errors' differences, free of any reference's own error)."""

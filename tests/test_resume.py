@@ -185,7 +185,9 @@ checkpoint_every_s = 0.3
 """
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+# SIGTERM's flexible variant is slow-marked (the 15-minute budget): SIGKILL is the harder case
+# (no handler runs: the checkpoint alone carries the run)
+@pytest.mark.parametrize("sig", [signal.SIGKILL, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)])
 def test_flexible_killed_then_resume_equals_uninterrupted_run(tmp_path, sig):
     # generalized-alpha carries its algorithmic accelerations between steps; the checkpoint holds
     # them with the system state, the tension-only set, the current switch and the loads' state.

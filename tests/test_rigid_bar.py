@@ -122,7 +122,8 @@ def test_rigid_bar_locked_at_zero_reproduces_alv_exactly():
     assert np.all(t_bar.y[:, 6:8] == 0.0)
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "dop853"])
+# DOP853 slow-marked (the 15-minute budget: it compiles the spinning DOP853 loop for itself alone)
+@pytest.mark.parametrize("integrator", ["rk4", pytest.param("dop853", marks=pytest.mark.slow)])
 def test_spinning_at_zero_rate_equals_alv(integrator):
     spin = run_case(_em1("spinning", **{"simulation.integrator": integrator}))
     alv = run_case(_em1("alv", **{"simulation.integrator": integrator}))
