@@ -562,17 +562,21 @@ def crosscheck_checks(cc: dict):
     return checks, metrics
 
 
+def _number(text):
+    """A sweep.csv cell as a float, None where it is empty or "nan" (a run without that figure)."""
+    return float(text) if text not in (None, "", "nan") else None
+
+
 def map_table(path):
     from edt_exudyn.apps.sweep import read_sweep
     rows = read_sweep(path)
     key = next(k for k in rows[0] if k.endswith("inclination_deg"))
     out = []
     for r in rows:
-        days = float(r["deorbit_days"]) if r.get("deorbit_days") else None
-        wall = float(r["wall_time_s"]) if r.get("wall_time_s") else None
-        survival = float(r["survival_probability"]) if r.get("survival_probability") else None
-        out.append({"inclination_deg": float(r[key]), "status": r["status"], "deorbit_days": days,
-                    "survival_probability": survival, "wall_time_s": wall, "message": r.get("message", "")})
+        out.append({"inclination_deg": float(r[key]), "status": r["status"],
+                    "deorbit_days": _number(r.get("deorbit_days")),
+                    "survival_probability": _number(r.get("survival_probability")),
+                    "wall_time_s": _number(r.get("wall_time_s")), "message": r.get("message", "")})
     return sorted(out, key=lambda r: r["inclination_deg"])
 
 
@@ -581,9 +585,6 @@ def libration_map_record(files) -> dict:
     libration_max_deg, simulated_days, tumbled, wall_time_s}]}} of the libration-aware map's sweeps."""
     from edt_exudyn.apps.sweep import read_sweep
 
-    def number(text):
-        return float(text) if text not in (None, "", "nan") else None
-
     out = {}
     for label, path in files.items():
         rows = []
@@ -591,11 +592,11 @@ def libration_map_record(files) -> dict:
             limit = r.get("electric.libration_limit_deg")
             rows.append({"inclination_deg": float(r["orbit.inclination_deg"]),
                          "libration_limit_deg": float(limit) if limit else None, "status": r["status"],
-                         "deorbit_days": number(r.get("deorbit_days")),
-                         "libration_max_deg": number(r.get("libration_max_deg")),
-                         "simulated_days": number(r.get("simulated_days")),
+                         "deorbit_days": _number(r.get("deorbit_days")),
+                         "libration_max_deg": _number(r.get("libration_max_deg")),
+                         "simulated_days": _number(r.get("simulated_days")),
                          "tumbled": str(r.get("tumbled", "")).lower() == "true",
-                         "wall_time_s": number(r.get("wall_time_s"))})
+                         "wall_time_s": _number(r.get("wall_time_s"))})
         out[label] = {"sweep": str(path), "rows": sorted(rows, key=lambda r: (r["inclination_deg"],
                                                                                r["libration_limit_deg"] or 0.0))}
     return out
