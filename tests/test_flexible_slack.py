@@ -93,7 +93,7 @@ def test_the_chain_goes_back_to_generalized_alpha_once_taut_and_stays_on_the_ref
         tether_model(load_case("EM1-tape", SNAP)))
     a, b = default.columns, explicit.columns
     last_slack_row = a["t_s"][(a["t_s"] < back["time_s"]) & (a["slack_fraction"] > 0)][-1]
-    assert back["time_s"] - last_slack_row >= max(taut, flexible_solver.TAUT_ROWS * 4.0)
+    assert back["time_s"] - last_slack_row >= taut      # the hold runs from the last slack step (later)
     assert 1800.0 < back["time_s"] < 2188.0     # the reference is taut at every row from 1928 to 2188 s
     # up to the reference's next slack (2188 s): the frame's run at 4 s steps goes slack again up to
     # 3 rows after it (measured 2200 s), the inertial 0.5 s run had gone 9 rows before (2152 s)
@@ -127,9 +127,19 @@ def test_at_the_frames_20_s_steps_the_switches_and_the_snap_follow_the_explicit_
     np.testing.assert_allclose(a["t_s"], b["t_s"], rtol=1e-12)
     com = np.linalg.norm(np.c_[a["x_m"] - b["x_m"], a["y_m"] - b["y_m"], a["z_m"] - b["z_m"]], axis=1)
     assert com.max() < 1.0
-    assert np.max(a["tension_max_N"]) == pytest.approx(np.max(b["tension_max_N"]), rel=0.2)
+    # 20 s rows do not sample the snaps (seconds long: the 25 N snap at ~1208 s falls between them) nor the
+    # rebound's phase: RK44 from the start in the frame, 1e-8 deg off the reference at 1200 s, has a largest
+    # row tension of 5.83 N against the reference's 1.70 N at these rows (its 11.5 N rebound at 1532 s,
+    # between them; docs/flexible-convergence.md, "Slack episodes"). So no spurious snap: no row above the
+    # reference's largest tension at its 4 s rows (the snap) with the issue's 20 %
+    assert np.max(a["tension_max_N"]) < 1.2 * np.max(runs[1].columns["tension_max_N"])
     assert abs(np.mean(a["slack_fraction"]) - np.mean(b["slack_fraction"])) < 0.05
-    on_alpha = (a["t_s"] > switches[1]["time_s"]) & (a["t_s"] < (switches[2]["time_s"] if len(switches) > 2 else SPAN_S))
+    # the rows on generalized-alpha after every switch back (the first stretch may be one grid step:
+    # the end mass still bouncing, slack again within the hold, which doubles the next one)
+    ends = [w["time_s"] for w in switches[2::2]] + [SPAN_S]
+    on_alpha = np.zeros(a["t_s"].size, dtype=bool)
+    for back, end in zip(switches[1::2], ends):
+        on_alpha |= (a["t_s"] > back["time_s"]) & (a["t_s"] < end)
     assert np.count_nonzero(on_alpha) >= 3
     assert np.max(np.abs(a["libration_inplane_deg"] - b["libration_inplane_deg"])[on_alpha]) < 0.1
 
@@ -201,27 +211,67 @@ def test_a_failure_after_slack_steps_takes_the_output_step_again_explicitly(monk
 ROWS_460 = dict(SNAP, **{"simulation.output_step_s": 460.0})
 
 
-def test_slack_between_the_rows_is_caught_at_its_first_step_and_retaken_on_rk44(runs):
+@pytest.fixture(scope="module")
+def rows_460():
+    return run_case("EM1-tape", ROWS_460)
+
+
+def test_slack_between_the_rows_is_caught_at_its_first_step_and_retaken_on_rk44(runs, rows_460):
     """The frame at its 20 s steps with rows every 460 s: the chain goes slack at ~215 s, between the
-    rows at 0 and 460 s. The pre-step hook stops that output step at its first slack step and the
-    output step is taken again on RK44 from the row at 0 s; the run ends normally, its centre of mass
+    rows at 0 and 460 s. The output step is stopped at its first slack step and taken again on RK44
+    from the grid point (the 20 s step) before it, where the reference is still taut and from which it goes
+    slack within that step (its own 4 s rows: independent of the active set); the run ends normally, its centre of mass
     within 1 m of the inertial RK44 run from the start (its 4 s rows, read every 115th) and its row
-    tensions within 20 % of that run's largest row tension. Measured: 0.13 (at 1840 s, 0.037 against
-    0.026 N: the end mass bounces slack and taut there, 0 to 1.7 N within 4 s rows, so a row's slack
-    fraction is its phase and is not compared). Switched only at the first slack row (460 s), as before,
-    the 245 s of slack on generalized-alpha gave 0.248 N at 1840 s: 2.5 of that tension."""
-    res = run_case("EM1-tape", ROWS_460)
+    tensions to 1380 s within 20 % of that run's largest row tension (after it: below comment). Switched
+    only at the first slack row (460 s), as before the step-level stop, the 245 s of slack on
+    generalized-alpha gave 0.248 N at 1840 s."""
+    res = rows_460
     assert res.summary["success"], res.summary["stop_reason"]
     switch = res.summary["flex_solver_switch"]
-    assert switch["time_s"] == 0.0 and switch["to"] == "rk44" and "between the rows" in switch["reason"]
+    assert switch["to"] == "rk44" and "between the rows" in switch["reason"]
     slack_s = float(switch["reason"].split("a slack element at t = ")[1].split(" s")[0])
     assert 180.0 < slack_s < 260.0
+    assert switch["time_s"] == pytest.approx(slack_s - RELATIVE_STEP_S)        # the grid point before the slack step
+    ref = runs[1].columns
+    first_slack_s = ref["t_s"][ref["slack_fraction"] > 0][0]
+    assert switch["time_s"] < first_slack_s <= slack_s
     a, b = res.columns, {k: v[::115] for k, v in runs[1].columns.items()}
     np.testing.assert_allclose(a["t_s"], b["t_s"], rtol=1e-12)
     com = np.linalg.norm(np.c_[a["x_m"] - b["x_m"], a["y_m"] - b["y_m"], a["z_m"] - b["z_m"]], axis=1)
     assert com.max() < 1.0
-    assert np.max(np.abs(a["tension_max_N"] - b["tension_max_N"])) < 0.2 * np.max(b["tension_max_N"])
+    # up to 1380 s (slack, swinging down, the snap at ~1208 s) row by row; at 1840 s the end mass bounces
+    # slack and taut, 0 to 1.7 N within the reference's 4 s rows, and a row samples that phase: RK44 from
+    # the start in the frame has 0.584 N there at its stable step and 0.036 N at 0.05 s, against the
+    # reference's 0.026 N. So there, no spurious snap: below the reference's largest tension (its 4 s rows)
+    before = a["t_s"] <= 1380.0
+    assert np.max(np.abs(a["tension_max_N"] - b["tension_max_N"])[before]) < 0.2 * np.max(b["tension_max_N"])
+    assert np.max(a["tension_max_N"]) < 1.2 * np.max(runs[1].columns["tension_max_N"])
     np.testing.assert_array_equal(a["slack_fraction"][1:4], b["slack_fraction"][1:4])      # slack at 460-1380 s
+
+
+@pytest.mark.parametrize("rows_s", [4.0, 460.0])
+def test_a_slack_episode_ends_within_its_hold_once_the_reference_is_taut_again(runs, rows_460, rows_s):
+    """The switch back from RK44 is made at the first grid point (the implicit step: 4 s with 4 s rows,
+    20 s with 460 s rows) once no RK44 step has started slack for the hold (5 axial periods, 54.5 s here,
+    doubled for an episode that began within the last hold), not after 3 rows: independent of the run's
+    own tensions, the reference's 4 s rows say when the chain is taut again (1928 s, to 2188 s). The run
+    goes back to generalized-alpha while the reference is taut, within the hold, one grid step and 12 s
+    of the reference's taut start (the rebound's phase: the switched runs are taut from 1936 s, 8 s late,
+    plus one 4 s row of the reference). Before, with 460 s rows, the hold of 3 rows (1380 s) kept RK44 to
+    the end of the span. Measured: back at 1996 s (4 s rows, hold 54.5 s) and 2060 s (460 s rows, 109 s)."""
+    res = runs[0] if rows_s == 4.0 else rows_460
+    grid_s = min(RELATIVE_STEP_S, rows_s)
+    ref = runs[1].columns
+    taut_from = ref["t_s"][(ref["t_s"] < 2188.0) & (ref["slack_fraction"] > 0)][-1] + 4.0
+    assert taut_from == pytest.approx(1928.0)
+    period = flexible_solver.first_axial_period_s(tether_model(load_case("EM1-tape", SNAP)))
+    backs = [w for w in res.summary["flex_solver_switches"] if w["to"] == "generalized_alpha"
+             and taut_from <= w["time_s"] < 2188.0]
+    assert len(backs) == 1, res.summary["flex_solver_switches"]
+    back = backs[0]
+    assert back["hold_s"] >= flexible_solver.TAUT_AXIAL_PERIODS * period - 1e-9
+    assert back["time_s"] <= taut_from + back["hold_s"] + grid_s + 12.0
+    assert back["time_s"] / grid_s == pytest.approx(round(back["time_s"] / grid_s))       # at a grid point
 
 
 @pytest.mark.slow

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -236,6 +237,9 @@ class FlexibleStepper(TetherStepper):
             self.checks.insert(self.checks.index(self.check_oml) + 1, self.check_temperature)
         if handles.frame is not None:      # relative coordinates: their centre of mass stays at the frame's origin
             self.checks.insert(self.checks.index(self.check_consistency), self.check_frame)
+        if resume is not None and "switches_json" in resume:      # a checkpoint after slack episodes
+            self.solver_switches = json.loads(str(resume["switches_json"]))
+            self.solver_switch = self.solver_switches[0]
 
     def _restore(self, resume):
         """The loads and the switch as they were at the checkpoint; the solver's part of it."""
@@ -330,7 +334,9 @@ class FlexibleStepper(TetherStepper):
 
     def _sampled(self, raw):
         status = super()._sampled(raw)
-        if status is None and self.streaming and self.k > self.k0 and self.solver_switch is None:
+        # a row on generalized-alpha (before any slack episode, or after the switch back: the slack
+        # solver's rows are not: resumed from the last row before an episode, the run meets it again)
+        if status is None and self.streaming and self.k > self.k0 and self.active_set is not None:
             self.snapshot = self._snapshot()
         return status
 
@@ -341,12 +347,16 @@ class FlexibleStepper(TetherStepper):
         # a row undone after its checks (solve.TetherStepper._retake_after_slack): their records too
         state["log_rows"] = {name: len(values) for name, values in self.log.items()}
         state["com_check"] = self.com_check.state() if self.com_check is not None else None
+        # a grid point between the rows: the loads' resultant recorded since the last row (consistency.py)
+        resultant = self.com_check.resultant if self.com_check is not None else None
+        state["resultant"] = ((list(resultant.times), list(resultant.forces), resultant.next_s)
+                              if resultant is not None else None)
         state["thermal"] = self.thermal.state() if self.thermal is not None else None
         return state
 
     def restore_rollback(self, state):
-        # checkpoints hold a generalized-alpha state: after the switch none is written, and a run
-        # resumed from an earlier one meets the same slack and switches again
+        # checkpoints hold a generalized-alpha row: none is written on the slack solver, and a run
+        # resumed from the last one before the episode meets the same slack and switches again
         self.snapshot = None
         self.loads.state[:] = state["loads_state"]
         for name in SWITCH_FIELDS:
@@ -355,6 +365,9 @@ class FlexibleStepper(TetherStepper):
             del self.log[name][rows:]
         if state["com_check"] is not None:
             self.com_check.restore(state["com_check"])
+        if state["resultant"] is not None:
+            times, forces, self.com_check.resultant.next_s = state["resultant"]
+            self.com_check.resultant.times, self.com_check.resultant.forces = list(times), list(forces)
         if state["thermal"] is not None:
             self.thermal.restore(state["thermal"])
 
@@ -363,6 +376,8 @@ class FlexibleStepper(TetherStepper):
         state = {"loads_state": self.loads.state.copy()}
         state.update({"switch_" + name: np.array(getattr(self.switch, name), dtype=float) for name in SWITCH_FIELDS})
         state.update({"solver_" + key: value for key, value in self.solver_state().items()})
+        if self.solver_switches:     # the episodes so far, for the resumed run's summary
+            state["switches_json"] = np.str_(json.dumps(self.solver_switches))
         if self.thermal is not None:
             state.update({"thermal_" + key: value for key, value in self.thermal.state().items() if key != "rows"})
         return state

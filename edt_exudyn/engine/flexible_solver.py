@@ -85,11 +85,13 @@ NEWTON_TOLERANCE = 1e-8      # exudyn's relative residual tolerance
 # failed and was retried (~330 iterations a step), 20 took 5.2 a step; the tolerance is kept ~2.5
 # times above that floor from 14 elements on (docs/exudyn-notes.md)
 ANCF_TOLERANCE_PER_ELEMENT = 7.5e-10
-# a chain on the slack solver goes back to generalized-alpha once no row has shown a slack element
-# for this many periods of its first axial mode (the snap's ringing) and at least TAUT_ROWS rows
-# (slack between rows is not seen on the explicit solver: a new slack is caught by the active set)
+# a chain on the slack solver goes back to generalized-alpha at the first grid point (the implicit
+# step) once no RK44 step has started with a slack element for this many periods of its first axial
+# mode (the snap's ringing, which generalized-alpha's long step cannot carry: TetherStepper._taut_hold_s)
 TAUT_AXIAL_PERIODS = 5.0
-TAUT_ROWS = 3
+# a slack episode that follows a switch back within its hold (the chain bouncing slack and taut)
+# doubles the next hold, up to 2 ** TAUT_BACKOFF_MAX times (no thrashing between the solvers)
+TAUT_BACKOFF_MAX = 5
 DESTROYED_LENGTH_RATIO = 1.5
 # no tether material survives a strain of 5 %: metals yield near 0.4 % (aluminium: 300 MPa at
 # E = 70 GPa), high-strength fibres (Kevlar, Dyneema) break at 3-4 % (manufacturers' data sheets)
@@ -391,8 +393,10 @@ class TetherStepper(Stepper):
     goes slack (module docstring; ``solver_switch`` then says when and why).
     """
 
-    # a slack step stops the output step at once (the slack solver then retakes it from the last row):
-    # PER1-flexible's chain at 20 s steps, slack between 600 s rows, broke on a spurious 428 N
+    # a slack step stops the output step at once and the slack solver retakes it from the grid point
+    # before it (PER1-flexible's chain at 20 s steps, slack between 600 s rows, broke on a spurious 428 N
+    # when carried to the row; retaken from the last row, an episode cost >= 1,800 s of RK44: _grid_rollback).
+    # False (tests of the row path): the slack is carried to the row and retaken from the last row
     slack_step_stop = True
 
     def __init__(self, mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None,
@@ -409,7 +413,7 @@ class TetherStepper(Stepper):
         if newton_tolerance is None:
             newton_tolerance = newton_tolerance_of(handles.model)
         k0 = 0 if resume is None else int(resume["k"])
-        self.settings = _settings(solver, *self._span(k0, self.n_out * self.per_output), spectral_radius,
+        self.settings = _settings(solver, *self._span(k0, 0, self.n_out * self.per_output), spectral_radius,
                                   modified_newton, newton_tolerance)
         self.mbs, self.handles, self.solver, self.stop_on_error = mbs, handles, solver, stop_on_error
         self.step_hooks, self.slack_solver = tuple(step_hooks), slack_solver
@@ -418,9 +422,13 @@ class TetherStepper(Stepper):
         self.solver_switches = []        # every change of solver, in order (solver_switch: the first)
         # what a switch back to the implicit solver restarts with (_switch_to_implicit)
         self.implicit_setup = (solver, self.step_s, spectral_radius, modified_newton, newton_tolerance)
-        self.taut_since_s = None         # on the slack solver: the first row of the present taut interval
+        # on the slack solver: steps per grid point (the implicit step; 1 on it), the start of the last
+        # step seen slack (s), the hold's doubling count and the last switch back (s) (_taut_long_enough)
+        self.grid_steps, self.last_slack_s, self.backoff, self.back_at_s = 1, None, 0, None
+        self.slack_probe = None          # on the slack solver: the chain's linear axial law (tension.ActiveSet)
         self.k0 = self.k = 0 if resume is None else int(resume["k"])
         self.done = 0                # steps taken into the output step after sample k
+        self.solver_start = (self.k, 0)  # (k, done) where the present solver started (_stats)
         self.budget = (1, 1, self.per_output)
         self.shrink = 0.0            # one output step may take minutes: cut a slow chunk at once
         self.checks = []
@@ -469,13 +477,16 @@ class TetherStepper(Stepper):
                     # the hook gets the end time of the step about to be taken, the slack is at its start
                     self.slack_step_s = t - self.step_s
                     raise SlackStepError(f"a slack element at t = {self.slack_step_s:.6g} s")
+            elif probe is not None and probe.axial_forces().min() <= 0.0:
+                self.last_slack_s = t - self.step_s       # the state is at the start of the step about to be taken
             if hooks:
                 q = mbs.systemData.GetODE2Coordinates()[index]
                 q_t = mbs.systemData.GetODE2Coordinates_t()[index]
                 for hook in hooks:
                     hook(mbs, t, q, q_t)
             return True
-        if hooks or active_set is not None:
+        probe = self.slack_probe
+        if hooks or active_set is not None or probe is not None:
             mbs.SetPreStepUserFunction(pre_step)
         mbs.Assemble()   # the state as built (Assemble takes the nodes' initial values)
         if resume is not None:
@@ -492,13 +503,23 @@ class TetherStepper(Stepper):
         if resume is not None:
             _restore_steps(mbs, self.integrator, resume)
 
-    def _span(self, k, n_steps):
-        """exudyn's (numberOfSteps, endTime) from output sample k for ``n_steps`` steps to the run's end,
-        or for as many whole output steps of them as MAX_SOLVER_STEPS allows (its comment)."""
+    def _span(self, k, done, n_steps):
+        """exudyn's (numberOfSteps, endTime) from ``done`` steps after output sample k for ``n_steps``
+        steps to the run's end, or to the end of as many whole output steps as MAX_SOLVER_STEPS allows
+        (its comment)."""
         if n_steps <= MAX_SOLVER_STEPS:
             return n_steps, self.end_s
         rows = max(1, MAX_SOLVER_STEPS // self.per_output)
-        return rows * self.per_output, (k + rows) * self.output_step_s
+        return rows * self.per_output - done, (k + rows) * self.output_step_s
+
+    def _steps_to_end(self):
+        return (self.n_out - self.k) * self.per_output - self.done
+
+    @property
+    def _grid_rollback(self):
+        """Whether the chain on generalized-alpha is checked after every step, its rollback kept at every
+        grid point (each step's start), so that a slack step is retaken from just before it."""
+        return self.rollback is not None and self.active_set is not None and self.slack_step_stop
 
     @property
     def t_s(self):
@@ -521,16 +542,24 @@ class TetherStepper(Stepper):
         if self.load_state.interrupted:
             return STATUS_INTERRUPTED
         try:
-            self._solve(min(self.per_output - self.done, max_steps))
+            n = min(self.per_output - self.done, max_steps)
+            if self._grid_rollback or self.solver_switches:     # to the next grid point (_grid_rollback)
+                n = min(n, self.grid_steps - self.done % self.grid_steps)
+            self._solve(n)
+            if self._grid_rollback and not self.active_set.active.all():
+                # the step just taken ended slack: take it again on the slack solver from its start
+                self.slack_step_s = self.t_s
+                raise SlackStepError(f"a slack element at t = {self.slack_step_s:.6g} s, between the rows")
             if self.done < self.per_output:
-                return STATUS_INTERRUPTED if self.load_state.interrupted else STATUS_PAUSED
+                return self._between_rows()
             sample = _read(self.mbs, self.handles.sensors, self.handles.model, self.handles.frame)
             t_s = (self.k + 1) * self.output_step_s
             _check_intact(t_s, sample[0][:, :3], sample[1], self.handles.model.length_m)
             _check_physical(t_s, sample[0][:, :3], sample[4], self.handles.model)
         except TetherDestroyedError as exc:
-            if self.rollback is not None and self.active_set.slack_steps > 0:
-                # the failure came with slack elements since the last sample: take that step again explicitly
+            if self.rollback is not None and (self.active_set.slack_steps > 0 or self.slack_step_s is not None):
+                # the failure came with slack elements since the rollback: take that step again explicitly
+                self.last_slack_s = self.t_s if self.slack_step_s is None else self.slack_step_s
                 self._switch_to_explicit(self.rollback, f"slack elements in the output step after it ({exc})")
                 return STATUS_PAUSED
             if not self.stop_on_error:
@@ -547,18 +576,31 @@ class TetherStepper(Stepper):
                 self._retake_after_slack()
                 return STATUS_PAUSED
             return status
-        if self.solver_switches and self.active_set is None and self._taut_long_enough(sample):
+        if self.solver_switches and self.active_set is None and self._taut_long_enough():
             self._switch_to_implicit()
         if self.slack_solver is not None and self.active_set is not None:
             self.rollback = self.rollback_state()
             self.active_set.slack_steps = 0
             if np.any(sample[4] <= 0.0):
+                self.last_slack_s = self.t_s
                 self._switch_to_explicit(self.rollback, f"{int(np.sum(sample[4] <= 0.0))} slack elements")
         return STATUS_DONE if self.k == self.n_out else STATUS_PAUSED
 
+    def _between_rows(self):
+        """After a chunk that ended between two rows: at a grid point, the rollback taken again
+        (generalized-alpha) or the switch back (the slack solver, _taut_long_enough)."""
+        if self.done % self.grid_steps == 0:
+            if self._grid_rollback:
+                self.rollback = self.rollback_state()
+                self.active_set.slack_steps = 0
+            elif self.solver_switches and self.active_set is None and self._taut_long_enough():
+                self._switch_to_implicit()
+        return STATUS_INTERRUPTED if self.load_state.interrupted else STATUS_PAUSED
+
     def rollback_state(self):
-        """What ``_switch_to_explicit`` starts from: the solver state at the last output sample."""
-        return self.solver_state()
+        """What ``_switch_to_explicit`` starts from: the solver state now (an output sample or, with
+        ``_grid_rollback``, the grid point between two), with ``done`` its steps after sample k."""
+        return dict(self.solver_state(), done=self.done)
 
     def restore_rollback(self, state):
         """Put back the state of ``rollback_state`` beyond exudyn's (none here; the run's loads in subclasses)."""
@@ -573,49 +615,58 @@ class TetherStepper(Stepper):
         """A per-sample check stopped the row after slack steps (the breaking load, the energy
         bound, the guard: e.g. an unphysical 2,604 N snap of PER1-flexible at lateral damping 0.005
         between 600 s rows): undo the row (its sample, its checks' records) and take the output
-        step again on the explicit solver from the last row, as the solver-error path does. A
+        step again on the explicit solver from the rollback, as the solver-error path does. A
         genuine stop repeats there, on a solver without this path, and stands."""
         state, detail = self.rollback, self.stop_detail
         del self.samples[int(state["k"]) - self.k0 + 1:]
-        self.k, self.done = int(state["k"]), 0
         self.stop_reason, self.stop_detail = "duration", None
+        self.last_slack_s = self.t_s
         self._switch_to_explicit(state, f"slack elements in the output step after it, which then stopped: {detail}")
 
-    def _taut_long_enough(self, sample):
-        """On the slack solver: whether the chain has had no slack element at the last rows for
-        TAUT_AXIAL_PERIODS of its first axial mode and at least TAUT_ROWS output steps."""
-        t_s = self.k * self.output_step_s
-        if np.any(sample[4] <= 0.0) or self.taut_since_s is None:
-            self.taut_since_s = t_s
-            return False
-        taut_s = t_s - self.taut_since_s
-        return (taut_s >= TAUT_AXIAL_PERIODS * first_axial_period_s(self.handles.model)
-                and taut_s >= TAUT_ROWS * self.output_step_s - 1e-9)
+    def _taut_hold_s(self):
+        """How long (s) the chain must have been taut at every slack-solver step before the switch back:
+        TAUT_AXIAL_PERIODS of its first axial mode (the snap's ringing, which decays over them with the
+        axial damping and which generalized-alpha's long step would damp numerically or, as slack,
+        throw back), doubled for every episode in a row that began within the hold after a switch back."""
+        return TAUT_AXIAL_PERIODS * first_axial_period_s(self.handles.model) * 2.0 ** self.backoff
+
+    def _taut_long_enough(self):
+        """On the slack solver, at a grid point: whether no step since ``_taut_hold_s`` ago started with
+        a slack element (the steps' starts are seen by the pre-step hook, this point by the probe)."""
+        if self.slack_probe.axial_forces().min() <= 0.0:
+            self.last_slack_s = self.t_s
+        return self.t_s - self.last_slack_s >= self._taut_hold_s() - 1e-9
 
     def _switch_to_implicit(self):
-        """Back from the slack solver to generalized-alpha once the chain has been taut for a while
-        (_taut_long_enough): from this row, its accelerations computed afresh, all springs active."""
-        t_s, taut_s = self.k * self.output_step_s, self.k * self.output_step_s - self.taut_since_s
+        """Back from the slack solver to generalized-alpha at this grid point once the chain has been
+        taut for its hold (_taut_long_enough): its accelerations computed afresh, all springs active."""
+        t_s, taut_s, hold_s = self.t_s, self.t_s - self.last_slack_s, self._taut_hold_s()
         state = self.solver_state()
         self.prior_stats = self._stats()
         self.integrator.FinalizeSolver(self.mbs, self.settings)
         self.mbs.SetPreStepUserFunction(0)
         old, (solver, step_s, spectral_radius, modified_newton, newton_tolerance) = self.solver, self.implicit_setup
+        done = self.done // self.grid_steps
         self.per_output = int(np.ceil(self.output_step_s / step_s - 1e-9))
-        self.step_s, self.solver, self.done, self.taut_since_s = self.output_step_s / self.per_output, solver, 0, None
-        self.settings = _settings(solver, *self._span(self.k, (self.n_out - self.k) * self.per_output),
+        self.step_s, self.solver, self.done = self.output_step_s / self.per_output, solver, done
+        self.grid_steps, self.slack_probe, self.back_at_s = 1, None, t_s
+        self.settings = _settings(solver, *self._span(self.k, done, self._steps_to_end()),
                                   spectral_radius, modified_newton, newton_tolerance)
         start = {key: value for key, value in state.items() if key not in ("step_fields", "counters", "ode2_tt")}
         start.update(a_algorithmic=np.zeros(0), active=np.ones(len(self.handles.elements), dtype=bool),
                      initial_accelerations=True)
         self._start_solver(self.step_hooks, start)
-        why = f"no slack element at the rows of the last {taut_s:.6g} s"
-        self._record_switch(t_s, old, why)
+        self.solver_start = (self.k, done)
+        if self.slack_solver is not None and self.done:       # a grid point between the rows: its rollback
+            self.rollback = self.rollback_state()
+            self.active_set.slack_steps = 0
+        why = f"no slack element at the steps of the last {taut_s:.6g} s"
+        self._record_switch(t_s, old, why, hold_s=hold_s)
         self.notify(f"flexible tether: {why} at t = {t_s:.6g} s; switching back from {old} to {solver} at "
                     f"{self.step_s:.3g} s")
 
-    def _record_switch(self, t_s, old, why):
-        switch = {"time_s": t_s, "from": old, "to": self.solver, "step_s": self.step_s, "reason": why}
+    def _record_switch(self, t_s, old, why, **more):
+        switch = {"time_s": t_s, "from": old, "to": self.solver, "step_s": self.step_s, "reason": why, **more}
         self.solver_switches.append(switch)
         if self.solver_switch is None:
             self.solver_switch = switch
@@ -623,9 +674,10 @@ class TetherStepper(Stepper):
     def _switch_to_explicit(self, state, why):
         """A slack tension-only chain under generalized-alpha: its active set cannot carry the snap
         (the 1 kg end-mass case gave a spurious 4e4 N at its first slack, docs/flexible-convergence.md).
-        Continue from ``state`` (an output sample) with ``slack_solver`` at its stable step, the
-        tension-only springs as the explicit solvers' symbolic law, to the end of the run."""
-        t_s = self.k * self.output_step_s
+        Continue from ``state`` (a rollback: an output sample or a grid point) with ``slack_solver`` at
+        its stable step shortened to divide the implicit step (the grid: the rows and the grid points
+        stay where they were), the tension-only springs as the explicit solvers' symbolic law, until
+        the chain has been taut for its hold (_taut_long_enough)."""
         self.prior_stats = self._stats()
         self.restore_rollback(state)
         self.integrator.FinalizeSolver(self.mbs, self.settings)
@@ -633,16 +685,28 @@ class TetherStepper(Stepper):
         self.mbs.SetPostNewtonUserFunction(0)
         self.active_set.finish(self.handles.keep_alive[0])
         solver, old = self.slack_solver, self.solver
-        self.per_output = int(np.ceil(self.output_step_s / stable_step_s(self.handles.model, solver) - 1e-9))
-        self.step_s, self.solver, self.done, self.rollback = self.output_step_s / self.per_output, solver, 0, None
-        self.settings = _settings(solver, *self._span(self.k, (self.n_out - self.k) * self.per_output))
+        grid_s = self.implicit_setup[1]
+        self.grid_steps = int(np.ceil(grid_s / stable_step_s(self.handles.model, solver) - 1e-9))
+        self.k, done = int(state["k"]), int(state.get("done", 0))
+        if self.back_at_s is not None and self.last_slack_s - self.back_at_s < self._taut_hold_s():
+            self.backoff = min(self.backoff + 1, TAUT_BACKOFF_MAX)     # slack again within the hold: bouncing
+        else:
+            self.backoff = 0
+        self.per_output = int(round(self.output_step_s / grid_s)) * self.grid_steps
+        self.step_s, self.solver, self.rollback = self.output_step_s / self.per_output, solver, None
+        self.done = done * self.grid_steps
+        self.settings = _settings(solver, *self._span(self.k, self.done, self._steps_to_end()))
         start = {key: value for key, value in state.items() if key not in ("step_fields", "counters")}
+        self.slack_probe = ActiveSet(self.mbs, self.handles)
         self._start_solver(self.step_hooks, start)
-        self.taut_since_s, self.slack_step_s = None, None
+        self.solver_start = (self.k, self.done)
+        self.slack_step_s = None
+        t_s = self.t_s
         self._record_switch(t_s, old, why)
         self.notify(f"flexible tether: {why} at t = {t_s:.6g} s; {old} cannot carry a slack tension-only chain, "
                     f"continuing with {solver} at {self.step_s:.3g} s until the chain has been taut for "
-                    f"{TAUT_AXIAL_PERIODS:g} axial periods and {TAUT_ROWS} rows")
+                    f"{self._taut_hold_s():.3g} s ({TAUT_AXIAL_PERIODS:g} axial periods"
+                    + (f", doubled {self.backoff} times: slack again within the last hold)" if self.backoff else ")"))
 
     def notify(self, text):
         """A line for the run's log (the CLI's progress bar sets its own)."""
@@ -701,9 +765,11 @@ class TetherStepper(Stepper):
                            self.load_state.calls - self.calls0, solver_stats, status)
 
     def solver_state(self):
-        """The state ``resume`` continues from, at the last output sample (see _solver_state)."""
+        """The state ``resume`` continues from, at the last output sample (see _solver_state); between
+        the rows (a rollback, a switch) the frame is synchronised on the last step first, as at a row."""
         state = _solver_state(self.mbs, self.integrator, self.k, self.active_set, self.load_state)
         if self.handles.frame is not None:
+            self.handles.frame.settle()
             state["frame"] = self.handles.frame.state()
         return state
 
@@ -715,8 +781,8 @@ class TetherStepper(Stepper):
     def _stats(self):
         """exudyn's step and Newton counters of the run so far (both solvers' after a switch)."""
         it, prior = self.integrator.it, self.prior_stats or {}
-        first = (prior.get("samples", 1) - 1) if prior else 0
-        stats = {"steps": prior.get("steps", 0) + (len(self.samples) - 1 - first) * self.per_output,
+        (k_start, done_start) = self.solver_start       # whole output steps on the present solver, as before
+        stats = {"steps": prior.get("steps", 0) + max(0, (self.k - k_start) * self.per_output - done_start),
                  "newton_iterations": prior.get("newton_iterations", 0) + int(it.newtonStepsCount),
                  "jacobian_updates": prior.get("jacobian_updates", 0) + int(it.newtonJacobiCount),
                  "tension_switches": prior.get("tension_switches", 0) + (self.active_set.switches
