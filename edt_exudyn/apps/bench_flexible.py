@@ -134,3 +134,53 @@ def bench_flexible(repeat=3, quick=False):
             lines.append((f"  published ({who})", f"{published:g} sim days/day -> the centre-of-mass frame is "
                           f"{first['days_per_cpu_day'] / published:,.0f}x (target 100x)"))
     return lines
+
+
+def slack_episodes(days=0.3, output_step_s=600.0, overrides=()):
+    """PER1-flexible as shipped (20-element chain, centre-of-mass frame, generalized-alpha at 20 s,
+    lateral damping 0) over ``days``: wall and CPU time (``time.process_time``, after a warm-up run that
+    compiles), the slack episodes (switches to RK44), their simulated span on RK44, the smallest and largest
+    row tension and the mean slack fraction; and RK44's own cost per step on the same system (60 s from the
+    start at its stable step). A documented measurement (docs/flexible-convergence.md, "Slack episodes"),
+    run as ``python -m edt_exudyn.apps.bench_flexible [days]`` on any tree of the package: an A/B of two
+    trees is two processes, so the load they ran under is printed with them."""
+    import math
+    import os
+    from edt_exudyn.engine.flexible_solver import stable_step_s
+    from edt_exudyn.engine.simulation import run_case
+    from edt_exudyn.physics.tether.model import tether_model
+    sets = dict({"simulation.duration_days": days, "simulation.output_step_s": output_step_s}, **dict(overrides))
+    run_case("PER1-flexible", {"simulation.duration_days": 1200.0 / 86400.0})          # compile, tables
+    load0 = os.getloadavg()[0]
+    w0, c0 = time.perf_counter(), time.process_time()
+    res = run_case("PER1-flexible", sets)
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    switches = res.summary.get("flex_solver_switches") or []
+    to_rk = [w for w in switches if w["to"] == REFERENCE_SOLVER]
+    backs = [w for w in switches if w["to"] != REFERENCE_SOLVER]
+    on_rk_s = sum(b["time_s"] - a["time_s"] for a, b in zip(to_rk, backs))
+    if len(to_rk) > len(backs):
+        on_rk_s += float(res.columns["t_s"][-1]) - to_rk[-1]["time_s"]
+    c1 = time.process_time()
+    rk = run_case("PER1-flexible", {"simulation.flex_solver": REFERENCE_SOLVER, "simulation.duration_days": 60.0 / 86400.0,
+                                    "simulation.output_step_s": 60.0})
+    rk_cpu = time.process_time() - c1
+    rk_step_s = 60.0 / math.ceil(60.0 / stable_step_s(tether_model(rk.case), REFERENCE_SOLVER) - 1e-9)
+    assert rk.summary["success"], rk.summary["stop_reason"]
+    cols = res.columns
+    return {"days": days, "wall_s": wall, "cpu_s": cpu, "load_average": (load0, os.getloadavg()[0]),
+            "success": res.summary["success"], "stop_reason": res.summary["stop_reason"],
+            "episodes": len(to_rk), "rk44_sim_s": on_rk_s, "switches": switches,
+            "tension_min_N": float(np.min(cols["tension_min_N"])), "tension_peak_N": float(np.max(cols["tension_max_N"])),
+            "slack_fraction_mean": float(np.mean(cols["slack_fraction"])),
+            "rk44_step_s": rk_step_s, "rk44_us_per_step": 1e6 * rk_cpu * rk_step_s / 60.0}
+
+
+if __name__ == "__main__":
+    import sys
+    found = slack_episodes(float(sys.argv[1]) if len(sys.argv) > 1 else 0.3)
+    for key, value in found.items():
+        if key != "switches":
+            print(f"{key}: {value}")
+    for w in found["switches"]:
+        print(f"  {w['time_s']:.1f} s {w['from']} -> {w['to']} ({w['step_s']:.4g} s): {w['reason']}")

@@ -240,6 +240,8 @@ class FlexibleStepper(TetherStepper):
         if resume is not None and "switches_json" in resume:      # a checkpoint after slack episodes
             self.solver_switches = json.loads(str(resume["switches_json"]))
             self.solver_switch = self.solver_switches[0]
+            backoff, back_at_s = np.asarray(resume["slack_backoff"], dtype=float)
+            self.backoff, self.back_at_s = int(backoff), (None if math.isnan(back_at_s) else float(back_at_s))
 
     def _restore(self, resume):
         """The loads and the switch as they were at the checkpoint; the solver's part of it."""
@@ -376,8 +378,9 @@ class FlexibleStepper(TetherStepper):
         state = {"loads_state": self.loads.state.copy()}
         state.update({"switch_" + name: np.array(getattr(self.switch, name), dtype=float) for name in SWITCH_FIELDS})
         state.update({"solver_" + key: value for key, value in self.solver_state().items()})
-        if self.solver_switches:     # the episodes so far, for the resumed run's summary
+        if self.solver_switches:     # the episodes so far, for the resumed run's summary, and the taut hold's back-off
             state["switches_json"] = np.str_(json.dumps(self.solver_switches))
+            state["slack_backoff"] = np.array([self.backoff, math.nan if self.back_at_s is None else self.back_at_s])
         if self.thermal is not None:
             state.update({"thermal_" + key: value for key, value in self.thermal.state().items() if key != "rows"})
         return state

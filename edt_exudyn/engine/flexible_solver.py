@@ -450,7 +450,12 @@ class TetherStepper(Stepper):
         mbs, handles, settings = self.mbs, self.handles, self.settings
         # tension-only springs are a user function, which generalized-alpha cannot take: active set
         implicit = self.solver == "generalized_alpha"
-        self.load_state.same_step = implicit      # a step's later Newton iterations reuse its electrics
+        # a step's later Newton iterations reuse its electrics; on the slack solver RK44's evaluations at a
+        # time already evaluated (its stages 2 and 3 at t + h/2, stage 4 and the next step's first at t + h)
+        # reuse that one's OML solution: PER1-flexible's chain over 60 s, 25 % less CPU (705 -> 528 us a
+        # step), 6e-11 m and 1e-11 N from RK44 without (docs/flexible-convergence.md, "Slack episodes").
+        # Not for an explicit run from the start (the references: unchanged)
+        self.load_state.same_step = implicit or self.slack_probe is not None
         model = handles.model
         active_set = self.active_set = (ActiveSet(mbs, handles) if implicit and model.discretisation == "lumped_mass"
                                         and model.tension_only else None)
