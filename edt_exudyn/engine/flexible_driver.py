@@ -34,7 +34,9 @@ bound the run stops as STATUS_UNPHYSICAL (the row that passed it is not kept).
 Streaming and checkpoints (``on_rows``, ``checkpoint``, ``resume``: simulation.run_case with a
 checkpoint.RunStream): the rows are handed on in chunks of about ``FLUSH_WALL_S`` of wall time
 as the run goes, and at each chunk a checkpoint is written when due (run_driver.drive), holding
-the exudyn solver state at the last output sample (solve.TetherStepper.solver_state), the loads'
+the exudyn solver state at the last output sample on generalized-alpha (solve.TetherStepper.solver_state;
+during a slack episode on RK44 the row before it, from which a resumed run meets the same slack again;
+with the switches so far and the taut hold's back-off), the loads'
 state (current switch, OML warm start), the libration switch's state (current factor, hysteresis
 mode, duty sums), with tether.thermal the element temperatures (physics/tether/thermal_elements.py), and the
 nodes.npz arrays so far; the environment tables' windows are functions of the time, rebuilt on resume. A

@@ -28,11 +28,15 @@ either. ANCF takes 1.0 in inertial coordinates (no numerical damping): at 0.6 th
 mass took ~0.2 m/s kicks with every step converged, 240 m off the chain after 600 s (0.9: 78 m,
 1.0: 0.06 m; docs/flexible-convergence.md). The active set cannot carry a slack chain (a 1 kg end
 mass on EM1-tape: a spurious 4e4 N snap at its first slack): with ``slack_solver`` the stepper
-continues on that explicit solver from the first output sample with a slack element, or from the
-sample before an output step that went slack between the samples: the pre-step hook stops the
-output step at its first step that starts slack (``TetherStepper.slack_step_stop``; at the frame's
-20 s steps a chain slack between 600 s rows had broken on a spurious 428 N), or the step failed
-(``TetherStepper._switch_to_explicit``). Any failure inside a step (exudyn's error, a load or hook
+checks the chain after every generalized-alpha step and keeps its rollback at every step's start (the
+grid points); a step that ends slack (``TetherStepper.slack_step_stop``; at the frame's 20 s steps a
+chain slack between 600 s rows, carried to the row, had broken on a spurious 428 N), or that failed
+with a slack element, is taken again on that explicit solver from its start, at its stable step shortened
+to divide the implicit step (``TetherStepper._switch_to_explicit``); the run goes back to
+generalized-alpha at the first grid point once no explicit step has started slack for the taut hold
+(``TetherStepper._taut_hold_s``: 5 axial periods, doubled for an episode that follows a switch back
+within its hold). Before, retaken from the last row and held for 3 rows, an episode of PER1-flexible cost
+>= 1,800 s of RK44 (docs/flexible-convergence.md, "Slack episodes"). Any failure inside a step (exudyn's error, a load or hook
 that raised, a non-finite state) is a named stop with the rows so far kept (``TetherStepper._step_error``).
 With a centre-of-mass frame (``handles.frame``, physics/tether/relative_frame.py) exudyn's coordinates
 are relative: generalized-alpha's default step is ``RELATIVE_STEP_S`` and its spectral radius 0.6 for
