@@ -338,9 +338,9 @@ class FlexibleStepper(TetherStepper):
 
     def _sampled(self, raw):
         status = super()._sampled(raw)
-        # a row on generalized-alpha (before any slack episode, or after the switch back: the slack
-        # solver's rows are not: resumed from the last row before an episode, the run meets it again)
-        if status is None and self.streaming and self.k > self.k0 and self.active_set is not None:
+        # a row on the run's own solver (before any slack episode, or after the switch back); the slack
+        # solver's rows are not: resumed from the last row before an episode, the run meets it again
+        if status is None and self.streaming and self.k > self.k0 and self.slack_probe is None:
             self.snapshot = self._snapshot()
         return status
 
