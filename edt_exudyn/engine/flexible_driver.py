@@ -344,18 +344,24 @@ class FlexibleStepper(TetherStepper):
             self.snapshot = self._snapshot()
         return status
 
-    def rollback_state(self):
-        state = super().rollback_state()
+    def rollback_state(self, done=None):
+        state = super().rollback_state(done)
         state.update(loads_state=self.loads.state.copy(),
                      **{"switch_" + name: copy.deepcopy(getattr(self.switch, name)) for name in SWITCH_FIELDS})
+        state["thermal"] = self.thermal.state() if self.thermal is not None else None
+        resultant = self.com_check.resultant if self.com_check is not None else None
+        if done is not None:
+            # a step's start between the rows (solve.TetherStepper._grid_point, at every step): the checks'
+            # records are the row's (taken there), the loads' resultant its knots so far (in time order)
+            row = self.rollback
+            state.update(log_rows=row["log_rows"], com_check=row["com_check"],
+                         resultant=(None if resultant is None else (len(resultant.times), resultant.next_s)))
+            return state
         # a row undone after its checks (solve.TetherStepper._retake_after_slack): their records too
         state["log_rows"] = {name: len(values) for name, values in self.log.items()}
         state["com_check"] = self.com_check.state() if self.com_check is not None else None
-        # a grid point between the rows: the loads' resultant recorded since the last row (consistency.py)
-        resultant = self.com_check.resultant if self.com_check is not None else None
         state["resultant"] = ((list(resultant.times), list(resultant.forces), resultant.next_s)
                               if resultant is not None else None)
-        state["thermal"] = self.thermal.state() if self.thermal is not None else None
         return state
 
     def restore_rollback(self, state):
@@ -367,11 +373,16 @@ class FlexibleStepper(TetherStepper):
             setattr(self.switch, name, copy.deepcopy(state["switch_" + name]))
         for name, rows in state["log_rows"].items():
             del self.log[name][rows:]
-        if state["com_check"] is not None:
+        if self.com_check is not None:
+            resultant = self.com_check.resultant
+            kept = (list(resultant.times), list(resultant.forces)) if resultant is not None else None
             self.com_check.restore(state["com_check"])
-        if state["resultant"] is not None:
-            times, forces, self.com_check.resultant.next_s = state["resultant"]
-            self.com_check.resultant.times, self.com_check.resultant.forces = list(times), list(forces)
+            if state["resultant"] is not None and len(state["resultant"]) == 2:     # a step's start: the knots to it
+                n, resultant.next_s = state["resultant"]
+                resultant.times, resultant.forces = kept[0][:n], kept[1][:n]
+            elif state["resultant"] is not None:
+                times, forces, resultant.next_s = state["resultant"]
+                resultant.times, resultant.forces = list(times), list(forces)
         if state["thermal"] is not None:
             self.thermal.restore(state["thermal"])
 

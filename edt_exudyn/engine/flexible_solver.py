@@ -469,6 +469,9 @@ class TetherStepper(Stepper):
             settings.timeIntegration.discontinuous.ignoreMaxIterations = True
         # a centre-of-mass frame first: it places the others' (and the step's loads') points
         hooks = ([handles.frame.pre_step] if handles.frame is not None else []) + list(step_hooks)
+        if self.slack_solver is not None and active_set is not None:
+            # the rollback at every step's start (_grid_point), after the frame has synchronised on it
+            hooks.insert(1 if handles.frame is not None else 0, self._grid_point)
         if handles.torque_loads and BodyTorques.needed(handles):
             hooks.append(BodyTorques(handles))
         index = handles.ode2_index
@@ -552,11 +555,12 @@ class TetherStepper(Stepper):
             return STATUS_INTERRUPTED
         try:
             n = min(self.per_output - self.done, max_steps)
-            if self._grid_rollback or self.solver_switches:     # to the next grid point (_grid_rollback)
+            if self.slack_probe is not None:     # on the slack solver: to the next grid point (_taut_long_enough)
                 n = min(n, self.grid_steps - self.done % self.grid_steps)
             self._solve(n)
             if self._grid_rollback and not self.active_set.active.all():
-                # the step just taken ended slack: take it again on the slack solver from its start
+                # the chunk's last step ended slack (inside it, the pre-step hook stops the next step):
+                # take it again on the slack solver from its start
                 self.slack_step_s = self.t_s
                 raise SlackStepError(f"a slack element at t = {self.slack_step_s:.6g} s, between the rows")
             if self.done < self.per_output:
@@ -598,18 +602,30 @@ class TetherStepper(Stepper):
     def _between_rows(self):
         """After a chunk that ended between two rows: at a grid point, the rollback taken again
         (generalized-alpha) or the switch back (the slack solver, _taut_long_enough)."""
-        if self.done % self.grid_steps == 0:
-            if self._grid_rollback:
-                self.rollback = self.rollback_state()
-                self.active_set.slack_steps = 0
-            elif self.solver_switches and self.active_set is None and self._taut_long_enough():
-                self._switch_to_implicit()
+        if self.done % self.grid_steps == 0 and self.slack_probe is not None and self._taut_long_enough():
+            self._switch_to_implicit()
         return STATUS_INTERRUPTED if self.load_state.interrupted else STATUS_PAUSED
 
-    def rollback_state(self):
-        """What ``_switch_to_explicit`` starts from: the solver state now (an output sample or, with
-        ``_grid_rollback``, the grid point between two), with ``done`` its steps after sample k."""
-        return dict(self.solver_state(), done=self.done)
+    def _grid_point(self, mbs, t, q, q_t):
+        """A step hook (after the frame's): with ``_grid_rollback``, the rollback at the start of every
+        step but a row's (that one is taken after the row's checks). Inside exudyn's step loop, so that an
+        output step stays one exudyn call (one call per step cost ~1.5 ms each: +30 % CPU on PER1-flexible)."""
+        if not self._grid_rollback:
+            return
+        done = int(round((t - self.step_s - self.k * self.output_step_s) / self.step_s))
+        if 0 < done < self.per_output:
+            self.rollback = self.rollback_state(done)
+            self.active_set.slack_steps = 0
+
+    def rollback_state(self, done=None):
+        """What ``_switch_to_explicit`` starts from: the solver state at an output sample (``done``
+        None: now, after the row's checks) or at the start of the step ``done`` steps after it, taken
+        by the pre-step hook (_grid_point: the frame not settled on the step under way)."""
+        if done is None:
+            return dict(self.solver_state(), done=0)
+        state = self.solver_state(settle=False)
+        state.update(done=done, time_s=self.k * self.output_step_s + done * self.step_s)
+        return state
 
     def restore_rollback(self, state):
         """Put back the state of ``rollback_state`` beyond exudyn's (none here; the run's loads in subclasses)."""
@@ -668,6 +684,7 @@ class TetherStepper(Stepper):
         self.solver_start = (self.k, done)
         if self.slack_solver is not None and self.done:       # a grid point between the rows: its rollback
             self.rollback = self.rollback_state()
+            self.rollback["done"] = self.done
             self.active_set.slack_steps = 0
         why = f"no slack element at the steps of the last {taut_s:.6g} s"
         self._record_switch(t_s, old, why, hold_s=hold_s)
@@ -773,12 +790,14 @@ class TetherStepper(Stepper):
                            self.step_s, time.perf_counter() - self.start, self.stop_reason,
                            self.load_state.calls - self.calls0, solver_stats, status)
 
-    def solver_state(self):
+    def solver_state(self, settle=True):
         """The state ``resume`` continues from, at the last output sample (see _solver_state); between
-        the rows (a rollback, a switch) the frame is synchronised on the last step first, as at a row."""
+        the rows (a switch back) the frame is synchronised on the last step first, as at a row (not in
+        a pre-step hook, ``settle`` False: the frame's hook has synchronised it on the step's start)."""
         state = _solver_state(self.mbs, self.integrator, self.k, self.active_set, self.load_state)
         if self.handles.frame is not None:
-            self.handles.frame.settle()
+            if settle:
+                self.handles.frame.settle()
             state["frame"] = self.handles.frame.state()
         return state
 
