@@ -45,7 +45,6 @@ within round-off (~1e-14 of the orbit radius) from others (tests/test_resume.py)
 """
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import math
@@ -105,6 +104,10 @@ def internal_energy_ratio(x, v, mass, tension_N, element_length_m, axial_stiffne
     kinetic = 0.5 * float(mass @ np.einsum("ij,ij->i", v - vc, v - vc))
     elastic = 0.5 * element_length_m / axial_stiffness_N * float(np.sum(np.square(tension_N)))
     return (kinetic + elastic) / (inertia * mean_motion ** 2)
+
+
+def _copied(value):
+    return value.copy() if isinstance(value, np.ndarray) else value
 
 
 def _rows(run, i, j):
@@ -346,8 +349,10 @@ class FlexibleStepper(TetherStepper):
 
     def rollback_state(self, done=None):
         state = super().rollback_state(done)
+        # the switch's fields are floats, tuples of floats and flat arrays (control.LibrationSwitch): a
+        # copy of each, not a deepcopy (this runs at every step's start)
         state.update(loads_state=self.loads.state.copy(),
-                     **{"switch_" + name: copy.deepcopy(getattr(self.switch, name)) for name in SWITCH_FIELDS})
+                     **{"switch_" + name: _copied(getattr(self.switch, name)) for name in SWITCH_FIELDS})
         state["thermal"] = self.thermal.state() if self.thermal is not None else None
         resultant = self.com_check.resultant if self.com_check is not None else None
         if done is not None:
@@ -370,7 +375,7 @@ class FlexibleStepper(TetherStepper):
         self.snapshot = None
         self.loads.state[:] = state["loads_state"]
         for name in SWITCH_FIELDS:
-            setattr(self.switch, name, copy.deepcopy(state["switch_" + name]))
+            setattr(self.switch, name, _copied(state["switch_" + name]))
         for name, rows in state["log_rows"].items():
             del self.log[name][rows:]
         if self.com_check is not None:
