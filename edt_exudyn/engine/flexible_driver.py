@@ -330,7 +330,9 @@ class FlexibleStepper(TetherStepper):
 
     def _sampled(self, raw):
         status = super()._sampled(raw)
-        if status is None and self.streaming and self.k > self.k0 and self.solver_switch is None:
+        # a checkpoint holds the case's own solver's state: none is taken on the slack solver, and one
+        # again once the run is back on its own (a long deorbit has many slack episodes)
+        if status is None and self.streaming and self.k > self.k0 and self.solver == self.implicit_setup[0]:
             self.snapshot = self._snapshot()
         return status
 
@@ -345,8 +347,8 @@ class FlexibleStepper(TetherStepper):
         return state
 
     def restore_rollback(self, state):
-        # checkpoints hold a generalized-alpha state: after the switch none is written, and a run
-        # resumed from an earlier one meets the same slack and switches again
+        # checkpoints hold the case's own solver's state (_sampled): none is written on the slack
+        # solver, and a run resumed from an earlier one meets the same slack and switches again
         self.snapshot = None
         self.loads.state[:] = state["loads_state"]
         for name in SWITCH_FIELDS:
