@@ -384,4 +384,13 @@ def test_flexible_spot_checks_are_drawn_as_their_own_markers(tmp_path):
     (spot,) = [line for line in ax.get_lines() if line.get_marker() == "*"]
     assert spot.get_linestyle() == "None"
     assert list(zip(spot.get_xdata(), spot.get_ydata())) == [(30.0, 21.5), (60.0, 48.25)]
-    assert "20 elements, lateral damping 0.2, com_relative frame, default step" in spot.get_label()
+    assert "20 elements, lateral damping 0.2, centre-of-mass frame, 20 s step" in spot.get_label()
+    # keys the sweep left at their defaults are named as the case resolves them (the frame has been
+    # the default since issue 23: a label that assumed "inertial" for an unset key named the wrong one)
+    record = json.loads((d / "sweep.json").read_text())
+    record["set"] = [item for item in record["set"] if not item.startswith("simulation.flex_")]
+    (d / "sweep.json").write_text(json.dumps(record))
+    fig, _ = libration_map.libration_map_figure([d])
+    (spot,) = [line for line in fig.axes[0].get_lines() if line.get_marker() == "*"]
+    default = load_case("PER1", record["set"]).simulation
+    assert default.flex_frame == "com_relative" and "centre-of-mass frame, 20 s step" in spot.get_label()

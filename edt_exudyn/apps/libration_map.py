@@ -18,6 +18,7 @@ the sweep's ``tumbled`` column; edt_exudyn/physics/rigid_bar.py).
 """
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 from edt_exudyn.engine.attitude import ATTITUDES
@@ -65,14 +66,34 @@ def _is_flexible(attitude: str) -> bool:
 
 
 def _flexible_settings(sweep_dir) -> str:
-    """The settings every flexible figure names: element count, lateral damping, frame and step."""
-    s = sweep_settings(sweep_dir)
-    step = float(s.get("simulation.flex_step_s", "0") or 0.0)
-    frame = s.get("simulation.flex_frame", "inertial")
-    elements = s.get("tether.elements", "the case's")
-    damping = s.get("tether.lateral_damping_ratio", "the case's")
+    """The settings every flexible figure names: element count, lateral damping, frame and step, as
+    the sweep's case resolves them (its file and ``--set`` overrides: a default is the case's or the
+    schema's, e.g. the centre-of-mass frame since issue 23, not a guess here)."""
+    case = _sweep_case(sweep_dir)
+    if case is None:
+        return "(its case file is gone: settings unknown)"
+    sim, tether = case.simulation, case.tether
+    step = float(sim.flex_step_s or 0.0)
+    if step <= 0.0 and sim.flex_frame == "com_relative":
+        from edt_exudyn.physics.tether.relative_frame import RELATIVE_STEP_S
+        step = RELATIVE_STEP_S
     step_text = f"{step:g} s" if step > 0 else "default"
-    return f"({elements} elements, lateral damping {damping}, {frame} frame, {step_text} step)"
+    frame = "centre-of-mass" if sim.flex_frame == "com_relative" else sim.flex_frame
+    return f"({tether.elements} elements, lateral damping {tether.lateral_damping_ratio:g}, {frame} frame, {step_text} step)"
+
+
+def _sweep_case(sweep_dir):
+    """The sweep's base case with its ``--set`` overrides (sweep.json), None if it cannot be loaded."""
+    from edt_exudyn.engine.case import load_case
+    from edt_exudyn.engine.outputs import read_sweep_record
+    from edt_exudyn.errors import CaseError
+    record = read_sweep_record(Path(sweep_dir) / "sweep.json")
+    source = record.get("case_file")
+    source = source if source and Path(source).exists() else record["case"]
+    try:
+        return load_case(source, list(record["set"]))
+    except (CaseError, OSError):
+        return None
 
 
 def is_libration_map(sweep_dirs) -> bool:
@@ -183,7 +204,7 @@ def libration_map_figure(sweep_dirs):
             if days is None and not t:
                 ax.axvline(inc, color=color, lw=0.6, ls=":")
         if librates(attitude) and not spot:
-            names.append(label.replace(", ", "\n", 1))
+            names.append(textwrap.fill(label, 30))     # a long label would squeeze the panels sideways
             fractions.append(n_tumbled / len(rows) if rows else 0.0)
             colors.append(color)
     ax.set_yscale("log")
