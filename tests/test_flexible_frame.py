@@ -104,3 +104,36 @@ def test_a_centre_of_mass_off_the_frame_origin_is_stopped_and_named():
 def test_the_frame_key_is_checked():
     with pytest.raises(CaseError, match="flex_frame"):
         load_case("EM1-tape", ["simulation.flex_frame=rotating"])
+
+
+@pytest.mark.parametrize("attitude", ["ancf", "lumped_mass"])
+def test_the_energy_of_a_librating_tether_without_dissipation_is_conserved_in_the_frame(monkeypatch, attitude):
+    """Central gravity only, no Lorentz force, no drag, no material or lateral damping, a circular orbit and
+    10 deg of in-plane libration, one orbit in the frame at its 20 s step: the whole system's energy
+    (kinetic + Newton's potential -mu m / r at the load points + elastic) is a constant of the motion. The
+    libration trades ~0.6 I n^2 between the internal and the orbital energy; the total stays within
+    0.01 I n^2 (measured 2.3e-4 for ANCF, 1e-5 inertially at 0.5 s). The frame's inertial load on ANCF's
+    slope coordinates must be the consistent one (interpolation^T m): lumped on the positions alone, the
+    run rang up to 11,000 I n^2 within 600 s and stopped on the energy guard."""
+    import edt_exudyn.engine.flexible_driver as D
+    rows = []
+    original = D.internal_energy_ratio
+
+    def spy(x, v, mass, tension_N, element_length_m, axial_stiffness_N, mean_motion):
+        mu = 3.986004418e14
+        energy = (0.5 * float(mass @ np.einsum("ij,ij->i", v, v)) - mu * float(np.sum(mass / np.linalg.norm(x, axis=1)))
+                  + 0.5 * element_length_m / axial_stiffness_N * float(np.sum(np.square(tension_N))))
+        offset = x - (mass / mass.sum()) @ x
+        i_n2 = float(mass @ np.einsum("ij,ij->i", offset, offset)) * mean_motion ** 2
+        rows.append((original(x, v, mass, tension_N, element_length_m, axial_stiffness_N, mean_motion), energy, i_n2))
+        return rows[-1][0]
+    monkeypatch.setattr(D, "internal_energy_ratio", spy)
+    res = run_case("EM1-tape", {"tether.attitude": attitude, "simulation.flex_frame": "com_relative",
+                                "simulation.duration_days": 6000.0 / 86400, "simulation.output_step_s": 600.0,
+                                "perturbations.gravity": "kepler", "perturbations.lorentz": False,
+                                "environment.enabled": False, "orbit.eccentricity": 0.0,
+                                "tether.libration_inplane_deg": 10.0, "tether.damping_ratio": 0.0})
+    assert res.summary["success"], res.summary["stop_reason"]
+    ratio, energy, i_n2 = (np.array([r[k] for r in rows]) for k in range(3))
+    assert ratio.size == 11 and np.ptp(ratio) > 0.4              # the libration really trades energy
+    assert np.max(np.abs(energy - energy[0])) < 0.01 * i_n2[0]

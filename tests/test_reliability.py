@@ -471,21 +471,28 @@ def test_flexible_energy_bound_stops_and_keeps_the_rows_before(monkeypatch):
     assert s["simulated_days"] * 86400.0 == pytest.approx(res["t_s"][-1])
 
 
-@pytest.mark.parametrize("frame, share", [("inertial", 0.02), ("com_relative", 0.6)])
-def test_flexible_energy_bound_does_not_trip_a_normal_run(monkeypatch, frame, share):
-    # ANCF over 2.7 h, inertially at 0.5 s and in the centre-of-mass frame (the default) at 20 s;
-    # the reference is the rigid-body bound: relative kinetic energy 1/2 I n^2 at the start
-    # (turning with the orbit), far below ENERGY_BOUND. Inertially it stays below 1 I n^2; in the
-    # frame it reached 24.3 I n^2 (the merged main's clean-clone CI of 2026-12-24: EM1-tape's current
-    # switched on at once, no lateral damping, ANCF's 20 Newton iterations a step there), not yet
-    # explained: the bound there is what it measured with a margin, below the guard's 50
+def test_flexible_energy_bound_does_not_trip_a_normal_run(monkeypatch):
+    # ANCF over 2.7 h of EM1-tape (current on at once, no lateral damping), inertially at 0.5 s and in the
+    # centre-of-mass frame (the default) at 20 s. Inertially the reference is the rigid-body bound:
+    # relative kinetic energy 1/2 I n^2 at the start (turning with the orbit), and below 1 I n^2 after,
+    # far below ENERGY_BOUND. The frame's reference is the inertial run itself, row by row: the same
+    # physics in another formulation (exudyn's own coordinates and C++ gravity, spectral radius 1, a
+    # step 40 times shorter). Measured: 0.727 against 0.735 at most, rows within 0.02 I n^2 (the
+    # frame's 20 s step damps the string modes a little); the bound, 0.1, catches a ring-up (the
+    # 24.3 I n^2 the clean-clone CI once saw here, not reproduced: docs/flexible-convergence.md)
     import edt_exudyn.engine.flexible_driver as D
-    seen = _energy_spy(monkeypatch)
-    res = edt.run_case("EM1-tape", {"tether.attitude": "ancf", "simulation.duration_days": 9600.0 / 86400,
-                                    "simulation.output_step_s": 600.0, "simulation.flex_frame": frame})
-    assert res.summary["success"], res.summary["stop_reason"]
-    assert seen[0] == pytest.approx(0.5, rel=1e-3)          # 1/2 I n^2: rigid rotation with the orbit
-    assert max(seen) < share * D.ENERGY_BOUND
+    seen, rows = _energy_spy(monkeypatch), {}
+    for frame in ("inertial", "com_relative"):
+        del seen[:]
+        res = edt.run_case("EM1-tape", {"tether.attitude": "ancf", "simulation.duration_days": 9600.0 / 86400,
+                                        "simulation.output_step_s": 600.0, "simulation.flex_frame": frame})
+        assert res.summary["success"], (frame, res.summary["stop_reason"])
+        assert seen[0] == pytest.approx(0.5, rel=1e-3)          # 1/2 I n^2: rigid rotation with the orbit
+        rows[frame] = np.array(seen)
+    inertial, relative = rows["inertial"], rows["com_relative"]
+    assert inertial.max() < 0.02 * D.ENERGY_BOUND
+    assert relative.shape == inertial.shape == (17,)
+    assert np.max(np.abs(relative - inertial)) < 0.1
 
 
 # ---- OML solve failure ----------------------------------------------------------------------------
