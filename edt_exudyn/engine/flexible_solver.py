@@ -240,6 +240,15 @@ def stable_step_s(model, solver):
     return STEP_SAFETY * STABILITY_LIMIT[solver] * (np.sqrt(1.0 + zeta**2) - zeta) / omega
 
 
+def _rows_decide_the_grid(solver, handles):
+    """True where exudyn's time grid must not depend on where a SolveSteps call ends: generalized-alpha on
+    ANCF in the centre-of-mass frame, whose steps fail now and then (Newton gives up after 25 iterations,
+    ~1 step in 10 on EM1-tape with the current on at once) and are taken again shorter, so that the grid
+    after a failure followed the run driver's wall-time chunks: two runs of one case differed by 9 mm of
+    centre of mass after 1200 s (docs/flexible-convergence.md). There every call spans whole output steps."""
+    return solver == "generalized_alpha" and handles.frame is not None and handles.model.discretisation == "ancf"
+
+
 def newton_tolerance_of(model):
     """Newton's relative tolerance for ``model``: exudyn's 1e-8, for ANCF at least
     ANCF_TOLERANCE_PER_ELEMENT times the element count (1.5e-8 at 20, 3e-8 at 40; its comment)."""
@@ -423,6 +432,8 @@ class TetherStepper(Stepper):
         self.done = 0                # steps taken into the output step after sample k
         self.budget = (1, 1, self.per_output)
         self.shrink = 0.0            # one output step may take minutes: cut a slow chunk at once
+        if _rows_decide_the_grid(solver, handles):
+            self.budget = (self.per_output,) * 3     # every SolveSteps call ends at an output row
         self.checks = []
         self.stop_reason, self.stop_detail = "duration", None
         self.first_checked = False
