@@ -137,3 +137,21 @@ def test_the_energy_of_a_librating_tether_without_dissipation_is_conserved_in_th
     ratio, energy, i_n2 = (np.array([r[k] for r in rows]) for k in range(3))
     assert ratio.size == 11 and np.ptp(ratio) > 0.4              # the libration really trades energy
     assert np.max(np.abs(energy - energy[0])) < 0.01 * i_n2[0]
+
+
+def test_an_ancf_run_in_the_frame_does_not_depend_on_its_wall_time_chunks(monkeypatch):
+    """A run is a function of its case: EM1-tape's 10 ANCF elements in the frame (current on at once, where
+    ~1 generalized-alpha step in 10 fails and is taken again shorter), 1200 s, once with the run driver's
+    chunks as fast as it likes and once with one step per chunk: the same rows, bit for bit (the chunks
+    had moved exudyn's time grid: 1.7 mm and 12 mm of centre of mass apart after 1200 s)."""
+    import edt_exudyn.engine.run_driver as RD
+    case = load_case("EM1-tape", ["tether.attitude=ancf", RELATIVE, "simulation.duration_days=0.0138889",
+                                  "simulation.output_step_s=600"])
+    runs = []
+    for chunk_wall_s in (RD.CHUNK_WALL_S, 0.0):
+        monkeypatch.setattr(RD, "CHUNK_WALL_S", chunk_wall_s)
+        traj = run_flexible(build_context(case), initial_state(case))
+        assert traj.success, traj.message
+        runs.append(traj.run)
+    np.testing.assert_array_equal(runs[0].positions_m, runs[1].positions_m)
+    np.testing.assert_array_equal(runs[0].cm_position_m, runs[1].cm_position_m)
