@@ -227,12 +227,16 @@ def test_slack_between_the_rows_is_caught_at_its_first_step_and_retaken_on_rk44(
 @pytest.mark.slow
 def test_the_issue_case_runs_to_its_end_against_the_explicit_reference():
     """Issue 23's case: EM1-tape, a 20-element chain, a 1 kg end mass, 0.05 days (main stopped at
-    3660 s on a spurious 4e4 N). Measured: switched at 3600 s, COM within 0.36 m of RK44 from the
-    start, snap 0.1545 against 0.1539 N, mean slack fraction 0.027 both (~4 min of wall)."""
+    3660 s on a spurious 4e4 N). Measured inertially (generalized-alpha at 0.5 s): switched at 3600 s, COM
+    within 0.36 m of RK44 from the start, snap 0.1545 against 0.1539 N, mean slack fraction 0.027 both
+    (~4 min of wall). The reference is RK44 in inertial coordinates, independent of the formulation under
+    test (RK44 in the frame follows it within 1 mm and 0.001 deg here). The default in the frame (20 s)
+    does not meet the 1 m yet: 2.79 m and 5.4 deg of libration, the step's second-order error on this
+    light end mass's fast libration, not the frame's (docs/flexible-convergence.md, "The issue case")."""
     sets = {"tether.attitude": "lumped_mass", "tether.elements": 20, "tether.end_mass_kg": 1.0,
             "simulation.duration_days": 0.05}
     default = run_case("EM1-tape", sets)
-    explicit = run_case("EM1-tape", dict(sets, **{"simulation.flex_solver": "rk44"}))
+    explicit = run_case("EM1-tape", dict(sets, **{"simulation.flex_solver": "rk44", "simulation.flex_frame": "inertial"}))
     assert default.summary["success"], default.summary["stop_reason"]
     assert default.summary["flex_solver_switch"]["to"] == "rk44"
     a, b = default.columns, explicit.columns
