@@ -242,10 +242,9 @@ def stable_step_s(model, solver):
 
 def _rows_decide_the_grid(solver, handles):
     """True where exudyn's time grid must not depend on where a SolveSteps call ends: generalized-alpha on
-    ANCF in the centre-of-mass frame, whose steps fail now and then (Newton gives up after 25 iterations,
-    ~1 step in 10 on EM1-tape with the current on at once) and are taken again shorter, so that the grid
-    after a failure followed the run driver's wall-time chunks: two runs of one case differed by 9 mm of
-    centre of mass after 1200 s (docs/flexible-convergence.md). There every call spans whole output steps."""
+    ANCF in the centre-of-mass frame, whose steps fail now and then (Newton gives up) and are taken again
+    shorter, so that the grid after a failure followed the run driver's wall-time chunks and two runs of one
+    case differed (docs/flexible-convergence.md). There every call spans whole output steps."""
     return solver == "generalized_alpha" and handles.frame is not None and handles.model.discretisation == "ancf"
 
 
