@@ -5,7 +5,8 @@ References: the package's compiled point-mass propagator (the ALV run, DOP853 at
 centre of mass of a short, stiff tether; Newton's third law (the relative loads sum to zero, so
 sum m_i x_i stays at the frame's origin); Newton's gravity summed point by point for the relative
 loads; the inertial formulation (exudyn's own coordinates, generalized-alpha at 0.5 s) for the
-relative one on a short span.
+relative one on a short span; the conservation of energy without dissipative loads; and that a run is a
+function of its case (not of the wall-time chunks it was cut into).
 """
 import numpy as np
 import pytest
