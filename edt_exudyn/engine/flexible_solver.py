@@ -244,7 +244,11 @@ def _rows_decide_the_grid(solver, handles):
     """True where exudyn's time grid must not depend on where a SolveSteps call ends: generalized-alpha on
     ANCF in the centre-of-mass frame, whose steps fail now and then (Newton gives up) and are taken again
     shorter, so that the grid after a failure followed the run driver's wall-time chunks and two runs of one
-    case differed (docs/flexible-convergence.md). There every call spans whole output steps."""
+    case differed (docs/flexible-convergence.md). There every call spans whole output steps, and a shortened
+    step lengthens again after any converged steps: exudyn's default asks for steps converged within 7
+    iterations, which ANCF there rarely takes (10-20), so that a step once halved stayed short to the end of
+    the call (the chunks had hidden it: each call starts at the full step); left short, EM1-tape's 10-element
+    ANCF ran at 0.3 s steps and rang up to 70 I n^2 within 2.7 h."""
     return solver == "generalized_alpha" and handles.frame is not None and handles.model.discretisation == "ancf"
 
 
@@ -433,6 +437,8 @@ class TetherStepper(Stepper):
         self.shrink = 0.0            # one output step may take minutes: cut a slow chunk at once
         if _rows_decide_the_grid(solver, handles):
             self.budget = (self.per_output,) * 3     # every SolveSteps call ends at an output row
+            ti = self.settings.timeIntegration       # a shortened step may lengthen again (the function's doc)
+            ti.adaptiveStepRecoveryIterations = ti.newton.maxIterations
         self.checks = []
         self.stop_reason, self.stop_detail = "duration", None
         self.first_checked = False
