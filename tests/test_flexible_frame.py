@@ -5,7 +5,8 @@ References: the package's compiled point-mass propagator (the ALV run, DOP853 at
 centre of mass of a short, stiff tether; Newton's third law (the relative loads sum to zero, so
 sum m_i x_i stays at the frame's origin); Newton's gravity summed point by point for the relative
 loads; the inertial formulation (exudyn's own coordinates, generalized-alpha at 0.5 s) for the
-relative one on a short span.
+relative one on a short span; the conservation of energy without dissipative loads; and that a run is a
+function of its case (not of the wall-time chunks it was cut into).
 """
 import numpy as np
 import pytest
@@ -104,3 +105,54 @@ def test_a_centre_of_mass_off_the_frame_origin_is_stopped_and_named():
 def test_the_frame_key_is_checked():
     with pytest.raises(CaseError, match="flex_frame"):
         load_case("EM1-tape", ["simulation.flex_frame=rotating"])
+
+
+@pytest.mark.parametrize("attitude", ["ancf", "lumped_mass"])
+def test_the_energy_of_a_librating_tether_without_dissipation_is_conserved_in_the_frame(monkeypatch, attitude):
+    """Central gravity only, no Lorentz force, no drag, no material or lateral damping, a circular orbit and
+    10 deg of in-plane libration, one orbit in the frame at its 20 s step: the whole system's energy
+    (kinetic + Newton's potential -mu m / r at the load points + elastic) is a constant of the motion. The
+    libration trades ~0.6 I n^2 between the internal and the orbital energy; the total stays within
+    0.01 I n^2 (measured 2.3e-4 for ANCF, 1e-5 inertially at 0.5 s). The frame's inertial load on ANCF's
+    slope coordinates must be the consistent one (interpolation^T m): lumped on the positions alone, the
+    run rang up to 11,000 I n^2 within 600 s and stopped on the energy guard."""
+    import edt_exudyn.engine.flexible_driver as D
+    rows = []
+    original = D.internal_energy_ratio
+
+    def spy(x, v, mass, tension_N, element_length_m, axial_stiffness_N, mean_motion):
+        mu = 3.986004418e14
+        energy = (0.5 * float(mass @ np.einsum("ij,ij->i", v, v)) - mu * float(np.sum(mass / np.linalg.norm(x, axis=1)))
+                  + 0.5 * element_length_m / axial_stiffness_N * float(np.sum(np.square(tension_N))))
+        offset = x - (mass / mass.sum()) @ x
+        i_n2 = float(mass @ np.einsum("ij,ij->i", offset, offset)) * mean_motion ** 2
+        rows.append((original(x, v, mass, tension_N, element_length_m, axial_stiffness_N, mean_motion), energy, i_n2))
+        return rows[-1][0]
+    monkeypatch.setattr(D, "internal_energy_ratio", spy)
+    res = run_case("EM1-tape", {"tether.attitude": attitude, "simulation.flex_frame": "com_relative",
+                                "simulation.duration_days": 6000.0 / 86400, "simulation.output_step_s": 600.0,
+                                "perturbations.gravity": "kepler", "perturbations.lorentz": False,
+                                "environment.enabled": False, "orbit.eccentricity": 0.0,
+                                "tether.libration_inplane_deg": 10.0, "tether.damping_ratio": 0.0})
+    assert res.summary["success"], res.summary["stop_reason"]
+    ratio, energy, i_n2 = (np.array([r[k] for r in rows]) for k in range(3))
+    assert ratio.size == 11 and np.ptp(ratio) > 0.4              # the libration really trades energy
+    assert np.max(np.abs(energy - energy[0])) < 0.01 * i_n2[0]
+
+
+def test_an_ancf_run_in_the_frame_does_not_depend_on_its_wall_time_chunks(monkeypatch):
+    """A run is a function of its case: EM1-tape's 10 ANCF elements in the frame (current on at once, where
+    ~1 generalized-alpha step in 10 fails and is taken again shorter), 1200 s, once with the run driver's
+    chunks as fast as it likes and once with one step per chunk: the same rows, bit for bit (the chunks
+    had moved exudyn's time grid: 1.7 mm and 12 mm of centre of mass apart after 1200 s)."""
+    import edt_exudyn.engine.run_driver as RD
+    case = load_case("EM1-tape", ["tether.attitude=ancf", RELATIVE, "simulation.duration_days=0.0138889",
+                                  "simulation.output_step_s=600"])
+    runs = []
+    for chunk_wall_s in (RD.CHUNK_WALL_S, 0.0):
+        monkeypatch.setattr(RD, "CHUNK_WALL_S", chunk_wall_s)
+        traj = run_flexible(build_context(case), initial_state(case))
+        assert traj.success, traj.message
+        runs.append(traj.run)
+    np.testing.assert_array_equal(runs[0].positions_m, runs[1].positions_m)
+    np.testing.assert_array_equal(runs[0].cm_position_m, runs[1].cm_position_m)
