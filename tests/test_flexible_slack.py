@@ -294,3 +294,18 @@ def test_the_issue_case_runs_to_its_end_against_the_explicit_reference():
     assert com.max() < 1.0
     assert np.max(a["tension_max_N"]) == pytest.approx(np.max(b["tension_max_N"]), rel=0.2)
     assert abs(np.mean(a["slack_fraction"]) - np.mean(b["slack_fraction"])) < 0.05
+
+
+def test_a_shorter_step_asked_for_in_the_frame_still_switches_to_rk44_on_slack(runs):
+    """A frame step below its 20 s default (here 4 s, what the 1 kg end-mass case needs for its fast
+    libration) keeps the slack solver: before, only steps up to the inertial 0.5 s did, so the run
+    went on through the slack on generalized-alpha. Reference: inertial RK44 from the start (runs)."""
+    _, explicit = runs
+    shorter = run_case("EM1-tape", dict(SNAP, **{"simulation.flex_step_s": 4.0}))
+    assert shorter.summary["success"], shorter.summary["stop_reason"]
+    switch = shorter.summary["flex_solver_switch"]
+    assert switch is not None and switch["from"] == "generalized_alpha" and switch["to"] == "rk44"
+    a, b = shorter.columns, explicit.columns
+    com = np.linalg.norm(np.c_[a["x_m"] - b["x_m"], a["y_m"] - b["y_m"], a["z_m"] - b["z_m"]], axis=1)
+    assert com.max() < 1.0
+    assert abs(np.mean(a["slack_fraction"]) - np.mean(b["slack_fraction"])) < 0.05

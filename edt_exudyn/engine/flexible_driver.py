@@ -63,7 +63,7 @@ from edt_exudyn.physics.tether.columns import flexible_columns, node_arrays
 from edt_exudyn.physics.tether.consistency import ComConsistency, LoadResultant
 from edt_exudyn.physics.tether.control import LibrationSwitch, amplitude_of_energy_deg
 from edt_exudyn.physics.tether.model import build_case_system
-from edt_exudyn.physics.tether.relative_frame import check_frame
+from edt_exudyn.physics.tether.relative_frame import RELATIVE_STEP_S, check_frame
 from edt_exudyn.physics.tether.thermal_elements import element_temperatures, rest_lengths
 from edt_exudyn.engine.flexible_solver import IMPLICIT_STEP_S, TetherStepper
 
@@ -180,11 +180,12 @@ def _solve_options(sim, solver, step_s, duration_s, output_step_s, options):
     return duration_s, duration_s / math.ceil(duration_s / output_step_s - 1e-9), options
 
 
-def _slack_solver(options):
-    """SLACK_SOLVER for a run at generalized-alpha's default step or below; None (no switch) for a
+def _slack_solver(options, frame):
+    """SLACK_SOLVER for a run at generalized-alpha's default step or below (its formulation's: the
+    centre-of-mass frame's RELATIVE_STEP_S, the inertial IMPLICIT_STEP_S); None (no switch) for a
     longer step asked for: its rows before the slack would be garbage, so its stops stand."""
-    step_s = options["step_s"]
-    return SLACK_SOLVER if step_s is None or step_s <= IMPLICIT_STEP_S else None
+    step_s, default_s = options["step_s"], IMPLICIT_STEP_S if frame is None else RELATIVE_STEP_S
+    return SLACK_SOLVER if step_s is None or step_s <= default_s else None
 
 
 class FlexibleStepper(TetherStepper):
@@ -229,7 +230,7 @@ class FlexibleStepper(TetherStepper):
         hooks = ((switch,) if switch.enabled else ()) + ((resultant,) if resultant is not None else ())
         hooks += (self.thermal,) if self.thermal is not None else ()
         super().__init__(mbs, handles, duration_s, self.dt, step_hooks=hooks,
-                         resume=solver_resume, stop_on_error=True, slack_solver=_slack_solver(options), **options)
+                         resume=solver_resume, stop_on_error=True, slack_solver=_slack_solver(options, handles.frame), **options)
         self.com_check = (ComConsistency(blocks, self.model, loads, tolerance_m, resultant=resultant)
                           if tolerance_m > 0 else None)
         expansion = rest_lengths(case, self) if self.thermal is not None else None
