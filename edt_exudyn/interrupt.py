@@ -36,7 +36,18 @@ class StopRequest:
 _active: list[StopRequest] = []
 
 
+# Python called back from C through ctypes drops any exception it raises ("Exception ignored on
+# calling ctypes callback function"): llvmlite's, inside numba's compile, and the compile then fails
+# ("no compiled object yet"), a traceback from exudyn's load user function instead of the interrupt
+CTYPES_CALLBACK_PACKAGES = ("llvmlite",)
+
+
 def _in_finalizer(frame) -> bool:
+    """Whether the signal landed where a raised exception is printed as ignored and dropped: an
+    object's ``__del__``, or a ctypes callback of CTYPES_CALLBACK_PACKAGES (the innermost frame's file)."""
+    code = frame.f_code if frame is not None else None
+    if code is not None and any(f"{os.sep}{name}{os.sep}" in code.co_filename for name in CTYPES_CALLBACK_PACKAGES):
+        return True
     while frame is not None:
         if frame.f_code.co_name == "__del__":
             return True
@@ -46,9 +57,9 @@ def _in_finalizer(frame) -> bool:
 
 def raise_interrupt(signum, frame):
     """Raise KeyboardInterrupt(signal name) where the signal landed (a handler's body). Inside a
-    finalizer (a ``__del__``, e.g. a progress bar's) Python would print the exception as ignored,
-    with its traceback, and drop it; the same signal is then sent again 20 ms later, to land
-    outside it."""
+    finalizer (a ``__del__``, e.g. a progress bar's) or a ctypes callback (llvmlite's, while numba
+    compiles) Python would print the exception as ignored, with its traceback, and drop it; the same
+    signal is then sent again 20 ms later, to land outside it."""
     if _in_finalizer(frame):
         again = threading.Timer(0.02, os.kill, (os.getpid(), signum))
         again.daemon = True

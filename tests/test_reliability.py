@@ -634,3 +634,27 @@ def test_a_signal_inside_a_finalizer_is_sent_again_outside_it():
     assert caught == [signal.SIGTERM]
     with pytest.raises(KeyboardInterrupt, match="SIGTERM"):
         interrupt.raise_interrupt(signal.SIGTERM, sys._getframe())          # outside a finalizer: at once
+
+
+def test_a_signal_inside_a_ctypes_callback_of_llvmlite_is_sent_again_outside_it(tmp_path):
+    """llvmlite calls Python back from C through ctypes while numba compiles; an exception raised
+    there is printed as ignored and dropped, and the compile then fails ("no compiled object yet":
+    a SIGTERM during the first run's compile ended in exudyn's traceback from the load user function).
+    A signal landing in such a frame is sent again a moment later, as from a finalizer. The frame
+    here is a function compiled under a file name inside an llvmlite folder, as the real callback's."""
+    from edt_exudyn import interrupt
+    fake = str(tmp_path / "llvmlite" / "binding" / "executionengine.py")
+    namespace = {"interrupt": interrupt, "signal": signal, "sys": sys}
+    exec(compile("def callback():\n    interrupt.raise_interrupt(signal.SIGTERM, sys._getframe())\n", fake, "exec"),
+         namespace)
+    assert os.sep + "llvmlite" + os.sep in namespace["callback"].__code__.co_filename
+    caught = []
+    old = signal.signal(signal.SIGTERM, lambda signum, frame: caught.append(signum))
+    try:
+        namespace["callback"]()           # no KeyboardInterrupt raised inside it
+        deadline = time.monotonic() + 5.0
+        while not caught and time.monotonic() < deadline:
+            time.sleep(0.005)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert caught == [signal.SIGTERM]

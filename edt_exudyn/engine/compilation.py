@@ -187,7 +187,11 @@ def compile_for_run(case, stream=None, write=None) -> float:
                 _record_start_row(short)    # environment, electrical and output kernels, beside the helper
                 _wait(helper)
                 helper = None
-            run_case(short)                 # the rest, with the loop loaded from the cache
+            compiled = run_case(short)      # the rest, with the loop loaded from the cache
+            if compiled.summary.get("status") == "interrupted":
+                # a signal that landed in a load user function is a flag the short run ended on (the
+                # flexible loads catch it inside exudyn's step): the command stops, as from anywhere else
+                raise KeyboardInterrupt()
         finally:
             if helper is not None and helper.poll() is None:
                 helper.kill()
