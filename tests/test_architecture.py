@@ -393,8 +393,8 @@ def test_shipped_cases_come_from_the_package_not_the_working_directory(tmp_path)
 def test_shipped_dop853_tableau_is_the_published_one():
     # Reference: scipy's copy of the Dormand-Prince 8(5,3) coefficients
     from scipy.integrate._ivp import dop853_coefficients as d
-    from edt_exudyn.engine.propagator import _dop853_tableau
-    for ours, ref in zip(_dop853_tableau(), (d.A, d.B, d.C, d.E3, d.E5, d.D)):
+    from edt_exudyn.physics.kernels.dop853_arc import dop853_tableau
+    for ours, ref in zip(dop853_tableau(), (d.A, d.B, d.C, d.E3, d.E5, d.D)):
         np.testing.assert_array_equal(ours, ref)
 
 

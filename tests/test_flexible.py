@@ -212,7 +212,7 @@ def test_ctrl_c_ends_the_run_cleanly_with_what_was_computed(em1, monkeypatch):
 
     def call(self, t, q, q_t, theta, same_step=False):
         calls[0] += 1
-        if calls[0] == 300:
+        if calls[0] == 100:        # mid-run: ~5 load calls a step, 44 steps of 20 s
             os.kill(os.getpid(), signal.SIGINT)
         return original(self, t, q, q_t, theta, same_step)
     monkeypatch.setattr(FlexibleLoads, "generalized", call)

@@ -93,6 +93,36 @@ def test_reference_orbit_agrees_with_the_point_mass_run():
     assert np.linalg.norm(guard.reference[:3] - state[-1, :3]) < 1e-2
 
 
+def test_the_guards_compiled_arc_agrees_with_scipys_adaptive_dop853():
+    """physics/kernels/dop853_arc.gravity_force_arc (fixed 10 s substeps) against scipy's solve_ivp
+    (adaptive DOP853, rtol 1e-13, steps stopped at every knot) on EM1-tape's 4 x 4 harmonics, over one
+    orbit, under a force of 0.1 N on 1,000 kg that switches, ramps and reverses at knots 17-400 s apart.
+    The bound is the guard's need (its old scipy reference: < 1 mm per orbit), not the arc's error."""
+    from edt_exudyn.physics.kernels.dop853_arc import dop853_tableau, gravity_force_arc
+    from edt_exudyn.physics.kernels.gravity_sh import gravity_accel_eci
+    from edt_exudyn.physics.kernels.layout import BLK_FORCE, FORCE_GMST0, FORCE_OMEGA
+    case = load_case("EM1-tape")
+    blocks = build_context(case).blocks
+    gravity = np.ascontiguousarray(blocks[BLK_GRAVITY], dtype=float)
+    theta0, omega = float(blocks[BLK_FORCE][FORCE_GMST0]), float(blocks[BLK_FORCE][FORCE_OMEGA])
+    rng = np.random.default_rng(23)
+    times = np.cumsum(np.r_[0.0, rng.choice([17.0, 43.0, 400.0], size=30)])
+    forces = rng.normal(scale=0.1, size=(times.size, 3)) * (rng.random((times.size, 1)) < 0.7)
+    mass, y0 = 1000.0, initial_state(case)
+
+    def rhs(t, y):
+        f = np.array([np.interp(t, times, forces[:, i]) for i in range(3)])
+        return np.r_[y[3:], gravity_accel_eci(y[:3], theta0 + omega * t, gravity) + f / mass]
+    y = np.array(y0, dtype=float)
+    for a, b in zip(times[:-1], times[1:]):      # scipy across the kinks: a solve per knot interval
+        y = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-13, atol=1e-7).y[:, -1]
+    tableau = dop853_tableau()
+    compiled = gravity_force_arc(times, forces, np.array(y0, dtype=float), 1.0 / mass, C.KNOT_MAX_STEP_S,
+                                 theta0, omega, gravity, tableau.A, tableau.B, tableau.C)
+    assert np.linalg.norm(compiled[:3] - y[:3]) < 1e-3
+    assert np.linalg.norm(compiled[3:] - y[3:]) < 1e-6
+
+
 def test_a_short_chain_follows_the_point_mass_orbit_within_generalized_alphas_own_error():
     """A correct flexible run (5-element chain, full loads, its loads' resultant kept at the steps)
     departs from the guard's orbit by generalized-alpha's own orbit error at 0.5 s (~0.17 m per
@@ -197,11 +227,14 @@ def test_the_tolerance_key_is_checked():
 
 
 def test_a_step_far_too_long_is_stopped_by_the_guard():
-    """Generalized-alpha at 60 s on the chain (the issue's example of a run reported as success
-    with garbage): the centre of mass leaves its orbit and the guard names it."""
-    traj = _flexible("lumped_mass", 10, 3600.0, ["simulation.flex_step_s=60"])
+    """Generalized-alpha at 600 s on the chain in the centre-of-mass frame (a run that would be reported
+    as success with garbage): the centre of mass leaves its orbit and the guard names it. (At 60 s,
+    once stopped by the tether's length on one Jacobian a step, full Newton keeps the chain within
+    the guard's bound: 3.8 m over an hour, a third of it.)"""
+    traj = _flexible("lumped_mass", 10, 3600.0, ["simulation.flex_step_s=600", "simulation.output_step_s=600"])
     assert not traj.success
-    assert traj.status == STATUS_INCONSISTENT or "physical bounds" in traj.message, traj.message
+    assert traj.status == STATUS_INCONSISTENT, traj.message
+    assert "departed from its point-mass orbit" in traj.message
 
 
 def test_twenty_ancf_elements_at_the_old_damping_follow_the_reference_at_the_scaled_tolerance(chain40):

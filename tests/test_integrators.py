@@ -17,7 +17,8 @@ from edt_exudyn.engine.forces import compose
 from edt_exudyn.physics.kernels import integrators as KI
 from edt_exudyn.physics.kernels.loops import loops_for
 from edt_exudyn.physics.kernels.rhs import derivative
-from edt_exudyn.engine.propagator import INTEGRATORS, _dop853_tableau, propagate
+from edt_exudyn.engine.propagator import INTEGRATORS, propagate
+from edt_exudyn.physics.kernels.dop853_arc import dop853_tableau
 from edt_exudyn.engine.simulation import initial_state
 
 ORBIT_S = 5800.0
@@ -51,7 +52,7 @@ def _fixed(method, blocks, y0, h):
         return res[2]
     if method == "dop853":
         # every step accepted (huge tolerances), each call one step of h
-        tab = _dop853_tableau()
+        tab = dop853_tableau()
         t, y = 0.0, y0.copy()
         for k in range(int(round(ORBIT_S / h))):
             res = LOOPS.integrators.dop853(t, y, h, (k + 1) * h, 1e300, 1e300, NO_OUTPUT, out_y, 1, -math.inf, 10**7, blocks, tab)

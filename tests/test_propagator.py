@@ -9,7 +9,7 @@ from scipy.optimize import brentq
 
 import edt_exudyn as edt
 from edt_exudyn import constants as C
-from edt_exudyn.engine.propagator import _dop853_tableau
+from edt_exudyn.physics.kernels.dop853_arc import dop853_tableau
 
 MU = C.MU_EARTH_M3_S2
 
@@ -28,7 +28,7 @@ def kepler_position(a, e, inc, t):
 
 def test_tableau_order_conditions():
     # Reference: Butcher's consistency conditions, sum(b) = 1 and the row sums of A equal c
-    A, B, Cc, E3, E5, D = _dop853_tableau()
+    A, B, Cc, E3, E5, D = dop853_tableau()
     assert abs(B.sum() - 1.0) < 1e-14
     np.testing.assert_allclose(A[:12, :12].sum(axis=1), Cc[:12], atol=1e-13)
     # the error estimators vanish on a constant derivative (sum of weights zero)

@@ -714,11 +714,11 @@ def bench_first_run(repeat, quick):
                + f" (exit {rc2})")
     script = ("import time; t0 = time.perf_counter()\n"
               "from edt_exudyn.engine.case import load_case\nfrom edt_exudyn.engine.forces import compose\n"
-              "from edt_exudyn.physics.kernels import integrators\nfrom edt_exudyn.engine.propagator import _dop853_tableau\n"
+              "from edt_exudyn.physics.kernels import integrators\nfrom edt_exudyn.physics.kernels.dop853_arc import dop853_tableau\n"
               "import numba, numpy as np\n"
               "b = compose(load_case('PER1'))\nt1 = time.perf_counter()\n"
               "args = (0.0, np.zeros(6), 1.0, 0.0, 1e-8, 1e-3, np.zeros(2), np.zeros((2, 6)), 1, -np.inf, 16, b, "
-              "_dop853_tableau())\n"
+              "dop853_tableau())\n"
               "integrators.dop853.compile(tuple(numba.typeof(a) for a in args))\n"
               "print(time.perf_counter() - t1)\n")
     with tempfile.TemporaryDirectory() as d:

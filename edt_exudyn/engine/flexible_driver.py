@@ -149,7 +149,7 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
     inertial state, ``progress(t_s)`` after every chunk of steps. solver, step_s, duration_s,
     output_step_s override the case's simulation.flex_solver, flex_step_s, duration_days and
     output_step_s (benchmarks); solver_options go to solve.TetherStepper (spectral_radius,
-    modified_newton). Below ``ctx.floor_m`` (the surface or the environment tables' floor) the run
+    newton_jacobian, newton_tolerance). Below ``ctx.floor_m`` (the surface or the environment tables' floor) the run
     stops as an impact.
 
     ``on_rows(t_rows, y_rows, columns)`` takes the rows in chunks as they are computed (the

@@ -8,13 +8,14 @@ default step of 0.5 s keeps the centre-of-mass orbit error near a metre over two
 (docs/exudyn-notes.md). With it, the tension-only chain is a set of linear springs switched
 on and off by an active set after every step's Newton solve (tension.ActiveSet; any spring user
 function removes exudyn's analytic Jacobian and Newton fails at orbital coordinates).
-By default it computes one Jacobian per step and reuses it over that step's Newton iterations
+In inertial coordinates it computes one Jacobian per step and reuses it over that step's Newton iterations
 (exudyn's modified Newton with ``modifiedNewtonJacUpdatePerStep``; exudyn switches to full Newton
 when the iteration contracts badly). On the 10-element ANCF tether of EM1-tape this needs half the
 Jacobians of full Newton (2066 against 4388 over 2000 steps, 2.2 iterations per step either way)
 and gives the same run: over 1000 s both end 0.26 m (centre of mass), 0.20 m (shape) off the RK44
-reference. The chain needs one iteration per step, so there it changes nothing. exudyn's modified
-Newton proper (``modified_newton``: the Jacobian kept across steps) was measured to go silently
+reference. The inertial chain needs one iteration per step, so there it changes nothing; the chain in the
+centre-of-mass frame takes a Jacobian at every iteration (``newton_jacobian_of``). exudyn's modified
+Newton proper (``newton_jacobian = "kept"``: the Jacobian kept across steps) was measured to go silently
 wrong on the ANCF tether (2 km, 10 elements, 1500 s): at 0.125 s the centre of mass ended 46 m
 off an RK44 reference with every step reported converged, while full Newton stayed within 2 cm,
 and at 0.0625 s modified Newton with relative tolerance 1e-8 or 1e-9 drifted by 24 m to 2 km
@@ -81,6 +82,7 @@ SOLVERS = {
 STABILITY_LIMIT = {"verlet": 2.0, "rk44": 2.0 * np.sqrt(2.0)}
 STEP_SAFETY = 0.8
 IMPLICIT_STEP_S = 0.5
+NEWTON_JACOBIANS = ("iteration", "step", "kept")   # when Newton's Jacobian is renewed (newton_jacobian_of)
 SPECTRAL_RADIUS = 0.6    # generalized-alpha's numerical damping at infinity (exudyn's default: 0.9)
 ANCF_SPECTRAL_RADIUS = 1.0   # ANCF: no numerical damping (module docstring: 0.6 let the orbit drift by km)
 NEWTON_TOLERANCE = 1e-8      # exudyn's relative residual tolerance
@@ -266,7 +268,17 @@ def newton_tolerance_of(model):
     return NEWTON_TOLERANCE
 
 
-def _settings(solver, n_steps, end_time_s, spectral_radius=None, modified_newton=True,
+def newton_jacobian_of(model, frame):
+    """When generalized-alpha's Newton takes a new Jacobian: at every iteration ("iteration", full Newton)
+    for the chain in a centre-of-mass frame, else once a step ("step", reused over its iterations).
+    The chain in the frame at 20 s converges linearly on one Jacobian a step (9.2 iterations, 5.6
+    Jacobians: exudyn refreshes it when the contraction is poor) and quadratically on full Newton (4.3):
+    1.38 times the speed, the same run to 4e-7 m (PER1-flexible, 0.05 days, interleaved; docs/exudyn-notes.md).
+    ANCF in the frame is not changed: full Newton moved its centre of mass by 1.35 m (EM1-tape, 10 elements)."""
+    return "iteration" if frame is not None and model.discretisation != "ancf" else "step"
+
+
+def _settings(solver, n_steps, end_time_s, spectral_radius=None, newton_jacobian="step",
               newton_tolerance=None):
     settings = exu.SimulationSettings()
     ti = settings.timeIntegration
@@ -282,8 +294,10 @@ def _settings(solver, n_steps, end_time_s, spectral_radius=None, modified_newton
     settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     settings.parallel.numberOfThreads = 1
     ti.generalizedAlpha.spectralRadius = SPECTRAL_RADIUS if spectral_radius is None else spectral_radius
-    ti.newton.useModifiedNewton = True
-    ti.newton.modifiedNewtonJacUpdatePerStep = not modified_newton    # module docstring
+    if newton_jacobian not in NEWTON_JACOBIANS:
+        raise ValueError(f"newton_jacobian {newton_jacobian!r}: one of {NEWTON_JACOBIANS}")
+    ti.newton.useModifiedNewton = newton_jacobian != "iteration"
+    ti.newton.modifiedNewtonJacUpdatePerStep = newton_jacobian == "step"    # module docstring
     if newton_tolerance is not None:
         ti.newton.relativeTolerance = newton_tolerance
     return settings
@@ -341,7 +355,7 @@ def simulate(mbs, handles, duration_s, output_step_s, *, callback=None, progress
     progress : callable, optional
         ``progress(t_s)`` after every chunk of steps (run_driver.drive).
     options : the keywords of :class:`TetherStepper` (solver, step_s, stop_on_error,
-        spectral_radius, modified_newton, newton_tolerance, step_hooks, resume).
+        spectral_radius, newton_jacobian, newton_tolerance, step_hooks, resume).
 
     Ctrl-C (SIGINT, SIGTERM, or a KeyboardInterrupt from the callbacks) ends the run within a
     chunk with ``stop_reason`` "interrupted" and the samples computed so far.
@@ -394,8 +408,8 @@ class TetherStepper(Stepper):
     ``stable_step_s`` explicit, 0.5 s generalized-alpha), shortened so that ``output_step_s`` is
     a whole number of steps; ``spectral_radius`` generalized-alpha's at infinity (default 0.6 for the
     chain, ``ANCF_SPECTRAL_RADIUS`` 1.0 for ANCF);
-    ``modified_newton``: a Jacobian at every step (default) or exudyn's modified Newton (module
-    docstring); ``newton_tolerance``: Newton's relative residual tolerance (default
+    ``newton_jacobian``: a Jacobian at every Newton iteration ("iteration"), at every step ("step") or
+    kept across steps ("kept": exudyn's modified Newton, module docstring); default ``newton_jacobian_of``; ``newton_tolerance``: Newton's relative residual tolerance (default
     ``newton_tolerance_of``: exudyn's 1e-8, looser for ANCF from 14 elements on);
     ``step_hooks``: ``hook(mbs, t_s, q, q_t)`` before every step with the nodes' coordinates and
     rates in ``handles.nodes`` order (the libration switch; the bodies' gravity-gradient torques,
@@ -416,7 +430,7 @@ class TetherStepper(Stepper):
     slack_step_stop = True
 
     def __init__(self, mbs, handles, duration_s, output_step_s, *, solver="verlet", step_s=None,
-                 spectral_radius=None, modified_newton=False, newton_tolerance=None, step_hooks=(), resume=None,
+                 spectral_radius=None, newton_jacobian=None, newton_tolerance=None, step_hooks=(), resume=None,
                  stop_on_error=True, slack_solver=None):
         step_s = _checked_step_s(handles.model, solver, duration_s, output_step_s, step_s, handles.frame)
         self.per_output = int(np.ceil(output_step_s / step_s - 1e-9))
@@ -428,16 +442,18 @@ class TetherStepper(Stepper):
                                else SPECTRAL_RADIUS)
         if newton_tolerance is None:
             newton_tolerance = newton_tolerance_of(handles.model)
+        if newton_jacobian is None:
+            newton_jacobian = newton_jacobian_of(handles.model, handles.frame)
         k0 = 0 if resume is None else int(resume["k"])
         self.settings = _settings(solver, *self._span(k0, 0, self.n_out * self.per_output), spectral_radius,
-                                  modified_newton, newton_tolerance)
+                                  newton_jacobian, newton_tolerance)
         self.mbs, self.handles, self.solver, self.stop_on_error = mbs, handles, solver, stop_on_error
         self.step_hooks, self.slack_solver = tuple(step_hooks), slack_solver
         self.solver_switch, self.rollback, self.prior_stats = None, None, None
         self.slack_step_s = None         # the step a slack element stopped (the pre-step hook), None: none
         self.solver_switches = []        # every change of solver, in order (solver_switch: the first)
         # what a switch back to the implicit solver restarts with (_switch_to_implicit)
-        self.implicit_setup = (solver, self.step_s, spectral_radius, modified_newton, newton_tolerance)
+        self.implicit_setup = (solver, self.step_s, spectral_radius, newton_jacobian, newton_tolerance)
         # on the slack solver: steps per grid point (the implicit step; 1 on it), the start of the last
         # step seen slack (s), the hold's doubling count and the last switch back (s) (_taut_long_enough)
         self.grid_steps, self.last_slack_s, self.backoff, self.back_at_s = 1, None, 0, None
@@ -686,13 +702,13 @@ class TetherStepper(Stepper):
         self.prior_stats = self._stats()
         self.integrator.FinalizeSolver(self.mbs, self.settings)
         self.mbs.SetPreStepUserFunction(0)
-        old, (solver, step_s, spectral_radius, modified_newton, newton_tolerance) = self.solver, self.implicit_setup
+        old, (solver, step_s, spectral_radius, newton_jacobian, newton_tolerance) = self.solver, self.implicit_setup
         done = self.done // self.grid_steps
         self.per_output = int(np.ceil(self.output_step_s / step_s - 1e-9))
         self.step_s, self.solver, self.done = self.output_step_s / self.per_output, solver, done
         self.grid_steps, self.slack_probe, self.back_at_s = 1, None, t_s
         self.settings = _settings(solver, *self._span(self.k, done, self._steps_to_end()),
-                                  spectral_radius, modified_newton, newton_tolerance)
+                                  spectral_radius, newton_jacobian, newton_tolerance)
         start = {key: value for key, value in state.items() if key not in ("step_fields", "counters", "ode2_tt")}
         start.update(a_algorithmic=np.zeros(0), active=np.ones(len(self.handles.elements), dtype=bool),
                      initial_accelerations=True)

@@ -9,27 +9,14 @@ SIGINT and SIGTERM into a clean stop that keeps what was computed.
 """
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from edt_exudyn import constants as C
 from edt_exudyn.engine import status as S
 from edt_exudyn.errors import CaseError
-from edt_exudyn.physics.kernels import integrators as K
+from edt_exudyn.physics.kernels.dop853_arc import dop853_tableau
 from edt_exudyn.physics.kernels.loops import loop_kernel
 from edt_exudyn.engine.run_driver import LOCATED, Stepper, StopAltitude, drive
-
-
-@functools.lru_cache(maxsize=1)
-def _dop853_tableau():
-    # the published Dormand-Prince 8(5,3) coefficients (Hairer, Norsett & Wanner), shipped in
-    # data/ (scipy keeps them in a private module that may move); read once per process: the
-    # read cost ~1 ms, 15 % of a 5-day Kepler run (the arrays are only read by the kernels)
-    from importlib import resources
-    with resources.files("edt_exudyn.data").joinpath("dop853_tableau.npz").open("rb") as fh:
-        d = np.load(fh)
-        return K.Dop853Tableau(*(np.ascontiguousarray(d[k], dtype=np.float64) for k in K.Dop853Tableau._fields))
 
 
 def attitude_of(blocks) -> str:
@@ -90,7 +77,7 @@ class Dop853(Integrator):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self.tableau = _dop853_tableau()
+        self.tableau = dop853_tableau()
         self.h = min(60.0, self.sim.output_step_s)
 
     def _args(self, t_end, out_t, out_y, i_out, stop_alt_m, max_steps):

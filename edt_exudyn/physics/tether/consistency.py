@@ -45,9 +45,8 @@ import copy
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from edt_exudyn.physics.kernels.gravity_sh import gravity_accel_eci
+from edt_exudyn.physics.kernels.dop853_arc import dop853_tableau, gravity_force_arc
 from edt_exudyn.physics.kernels.layout import BLK_FORCE, BLK_GRAVITY, FORCE_GMST0, FORCE_OMEGA, GRAVITY_MU
 from edt_exudyn.physics.kernels.status import STATUS_INCONSISTENT
 from edt_exudyn.physics.kernels.tether_loads import S_CURRENT_ON, tether_loads
@@ -55,11 +54,9 @@ from edt_exudyn.physics.tether.tension import MAX_STRETCH
 
 DEFAULT_TOLERANCE_M = 10.0   # the solvers' own COM error allowance per window (module docstring)
 GRADIENT_SAFETY = 1.5        # harmonics and body offsets on top of the central-gravity bound
-REFERENCE_RTOL = 1e-12       # the point-mass reference's DOP853 tolerances (its error: < 1 mm per orbit)
-REFERENCE_ATOL_M = 1e-5
 # the loads' resultant between samples is kept at the steps of the run, at most this often (s)
 LOAD_RECORD_STEP_S = 1.0
-KNOT_MAX_STEP_S = 10.0       # the reference's largest step through a recorded load (_propagate)
+KNOT_MAX_STEP_S = 10.0       # the reference's DOP853 substep, at most (_propagate; its error: < 1e-9 m a substep)
 
 
 def second_moment_kg_m2(model):
@@ -178,19 +175,15 @@ class ComConsistency:
         self.intervals = []                  # (midpoint time s, length s, acceleration error bound m/s^2)
 
     def _propagate(self, times, forces):
-        """The reference from times[0] to times[-1] under gravity and the resultant, linear between knots."""
-        t0, t1 = times[0], times[-1]
-
-        def rhs(t, y):
-            f = np.array([np.interp(t, times, forces[:, i]) for i in range(3)])
-            a = gravity_accel_eci(y[:3], self.theta0 + self.omega * t, self.gravity) + f / self.mass_kg
-            return np.r_[y[3:], a]
-        # the force's kinks (a ramp's ends) are not seen by the error estimate: steps of at most
-        # KNOT_MAX_STEP_S across them (a kink of 1e-6 m/s^3 costs ~h^3/6 of it: 0.2 m at 100 s, 0.2 mm at 10 s)
-        max_step = KNOT_MAX_STEP_S if times.size > 2 else math.inf
-        sol = solve_ivp(rhs, (t0, t1), self.reference, method="DOP853", rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL_M,
-                        max_step=max_step)
-        return sol.y[:, -1]
+        """The reference from times[0] to times[-1] under gravity and the resultant, linear between knots
+        (compiled DOP853 at substeps of at most KNOT_MAX_STEP_S between knots: physics/kernels/dop853_arc.py).
+        The force's kinks between knots (a ramp's end between two rows of a run without a LoadResultant)
+        fall inside substeps: a kink of 1e-6 m/s^3 costs ~h^3/6 of it, 0.2 mm at 10 s."""
+        tableau = dop853_tableau()
+        return gravity_force_arc(np.ascontiguousarray(times, dtype=float), np.ascontiguousarray(forces, dtype=float),
+                                 np.ascontiguousarray(self.reference, dtype=float), 1.0 / self.mass_kg,
+                                 KNOT_MAX_STEP_S, self.theta0, self.omega, self.gravity,
+                                 tableau.A, tableau.B, tableau.C)
 
     STATE_FIELDS = ("anchor", "until", "reference", "last", "previous_force", "intervals", "mean_motion",
                     "max_deviation_m", "max_ratio")

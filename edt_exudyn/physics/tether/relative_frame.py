@@ -275,9 +275,12 @@ class ComFrame:
         blocks = np.flatnonzero(self.positions)
         rows = (3 * blocks[:, None] + np.arange(3)).reshape(-1)
         damping = rate * np.repeat(self.block_mass[blocks], 3)
+        diagonal = np.column_stack([rows, rows, damping]).astype(float)
 
         def triplets(q, f_ode2, f_ode2_t):
-            return np.column_stack([rows, rows, f_ode2_t * damping])
+            out = diagonal.copy()        # the rows and columns are fixed: only the values scale
+            out[:, 2] *= f_ode2_t
+            return out
         return triplets
 
     def absolute(self, x, v):
