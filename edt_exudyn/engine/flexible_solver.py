@@ -40,10 +40,11 @@ within its hold). Before, retaken from the last row and held for 3 rows, an epis
 >= 1,800 s of RK44 (docs/flexible-convergence.md, "Slack episodes"). Any failure inside a step (exudyn's error, a load or hook
 that raised, a non-finite state) is a named stop with the rows so far kept (``TetherStepper._step_error``).
 With a centre-of-mass frame (``handles.frame``, physics/tether/relative_frame.py) exudyn's coordinates
-are relative: generalized-alpha's default step is ``RELATIVE_STEP_S`` and its spectral radius 0.6 for
-ANCF too (10 ANCF elements of EM1-tape, current ramped, lateral damping 0.2, at 20 s over 1200 s: 1.0
-took 18 Newton iterations a step, 0.6 took 9, both 0.11 m off the guard's orbit, tensions 0.0028 and
-0.0003 N from the inertial 0.5 s run's; docs/exudyn-notes.md).
+are relative: generalized-alpha's default step is ``RELATIVE_STEP_S`` and its spectral radius for ANCF
+0.3 (``spectral_radius_of``; 10 ANCF elements of EM1-tape, current ramped, lateral damping 0.2, at 20 s
+over 1200 s: 1.0 took 18 Newton iterations a step, 0.6 took 9, both 0.11 m off the guard's orbit,
+tensions 0.0028 and 0.0003 N from the inertial 0.5 s run's; docs/exudyn-notes.md), with full Newton
+(``newton_jacobian_of``).
 
 Every output step is checked: Velocity Verlet past its stability limit can report success with
 a destroyed tether, so a non-finite state or a tether longer than 1.5 L raises
@@ -85,6 +86,7 @@ IMPLICIT_STEP_S = 0.5
 NEWTON_JACOBIANS = ("iteration", "step", "kept")   # when Newton's Jacobian is renewed (newton_jacobian_of)
 SPECTRAL_RADIUS = 0.6    # generalized-alpha's numerical damping at infinity (exudyn's default: 0.9)
 ANCF_SPECTRAL_RADIUS = 1.0   # ANCF: no numerical damping (module docstring: 0.6 let the orbit drift by km)
+FRAME_ANCF_SPECTRAL_RADIUS = 0.3   # ANCF in the centre-of-mass frame (spectral_radius_of)
 NEWTON_TOLERANCE = 1e-8      # exudyn's relative residual tolerance
 # ANCF: Newton's relative residual stalls at a round-off floor that grows with the element count
 # (1.1-1.5e-8 at 40 elements of EM1-tape, ~6e-9 at 20): at exudyn's 1e-8 every step of 40 elements
@@ -270,12 +272,24 @@ def newton_tolerance_of(model):
 
 def newton_jacobian_of(model, frame):
     """When generalized-alpha's Newton takes a new Jacobian: at every iteration ("iteration", full Newton)
-    for the chain in a centre-of-mass frame, else once a step ("step", reused over its iterations).
-    The chain in the frame at 20 s converges linearly on one Jacobian a step (9.2 iterations, 5.6
-    Jacobians: exudyn refreshes it when the contraction is poor) and quadratically on full Newton (4.3):
-    1.38 times the speed, the same run to 4e-7 m (PER1-flexible, 0.05 days, interleaved; docs/exudyn-notes.md).
-    ANCF in the frame is not changed: full Newton moved its centre of mass by 1.35 m (EM1-tape, 10 elements)."""
-    return "iteration" if frame is not None and model.discretisation != "ancf" else "step"
+    in a centre-of-mass frame, else once a step ("step", reused over its iterations). In the frame at
+    its long steps one Jacobian a step converges linearly (the chain: 9.2 iterations, 5.6 Jacobians a
+    step; exudyn refreshes it when the contraction is poor), full Newton quadratically (4.3): 1.38 times
+    the speed and the same run to 4e-7 m (PER1-flexible, 0.05 days); 10 ANCF elements of EM1-tape at 10 s
+    3,884 against 3,296 sim days per CPU day and a little closer to RK44 (docs/exudyn-notes.md)."""
+    return "iteration" if frame is not None else "step"
+
+
+def spectral_radius_of(model, frame):
+    """Generalized-alpha's spectral radius at infinity: SPECTRAL_RADIUS (0.6) for the chain; for ANCF,
+    ANCF_SPECTRAL_RADIUS (1.0, none) in inertial coordinates and FRAME_ANCF_SPECTRAL_RADIUS (0.3) in the
+    frame, where damping the axial mode the current rings (4 s on EM1-tape, quasi-static for the orbit)
+    halves Newton's iterations: 10 ANCF elements of EM1-tape at 10 s, 0.05 days, against inertial RK44:
+    5,336 sim days per CPU day, 0.33 m and 0.032 deg, against 0.6's 3,884, 0.22 m and 0.014 deg
+    (0: 5,039, 0.63 m, 0.127 deg; docs/exudyn-notes.md)."""
+    if model.discretisation != "ancf":
+        return SPECTRAL_RADIUS
+    return ANCF_SPECTRAL_RADIUS if frame is None else FRAME_ANCF_SPECTRAL_RADIUS
 
 
 def _settings(solver, n_steps, end_time_s, spectral_radius=None, newton_jacobian="step",
@@ -407,7 +421,7 @@ class TetherStepper(Stepper):
     ``solver``: {"verlet", "rk44", "generalized_alpha"}; ``step_s``: the integration step (default
     ``stable_step_s`` explicit, 0.5 s generalized-alpha), shortened so that ``output_step_s`` is
     a whole number of steps; ``spectral_radius`` generalized-alpha's at infinity (default 0.6 for the
-    chain, ``ANCF_SPECTRAL_RADIUS`` 1.0 for ANCF);
+    chain, ``ANCF_SPECTRAL_RADIUS`` 1.0 for ANCF, 0.3 for ANCF in the frame: ``spectral_radius_of``);
     ``newton_jacobian``: a Jacobian at every Newton iteration ("iteration"), at every step ("step") or
     kept across steps ("kept": exudyn's modified Newton, module docstring); default ``newton_jacobian_of``; ``newton_tolerance``: Newton's relative residual tolerance (default
     ``newton_tolerance_of``: exudyn's 1e-8, looser for ANCF from 14 elements on);
@@ -438,8 +452,7 @@ class TetherStepper(Stepper):
         self.n_out = int(np.floor(duration_s / output_step_s + 1e-9))
         self.end_s = self.n_out * output_step_s
         if spectral_radius is None:      # ANCF's 1.0 is for inertial coordinates (module docstring)
-            spectral_radius = (ANCF_SPECTRAL_RADIUS if handles.model.discretisation == "ancf" and handles.frame is None
-                               else SPECTRAL_RADIUS)
+            spectral_radius = spectral_radius_of(handles.model, handles.frame)
         if newton_tolerance is None:
             newton_tolerance = newton_tolerance_of(handles.model)
         if newton_jacobian is None:
