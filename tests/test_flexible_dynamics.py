@@ -19,9 +19,9 @@ from edt_exudyn.engine.case import load_case
 from edt_exudyn.engine.context import build_context
 from edt_exudyn.physics.kernels.tether_loads import gravity_gradient_torque, rotation_matrix
 from edt_exudyn.physics.tether.builder import FlexibleTetherModel, build
-from edt_exudyn.engine.flexible_driver import run_flexible
+from edt_exudyn.engine.flexible_driver import frame_step_choice, run_flexible
 from edt_exudyn.engine.flexible_solver import simulate
-from edt_exudyn.physics.tether.relative_frame import RELATIVE_STEP_S
+from edt_exudyn.physics.tether.model import tether_model
 
 MU = constants.MU_EARTH_M3_S2
 A_600 = constants.R_EARTH_M + 600e3
@@ -184,7 +184,8 @@ def _explicit_comparison(attitude, elements, days, *extra, frame="com_relative")
     explicit = run_flexible(inertial, y0, solver="rk44").run
     assert default.solver == "generalized_alpha" and case.simulation.flex_frame == frame
     if frame == "com_relative":
-        assert default.step_s == pytest.approx(days * 86400 / 6 / math.ceil(days * 86400 / 6 / RELATIVE_STEP_S))
+        rule_s = frame_step_choice(case, tether_model(case), y0)[0]        # step_rule.py, at most 20 s
+        assert default.step_s == pytest.approx(days * 86400 / 6 / math.ceil(days * 86400 / 6 / rule_s))
     cm = np.linalg.norm(default.cm_position_m - explicit.cm_position_m, axis=1).max()
     shape = np.linalg.norm((default.positions_m - default.cm_position_m[:, None])
                            - (explicit.positions_m - explicit.cm_position_m[:, None]), axis=2).max()

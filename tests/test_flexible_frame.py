@@ -8,17 +8,19 @@ loads; the inertial formulation (exudyn's own coordinates, generalized-alpha at 
 relative one on a short span; the conservation of energy without dissipative loads; and that a run is a
 function of its case (not of the wall-time chunks it was cut into).
 """
+import math
+
 import numpy as np
 import pytest
 
 from edt_exudyn.engine.case import load_case
 from edt_exudyn.engine.context import build_context
-from edt_exudyn.engine.flexible_driver import run_flexible
+from edt_exudyn.engine.flexible_driver import frame_step_choice, run_flexible
 from edt_exudyn.engine.flexible_solver import simulate
 from edt_exudyn.engine.simulation import initial_state, run_case
 from edt_exudyn.errors import CaseError
 from edt_exudyn.physics.kernels.status import STATUS_INCONSISTENT
-from edt_exudyn.physics.tether.model import build_case_system
+from edt_exudyn.physics.tether.model import build_case_system, tether_model
 from edt_exudyn.physics.tether.relative_frame import (FRAME_COM_TOLERANCE_M, RELATIVE_STEP_S, check_frame,
                                                       relative_generalized)
 
@@ -71,7 +73,9 @@ def test_relative_and_inertial_formulations_agree_on_a_short_span():
         runs.append(run_flexible(build_context(case), initial_state(case)))
     inertial, relative = (t.run for t in runs)
     assert all(t.success for t in runs), [t.message for t in runs]
-    assert inertial.step_s == pytest.approx(0.5) and relative.step_s == pytest.approx(RELATIVE_STEP_S)
+    case = _case("simulation.flex_frame=com_relative", "electric.current_ramp_s=300")
+    rule_s = frame_step_choice(case, tether_model(case), initial_state(case))[0]     # step_rule.py
+    assert inertial.step_s == pytest.approx(0.5) and relative.step_s == pytest.approx(60.0 / math.ceil(60.0 / rule_s))
     assert np.max(np.linalg.norm(relative.cm_position_m - inertial.cm_position_m, axis=1)) < 0.5
     assert runs[1].consistency.max_deviation_m < runs[0].consistency.max_deviation_m     # vs the point-mass orbit
     assert np.max(np.abs(relative.libration_inplane_deg - inertial.libration_inplane_deg)) < 0.01

@@ -280,12 +280,14 @@ def test_the_issue_case_runs_to_its_end_against_the_explicit_reference():
     3660 s on a spurious 4e4 N). Measured inertially (generalized-alpha at 0.5 s): switched at 3600 s, COM
     within 0.36 m of RK44 from the start, snap 0.1545 against 0.1539 N, mean slack fraction 0.027 both
     (~4 min of wall). The reference is RK44 in inertial coordinates, independent of the formulation under
-    test (RK44 in the frame follows it within 1 mm and 0.001 deg here). The default in the frame (20 s)
-    does not meet the 1 m yet: 2.79 m and 5.4 deg of libration, the step's second-order error on this
-    light end mass's fast libration, not the frame's (docs/flexible-convergence.md, "The issue case")."""
+    test (RK44 in the frame follows it within 1 mm and 0.001 deg here). The default in the frame is the
+    step rule's 3 s (physics/tether/step_rule.py: the light system's Lorentz torque turns it over): 0.066 m,
+    0.156 against 0.154 N, slack 0.022 against 0.024; the old constant 20 s was 2.79 m off, its second-order
+    error on that fast rotation (docs/exudyn-notes.md, "The frame's default step")."""
     sets = {"tether.attitude": "lumped_mass", "tether.elements": 20, "tether.end_mass_kg": 1.0,
             "simulation.duration_days": 0.05}
     default = run_case("EM1-tape", sets)
+    assert default.summary["flex_step"]["source"].startswith("centre-of-mass frame rule")
     explicit = run_case("EM1-tape", dict(sets, **{"simulation.flex_solver": "rk44", "simulation.flex_frame": "inertial"}))
     assert default.summary["success"], default.summary["stop_reason"]
     assert default.summary["flex_solver_switch"]["to"] == "rk44"
@@ -297,8 +299,8 @@ def test_the_issue_case_runs_to_its_end_against_the_explicit_reference():
 
 
 def test_a_shorter_step_asked_for_in_the_frame_still_switches_to_rk44_on_slack(runs):
-    """A frame step below its 20 s default (here 4 s, what the 1 kg end-mass case needs for its fast
-    libration) keeps the slack solver: before, only steps up to the inertial 0.5 s did, so the run
+    """A frame step below its 20 s cap (here 4 s, near what the 1 kg end-mass case needs for its fast
+    rotation) keeps the slack solver: before, only steps up to the inertial 0.5 s did, so the run
     went on through the slack on generalized-alpha. Reference: inertial RK44 from the start (runs)."""
     _, explicit = runs
     shorter = run_case("EM1-tape", dict(SNAP, **{"simulation.flex_step_s": 4.0}))

@@ -384,7 +384,13 @@ def test_flexible_spot_checks_are_drawn_as_their_own_markers(tmp_path):
     (spot,) = [line for line in ax.get_lines() if line.get_marker() == "*"]
     assert spot.get_linestyle() == "None"
     assert list(zip(spot.get_xdata(), spot.get_ydata())) == [(30.0, 21.5), (60.0, 48.25)]
-    assert "20 elements, lateral damping 0.2, centre-of-mass frame, 20 s step" in spot.get_label()
+    # the frame's default step as the run would take it (step_rule.py: PER1's uncapped current, 13.6 s)
+    from edt_exudyn.engine.flexible_driver import frame_step_choice
+    from edt_exudyn.physics.orbit import orbit_state
+    from edt_exudyn.physics.tether.model import tether_model
+    case = load_case("PER1", json.loads((d / "sweep.json").read_text())["set"])
+    step = f"{frame_step_choice(case, tether_model(case), orbit_state(case))[0]:.3g} s step"
+    assert f"20 elements, lateral damping 0.2, centre-of-mass frame, {step}" in spot.get_label()
     # keys the sweep left at their defaults are named as the case resolves them (the frame has been
     # the default since issue 23: a label that assumed "inertial" for an unset key named the wrong one)
     record = json.loads((d / "sweep.json").read_text())
@@ -393,4 +399,4 @@ def test_flexible_spot_checks_are_drawn_as_their_own_markers(tmp_path):
     fig, _ = libration_map.libration_map_figure([d])
     (spot,) = [line for line in fig.axes[0].get_lines() if line.get_marker() == "*"]
     default = load_case("PER1", record["set"]).simulation
-    assert default.flex_frame == "com_relative" and "centre-of-mass frame, 20 s step" in spot.get_label()
+    assert default.flex_frame == "com_relative" and f"centre-of-mass frame, {step}" in spot.get_label()

@@ -74,10 +74,13 @@ def _flexible_settings(sweep_dir) -> str:
         return "(its case file is gone: settings unknown)"
     sim, tether = case.simulation, case.tether
     step = float(sim.flex_step_s or 0.0)
-    if step <= 0.0 and sim.flex_frame == "com_relative":
-        from edt_exudyn.physics.tether.relative_frame import RELATIVE_STEP_S
-        step = RELATIVE_STEP_S
-    step_text = f"{step:g} s" if step > 0 else "default"
+    if step <= 0.0 and sim.flex_frame == "com_relative" and sim.flex_solver == "generalized_alpha":
+        # the frame's rule for the base case (its output step may shorten it further)
+        from edt_exudyn.engine.flexible_driver import frame_step_choice
+        from edt_exudyn.physics.orbit import orbit_state
+        from edt_exudyn.physics.tether.model import tether_model
+        step = frame_step_choice(case, tether_model(case), orbit_state(case))[0]
+    step_text = f"{step:.3g} s" if step > 0 else "default"
     frame = "centre-of-mass" if sim.flex_frame == "com_relative" else sim.flex_frame
     return f"({tether.elements} elements, lateral damping {tether.lateral_damping_ratio:g}, {frame} frame, {step_text} step)"
 

@@ -272,10 +272,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
                               "(a real tether goes slack; false follows the turning bar)"),
         "flex_solver": Key(str, "generalized_alpha", _choice("verlet", "rk44", "generalized_alpha"),
                            "flexible tether: exudyn solver"),
-        "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: implicit 20 s in the centre-of-mass frame, 0.5 s inertial; explicit the stable step)"),
+        "flex_step_s": Key(float, 0.0, _num(0.0), "flexible tether: step (0: implicit, in the centre-of-mass frame a fixed phase error per orbit of the libration the loads drive, at most 20 s; 0.5 s inertial; explicit the stable step)"),
         "flex_frame": Key(str, "com_relative", _choice("inertial", "com_relative"),
                           "flexible tether: exudyn's coordinates: relative to a non-rotating frame on the centre of "
-                          "mass (physics/tether/relative_frame.py; 20 s steps), or inertial (0.5 s steps)"),
+                          "mass (physics/tether/relative_frame.py; steps of at most 20 s, step_rule.py), or inertial (0.5 s steps)"),
         "flex_spectral_radius": Key(float, None, _num(0.0, 1.0),
                                     "flexible tether: generalized-alpha's rho_inf (unset: 0.6; 1.0 for ANCF in the inertial frame)"),
         "flex_com_tolerance_m": Key(float, 10.0, _num(0.0),

@@ -291,11 +291,12 @@ class SimulationSection:
     stop_on_tumble: bool
     # flexible tether: exudyn solver
     flex_solver: str
-    # flexible tether: step (0: implicit 20 s in the centre-of-mass frame, 0.5 s inertial; explicit
-    # the stable step)
+    # flexible tether: step (0: implicit, in the centre-of-mass frame a fixed phase error per orbit
+    # of the libration the loads drive, at most 20 s; 0.5 s inertial; explicit the stable step)
     flex_step_s: float
     # flexible tether: exudyn's coordinates: relative to a non-rotating frame on the centre of mass
-    # (physics/tether/relative_frame.py; 20 s steps), or inertial (0.5 s steps)
+    # (physics/tether/relative_frame.py; steps of at most 20 s, step_rule.py), or inertial (0.5 s
+    # steps)
     flex_frame: str
     # flexible tether: generalized-alpha's rho_inf (unset: 0.6; 1.0 for ANCF in the inertial frame)
     flex_spectral_radius: float | None

@@ -9,7 +9,9 @@ and returns a :class:`~edt_exudyn.engine.status.Trajectory` (``t_s``, ``y`` the 
 ``details`` the solve.TetherRun).
 
 Solver (``simulation.flex_solver``, default ``generalized_alpha``): implicit at
-``simulation.flex_step_s`` (0: 0.5 s; explicit solvers: 0 is the stable step) with spectral radius
+``simulation.flex_step_s`` (0: in the centre-of-mass frame a fraction of the period of the fastest rotation the loads
+drive, at most 20 s, ``frame_step_choice`` and physics/tether/step_rule.py; inertial 0.5 s; explicit solvers: 0 is
+the stable step; summary.json's ``flex_step`` says which) with spectral radius
 ``simulation.flex_spectral_radius`` (unset: 0.6 for the chain, 1.0 for ANCF, solve.py), full Newton; the chain is tension-only under every
 solver (tension.py). The run is sampled every ``simulation.output_step_s``, shortened if needed so
 that the samples end at the duration; ``simulation.stop_altitude_km`` (and the models' floor) is
@@ -51,6 +53,7 @@ import math
 
 import numpy as np
 
+from edt_exudyn import constants as C
 from edt_exudyn.physics.current_laws import libration_control
 from edt_exudyn.physics.kernels.forces import geodetic_position
 from edt_exudyn.physics.kernels.layout import BLK_FORCE, FORCE_GMST0, FORCE_OMEGA
@@ -63,6 +66,7 @@ from edt_exudyn.physics.tether.columns import flexible_columns, node_arrays
 from edt_exudyn.physics.tether.consistency import ComConsistency, LoadResultant
 from edt_exudyn.physics.tether.control import LibrationSwitch, amplitude_of_energy_deg
 from edt_exudyn.physics.tether.model import build_case_system
+from edt_exudyn.physics.tether import step_rule
 from edt_exudyn.physics.tether.relative_frame import RELATIVE_STEP_S, check_frame
 from edt_exudyn.physics.tether.thermal_elements import element_temperatures, rest_lengths
 from edt_exudyn.engine.flexible_solver import IMPLICIT_STEP_S, TetherStepper
@@ -83,12 +87,15 @@ class FlexibleTrajectory(Trajectory):
     consistency: object = None
     solver_switch: dict = None       # solve.TetherStepper's: the run's first change of solver (a slack tether)
     solver_switches: list = None     # every change of solver, in order (to the slack solver and back)
+    step: dict = None                # the integration step and where it came from (FlexibleStepper.step_choice)
 
     @property
     def summary_fields(self):
         """summary.json's ``flex_solver_switch`` (the first switch: when, from and to which solver, and
-        why; null: none) and ``flex_solver_switches`` (all of them, in order)."""
-        return {"flex_solver_switch": self.solver_switch, "flex_solver_switches": list(self.solver_switches or [])}
+        why; null: none), ``flex_solver_switches`` (all of them, in order) and ``flex_step`` (the step the run
+        started with and its source: the case's, the frame's rule with its libration rate, or the solver's)."""
+        return {"flex_solver_switch": self.solver_switch, "flex_solver_switches": list(self.solver_switches or []),
+                "flex_step": self.step}
 
     @property
     def run(self):
@@ -180,6 +187,41 @@ def _solve_options(sim, solver, step_s, duration_s, output_step_s, options):
     return duration_s, duration_s / math.ceil(duration_s / output_step_s - 1e-9), options
 
 
+def frame_step_choice(case, model, y0):
+    """generalized-alpha's default step (s) in the centre-of-mass frame for ``case`` (its tether ``model``, the
+    centre of mass's initial state ``y0``) and what it came from: step_rule.py's step for the fastest rotation
+    the loads drive (the gravity gradient, and the Lorentz torque's scale at perigee with the ohmic-limit
+    current or the law's cap), a fixed phase error per orbit, at most RELATIVE_STEP_S."""
+    r, v = np.asarray(y0[:3], dtype=float), np.asarray(y0[3:6], dtype=float)
+    radius, mu = float(np.linalg.norm(r)), C.MU_EARTH_M3_S2
+    semi_major = 1.0 / (2.0 / radius - float(v @ v) / mu)
+    momentum = float(np.linalg.norm(np.cross(r, v)))
+    eccentricity = math.sqrt(max(0.0, 1.0 - momentum ** 2 / (mu * semi_major)))
+    perigee = semi_major * (1.0 - eccentricity)
+    e = case.electric
+    cap = e.current_limit_A if e.control == "current_limit" and e.current_limit_A > 0.0 else math.inf
+    torque = (step_rule.lorentz_torque_scale_N_m(model, perigee, momentum / perigee, case.tether.conductivity_S_m, cap)
+              if case.perturbations.lorentz else 0.0)
+    n = math.sqrt(mu / semi_major ** 3)
+    rate = step_rule.libration_rate_rad_s(model, n, torque)
+    step = step_rule.frame_step_s(rate, n, RELATIVE_STEP_S)
+    return step, {"source": "centre-of-mass frame rule (step_rule.py)", "libration_rate_rad_s": rate,
+                  "libration_period_s": 2.0 * math.pi / rate, "lorentz_torque_scale_N_m": torque,
+                  "mean_motion_rad_s": n, "phase_error": step_rule.PHASE_ERROR, "cap_s": RELATIVE_STEP_S}
+
+
+def _step_choice(case, model, frame, y0, options):
+    """The step to ask the solver for (None: its own default) and its source for the summary: the case's
+    simulation.flex_step_s wins; generalized-alpha in the frame takes frame_step_choice."""
+    if options["step_s"] is not None:
+        return options["step_s"], {"source": "simulation.flex_step_s"}
+    if options["solver"] != "generalized_alpha":
+        return None, {"source": f"{options['solver']}'s stable step"}
+    if frame is None:
+        return None, {"source": f"the inertial formulation's {IMPLICIT_STEP_S:g} s"}
+    return frame_step_choice(case, model, y0)
+
+
 def _slack_solver(options, frame):
     """SLACK_SOLVER for a run at generalized-alpha's default step or below (its formulation's: the
     centre-of-mass frame's RELATIVE_STEP_S, the inertial IMPLICIT_STEP_S); None (no switch) for a
@@ -212,6 +254,7 @@ class FlexibleStepper(TetherStepper):
         self.model, mbs, handles, loads = build_case_system(case, blocks, np.asarray(y0, dtype=float)[:6],
                                                             exact_fields=exact_fields, tables=tables)
         _check_explicit_step(case, handles.model, options["solver"], options["step_s"])
+        options["step_s"], self.step_choice = _step_choice(case, handles.model, handles.frame, y0, options)
         self.loads, self.threshold_m, self.fb, self.streaming = loads, threshold_m, blocks[BLK_FORCE], streaming
         e = case.electric
         switch = self.switch = LibrationSwitch(loads, libration_control(case), e.current_ramp_s)
@@ -473,4 +516,5 @@ class FlexibleStepper(TetherStepper):
                 run = _rows(run, 1, n_out)      # this call's rows: the first one was the checkpoint's
         y = np.hstack([run.cm_position_m, run.cm_velocity_m_s])
         return FlexibleTrajectory(run.time_s, y, status, message, run.load_calls + self.resumed_calls, wall_s,
-                                  columns, arrays, run, self.com_check, self.solver_switch, self.solver_switches)
+                                  columns, arrays, run, self.com_check, self.solver_switch, self.solver_switches,
+                                  dict(self.step_choice, step_s=self.implicit_setup[1]))

@@ -39,7 +39,8 @@ within its hold). Before, retaken from the last row and held for 3 rows, an epis
 >= 1,800 s of RK44 (docs/flexible-convergence.md, "Slack episodes"). Any failure inside a step (exudyn's error, a load or hook
 that raised, a non-finite state) is a named stop with the rows so far kept (``TetherStepper._step_error``).
 With a centre-of-mass frame (``handles.frame``, physics/tether/relative_frame.py) exudyn's coordinates
-are relative: generalized-alpha's default step is ``RELATIVE_STEP_S`` and its spectral radius 0.6 for
+are relative: generalized-alpha's default step is ``RELATIVE_STEP_S`` here (the run driver asks for the
+case's own, step_rule.py: at most that) and its spectral radius 0.6 for
 ANCF too (10 ANCF elements of EM1-tape, current ramped, lateral damping 0.2, at 20 s over 1200 s: 1.0
 took 18 Newton iterations a step, 0.6 took 9, both 0.11 m off the guard's orbit, tensions 0.0028 and
 0.0003 N from the inertial 0.5 s run's; docs/exudyn-notes.md).

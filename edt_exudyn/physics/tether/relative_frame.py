@@ -44,7 +44,7 @@ from edt_exudyn.physics.kernels.status import STATUS_INCONSISTENT
 
 SUBSTEP_S = 2.5            # the corrected arc's Runge-Kutta substep (module docstring)
 PREDICT_SUBSTEP_S = 30.0   # the predicted arc's: it only places the loads' points within a step
-RELATIVE_STEP_S = 20.0     # generalized-alpha's default step in this frame (docs/exudyn-notes.md)
+RELATIVE_STEP_S = 20.0     # the cap of generalized-alpha's default step in this frame (step_rule.py, docs/exudyn-notes.md)
 FRAME_COM_TOLERANCE_M = 1e-3   # |sum m_i x_i| / M beyond which the relative system is not what it claims
 
 
