@@ -96,3 +96,19 @@ def test_a_step_the_case_sets_wins_and_other_solvers_keep_theirs():
     assert _step_choice(case, model, object(), y0, {"step_s": None, "solver": "rk44"})[0] is None
     assert _step_choice(case, model, None, y0, {"step_s": None, "solver": "generalized_alpha"})[0] is None
     assert _step_choice(case, model, object(), y0, {"step_s": None, "solver": "generalized_alpha"})[0] < RELATIVE_STEP_S
+
+
+def test_a_run_takes_the_rules_step_and_says_so(capfd):
+    """The default run (4-element chain, 1 kg end mass, 120 s) steps at the rule's step shortened to divide the
+    60 s rows, names it in summary.json's flex_step and on the console; a case's step is taken as set."""
+    from edt_exudyn.engine.simulation import run_case
+    sets = {"tether.attitude": "lumped_mass", "tether.elements": 4, "tether.end_mass_kg": 1.0,
+            "simulation.duration_days": 120.0 / 86400.0}
+    case = load_case("EM1-tape", [f"{k}={v}" for k, v in sets.items()])
+    rule_s = frame_step_choice(case, tether_model(case), orbit_state(case))[0]
+    step = run_case("EM1-tape", sets).summary["flex_step"]
+    assert step["source"].startswith("centre-of-mass frame rule") and step["rule_step_s"] == pytest.approx(rule_s)
+    assert step["step_s"] == pytest.approx(60.0 / math.ceil(60.0 / rule_s)) and step["step_s"] < RELATIVE_STEP_S
+    assert f"generalized-alpha at {step['step_s']:.3g} s in the centre-of-mass frame" in capfd.readouterr().err
+    set_step = run_case("EM1-tape", dict(sets, **{"simulation.flex_step_s": 6.0})).summary["flex_step"]
+    assert set_step == {"source": "simulation.flex_step_s", "step_s": 6.0}

@@ -169,6 +169,12 @@ def run_flexible(ctx, y0, progress=None, *, exact_fields=False, solver=None, ste
                               streaming=on_rows is not None, **solver_options)
     if callable(getattr(progress, "write", None)):
         stepper.notify = progress.write      # a line above the CLI's progress bar
+    choice = stepper.step_choice
+    if choice.get("rule_step_s", math.inf) < choice.get("cap_s", 0.0):     # the rule shortened the frame's step
+        stepper.notify(f"flexible tether: generalized-alpha at {stepper.implicit_setup[1]:.3g} s in the centre-of-mass "
+                       f"frame (the step rule, step_rule.py: the loads can drive a rotation of period "
+                       f"{choice['libration_period_s']:.4g} s, Lorentz torque scale {choice['lorentz_torque_scale_N_m']:.3g} "
+                       f"N m; at most {choice['cap_s']:g} s; simulation.flex_step_s sets another)")
     return drive(stepper, stepper.end_s, stop, tables=ctx.tables, progress=progress, on_rows=on_rows,
                  checkpoint=checkpoint)
 
@@ -207,7 +213,8 @@ def frame_step_choice(case, model, y0):
     step = step_rule.frame_step_s(rate, n, RELATIVE_STEP_S)
     return step, {"source": "centre-of-mass frame rule (step_rule.py)", "libration_rate_rad_s": rate,
                   "libration_period_s": 2.0 * math.pi / rate, "lorentz_torque_scale_N_m": torque,
-                  "mean_motion_rad_s": n, "phase_error": step_rule.PHASE_ERROR, "cap_s": RELATIVE_STEP_S}
+                  "mean_motion_rad_s": n, "phase_error": step_rule.PHASE_ERROR, "cap_s": RELATIVE_STEP_S,
+                  "rule_step_s": step}
 
 
 def _step_choice(case, model, frame, y0, options):
