@@ -1,14 +1,12 @@
 """generalized-alpha's default step in the centre-of-mass frame, chosen by the libration the loads can drive
 (issue 23 item 4: "the step is chosen by accuracy, not by the axial wave").
 
-What the step's error follows (docs/exudyn-notes.md, "The frame's default step"; EM1-tape's 20-element chain,
-1800 s, against inertial RK44): not the string modes (a light end mass lowers the tension and so slows them:
-the first in-plane string mode is 1,256 s with a 1 kg end mass, 599 s with 15 kg, and 20 s steps give up their
-phase, the shape, at no cost to the centre of mass or the libration), nor the end mass's own pendulum
-(omega^2 = 3 n^2 L / L_e whatever its mass), but the tether's rotation as a whole, which the Lorentz torque
-drives. With the Lorentz force off, the 1 kg case at 20 s is 3e-5 m and 0.002 deg off; with it on (current at
-once, uncapped) the light system cannot be held by the gravity gradient (its libration passes 80 deg out of
-plane and turns over in plane within 1,100 s) and 20 s is 0.30 m and 0.70 deg off, second order in the step.
+What the step's error follows (measured: docs/exudyn-notes.md, "The frame's default step"): not the string
+modes (a light end mass lowers the tension and so slows them; the long step gives up their phase, the shape,
+at no cost to the centre of mass), nor the end mass's own pendulum on the last element (omega^2 = 3 n^2 L / L_e
+whatever its mass), but the tether's rotation as a whole, which the Lorentz torque drives: without it a light
+end mass is as exact at 20 s as a heavy one; with it a light system that the gravity gradient cannot hold turns
+over, and the step's second-order error grows as the cube of that rotation's rate.
 
 So the step keeps the second-order phase error that rotation accumulates per orbit at a fixed level,
 
@@ -16,15 +14,15 @@ So the step keeps the second-order phase error that rotation accumulates per orb
 
 (Omega h)^2 the error per radian of a second-order method (generalized-alpha's: up to its constant) and
 Omega / n the radians per orbit; 3 n^2 the in-plane gravity-gradient libration (the Lorentz-free case:
-Omega = sqrt(3) n, 40 s, the 20 s cap) and tau_L / I the angular acceleration of the Lorentz torque's scale on
-the tether's moment of inertia about the system's centre of mass: the current at its ohmic limit sigma A E_m
-(E_m = (v + omega_E r) B at perigee, the dipole's polar field 2 B_0 (R / r_p)^3), or the law's cap
+Omega = sqrt(3) n, above the cap at 600 km) and tau_L / I the angular acceleration of the Lorentz torque's
+scale on the tether's moment of inertia about the system's centre of mass: the current at its ohmic limit
+sigma A E_m (E_m = (v + omega_E r) B at perigee, the dipole's polar field 2 B_0 (R / r_p)^3), or the law's cap
 (``electric.control = "current_limit"``), along the whole conductor: tau_L = I_c B (s_c^2 + (L - s_c)^2) / 2.
 A scale, not the run's torque (the OML current of a passive bare tape is well below the ohmic limit):
-PHASE_ERROR is set on measurements (docs/exudyn-notes.md) and gives PER1-flexible the cap. A fixed fraction of
-the period 2 pi / Omega (a fixed error per radian, not per orbit) cannot: the error measured at one step grows
-as Omega^3 (the libration's, 1 kg against 15 kg at 20 s over 1800 s: 13.5 times for Omega 2.3 times), so a
-fraction that leaves PER1-flexible at 20 s gave the 1 kg case 5.45 s and its largest tension 18 % off.
+PHASE_ERROR is set on measurements and leaves PER1-flexible at the cap. A fixed fraction of the period
+2 pi / Omega (a fixed error per radian, not per orbit) cannot do both: with the error growing as Omega^3, a
+fraction that leaves PER1-flexible at 20 s left the light end-mass case's tension peaks at the issue's bound.
+The libration switch is not counted (it bounds the amplitude, not the torque).
 """
 from __future__ import annotations
 
