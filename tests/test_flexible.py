@@ -240,7 +240,9 @@ def test_current_law_switches_the_current_off_above_the_libration_limit(em1):
         case = load_case("EM1-tape", ["tether.attitude=lumped_mass", "tether.elements=5",
                                       "simulation.duration_days=0.01", "simulation.flex_solver=generalized_alpha",
                                       "tether.libration_inplane_deg=4", "electric.libration_law=energy_switch",
-                                      *extra])
+                                      # one step for all three: the frame's default counts the Lorentz torque
+                                      # (step_rule.py), so the Lorentz-free reference would step differently
+                                      "simulation.flex_step_s=20", *extra])
         # the force terms' switches are the case's (forces.terms_block), the tables EM1's
         blocks = list(em1[1].blocks)
         blocks[L.BLK_TERMS] = terms_block(case)
