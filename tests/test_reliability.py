@@ -658,3 +658,44 @@ def test_a_signal_inside_a_ctypes_callback_of_llvmlite_is_sent_again_outside_it(
     finally:
         signal.signal(signal.SIGTERM, old)
     assert caught == [signal.SIGTERM]
+
+
+@pytest.mark.parametrize("sig, at_call", [(signal.SIGTERM, 1), (signal.SIGINT, 12)])
+def test_a_signal_in_a_load_call_of_the_first_compile_ends_it_at_once_with_its_number(tmp_path, monkeypatch,
+                                                                                        capsys, sig, at_call):
+    """A signal during the first run's compile (its short copy of a flexible run: numba compiles the
+    loads inside exudyn's load user function) ends `edt-exudyn run` at its next bytecode with one line
+    and 128 + the signal's number. Before, the load call caught it as a flag and evaluated again (the
+    compile started over) and the short run went on, then recorded its rows: a cold PER1-flexible
+    ended ~56-94 s after a SIGTERM, with exit 130. The signal is sent from inside the load call
+    (call 1: exudyn's InitializeSolver in the stepper's construction; call 12: a step inside the run
+    driver's chunks, of the short run's 22), on warm kernels ("missing" is what a cold cache would
+    say). References: the shell's convention 128 + signum, and the load calls counted (none after the
+    signal's)."""
+    from edt_exudyn.apps import cli
+    from edt_exudyn.engine import compilation
+    from edt_exudyn.physics.tether.model import FlexibleLoads
+    overrides = ["tether.attitude=lumped_mass", "tether.elements=5", "simulation.duration_days=0.01"]
+    edt.run_case("EM1-tape", overrides + ["simulation.duration_days=0.001"])    # the kernels compiled (or loaded)
+    monkeypatch.setattr(compilation, "missing_kernels", lambda case: ["the loads"])
+    calls = [0]
+    original = FlexibleLoads.generalized
+
+    def call(self, *args, **kwargs):
+        calls[0] += 1
+        if calls[0] == at_call:
+            os.kill(os.getpid(), sig)
+        return original(self, *args, **kwargs)
+    monkeypatch.setattr(FlexibleLoads, "generalized", call)
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        argv = ["run", "EM1-tape", "-o", str(tmp_path / "o")] + [a for o in overrides for a in ("--set", o)]
+        code = cli.main(argv)
+    finally:
+        for s, handler in handlers.items():      # cli.main([...]) leaves its own in place
+            signal.signal(s, handler)
+    err = capsys.readouterr().err
+    assert code == 128 + sig, err
+    assert calls[0] == at_call                   # stopped in the call the signal hit: not evaluated again
+    assert "interrupted before the integration started: nothing was computed" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()

@@ -34,7 +34,7 @@ def cmd_run(args):
 
     case = load_case(args.case or DEFAULT_CASE, args.set or [])
     preflight(case)
-    # before the run's signal handling: here Ctrl-C ends the compile at once (exit 130)
+    # before the run's signal handling: here a signal ends the compile at once (128 + its number)
     compile_for_run(case)
     # the output place is checked (and a finished run protected) before anything is computed
     rundir = prepare_run_dir(args.outdir, case.name, force=args.force, resume=args.resume)

@@ -13,7 +13,7 @@ for a minute. So :func:`compile_for_run`, called before the run:
   measured on this machine for that attitude model, else :data:`DEFAULT_ESTIMATE_S`),
   compiles the integration loop in a second process (the loop is most of the compile; physics/kernels/loops.py) while this one
   compiles the environment and electrical kernels on a short copy of the run, then finishes
-  that copy with everything loaded from the cache. Ctrl-C ends it at once (exit 130).
+  that copy with everything loaded from the cache. Ctrl-C ends it at once (exit 130; SIGTERM 143).
 
 :func:`announce_compiles` is the safety net inside the run: any kernel numba does compile
 there (a signature nobody foresaw) is named on stderr, never a silent pause.
@@ -160,8 +160,8 @@ def elapsed_line(label: str, estimate: tuple, stream=None, write=None):
 def compile_for_run(case, stream=None, write=None) -> float:
     """Compile (or find compiled) every kernel a run of ``case`` needs, before the run starts;
     returns the seconds spent compiling (0 when all was in the cache). Messages go to
-    ``stream`` (stderr), or through ``write`` (a progress bar's). Raises KeyboardInterrupt on
-    Ctrl-C, with the helper process ended."""
+    ``stream`` (stderr), or through ``write`` (a progress bar's). Raises KeyboardInterrupt (the
+    signal's name: "SIGINT", "SIGTERM") at once on a signal, with the helper process ended."""
     missing = missing_kernels(case)
     if not missing:
         return 0.0
@@ -175,27 +175,32 @@ def compile_for_run(case, stream=None, write=None) -> float:
         write(text)
     else:
         print(text, file=stream, flush=True)
+    from edt_exudyn.interrupt import abandonable, stop_requests
     t0 = time.perf_counter()
     helper = None
     with elapsed_line("compiling", estimate, stream, write):
-        try:
-            if LOOP in missing and (os.cpu_count() or 1) > 1:
-                helper = _start_loop_compile(case)
-            from edt_exudyn.engine.simulation import run_case
-            short = _short_copy(case)
-            if helper is not None:
-                _record_start_row(short)    # environment, electrical and output kernels, beside the helper
-                _wait(helper)
-                helper = None
-            compiled = run_case(short)      # the rest, with the loop loaded from the cache
-            if compiled.summary.get("status") == "interrupted":
-                # a signal that landed in a load user function is a flag the short run ended on (the
-                # flexible loads catch it inside exudyn's step): the command stops, as from anywhere else
-                raise KeyboardInterrupt()
-        finally:
-            if helper is not None and helper.poll() is None:
-                helper.kill()
-                helper.wait()
+        # nothing here is kept: a signal raises KeyboardInterrupt (its name) at once wherever it lands, the
+        # short run's too (run_driver.drive drops it), and whatever fails after one (an exudyn error from
+        # the user function it hit) is that signal's
+        with stop_requests() as request, abandonable():
+            try:
+                if LOOP in missing and (os.cpu_count() or 1) > 1:
+                    helper = _start_loop_compile(case)
+                from edt_exudyn.engine.simulation import run_case
+                short = _short_copy(case)
+                if helper is not None:
+                    _record_start_row(short)    # environment, electrical and output kernels, beside the helper
+                    _wait(helper)
+                    helper = None
+                run_case(short)                 # the rest, with the loop loaded from the cache
+            except Exception:
+                if request:
+                    raise KeyboardInterrupt(request.signal_name) from None
+                raise
+            finally:
+                if helper is not None and helper.poll() is None:
+                    helper.kill()
+                    helper.wait()
     seconds = time.perf_counter() - t0
     _record(case.tether.attitude, seconds)
     return seconds

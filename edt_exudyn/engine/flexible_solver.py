@@ -455,7 +455,7 @@ class TetherStepper(Stepper):
         self.stop_reason, self.stop_detail = "duration", None
         self.first_checked = False
         self.load_state = handles.load_state
-        self.load_state.interrupted = False
+        self.load_state.interrupted = ""
         self.calls0 = self.load_state.calls
         self.closed = False
         self.start = time.perf_counter()
@@ -527,7 +527,11 @@ class TetherStepper(Stepper):
             if hooks:        # the loads of the initial accelerations see the state as built
                 pre_step(mbs, 0.0)
         self.integrator = exu.MainSolverImplicitSecondOrder() if implicit else exu.MainSolverExplicit()
-        self.integrator.InitializeSolver(mbs, settings)
+        try:
+            self.integrator.InitializeSolver(mbs, settings)      # evaluates the loads
+        except Exception:
+            self._interrupted()
+            raise
         if resume is not None:
             _restore_steps(mbs, self.integrator, resume)
 
@@ -567,8 +571,6 @@ class TetherStepper(Stepper):
                 self.rollback = self.rollback_state()
         if self.k >= self.n_out:
             return STATUS_DONE
-        if self.load_state.interrupted:
-            return STATUS_INTERRUPTED
         try:
             n = min(self.per_output - self.done, max_steps)
             if self.slack_probe is not None:     # on the slack solver: to the next grid point (_taut_long_enough)
@@ -597,8 +599,6 @@ class TetherStepper(Stepper):
             return exc.status
         self.samples.append(sample)
         self.k, self.done = self.k + 1, 0
-        if self.load_state.interrupted:
-            return STATUS_INTERRUPTED
         status = self._sampled(sample)
         if status is not None:
             if status < 0 and self._slack_since_row(sample):
@@ -620,7 +620,7 @@ class TetherStepper(Stepper):
         (generalized-alpha) or the switch back (the slack solver, _taut_long_enough)."""
         if self.done % self.grid_steps == 0 and self.slack_probe is not None and self._taut_long_enough():
             self._switch_to_implicit()
-        return STATUS_INTERRUPTED if self.load_state.interrupted else STATUS_PAUSED
+        return STATUS_PAUSED
 
     def _grid_point(self, mbs, t, q, q_t):
         """A step hook (after the frame's): with ``_grid_rollback``, the rollback at the start of every
@@ -764,11 +764,19 @@ class TetherStepper(Stepper):
         try:
             solved = self.integrator.SolveSteps(self.mbs, self.settings)
         except Exception as exc:     # exudyn's ModelError: a user function (loads, hooks) raised inside a step
+            self._interrupted()
             raise self._step_error(_error_text(exc)) from exc
         if not solved:
             raise self._step_error(self.integrator.GetErrorString() or NO_REASON)
         if not self._state_finite():
             raise self._step_error("")
+
+    def _interrupted(self):
+        """Raise the KeyboardInterrupt (the signal's name) that a load call let through, which came
+        out of exudyn as its ModelError (physics/tether/loads.py: a signal before the run loop or in
+        an abandonable block, never evaluated again)."""
+        if self.load_state.interrupted:
+            raise KeyboardInterrupt(self.load_state.interrupted) from None
 
     def _state_finite(self):
         sd = self.mbs.systemData

@@ -13,7 +13,7 @@ solver):
   stepper locates the crossing and reports ``STATUS_ALTITUDE``, the driver names it an impact
   when the floor is the higher threshold), the model's own stops (a status code: the rigid
   bar's tumble, a torn tether), SIGINT and SIGTERM (``STATUS_INTERRUPTED``, interrupt.py) with
-  every finished row kept;
+  every finished row kept (inside ``interrupt.abandonable`` the run is dropped: KeyboardInterrupt);
 - streaming: ``on_rows(*stepper.rows(i, j))`` with the rows finished since the last call, every
   chunk or, for a stepper whose rows are costly to hand on, every ``stepper.flush_wall_s``;
 - progress after every chunk (the time reached, and the state when the stepper has one);
@@ -126,6 +126,10 @@ def drive(stepper: Stepper, duration_s: float, stop: StopAltitude, *, tables=Non
             wall0 = time.perf_counter()
             status = _chunks(stepper, duration_s, stop, tables, progress, _Streamer(stepper, on_rows, checkpoint),
                              request)
+            if request and request.raise_now:
+                # inside interrupt.abandonable (the first run's compile, a short copy of the run): the run is
+                # dropped, not recorded, whatever it ended on (an exudyn error from a callback the signal hit)
+                raise KeyboardInterrupt(request.signal_name)
             wall = time.perf_counter() - wall0
             message = stop_message(status, stepper.detail(status), stepper.t_s, stop.floor_m)
             return stepper.trajectory(status, message, wall, on_rows is not None)

@@ -36,10 +36,13 @@ form gives the exact total force on the centre of mass, and the gradient across 
 length L to a relative (L / r)^2 ~ 1e-7: for a 2 km tether the error is ~1e-9 m/s^2 at the
 tips, against a J2 acceleration of ~1.5e-2 m/s^2 (tests/test_tether.py measures it).
 
-Ctrl-C while exudyn runs reaches Python inside this object's user function, where an exception
-would become an exudyn ``ModelError``. So the user function catches ``KeyboardInterrupt``,
-finishes its evaluation, and sets ``LoadState.interrupted``; ``solve.simulate`` stops at the
-next output step and returns what was computed.
+Inside the run loop a signal only sets a flag (interrupt.stop_requests) and never raises here.
+A ``KeyboardInterrupt`` raised inside this object's user function (a signal before the loop, in
+the stepper's first evaluation; or in an abandonable block: the first run's compile, where numba
+compiles the loads inside that call) is not evaluated again (that started the compile over, a
+minute on a cold cache): the user function notes the signal's name in ``LoadState.interrupted``
+and lets the exception through; exudyn turns it into its ``ModelError``, which the stepper turns
+back into the ``KeyboardInterrupt`` (engine/flexible_solver.py, ``TetherStepper._interrupted``).
 """
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -106,9 +109,10 @@ class LoadPoints:
 @dataclass
 class LoadState:
     """Mutable state of the load object: ``calls`` counts user-function evaluations and
-    ``interrupted`` is set when a Ctrl-C arrived inside one (see the module docstring)."""
+    ``interrupted`` is the name of the signal ("SIGINT", "SIGTERM") whose KeyboardInterrupt was
+    raised inside one, "" when none (see the module docstring)."""
     calls: int = 0
-    interrupted: bool = False
+    interrupted: str = ""
     same_step: bool = False        # implicit solver: later calls at one t may reuse the first's electrics
     extra: dict = field(default_factory=dict)
 
@@ -178,9 +182,10 @@ def add_distributed_loads(mbs, points, *, gravity_block=None, earth_angle_rad=0.
         state.calls += 1
         try:
             return evaluate(t, q, q_t)
-        except KeyboardInterrupt:
-            state.interrupted = True     # simulate() stops at the next output step
-            return evaluate(t, q, q_t)
+        except KeyboardInterrupt as exc:
+            # interrupt.raise_interrupt's argument is the signal's name: kept for the exit code
+            state.interrupted = str(exc.args[0]) if exc.args else "SIGINT"
+            raise
 
     zero = _empty_sparse(n_coordinates)
     # a load object may declare Jacobian terms (triplets of q, f_ODE2, f_ODE2_t) that Newton needs at long
