@@ -110,6 +110,40 @@ def _copied(value):
     return value.copy() if isinstance(value, np.ndarray) else value
 
 
+@dataclasses.dataclass(frozen=True)
+class ResultantPrefix:
+    """The loads' resultant (consistency.LoadResultant) in a rollback at a step's start between the rows:
+    the count of its knots then and its next recording time. Until the next row's checks take them its
+    knots are only appended to, so the first ``knots`` are those it had (a count, not a copy at every
+    step's start)."""
+    knots: int
+    next_s: float
+
+    @classmethod
+    def of(cls, resultant):
+        return cls(len(resultant.times), resultant.next_s)
+
+    def restore(self, resultant, times, forces):
+        """Put it back into ``resultant`` from ``times``, ``forces``: its knots before the rollback's restore."""
+        resultant.times, resultant.forces, resultant.next_s = times[:self.knots], forces[:self.knots], self.next_s
+
+
+@dataclasses.dataclass(frozen=True)
+class ResultantCopy:
+    """The loads' resultant in a rollback at a row (after its checks): a copy of its knots and its next
+    recording time (a rollback at a switch back's grid point takes this form too)."""
+    times: tuple
+    forces: tuple
+    next_s: float
+
+    @classmethod
+    def of(cls, resultant):
+        return cls(tuple(resultant.times), tuple(resultant.forces), resultant.next_s)
+
+    def restore(self, resultant, times=None, forces=None):
+        resultant.times, resultant.forces, resultant.next_s = list(self.times), list(self.forces), self.next_s
+
+
 def _rows(run, i, j):
     """The TetherRun of samples i..j-1 of ``run``."""
     rows = run.time_s.size
@@ -246,8 +280,7 @@ class FlexibleStepper(TetherStepper):
         if resume is not None and "switches_json" in resume:      # a checkpoint after slack episodes
             self.solver_switches = json.loads(str(resume["switches_json"]))
             self.solver_switch = self.solver_switches[0]
-            backoff, back_at_s = np.asarray(resume["slack_backoff"], dtype=float)
-            self.backoff, self.back_at_s = int(backoff), (None if math.isnan(back_at_s) else float(back_at_s))
+            self.episode.restore_backoff(resume["slack_backoff"])
 
     def _restore(self, resume):
         """The loads and the switch as they were at the checkpoint; the solver's part of it."""
@@ -344,30 +377,29 @@ class FlexibleStepper(TetherStepper):
         status = super()._sampled(raw)
         # a row on the run's own solver (before any slack episode, or after the switch back); the slack
         # solver's rows are not: resumed from the last row before an episode, the run meets it again
-        if status is None and self.streaming and self.k > self.k0 and self.slack_probe is None:
+        if status is None and self.streaming and self.k > self.k0 and not self.episode.on_slack_solver:
             self.snapshot = self._snapshot()
         return status
 
-    def rollback_state(self, done=None):
-        state = super().rollback_state(done)
+    def rollback_state(self, done=0, in_step=False):
+        state = super().rollback_state(done, in_step)
         # the switch's fields are floats, tuples of floats and flat arrays (control.LibrationSwitch): a
         # copy of each, not a deepcopy (this runs at every step's start)
         state.update(loads_state=self.loads.state.copy(),
                      **{"switch_" + name: _copied(getattr(self.switch, name)) for name in SWITCH_FIELDS})
         state["thermal"] = self.thermal.state() if self.thermal is not None else None
         resultant = self.com_check.resultant if self.com_check is not None else None
-        if done is not None:
+        if in_step:
             # a step's start between the rows (solve.TetherStepper._grid_point, at every step): the checks'
             # records are the row's (taken there), the loads' resultant its knots so far (in time order)
             row = self.rollback
             state.update(log_rows=row["log_rows"], com_check=row["com_check"],
-                         resultant=(None if resultant is None else (len(resultant.times), resultant.next_s)))
+                         resultant=None if resultant is None else ResultantPrefix.of(resultant))
             return state
         # a row undone after its checks (solve.TetherStepper._retake_after_slack): their records too
         state["log_rows"] = {name: len(values) for name, values in self.log.items()}
         state["com_check"] = self.com_check.state() if self.com_check is not None else None
-        state["resultant"] = ((list(resultant.times), list(resultant.forces), resultant.next_s)
-                              if resultant is not None else None)
+        state["resultant"] = ResultantCopy.of(resultant) if resultant is not None else None
         return state
 
     def restore_rollback(self, state):
@@ -382,13 +414,9 @@ class FlexibleStepper(TetherStepper):
         if self.com_check is not None:
             resultant = self.com_check.resultant
             kept = (list(resultant.times), list(resultant.forces)) if resultant is not None else None
-            self.com_check.restore(state["com_check"])
-            if state["resultant"] is not None and len(state["resultant"]) == 2:     # a step's start: the knots to it
-                n, resultant.next_s = state["resultant"]
-                resultant.times, resultant.forces = kept[0][:n], kept[1][:n]
-            elif state["resultant"] is not None:
-                times, forces, resultant.next_s = state["resultant"]
-                resultant.times, resultant.forces = list(times), list(forces)
+            self.com_check.restore(state["com_check"])      # clears the resultant's knots
+            if state["resultant"] is not None:
+                state["resultant"].restore(resultant, *kept)
         if state["thermal"] is not None:
             self.thermal.restore(state["thermal"])
 
@@ -399,7 +427,7 @@ class FlexibleStepper(TetherStepper):
         state.update({"solver_" + key: value for key, value in self.solver_state().items()})
         if self.solver_switches:     # the episodes so far, for the resumed run's summary, and the taut hold's back-off
             state["switches_json"] = np.str_(json.dumps(self.solver_switches))
-            state["slack_backoff"] = np.array([self.backoff, math.nan if self.back_at_s is None else self.back_at_s])
+            state["slack_backoff"] = self.episode.backoff_fields()
         if self.thermal is not None:
             state.update({"thermal_" + key: value for key, value in self.thermal.state().items() if key != "rows"})
         return state

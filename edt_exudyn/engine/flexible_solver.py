@@ -54,6 +54,7 @@ see every output sample (a controller, a stop condition).
 Per-step work (the libration switch, the bodies' gravity-gradient torques) runs in exudyn's
 pre-step hook with the state at the start of the step (``step_hooks``).
 """
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -377,6 +378,69 @@ def _checked_step_s(model, solver, duration_s, output_step_s, step_s, frame=None
     return step_s
 
 
+@dataclass
+class SlackEpisode:
+    """Where a tension-only chain stands in its slack episodes (module docstring), as the slack
+    solver's switches change it (TetherStepper._switch_to_explicit, _switch_to_implicit).
+
+    ``solver_start`` (k, done): where the present solver started (TetherStepper._stats);
+    ``grid_steps`` the slack solver's steps per grid point (the implicit step; 1 on generalized-alpha);
+    ``probe`` the chain's linear axial law on the slack solver (tension.ActiveSet; None: on
+    generalized-alpha); ``last_slack_s`` the start (s) of the last step seen slack; ``backoff`` how
+    many times the taut hold is doubled and ``back_at_s`` the last switch back (s) (:meth:`hold_s`).
+    A checkpoint holds the last two (:meth:`backoff_fields`, flexible_driver.FlexibleStepper).
+    """
+    solver_start: tuple
+    grid_steps: int = 1
+    probe: object = None
+    last_slack_s: float = None
+    backoff: int = 0
+    back_at_s: float = None
+
+    @property
+    def on_slack_solver(self):
+        return self.probe is not None
+
+    def saw_slack(self, t_s):
+        """A step that starts at ``t_s`` (s) with a slack element (the pre-step hook, a failed step, a row)."""
+        self.last_slack_s = t_s
+
+    def hold_s(self, axial_period_s):
+        """How long (s) the chain must have been taut before the switch back: TAUT_AXIAL_PERIODS of its
+        first axial mode (``axial_period_s``), doubled ``backoff`` times (TetherStepper._taut_hold_s)."""
+        return TAUT_AXIAL_PERIODS * axial_period_s * 2.0 ** self.backoff
+
+    def taut_s(self, t_s):
+        """At a grid point ``t_s`` on the slack solver: the time (s) since the last step seen slack, this
+        point included (the probe: the steps' starts are seen by the pre-step hook)."""
+        if self.probe.axial_forces().min() <= 0.0:
+            self.saw_slack(t_s)
+        return t_s - self.last_slack_s
+
+    def to_slack_solver(self, probe, grid_steps, solver_start, axial_period_s):
+        """The switch to the slack solver: an episode whose slack came within the hold of the last switch
+        back doubles the next hold (the chain bouncing slack and taut), up to TAUT_BACKOFF_MAX times; any
+        other starts from the plain hold."""
+        if self.back_at_s is not None and self.last_slack_s - self.back_at_s < self.hold_s(axial_period_s):
+            self.backoff = min(self.backoff + 1, TAUT_BACKOFF_MAX)
+        else:
+            self.backoff = 0
+        self.probe, self.grid_steps, self.solver_start = probe, grid_steps, solver_start
+
+    def to_implicit(self, t_s, solver_start):
+        """The switch back to generalized-alpha at ``t_s`` (s)."""
+        self.probe, self.grid_steps, self.back_at_s, self.solver_start = None, 1, t_s, solver_start
+
+    def backoff_fields(self):
+        """``[backoff, back_at_s]`` (NaN: no switch back yet), a checkpoint's "slack_backoff"."""
+        return np.array([self.backoff, math.nan if self.back_at_s is None else self.back_at_s])
+
+    def restore_backoff(self, fields):
+        """The back-off of :meth:`backoff_fields` (a resumed run)."""
+        backoff, back_at_s = np.asarray(fields, dtype=float)
+        self.backoff, self.back_at_s = int(backoff), (None if math.isnan(back_at_s) else float(back_at_s))
+
+
 class TetherStepper(Stepper):
     """exudyn's solver over a built tether system as a run_driver.Stepper.
 
@@ -438,13 +502,9 @@ class TetherStepper(Stepper):
         self.solver_switches = []        # every change of solver, in order (solver_switch: the first)
         # what a switch back to the implicit solver restarts with (_switch_to_implicit)
         self.implicit_setup = (solver, self.step_s, spectral_radius, modified_newton, newton_tolerance)
-        # on the slack solver: steps per grid point (the implicit step; 1 on it), the start of the last
-        # step seen slack (s), the hold's doubling count and the last switch back (s) (_taut_long_enough)
-        self.grid_steps, self.last_slack_s, self.backoff, self.back_at_s = 1, None, 0, None
-        self.slack_probe = None          # on the slack solver: the chain's linear axial law (tension.ActiveSet)
         self.k0 = self.k = 0 if resume is None else int(resume["k"])
         self.done = 0                # steps taken into the output step after sample k
-        self.solver_start = (self.k, 0)  # (k, done) where the present solver started (_stats)
+        self.episode = SlackEpisode(solver_start=(self.k, 0))
         self.budget = (1, 1, self.per_output)
         self.shrink = 0.0            # one output step may take minutes: cut a slow chunk at once
         if _rows_decide_the_grid(solver, handles):
@@ -475,7 +535,7 @@ class TetherStepper(Stepper):
         # reuse that one's OML solution: PER1-flexible's chain over 60 s, 25 % less CPU (705 -> 528 us a
         # step), 6e-11 m and 1e-11 N from RK44 without (docs/flexible-convergence.md, "Slack episodes").
         # Not for an explicit run from the start (the references: unchanged)
-        self.load_state.same_step = implicit or self.slack_probe is not None
+        self.load_state.same_step = implicit or self.episode.on_slack_solver
         model = handles.model
         active_set = self.active_set = (ActiveSet(mbs, handles) if implicit and model.discretisation == "lumped_mass"
                                         and model.tension_only else None)
@@ -506,14 +566,14 @@ class TetherStepper(Stepper):
                     self.slack_step_s = t - self.step_s
                     raise SlackStepError(f"a slack element at t = {self.slack_step_s:.6g} s")
             elif probe is not None and probe.axial_forces().min() <= 0.0:
-                self.last_slack_s = t - self.step_s       # the state is at the start of the step about to be taken
+                self.episode.saw_slack(t - self.step_s)   # the state is at the start of the step about to be taken
             if hooks:
                 q = mbs.systemData.GetODE2Coordinates()[index]
                 q_t = mbs.systemData.GetODE2Coordinates_t()[index]
                 for hook in hooks:
                     hook(mbs, t, q, q_t)
             return True
-        probe = self.slack_probe
+        probe = self.episode.probe
         if hooks or active_set is not None or probe is not None:
             mbs.SetPreStepUserFunction(pre_step)
         mbs.Assemble()   # the state as built (Assemble takes the nodes' initial values)
@@ -573,8 +633,8 @@ class TetherStepper(Stepper):
             return STATUS_DONE
         try:
             n = min(self.per_output - self.done, max_steps)
-            if self.slack_probe is not None:     # on the slack solver: to the next grid point (_taut_long_enough)
-                n = min(n, self.grid_steps - self.done % self.grid_steps)
+            if self.episode.on_slack_solver:     # to the next grid point (_taut_long_enough)
+                n = min(n, self.episode.grid_steps - self.done % self.episode.grid_steps)
             self._solve(n)
             if self._grid_rollback and not self.active_set.active.all():
                 # the chunk's last step ended slack (inside it, the pre-step hook stops the next step):
@@ -590,7 +650,7 @@ class TetherStepper(Stepper):
         except TetherDestroyedError as exc:
             if self.rollback is not None and (self.active_set.slack_steps > 0 or self.slack_step_s is not None):
                 # the failure came with slack elements since the rollback: take that step again explicitly
-                self.last_slack_s = self.t_s if self.slack_step_s is None else self.slack_step_s
+                self.episode.saw_slack(self.t_s if self.slack_step_s is None else self.slack_step_s)
                 self._switch_to_explicit(self.rollback, f"slack elements in the output step after it ({exc})")
                 return STATUS_PAUSED
             if not self.stop_on_error:
@@ -611,14 +671,14 @@ class TetherStepper(Stepper):
             self.rollback = self.rollback_state()
             self.active_set.slack_steps = 0
             if np.any(sample[4] <= 0.0):
-                self.last_slack_s = self.t_s
+                self.episode.saw_slack(self.t_s)
                 self._switch_to_explicit(self.rollback, f"{int(np.sum(sample[4] <= 0.0))} slack elements")
         return STATUS_DONE if self.k == self.n_out else STATUS_PAUSED
 
     def _between_rows(self):
         """After a chunk that ended between two rows: at a grid point, the rollback taken again
         (generalized-alpha) or the switch back (the slack solver, _taut_long_enough)."""
-        if self.done % self.grid_steps == 0 and self.slack_probe is not None and self._taut_long_enough():
+        if self.episode.on_slack_solver and self.done % self.episode.grid_steps == 0 and self._taut_long_enough():
             self._switch_to_implicit()
         return STATUS_PAUSED
 
@@ -630,15 +690,16 @@ class TetherStepper(Stepper):
             return
         done = int(round((t - self.step_s - self.k * self.output_step_s) / self.step_s))
         if 0 < done < self.per_output:
-            self.rollback = self.rollback_state(done)
+            self.rollback = self.rollback_state(done, in_step=True)
             self.active_set.slack_steps = 0
 
-    def rollback_state(self, done=None):
-        """What ``_switch_to_explicit`` starts from: the solver state at an output sample (``done``
-        None: now, after the row's checks) or at the start of the step ``done`` steps after it, taken
-        by the pre-step hook (_grid_point: the frame not settled on the step under way)."""
-        if done is None:
-            return dict(self.solver_state(), done=0)
+    def rollback_state(self, done=0, in_step=False):
+        """What ``_switch_to_explicit`` starts from: the solver state ``done`` steps after output sample k,
+        taken now (at the sample, after the row's checks; or at a switch back's grid point) or, ``in_step``,
+        by the pre-step hook at the start of that step (_grid_point: the frame not settled on the step
+        under way, the time the grid point's)."""
+        if not in_step:
+            return dict(self.solver_state(), done=done)
         state = self.solver_state(settle=False)
         state.update(done=done, time_s=self.k * self.output_step_s + done * self.step_s)
         return state
@@ -661,7 +722,7 @@ class TetherStepper(Stepper):
         state, detail = self.rollback, self.stop_detail
         del self.samples[int(state["k"]) - self.k0 + 1:]
         self.stop_reason, self.stop_detail = "duration", None
-        self.last_slack_s = self.t_s
+        self.episode.saw_slack(self.t_s)
         self._switch_to_explicit(state, f"slack elements in the output step after it, which then stopped: {detail}")
 
     def _taut_hold_s(self):
@@ -669,38 +730,34 @@ class TetherStepper(Stepper):
         TAUT_AXIAL_PERIODS of its first axial mode (the snap's ringing, which decays over them with the
         axial damping and which generalized-alpha's long step would damp numerically or, as slack,
         throw back), doubled for every episode in a row that began within the hold after a switch back."""
-        return TAUT_AXIAL_PERIODS * first_axial_period_s(self.handles.model) * 2.0 ** self.backoff
+        return self.episode.hold_s(first_axial_period_s(self.handles.model))
 
     def _taut_long_enough(self):
         """On the slack solver, at a grid point: whether no step since ``_taut_hold_s`` ago started with
         a slack element (the steps' starts are seen by the pre-step hook, this point by the probe)."""
-        if self.slack_probe.axial_forces().min() <= 0.0:
-            self.last_slack_s = self.t_s
-        return self.t_s - self.last_slack_s >= self._taut_hold_s() - 1e-9
+        return self.episode.taut_s(self.t_s) >= self._taut_hold_s() - 1e-9
 
     def _switch_to_implicit(self):
         """Back from the slack solver to generalized-alpha at this grid point once the chain has been
         taut for its hold (_taut_long_enough): its accelerations computed afresh, all springs active."""
-        t_s, taut_s, hold_s = self.t_s, self.t_s - self.last_slack_s, self._taut_hold_s()
+        t_s, taut_s, hold_s = self.t_s, self.t_s - self.episode.last_slack_s, self._taut_hold_s()
         state = self.solver_state()
         self.prior_stats = self._stats()
         self.integrator.FinalizeSolver(self.mbs, self.settings)
         self.mbs.SetPreStepUserFunction(0)
         old, (solver, step_s, spectral_radius, modified_newton, newton_tolerance) = self.solver, self.implicit_setup
-        done = self.done // self.grid_steps
+        done = self.done // self.episode.grid_steps
         self.per_output = int(np.ceil(self.output_step_s / step_s - 1e-9))
         self.step_s, self.solver, self.done = self.output_step_s / self.per_output, solver, done
-        self.grid_steps, self.slack_probe, self.back_at_s = 1, None, t_s
+        self.episode.to_implicit(t_s, solver_start=(self.k, done))
         self.settings = _settings(solver, *self._span(self.k, done, self._steps_to_end()),
                                   spectral_radius, modified_newton, newton_tolerance)
         start = {key: value for key, value in state.items() if key not in ("step_fields", "counters", "ode2_tt")}
         start.update(a_algorithmic=np.zeros(0), active=np.ones(len(self.handles.elements), dtype=bool),
                      initial_accelerations=True)
         self._start_solver(self.step_hooks, start)
-        self.solver_start = (self.k, done)
         if self.slack_solver is not None and self.done:       # a grid point between the rows: its rollback
-            self.rollback = self.rollback_state()
-            self.rollback["done"] = self.done
+            self.rollback = self.rollback_state(self.done)
             self.active_set.slack_steps = 0
         why = f"no slack element at the steps of the last {taut_s:.6g} s"
         self._record_switch(t_s, old, why, hold_s=hold_s)
@@ -728,27 +785,24 @@ class TetherStepper(Stepper):
         self.active_set.finish(self.handles.keep_alive[0])
         solver, old = self.slack_solver, self.solver
         grid_s = self.implicit_setup[1]
-        self.grid_steps = int(np.ceil(grid_s / stable_step_s(self.handles.model, solver) - 1e-9))
+        grid_steps = int(np.ceil(grid_s / stable_step_s(self.handles.model, solver) - 1e-9))
         self.k, done = int(state["k"]), int(state.get("done", 0))
-        if self.back_at_s is not None and self.last_slack_s - self.back_at_s < self._taut_hold_s():
-            self.backoff = min(self.backoff + 1, TAUT_BACKOFF_MAX)     # slack again within the hold: bouncing
-        else:
-            self.backoff = 0
-        self.per_output = int(round(self.output_step_s / grid_s)) * self.grid_steps
+        self.episode.to_slack_solver(ActiveSet(self.mbs, self.handles), grid_steps, (self.k, done * grid_steps),
+                                     first_axial_period_s(self.handles.model))
+        self.per_output = int(round(self.output_step_s / grid_s)) * grid_steps
         self.step_s, self.solver, self.rollback = self.output_step_s / self.per_output, solver, None
-        self.done = done * self.grid_steps
+        self.done = done * grid_steps
         self.settings = _settings(solver, *self._span(self.k, self.done, self._steps_to_end()))
         start = {key: value for key, value in state.items() if key not in ("step_fields", "counters")}
-        self.slack_probe = ActiveSet(self.mbs, self.handles)
         self._start_solver(self.step_hooks, start)
-        self.solver_start = (self.k, self.done)
         self.slack_step_s = None
         t_s = self.t_s
         self._record_switch(t_s, old, why)
         self.notify(f"flexible tether: {why} at t = {t_s:.6g} s; {old} cannot carry a slack tension-only chain, "
                     f"continuing with {solver} at {self.step_s:.3g} s until the chain has been taut for "
                     f"{self._taut_hold_s():.3g} s ({TAUT_AXIAL_PERIODS:g} axial periods"
-                    + (f", doubled {self.backoff} times: slack again within the last hold)" if self.backoff else ")"))
+                    + (f", doubled {self.episode.backoff} times: slack again within the last hold)"
+                       if self.episode.backoff else ")"))
 
     def notify(self, text):
         """A line for the run's log (the CLI's progress bar sets its own)."""
@@ -833,7 +887,7 @@ class TetherStepper(Stepper):
     def _stats(self):
         """exudyn's step and Newton counters of the run so far (both solvers' after a switch)."""
         it, prior = self.integrator.it, self.prior_stats or {}
-        (k_start, done_start) = self.solver_start       # whole output steps on the present solver, as before
+        (k_start, done_start) = self.episode.solver_start    # whole output steps on the present solver, as before
         stats = {"steps": prior.get("steps", 0) + max(0, (self.k - k_start) * self.per_output - done_start),
                  "newton_iterations": prior.get("newton_iterations", 0) + int(it.newtonStepsCount),
                  "jacobian_updates": prior.get("jacobian_updates", 0) + int(it.newtonJacobiCount),
