@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 from contextlib import contextmanager
 
@@ -61,11 +62,35 @@ def raise_interrupt(signum, frame):
     compiles) Python would print the exception as ignored, with its traceback, and drop it; the same
     signal is then sent again 20 ms later, to land outside it."""
     if _in_finalizer(frame):
-        again = threading.Timer(0.02, os.kill, (os.getpid(), signum))
-        again.daemon = True
-        again.start()
+        _send_again(signum)
         return
+    _watch_dropped()
     raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _send_again(signum):
+    again = threading.Timer(0.02, os.kill, (os.getpid(), signum))
+    again.daemon = True
+    again.start()
+
+
+def _watch_dropped():
+    """Python drops the exception of other callbacks too: a weakref's (numba's typing context keeps
+    one per global it compiles against), printed "Exception ignored in" with a traceback. A
+    KeyboardInterrupt of raise_interrupt that reaches sys.unraisablehook is sent again instead, as from
+    a finalizer; any other exception goes to the hook in place before."""
+    previous = sys.unraisablehook
+    if getattr(previous, "sends_interrupts_again", False):
+        return
+
+    def hook(unraisable):
+        exc = unraisable.exc_value
+        if isinstance(exc, KeyboardInterrupt) and exc.args and exc.args[0] in {s.name for s in HANDLED}:
+            _send_again(signal.Signals[exc.args[0]])
+        else:
+            previous(unraisable)
+    hook.sends_interrupts_again = True
+    sys.unraisablehook = hook
 
 
 @contextmanager

@@ -699,3 +699,35 @@ def test_a_signal_in_a_load_call_of_the_first_compile_ends_it_at_once_with_its_n
     assert calls[0] == at_call                   # stopped in the call the signal hit: not evaluated again
     assert "interrupted before the integration started: nothing was computed" in err and "Traceback" not in err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_signal_whose_interrupt_a_weakref_callback_drops_is_sent_again(capsys):
+    """A KeyboardInterrupt raised inside a weakref callback (numba's typing context holds one per
+    global it compiles against; a SIGTERM during the first run's compile landed there) is dropped by
+    Python with "Exception ignored in" and its traceback: the signal was lost and the run went on (a
+    cold PER1-flexible: exit 0 after SIGTERM at 40 s). It reaches sys.unraisablehook, which sends the
+    signal again, printing nothing. Reference: the signal arriving at a handler of this test's."""
+    import gc
+    import weakref
+    from edt_exudyn import interrupt
+
+    class Target:
+        pass
+
+    def callback(_ref):
+        interrupt.raise_interrupt(signal.SIGTERM, sys._getframe())     # as the handler would see it
+
+    caught = []
+    old = signal.signal(signal.SIGTERM, lambda signum, frame: caught.append(signum))
+    try:
+        target = Target()
+        ref = weakref.ref(target, callback)
+        del target
+        gc.collect()
+        deadline = time.monotonic() + 5.0
+        while not caught and time.monotonic() < deadline:
+            time.sleep(0.005)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert ref() is None and caught == [signal.SIGTERM]
+    assert "Exception ignored" not in capsys.readouterr().err

@@ -193,6 +193,8 @@ def compile_for_run(case, stream=None, write=None) -> float:
                     _wait(helper)
                     helper = None
                 run_case(short)                 # the rest, with the loop loaded from the cache
+                if request:                     # its KeyboardInterrupt swallowed where it landed
+                    raise KeyboardInterrupt(request.signal_name)
             except Exception:
                 if request:
                     raise KeyboardInterrupt(request.signal_name) from None
