@@ -89,7 +89,7 @@ def _watch_dropped():
             _send_again(signal.Signals[exc.args[0]])
         else:
             previous(unraisable)
-    hook.sends_interrupts_again = True
+    setattr(hook, "sends_interrupts_again", True)     # a mark: installed once per process
     sys.unraisablehook = hook
 
 
