@@ -3,6 +3,7 @@
 References: Kepler's equation for the impact times, the run's own uninterrupted files for the
 interrupted ones (rows must be a prefix, never lost), the process table for leaked workers.
 """
+import gc
 import json
 import math
 import os
@@ -609,29 +610,34 @@ def test_a_signal_during_the_cold_table_build_ends_the_program_within_a_second(t
     assert not list(cold.glob("*.inuse.*"))      # the cache's pins released although atexit did not run
 
 
-def test_a_signal_inside_a_finalizer_is_sent_again_outside_it():
-    """A signal whose handler raises (interrupt.abandonable, cli's handler outside the runs) can land
-    in an object's __del__ (a progress bar's, CI saw it), where Python prints the exception as
-    ignored and drops it. There it is sent again a moment later: the KeyboardInterrupt then comes
-    from the main code, and nothing is printed as ignored."""
-    import gc
-    from edt_exudyn import interrupt
 
-    class Finalized:
-        def __del__(self):
-            interrupt.raise_interrupt(signal.SIGTERM, sys._getframe())     # as the handler would see it
-
+def _sigterms_caught_after(trigger):
+    """The SIGTERMs a test handler records within 5 s after trigger() and a garbage collection (a
+    signal that interrupt.raise_interrupt sends again from a timer thread arrives a little later)."""
     caught = []
     old = signal.signal(signal.SIGTERM, lambda signum, frame: caught.append(signum))
     try:
-        Finalized()
+        trigger()
         gc.collect()
         deadline = time.monotonic() + 5.0
         while not caught and time.monotonic() < deadline:
             time.sleep(0.005)
     finally:
         signal.signal(signal.SIGTERM, old)
-    assert caught == [signal.SIGTERM]
+    return caught
+
+def test_a_signal_inside_a_finalizer_is_sent_again_outside_it():
+    """A signal whose handler raises (interrupt.abandonable, cli's handler outside the runs) can land
+    in an object's __del__ (a progress bar's, CI saw it), where Python prints the exception as
+    ignored and drops it. There it is sent again a moment later: the KeyboardInterrupt then comes
+    from the main code, and nothing is printed as ignored."""
+    from edt_exudyn import interrupt
+
+    class Finalized:
+        def __del__(self):
+            interrupt.raise_interrupt(signal.SIGTERM, sys._getframe())     # as the handler would see it
+
+    assert _sigterms_caught_after(Finalized) == [signal.SIGTERM]
     with pytest.raises(KeyboardInterrupt, match="SIGTERM"):
         interrupt.raise_interrupt(signal.SIGTERM, sys._getframe())          # outside a finalizer: at once
 
@@ -707,7 +713,6 @@ def test_a_signal_whose_interrupt_a_weakref_callback_drops_is_sent_again(capsys)
     Python with "Exception ignored in" and its traceback: the signal was lost and the run went on (a
     cold PER1-flexible: exit 0 after SIGTERM at 40 s). It reaches sys.unraisablehook, which sends the
     signal again, printing nothing. Reference: the signal arriving at a handler of this test's."""
-    import gc
     import weakref
     from edt_exudyn import interrupt
 
@@ -717,17 +722,11 @@ def test_a_signal_whose_interrupt_a_weakref_callback_drops_is_sent_again(capsys)
     def callback(_ref):
         interrupt.raise_interrupt(signal.SIGTERM, sys._getframe())     # as the handler would see it
 
-    caught = []
-    old = signal.signal(signal.SIGTERM, lambda signum, frame: caught.append(signum))
-    try:
+    refs = []
+
+    def drop_a_referenced_object():
         target = Target()
-        ref = weakref.ref(target, callback)
-        del target
-        gc.collect()
-        deadline = time.monotonic() + 5.0
-        while not caught and time.monotonic() < deadline:
-            time.sleep(0.005)
-    finally:
-        signal.signal(signal.SIGTERM, old)
-    assert ref() is None and caught == [signal.SIGTERM]
+        refs.append(weakref.ref(target, callback))
+    caught = _sigterms_caught_after(drop_a_referenced_object)
+    assert refs[0]() is None and caught == [signal.SIGTERM]
     assert "Exception ignored" not in capsys.readouterr().err
