@@ -179,13 +179,14 @@ lorentz = true
 [environment]
 enabled = true
 [simulation]
-duration_days = 0.1
+duration_days = 0.5
 output_step_s = 60.0
 checkpoint_every_s = 0.3
 """
-# long enough that the kill lands mid-run in the default centre-of-mass frame (20 s steps: 0.1
-# simulated days take ~10 s), 144 rows of exactly 60 s
-FLEX_ROWS = 144
+# long enough that the kill lands mid-run in the default centre-of-mass frame (its 10 s steps, full
+# Newton: 0.1 simulated days took 0.95 s of wall, and the run finished before the kill; 0.5 days
+# ~5 s), 720 rows of exactly 60 s
+FLEX_ROWS = 720
 
 
 # SIGTERM's flexible variant is slow-marked (the 15-minute budget): SIGKILL is the harder case
