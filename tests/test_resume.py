@@ -153,6 +153,22 @@ def test_resume_refuses_other_inputs(tmp_path):
         prepare_run_dir(tmp_path / "o", case.name)
 
 
+def test_resume_without_a_checkpoint_says_why(tmp_path):
+    """--resume of a run directory without checkpoint.npz names the reason its summary gives: an
+    interrupted run that stopped before its first checkpoint is not called finished."""
+    from edt_exudyn.engine.checkpoint import prepare_run_dir
+    d = tmp_path / "o" / "run"
+    d.mkdir(parents=True)
+    for stop, said in (("interrupted: stopped by a signal", "interrupted before its first checkpoint"),
+                       ("altitude: fell below simulation.stop_altitude_km", "the run there finished")):
+        (d / "summary.json").write_text(json.dumps({"stop_reason": stop}))
+        with pytest.raises(CaseError, match=said):
+            prepare_run_dir(tmp_path / "o", "run", resume=True)
+    (d / "summary.json").unlink()
+    with pytest.raises(CaseError, match="no run there"):
+        prepare_run_dir(tmp_path / "o", "run", resume=True)
+
+
 FLEX_CASE = """description = "resume: EM1-tape as a 6-element chain with libration control"
 epoch = "2000-01-01T00:00:00Z"
 [satellite]

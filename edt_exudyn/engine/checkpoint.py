@@ -70,14 +70,26 @@ def check_output_dir(outdir, name) -> Path:
     return d
 
 
+def _why_no_checkpoint(d: Path) -> str:
+    """Why a run directory has no checkpoint, from its summary: no run, a run that ended, or one
+    stopped before its first checkpoint (simulation.checkpoint_every_s of wall after the start)."""
+    try:
+        stop = str(json.loads((d / "summary.json").read_text()).get("stop_reason", ""))
+    except (OSError, ValueError):
+        return "no run there"
+    if stop.startswith("interrupted"):
+        return ("the run there was interrupted before its first checkpoint, written after "
+                "simulation.checkpoint_every_s of wall: --force starts it again")
+    return "the run there finished"
+
+
 def prepare_run_dir(outdir, name, *, force=False, resume=False) -> Path:
     """The run directory OUTDIR/NAME, checked and cleared for a new run (module docstring)."""
     d = check_output_dir(outdir, name)
     present = [p.name for p in run_files(d)]
     if resume:
         if not (d / CHECKPOINT).exists():
-            what = "the run there finished" if (d / "summary.json").exists() else "no run there"
-            raise CaseError(d, "--resume", f"nothing to resume: no {CHECKPOINT} ({what})")
+            raise CaseError(d, "--resume", f"nothing to resume: no {CHECKPOINT} ({_why_no_checkpoint(d)})")
         return d
     if present and not force:
         raise CaseError(d, "", f"holds a run ({', '.join(present)}): use --force to replace it"
