@@ -56,6 +56,7 @@ import numpy as np
 from edt_exudyn import constants as C
 from edt_exudyn.physics.current_laws import libration_control
 from edt_exudyn.physics.kernels.forces import geodetic_position
+from edt_exudyn.physics.kernels.frames import osculating_elements
 from edt_exudyn.physics.kernels.layout import BLK_FORCE, FORCE_GMST0, FORCE_OMEGA
 from edt_exudyn.physics.kernels.status import (STATUS_ALTITUDE, STATUS_BROKEN, STATUS_NOT_FINITE, STATUS_OML_FAILED,
                                               STATUS_UNPHYSICAL)
@@ -233,11 +234,10 @@ def frame_step_choice(case, model, y0):
     the loads drive (the gravity gradient, and the Lorentz torque's scale at perigee with the ohmic-limit
     current or the law's cap), a fixed phase error per orbit, at most RELATIVE_STEP_S."""
     r, v = np.asarray(y0[:3], dtype=float), np.asarray(y0[3:6], dtype=float)
-    radius, mu = float(np.linalg.norm(r)), C.MU_EARTH_M3_S2
-    semi_major = 1.0 / (2.0 / radius - float(v @ v) / mu)
-    momentum = float(np.linalg.norm(np.cross(r, v)))
-    eccentricity = math.sqrt(max(0.0, 1.0 - momentum ** 2 / (mu * semi_major)))
+    mu = C.MU_EARTH_M3_S2
+    semi_major, eccentricity = osculating_elements(r, v, mu)[:2]
     perigee = semi_major * (1.0 - eccentricity)
+    momentum = math.sqrt(mu * semi_major * (1.0 - eccentricity ** 2))
     e = case.electric
     cap = e.current_limit_A if e.control == "current_limit" and e.current_limit_A > 0.0 else math.inf
     torque = (step_rule.lorentz_torque_scale_N_m(model, perigee, momentum / perigee, case.tether.conductivity_S_m, cap)

@@ -271,7 +271,7 @@ def newton_tolerance_of(model):
     return NEWTON_TOLERANCE
 
 
-def newton_jacobian_of(model, frame):
+def newton_jacobian_of(frame):
     """When generalized-alpha's Newton takes a new Jacobian: at every iteration ("iteration", full Newton)
     in a centre-of-mass frame, else once a step ("step", reused over its iterations). In the frame at
     its long steps one Jacobian a step converges linearly (the chain: 9.2 iterations, 5.6 Jacobians a
@@ -520,7 +520,7 @@ class TetherStepper(Stepper):
         if newton_tolerance is None:
             newton_tolerance = newton_tolerance_of(handles.model)
         if newton_jacobian is None:
-            newton_jacobian = newton_jacobian_of(handles.model, handles.frame)
+            newton_jacobian = newton_jacobian_of(handles.frame)
         k0 = 0 if resume is None else int(resume["k"])
         self.settings = _settings(solver, *self._span(k0, 0, self.n_out * self.per_output), spectral_radius,
                                   newton_jacobian, newton_tolerance)
